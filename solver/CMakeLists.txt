@@ -6,6 +6,7 @@ add_library(slidewave_solver
   boundaries/box.cpp
   build/geometry.cpp
   build/case_builder.cpp
+  build/reservoir.cpp
   probes/probes.cpp
   time/simulation.cpp
   io/h5.cpp

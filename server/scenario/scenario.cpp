@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "build/geometry.hpp"
+#include "build/reservoir.hpp"
 
 namespace slidewave::scenario {
 namespace {
@@ -71,6 +72,263 @@ bool inside(const Vec& p, const Domain& d, double slack = 0.0) {
   for (int k = 0; k < kDim; ++k)
     if (p[k] < d.lo[k] - slack || p[k] > d.hi[k] + slack) return false;
   return true;
+}
+
+
+std::vector<Vec> groundOf(const v1::Site& site) {
+  std::vector<Vec> g;
+  for (const v1::Point& p : site.ground()) g.push_back(toVec(p));
+  return g;
+}
+
+// The derived domain of a site: the bounding box of the ground and of the
+// slides (layers at a generous thickness estimate), with room below and at
+// the sides for the wall layers, and above for the wave.
+void deriveSiteDomain(const v1::Scenario& s, double dx, Domain& dom) {
+  const std::vector<Vec> ground = groundOf(s.site());
+  if (ground.empty()) return;
+  Vec lo = ground.front(), hi = lo;
+  auto grow = [&](const Vec& p) {
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1])) return;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  };
+  for (const Vec& p : ground) grow(p);
+  for (const v1::Landslide& ls : s.landslides()) {
+    if (ls.has_polygon()) {
+      for (const v1::Point& p : ls.polygon().vertices()) grow(toVec(p));
+    } else if (ls.has_layer()) {
+      const v1::SlopeLayer& l = ls.layer();
+      for (const v1::Bank& b : s.site().banks()) {
+        if (b.name() != l.bank() || b.first_point() < 0 || b.last_point() <= b.first_point() ||
+            b.last_point() >= static_cast<int>(ground.size()) || !(l.width() > 0.0))
+          continue;
+        std::string err;
+        const auto stretch =
+            bankStretch(ground, b.first_point(), b.last_point(), l.z_bottom(), l.z_top(), err);
+        if (stretch.size() < 2) continue;
+        const double t = 1.5 * l.volume() / l.width() / polylineLength(stretch) + 2.0 * dx;
+        if (std::isfinite(t))
+          for (const Vec& p : layerPolygon(stretch, t)) grow(p);
+      }
+    }
+  }
+  const int layers = s.site().ground_layers() > 0 ? s.site().ground_layers() : 3;
+  const double side = (layers + 4) * dx;
+  const double relief = hi[1] - lo[1];
+  dom.lo = lo - Vec(side, side);
+  dom.hi = hi + Vec(side, std::max(0.25 * relief, 10.0 * dx));
+  // Align the lattice so that the still-water level is a cell boundary:
+  // the water then fills exactly up to it.
+  const double level = s.site().water_level();
+  if (std::isfinite(level) && level > dom.lo[1])
+    dom.lo[1] = level - std::ceil((level - dom.lo[1]) / dx) * dx;
+}
+
+// Fills the case from the site; returns the area of water and slides.
+double translateSite(const v1::Scenario& s, const std::map<std::string, int>& materials,
+                     Checker& chk, Case& c, std::map<std::string, std::vector<Vec>>& bank_lines) {
+  const v1::Site& site = s.site();
+  const std::vector<Vec> ground = groundOf(site);
+  const double dx = c.numerics.dx;
+  bool ok = true;
+  if (ground.size() < 3) {
+    chk.fail("site.ground", "needs at least 3 points, has " + std::to_string(ground.size()));
+    return 0.0;
+  }
+  for (std::size_t k = 0; k < ground.size(); ++k) {
+    const std::string f = at("site.ground", k);
+    if (!std::isfinite(ground[k][0]) || !std::isfinite(ground[k][1])) {
+      chk.fail(f, "must be finite");
+      ok = false;
+    } else if (!inside(ground[k], c.domain)) {
+      chk.fail(f, "lies outside the domain");
+      ok = false;
+    } else if (k > 0 && (ground[k] - ground[k - 1]).norm() == 0.0) {
+      chk.fail(f, "repeats the previous point");
+      ok = false;
+    }
+  }
+  if (ok && selfIntersects(ground, false)) {
+    chk.fail("site.ground", "the profile intersects itself");
+    ok = false;
+  }
+  if (!ok) return 0.0;
+
+  TerrainLine line;
+  line.points = ground;
+  switch (site.ground_condition()) {
+    case v1::WALL_UNSPECIFIED:
+    case v1::WALL_FREE_SLIP:
+      line.slip = WallKind::kFreeSlip;
+      break;
+    case v1::WALL_NO_SLIP:
+      line.slip = WallKind::kNoSlip;
+      break;
+    default:
+      chk.fail("site.ground_condition", "must be WALL_FREE_SLIP or WALL_NO_SLIP");
+  }
+  if (site.ground_layers() != 0 && chk.range("site.ground_layers", site.ground_layers(), 1, 8))
+    line.layers = site.ground_layers();
+  c.terrain.push_back(line);
+
+  for (int b = 0; b < site.banks_size(); ++b) {
+    const v1::Bank& bk = site.banks(b);
+    const std::string f = at("site.banks", b);
+    if (bk.name().empty()) chk.fail(f + ".name", "must not be empty");
+    if (bank_lines.count(bk.name())) chk.fail(f + ".name", "'" + bk.name() + "' is used twice");
+    const int n = static_cast<int>(ground.size());
+    if (bk.first_point() < 0 || bk.first_point() >= n - 1) {
+      chk.fail(f + ".first_point", "is " + std::to_string(bk.first_point()) + ", must be in [0, " +
+                                       std::to_string(n - 2) + "]");
+    } else if (bk.last_point() <= bk.first_point() || bk.last_point() >= n) {
+      chk.fail(f + ".last_point", "is " + std::to_string(bk.last_point()) + ", must be in [" +
+                                      std::to_string(bk.first_point() + 1) + ", " +
+                                      std::to_string(n - 1) + "]");
+    } else {
+      bank_lines[bk.name()] = std::vector<Vec>(ground.begin() + bk.first_point(),
+                                               ground.begin() + bk.last_point() + 1);
+    }
+  }
+
+  double area = 0.0;
+  // Slides first: the water fills around them.
+  for (int i = 0; i < s.landslides_size(); ++i) {
+    const v1::Landslide& ls = s.landslides(i);
+    const std::string f = at("landslides", i);
+    FluidRegion reg;
+    if (auto it = materials.find(ls.material()); it != materials.end()) {
+      reg.material = it->second;
+    } else {
+      chk.fail(f + ".material", "'" + ls.material() + "' is not the name of a material");
+    }
+    if (chk.finite(f + ".velocity.x", ls.velocity().x()) &&
+        chk.finite(f + ".velocity.z", ls.velocity().z()))
+      reg.velocity = toVec(ls.velocity());
+    if (ls.has_polygon()) {
+      const auto& vs = ls.polygon().vertices();
+      if (vs.size() < 3) {
+        chk.fail(f + ".polygon.vertices", "needs at least 3 vertices");
+        continue;
+      }
+      for (int k = 0; k < vs.size(); ++k) {
+        reg.polygon.push_back(toVec(vs[k]));
+        if (!inside(reg.polygon.back(), c.domain))
+          chk.fail(at(f + ".polygon.vertices", k), "lies outside the domain");
+      }
+      if (selfIntersects(reg.polygon, true)) {
+        chk.fail(f + ".polygon.vertices", "the polygon intersects itself");
+        continue;
+      }
+      area += 0.5 * std::abs(signedArea2(reg.polygon));
+    } else if (ls.has_layer()) {
+      const v1::SlopeLayer& l = ls.layer();
+      const std::string fl = f + ".layer";
+      auto it = bank_lines.find(l.bank());
+      int bank_index = -1;
+      for (int b = 0; b < site.banks_size(); ++b)
+        if (site.banks(b).name() == l.bank()) bank_index = b;
+      if (it == bank_lines.end() || bank_index < 0) {
+        chk.fail(fl + ".bank", "'" + l.bank() + "' is not the name of a site bank");
+        continue;
+      }
+      const bool v_ok = chk.range(fl + ".volume", l.volume(), 0.0, 1e12, true);
+      const bool w_ok = chk.range(fl + ".width", l.width(), 0.0, 1e6, true);
+      if (!(l.z_top() > l.z_bottom())) {
+        chk.fail(fl + ".z_top", "must be above z_bottom (" + num(l.z_bottom()) + ")");
+        continue;
+      }
+      if (!v_ok || !w_ok) continue;
+      std::string err;
+      const v1::Bank& bk = site.banks(bank_index);
+      const std::vector<Vec> stretch =
+          bankStretch(ground, bk.first_point(), bk.last_point(), l.z_bottom(), l.z_top(), err);
+      if (stretch.size() < 2) {
+        chk.fail(fl, err);
+        continue;
+      }
+      const double want = l.volume() / l.width();
+      const double len = polylineLength(stretch);
+      if (want < 100.0 * dx * dx) {
+        chk.fail(fl + ".volume", "gives a cross-section of " + num(want) +
+                                     " m2, fewer than 100 particles at numerics.dx = " + num(dx) +
+                                     "; needs at least " + num(100.0 * dx * dx * l.width()) + " m3");
+        continue;
+      }
+      if (want / len > 0.5 * len) {
+        chk.fail(fl + ".volume", "does not fit on the bank: a layer " + num(want / len) +
+                                     " m thick on a stretch " + num(len) +
+                                     " m long; at most half the length (" +
+                                     num(0.5 * len * len * l.width()) + " m3)");
+        continue;
+      }
+      const LayerFit fit = fitLayer(c, stretch, want);
+      bool inside_all = true;
+      for (const Vec& p : fit.polygon) inside_all = inside_all && inside(p, c.domain);
+      if (!inside_all) {
+        chk.fail(fl, "the layer (" + num(fit.thickness) + " m thick) reaches outside the domain");
+        continue;
+      }
+      if (std::abs(fit.area - want) > 0.01 * want) {
+        chk.fail(fl + ".volume", "cannot be matched within 1 % at numerics.dx = " + num(dx));
+        continue;
+      }
+      reg.polygon = fit.polygon;
+      area += fit.area;
+    } else {
+      chk.fail(f, "needs a shape: polygon or layer");
+      continue;
+    }
+    c.regions.push_back(reg);
+  }
+
+  // The water.
+  FluidRegion water;
+  if (site.water_material().empty()) {
+    water.material = 0;
+  } else if (auto it = materials.find(site.water_material()); it != materials.end()) {
+    water.material = it->second;
+  } else {
+    chk.fail("site.water_material", "'" + site.water_material() + "' is not the name of a material");
+  }
+  std::string err;
+  water.polygon = waterPolygon(ground, site.water_level(), err);
+  if (!std::isfinite(site.water_level())) {
+    chk.fail("site.water_level", "must be a finite number");
+  } else if (water.polygon.empty()) {
+    chk.fail("site.water_level", err);
+  } else {
+    area += 0.5 * std::abs(signedArea2(water.polygon));
+    // After the slides: the water fills around them.
+    c.regions.push_back(water);
+  }
+  return area;
+}
+
+// Wall particles have no images: a terrain line must not come within the
+// support of a mirror (image) wall, where the fluid would see a hole.
+void checkTerrainClearance(const Case& c, Checker& chk, std::size_t user_lines) {
+  const double reach = 2.0 * c.numerics.h_over_dx * c.numerics.dx;
+  const char* side[] = {"left", "right", "bottom", "top"};
+  for (std::size_t t = 0; t < c.terrain.size(); ++t) {
+    for (std::size_t k = 0; k < c.terrain[t].points.size(); ++k) {
+      const Vec& p = c.terrain[t].points[k];
+      for (int w = 0; w < 2 * kDim; ++w) {
+        const WallKind kind = c.domain.walls[w];
+        if (kind != WallKind::kFreeSlip && kind != WallKind::kNoSlip) continue;
+        const int axis = w / 2;
+        const double plane = (w % 2) ? c.domain.hi[axis] : c.domain.lo[axis];
+        if (std::abs(p[axis] - plane) < reach) {
+          chk.fail(t < user_lines ? "terrain[" + std::to_string(t) + "].points[" + std::to_string(k) + "]"
+                                  : at("site.ground", k),
+                   "is within 2h (" + num(reach) + " m) of the domain's " + side[w] +
+                       " mirror wall; terrain wall particles have no images, so end the "
+                       "terrain at an open side or keep it 2h away");
+          return;
+        }
+      }
+    }
+  }
 }
 
 }  // namespace
@@ -143,10 +401,12 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
       chk.range("numerics.max_lost_fraction", n.max_lost_fraction(), 0.0, 1.0))
     nu.max_lost_fraction = n.max_lost_fraction();
 
-  // Domain.
+  // Domain: given, or with a site the ground's bounding box with margins.
   const v1::Domain& d = s.domain();
   c.domain.lo = toVec(d.lower());
   c.domain.hi = toVec(d.upper());
+  const bool derived_domain = s.has_site() && !s.has_domain();
+  if (derived_domain && dx_ok) deriveSiteDomain(s, nu.dx, c.domain);
   bool domain_ok = true;
   const char* axis[] = {"x", "z"};
   for (int k = 0; k < kDim; ++k) {
@@ -163,6 +423,8 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   }
   c.domain.walls = {toWall(d.left(), WallKind::kFreeSlip), toWall(d.right(), WallKind::kFreeSlip),
                     toWall(d.bottom(), WallKind::kFreeSlip), toWall(d.top(), WallKind::kOpen)};
+  if (derived_domain)
+    c.domain.walls = {WallKind::kOpen, WallKind::kOpen, WallKind::kOpen, WallKind::kOpen};
   const char* side[] = {"domain.left", "domain.right", "domain.bottom", "domain.top"};
   for (int k = 0; k < kDim; ++k) {
     const bool p0 = c.domain.walls[2 * k] == WallKind::kPeriodic;
@@ -198,11 +460,60 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     out.eos = m.eos() == v1::EOS_TAIT ? EosKind::kTait : EosKind::kLinear;
     if (m.has_tait_gamma() && chk.range(f + ".tait_gamma", m.tait_gamma(), 1.0, 10.0))
       out.tait_gamma = m.tait_gamma();
+    if (m.has_rheology()) {
+      const v1::Rheology& r = m.rheology();
+      const std::string fr = f + ".rheology";
+      Rheology& o = out.rheology;
+      switch (r.model()) {
+        case v1::RHEOLOGY_NEWTONIAN:
+          o.kind = RheologyKind::kNewtonian;
+          break;
+        case v1::RHEOLOGY_HERSCHEL_BULKLEY:
+          o.kind = RheologyKind::kHerschelBulkley;
+          break;
+        case v1::RHEOLOGY_PAPANASTASIOU:
+          o.kind = RheologyKind::kPapanastasiou;
+          break;
+        default:
+          chk.fail(fr + ".model", "is not a known rheology model");
+      }
+      if (o.kind != RheologyKind::kNewtonian) {
+        if (chk.range(fr + ".yield_stress", r.yield_stress(), 0.0, 1e7))
+          o.yield_stress = r.yield_stress();
+        if (chk.range(fr + ".consistency", r.consistency(), 0.0, 1e7, true))
+          o.consistency = r.consistency();
+        if (r.has_flow_index() && chk.range(fr + ".flow_index", r.flow_index(), 0.1, 2.0))
+          o.flow_index = r.flow_index();
+        if (r.has_max_viscosity() &&
+            chk.range(fr + ".max_viscosity", r.max_viscosity(), o.consistency, 1e12))
+          o.max_viscosity = r.max_viscosity();
+        if (r.has_regularisation() &&
+            chk.range(fr + ".regularisation", r.regularisation(), 0.0, 1e9, true))
+          o.regularisation = r.regularisation();
+        if (o.kind == RheologyKind::kPapanastasiou && !r.has_regularisation() &&
+            o.yield_stress == 0.0)
+          chk.fail(fr + ".regularisation", "is needed when yield_stress is 0");
+      }
+    }
+    switch (m.terrain_condition()) {
+      case v1::WALL_UNSPECIFIED:
+        out.terrain = TerrainContact::kAsTerrain;
+        break;
+      case v1::WALL_FREE_SLIP:
+        out.terrain = TerrainContact::kFreeSlip;
+        break;
+      case v1::WALL_NO_SLIP:
+        out.terrain = TerrainContact::kNoSlip;
+        break;
+      default:
+        chk.fail(f + ".terrain_condition", "must be WALL_FREE_SLIP or WALL_NO_SLIP (or unset)");
+    }
     c.materials.push_back(out);
   }
 
   // Fluid bodies.
-  if (s.fluids_size() == 0) chk.fail("fluids", "at least one fluid body is required");
+  if (s.fluids_size() == 0 && !s.has_site())
+    chk.fail("fluids", "at least one fluid body is required (or a site)");
   double fluid_area = 0.0;
   for (int i = 0; i < s.fluids_size(); ++i) {
     const v1::FluidBody& b = s.fluids(i);
@@ -293,6 +604,18 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     c.terrain.push_back(line);
   }
 
+  // Site and landslides: ground as terrain, slides first, then the water.
+  std::map<std::string, std::vector<Vec>> bank_lines;
+  if (s.has_site() && domain_ok && dx_ok)
+    fluid_area += translateSite(s, material_index, chk, c, bank_lines);
+  else if (s.landslides_size() > 0 && !s.has_site())
+    chk.fail("landslides", "need a site (the ground they lie on and the water level)");
+  if (s.has_site() && dx_ok && fluid_area / (nu.dx * nu.dx) > limits.max_particles)
+    chk.overLimit("numerics.dx", "is " + num(nu.dx) + ": the site needs about " +
+                                     num(fluid_area / (nu.dx * nu.dx)) +
+                                     " particles, the limit is " + num(limits.max_particles));
+  checkTerrainClearance(c, chk, static_cast<std::size_t>(s.terrain_size()));
+
   // Output and probes.
   const v1::Output& o = s.output();
   if (chk.range("output.snapshot_interval", o.snapshot_interval(), 0.0, 1e9))
@@ -318,15 +641,29 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     const v1::RunupBank& b = s.probes().runup(i);
     const std::string f = at("probes.runup", i);
     RunupBank bank;
-    bank.name = b.name().empty() ? "bank" + std::to_string(i) : b.name();
-    if (b.line_size() < 2) chk.fail(f + ".line", "needs at least 2 points");
+    bank.name = b.name().empty() ? (b.bank().empty() ? "bank" + std::to_string(i) : b.bank())
+                                 : b.name();
+    if (!b.bank().empty()) {
+      if (b.line_size() > 0) chk.fail(f + ".line", "must be empty when `bank` names a site bank");
+      auto it = bank_lines.find(b.bank());
+      if (it == bank_lines.end()) {
+        chk.fail(f + ".bank", "'" + b.bank() + "' is not the name of a site bank");
+      } else {
+        bank.line = it->second;
+      }
+      if (!b.has_still_water_level() && s.has_site()) bank.still_water_level = s.site().water_level();
+    } else if (b.line_size() < 2) {
+      chk.fail(f + ".line", "needs at least 2 points (or name a site bank in `bank`)");
+    }
     for (int k = 0; k < b.line_size(); ++k) {
       bank.line.push_back(toVec(b.line(k)));
       if (domain_ok && !inside(bank.line.back(), c.domain, 1e-9))
         chk.fail(at(f + ".line", k), "lies outside the domain");
     }
-    if (chk.finite(f + ".still_water_level", b.still_water_level()))
+    if (b.has_still_water_level() && chk.finite(f + ".still_water_level", b.still_water_level()))
       bank.still_water_level = b.still_water_level();
+    else if (!b.has_still_water_level() && b.bank().empty() && s.has_site())
+      bank.still_water_level = s.site().water_level();
     c.probes.runup.push_back(bank);
   }
   for (int i = 0; i < s.probes().crests_size(); ++i) {

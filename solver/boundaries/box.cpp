@@ -172,4 +172,13 @@ void Box::refreshGhosts(ParticleSet& ps, const std::vector<Eos>& eos) const {
   }
 }
 
+void Box::refreshGhostViscosity(ParticleSet& ps) const {
+  const std::size_t n = ps.size();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kGhost))
+      ps.mu[i] = ps.mu[static_cast<std::size_t>(ps.aux[i])];
+  }
+}
+
 }  // namespace slidewave

@@ -47,6 +47,9 @@ class Box {
   // (Adami, Hu & Adams 2012 do the same for wall particles).
   void refreshGhosts(ParticleSet& ps, const std::vector<Eos>& eos) const;
 
+  // Copies the effective viscosity of non-Newtonian sources to their ghosts.
+  void refreshGhostViscosity(ParticleSet& ps) const;
+
   const Domain& domain() const { return domain_; }
 
  private:

@@ -3,12 +3,14 @@
 // (2012, JCP 231:7057): several layers behind the wall line whose pressure is
 // extrapolated from the fluid around them,
 //   p_w = sum_f (p_f + rho_f (g - a_w).(r_w - r_f)) W_wf / sum_f W_wf,
-// density from the inverse of the fluid's equation of state, and velocity
-// set so that the pair (fluid, wall) sees the wall condition: the smoothed
-// fluid velocity mirrored through the wall (free slip) or reversed about the
-// wall velocity (no slip). The continuity pass always sees the mirrored
-// (free-slip) velocity, the viscous pass the wall's condition (`viscous`).
-// With that choice the hot loops treat them like any other neighbour.
+// density from the inverse of the fluid's equation of state, and two
+// velocities so that the pair (fluid, wall) sees the wall condition: in `v`
+// the smoothed fluid velocity mirrored through the wall (free slip; the
+// continuity pass always uses it), in `a` the smoothed velocity reversed
+// about the wall's (zero) velocity (no slip). The viscous term picks one per
+// pair from the fluid particle's material and the line's condition, which is
+// kept in the wall particle's `flips` byte (1 = no slip); see
+// physics/rates.hpp.
 #include <cstdint>
 #include <vector>
 
@@ -27,8 +29,7 @@ struct WallTable {
 
 template <class Kernel>
 void updateWallParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& grid,
-                         const WallTable& walls, const std::vector<Eos>& eos, const Vec& accel,
-                         bool viscous) {
+                         const WallTable& walls, const std::vector<Eos>& eos, const Vec& accel) {
   const double s2 = kernel.support() * kernel.support();
   const std::size_t n = ps.size();
   const double* x = ps.r[0].data();
@@ -55,10 +56,11 @@ void updateWallParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& 
     });
     const int w = ps.aux[i];
     const Eos& e0 = eos[ps.material[i]];
+    ps.flips[i] = walls.no_slip[w];
     if (sw <= 0.0) {
       ps.p[i] = 0.0;
       ps.rho[i] = e0.rho0;
-      for (int d = 0; d < kDim; ++d) ps.v[d][i] = 0.0;
+      for (int d = 0; d < kDim; ++d) ps.v[d][i] = ps.a[d][i] = 0.0;
       continue;
     }
     const double p = sp / sw;
@@ -68,13 +70,12 @@ void updateWallParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& 
     // (Adami et al. 2012, section 2.3).
     ps.p[i] = p > 0.0 ? p : 0.0;
     ps.rho[i] = e.density(ps.p[i]);
-    Vec vt = sv / sw;  // smoothed fluid velocity; the wall itself is at rest
-    if (viscous && walls.no_slip[w]) {
-      vt = -vt;
-    } else {
-      vt -= 2.0 * vt.dot(walls.normal[w]) * walls.normal[w];
+    const Vec vs = sv / sw;  // smoothed fluid velocity; the wall itself is at rest
+    const Vec vm = vs - 2.0 * vs.dot(walls.normal[w]) * walls.normal[w];
+    for (int d = 0; d < kDim; ++d) {
+      ps.v[d][i] = vm[d];
+      ps.a[d][i] = -vs[d];
     }
-    for (int d = 0; d < kDim; ++d) ps.v[d][i] = vt[d];
   }
 }
 

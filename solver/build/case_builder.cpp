@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <stdexcept>
 #include <unordered_set>
@@ -23,91 +24,99 @@ struct Lattice {
   }
 };
 
+// Wall particles on the fluid's lattice: every lattice point behind a
+// terrain line (on its right, seen along the line) and within `layers`
+// spacings of it. Fluid and wall particles then form one regular lattice
+// with no gap and no overlap, the wall surface being the staircase between
+// them: particle sums such as sum_j V_j grad W_ij vanish at rest as in the
+// bulk. Wall particles placed along a sloping line instead meet the fluid
+// lattice with gaps of up to a spacing, and the pressure term's error there
+// (p_i sum_j V_j grad W_ij, large at depth) drove a circulation of 1 m/s in a
+// resting reservoir (docs/physics.md). Each wall particle keeps the normal of
+// the nearest point of its line for the free-slip mirror.
 void addWallParticles(const Case& c, const Eos& eos0, ParticleSet& ps, WallTable& walls,
                       std::uint64_t& next_id) {
   const double dx = c.numerics.dx;
-  std::vector<Vec> pos, nrm;
-  std::vector<std::uint8_t> slip;
+  const Lattice lat{c.domain.lo, dx};
+  std::unordered_set<long long> taken;
+  const long stride = 1L << 31;
   for (const TerrainLine& line : c.terrain) {
     const bool no_slip = line.slip == WallKind::kNoSlip;
-    const std::size_t nseg = line.points.size() - 1;
-    for (std::size_t s = 0; s < nseg; ++s) {
-      const Vec a = line.points[s], b = line.points[s + 1];
-      const Vec t = (b - a).normalized();
-      const Vec n(-t[1], t[0]);  // fluid on the left of travel
-      const double len = (b - a).norm();
-      const int cnt = std::max(1, static_cast<int>(std::lround(len / dx)));
-      const double ds = len / cnt;
-      for (int l = 0; l < line.layers; ++l) {
-        for (int k = 0; k < cnt; ++k) {
-          pos.push_back(a + (k + 0.5) * ds * t - (l + 0.5) * dx * n);
-          nrm.push_back(n);
-          slip.push_back(no_slip);
+    const double reach = line.layers * dx;
+    Vec lo = line.points.front(), hi = lo;
+    for (const Vec& p : line.points) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const long i0 = static_cast<long>(std::floor((lo[0] - reach - c.domain.lo[0]) / dx)) - 1;
+    const long i1 = static_cast<long>(std::ceil((hi[0] + reach - c.domain.lo[0]) / dx)) + 1;
+    const long k0 = static_cast<long>(std::floor((lo[1] - reach - c.domain.lo[1]) / dx)) - 1;
+    const long k1 = static_cast<long>(std::ceil((hi[1] + reach - c.domain.lo[1]) / dx)) + 1;
+    for (long k = k0; k <= k1; ++k) {
+      for (long i = i0; i <= i1; ++i) {
+        const Vec p = lat.point(i, k);
+        const LineSide side = sideOfLine(p, line.points);
+        if (!side.within || side.signed_distance > 0.0 || -side.signed_distance >= reach) continue;
+        if (!taken.insert(k * stride + i).second) continue;
+        const std::size_t g = ps.size();
+        ps.resize(g + 1);
+        for (int d = 0; d < kDim; ++d) {
+          ps.r[d][g] = p[d];
+          ps.v[d][g] = 0.0;
+          ps.a[d][g] = 0.0;
         }
-      }
-      // Fill the wedge behind a convex vertex (seen from the fluid) with arcs.
-      if (s + 1 < nseg) {
-        const Vec t2 = (line.points[s + 2] - b).normalized();
-        const Vec n2(-t2[1], t2[0]);
-        const double turn = t[0] * t2[1] - t[1] * t2[0];  // > 0: left turn, concave
-        if (turn < 0.0) {
-          const double a1 = std::atan2(-n[1], -n[0]);
-          double a2 = std::atan2(-n2[1], -n2[0]);
-          while (a2 > a1) a2 -= 2.0 * M_PI;
-          for (int l = 0; l < line.layers; ++l) {
-            const double rad = (l + 0.5) * dx;
-            const int steps = std::max(1, static_cast<int>(std::lround((a1 - a2) * rad / dx)));
-            for (int k = 0; k <= steps; ++k) {
-              const double ang = a1 + (a2 - a1) * k / steps;
-              const Vec dir(std::cos(ang), std::sin(ang));
-              pos.push_back(b + rad * dir);
-              nrm.push_back(-dir);
-              slip.push_back(no_slip);
-            }
-          }
-        }
+        ps.rho[g] = eos0.rho0;
+        ps.p[g] = 0.0;
+        ps.drho[g] = 0.0;
+        ps.m[g] = eos0.rho0 * dx * dx;
+        ps.mu[g] = 0.0;
+        ps.kind[g] = static_cast<std::uint8_t>(Kind::kWall);
+        ps.material[g] = 0;
+        ps.aux[g] = static_cast<std::int32_t>(walls.size());
+        ps.id[g] = next_id++;
+        walls.normal.push_back(side.normal);
+        walls.no_slip.push_back(no_slip);
       }
     }
-  }
-  // Drop particles that crowd an earlier one (overlaps at concave vertices
-  // and arc ends); a hash on a dx/2 lattice keeps this linear.
-  const double cell = 0.5 * dx;
-  std::map<std::pair<long, long>, std::vector<std::size_t>> hash;
-  for (std::size_t k = 0; k < pos.size(); ++k) {
-    const long cx = std::lround(std::floor(pos[k][0] / cell));
-    const long cz = std::lround(std::floor(pos[k][1] / cell));
-    bool crowded = false;
-    for (long i = cx - 2; i <= cx + 2 && !crowded; ++i)
-      for (long j = cz - 2; j <= cz + 2 && !crowded; ++j) {
-        auto it = hash.find({i, j});
-        if (it == hash.end()) continue;
-        for (std::size_t q : it->second)
-          if ((pos[q] - pos[k]).norm() < 0.6 * dx) crowded = true;
-      }
-    if (crowded) continue;
-    hash[{cx, cz}].push_back(k);
-    const std::size_t g = ps.size();
-    ps.resize(g + 1);
-    for (int d = 0; d < kDim; ++d) {
-      ps.r[d][g] = pos[k][d];
-      ps.v[d][g] = 0.0;
-      ps.a[d][g] = 0.0;
-    }
-    ps.rho[g] = eos0.rho0;
-    ps.p[g] = 0.0;
-    ps.drho[g] = 0.0;
-    ps.m[g] = eos0.rho0 * dx * dx;
-    ps.mu[g] = 0.0;
-    ps.kind[g] = static_cast<std::uint8_t>(Kind::kWall);
-    ps.material[g] = 0;
-    ps.aux[g] = static_cast<std::int32_t>(walls.size());
-    ps.id[g] = next_id++;
-    walls.normal.push_back(nrm[k]);
-    walls.no_slip.push_back(slip[k]);
   }
 }
 
 }  // namespace
+
+void forLatticePointsIn(const Case& c, const std::vector<Vec>& polygon,
+                        const std::function<void(long, long)>& fn) {
+  const double dx = c.numerics.dx;
+  const Lattice lat{c.domain.lo, dx};
+  const long nx = static_cast<long>(std::floor((c.domain.hi[0] - c.domain.lo[0]) / dx + 1e-9));
+  const long nz =
+      static_cast<long>(std::floor((c.domain.hi[kVertical] - c.domain.lo[kVertical]) / dx + 1e-9));
+  Vec lo = polygon.front(), hi = lo;
+  for (const Vec& p : polygon) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const long i0 = std::max(0L, static_cast<long>(std::floor((lo[0] - c.domain.lo[0]) / dx)));
+  const long i1 = std::min(nx - 1, static_cast<long>(std::ceil((hi[0] - c.domain.lo[0]) / dx)));
+  const long k0 =
+      std::max(0L, static_cast<long>(std::floor((lo[kVertical] - c.domain.lo[kVertical]) / dx)));
+  const long k1 = std::min(
+      nz - 1, static_cast<long>(std::ceil((hi[kVertical] - c.domain.lo[kVertical]) / dx)));
+  for (long k = k0; k <= k1; ++k) {
+    for (long i = i0; i <= i1; ++i) {
+      const Vec p = lat.point(i, k);
+      if (!pointInPolygon(p, polygon)) continue;
+      // Not on or behind a terrain line near it: those points are wall
+      // particles (addWallParticles), further behind is ground.
+      bool ground = false;
+      for (const TerrainLine& line : c.terrain) {
+        const LineSide side = sideOfLine(p, line.points);
+        ground = ground || (side.within && side.signed_distance <= 0.0 &&
+                            -side.signed_distance < (line.layers + 1) * dx);
+      }
+      if (!ground) fn(i, k);
+    }
+  }
+}
 
 double chooseSoundSpeed(const Case& c) {
   if (c.numerics.sound_speed > 0.0) return c.numerics.sound_speed;
@@ -143,8 +152,6 @@ BuiltCase buildCase(const Case& c) {
   ParticleSet& ps = out.particles;
   const Lattice lat{c.domain.lo, dx};
   const long nx = static_cast<long>(std::floor((c.domain.hi[0] - c.domain.lo[0]) / dx + 1e-9));
-  const long nz =
-      static_cast<long>(std::floor((c.domain.hi[kVertical] - c.domain.lo[kVertical]) / dx + 1e-9));
 
   // Fill: later regions do not overwrite earlier ones.
   std::unordered_set<long long> taken;
@@ -157,31 +164,9 @@ BuiltCase buildCase(const Case& c) {
   for (const FluidRegion& reg : c.regions) {
     if (reg.material < 0 || reg.material >= static_cast<int>(c.materials.size()))
       throw std::invalid_argument("buildCase: region material out of range");
-    Vec lo = reg.polygon.front(), hi = lo;
-    for (const Vec& p : reg.polygon) {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
-    const long i0 = std::max(0L, static_cast<long>(std::floor((lo[0] - c.domain.lo[0]) / dx)));
-    const long i1 = std::min(nx - 1, static_cast<long>(std::ceil((hi[0] - c.domain.lo[0]) / dx)));
-    const long k0 =
-        std::max(0L, static_cast<long>(std::floor((lo[kVertical] - c.domain.lo[kVertical]) / dx)));
-    const long k1 = std::min(
-        nz - 1, static_cast<long>(std::ceil((hi[kVertical] - c.domain.lo[kVertical]) / dx)));
-    for (long k = k0; k <= k1; ++k) {
-      for (long i = i0; i <= i1; ++i) {
-        const Vec p = lat.point(i, k);
-        if (!pointInPolygon(p, reg.polygon)) continue;
-        bool near_wall = false;
-        for (const TerrainLine& line : c.terrain) {
-          for (std::size_t s = 0; s + 1 < line.points.size() && !near_wall; ++s)
-            near_wall = distanceToSegment(p, line.points[s], line.points[s + 1]) < 0.5 * dx * 0.999;
-        }
-        if (near_wall) continue;
-        if (!taken.insert(k * (nx + 1) + i).second) continue;
-        seeds.push_back({i, k, reg.material, reg.velocity});
-      }
-    }
+    forLatticePointsIn(c, reg.polygon, [&](long i, long k) {
+      if (taken.insert(k * (nx + 1) + i).second) seeds.push_back({i, k, reg.material, reg.velocity});
+    });
   }
 
   // Hydrostatic start: integrate rho0 g down each lattice column from the
@@ -228,7 +213,9 @@ BuiltCase buildCase(const Case& c) {
     ps.rho[k] = e.density(pressure[s]);
     ps.drho[k] = 0.0;
     ps.m[k] = ps.rho[k] * dx * dx;  // the lattice cell's volume at its initial density
-    ps.mu[k] = c.materials[sd.material].viscosity;
+    const Material& mat = c.materials[sd.material];
+    // A non-Newtonian material starts at rest: at its viscosity cap.
+    ps.mu[k] = mat.rheology.kind == RheologyKind::kNewtonian ? mat.viscosity : mat.rheology.cap();
     ps.kind[k] = static_cast<std::uint8_t>(Kind::kFluid);
     ps.material[k] = static_cast<std::uint8_t>(sd.material);
     ps.aux[k] = -1;

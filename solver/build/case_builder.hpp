@@ -2,6 +2,7 @@
 // Turns a Case into particles: fluid regions filled on a regular lattice of
 // step dx, wall particles along terrain polylines, hydrostatic initial
 // pressure and density.
+#include <functional>
 #include <vector>
 
 #include "boundaries/wall_particles.hpp"
@@ -19,6 +20,12 @@ struct BuiltCase {
   double sound_speed = 0.0;
   std::size_t fluid_count = 0;
 };
+
+// Calls fn(i, k) for every lattice point (cell centre lo + (i + 1/2, k + 1/2) dx
+// of the case's domain) inside `polygon` that is at least dx/2 from every
+// terrain line: the points buildCase fills.
+void forLatticePointsIn(const Case& c, const std::vector<Vec>& polygon,
+                        const std::function<void(long, long)>& fn);
 
 // Speed of sound of eq. (9): the case's value, or the automatic choice
 // described in Numerics::sound_speed.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace slidewave {
 
@@ -57,6 +58,49 @@ bool selfIntersects(const std::vector<Vec>& pts, bool closed) {
     }
   }
   return false;
+}
+
+LineSide sideOfLine(const Vec& p, const std::vector<Vec>& line) {
+  LineSide out;
+  double best = std::numeric_limits<double>::infinity();
+  std::size_t seg = 0;
+  double tbest = 0.0;
+  for (std::size_t s = 0; s + 1 < line.size(); ++s) {
+    const Vec ab = line[s + 1] - line[s];
+    const double l2 = ab.squaredNorm();
+    const double t = l2 > 0.0 ? std::clamp((p - line[s]).dot(ab) / l2, 0.0, 1.0) : 0.0;
+    const double d = (p - (line[s] + t * ab)).squaredNorm();
+    if (d < best - 1e-12 * l2) {
+      best = d;
+      seg = s;
+      tbest = t;
+    }
+  }
+  auto normal = [&](std::size_t s) {
+    const Vec t = (line[s + 1] - line[s]).normalized();
+    return Vec(-t[1], t[0]);
+  };
+  const std::size_t nseg = line.size() - 1;
+  Vec n = normal(seg);
+  Vec q = line[seg] + tbest * (line[seg + 1] - line[seg]);
+  out.within = true;
+  if (tbest <= 0.0) {
+    if (seg == 0) {
+      out.within = (p - line[0]).dot(line[1] - line[0]) >= 0.0;
+    } else {
+      n = (n + normal(seg - 1)).normalized();
+    }
+  } else if (tbest >= 1.0) {
+    if (seg + 1 == nseg) {
+      out.within = (p - line[nseg]).dot(line[nseg - 1] - line[nseg]) >= 0.0;
+    } else {
+      n = (n + normal(seg + 1)).normalized();
+    }
+  }
+  out.normal = n;
+  const double d = std::sqrt(best);
+  out.signed_distance = (p - q).dot(n) >= 0.0 ? d : -d;
+  return out;
 }
 
 }  // namespace slidewave

@@ -20,12 +20,38 @@ enum class DiffusionKind { kNone, kMolteniColagrossi, kFourtakas };
 //  kPeriodic: the opposite side must be periodic too.
 enum class WallKind { kOpen, kFreeSlip, kNoSlip, kPeriodic };
 
+// Constitutive law of a material, the paper's eq. (6). With the strain-rate
+// magnitude gamma = sqrt(2 D:D) (D the strain-rate tensor; gamma = |du/dz|
+// in simple shear), the effective viscosity is
+//   Newtonian          mu = viscosity
+//   Herschel-Bulkley   mu = min(mu_max, tau_c / gamma + K gamma^(n-1))      (n = 1: Bingham)
+//   Papanastasiou      mu = min(mu_max, tau_c (1 - exp(-m gamma)) / gamma + K gamma^(n-1))
+// with mu_max = max_viscosity, by default 1e3 K as in the paper.
+enum class RheologyKind { kNewtonian, kHerschelBulkley, kPapanastasiou };
+
+struct Rheology {
+  RheologyKind kind = RheologyKind::kNewtonian;
+  double yield_stress = 0.0;    // tau_c, Pa
+  double consistency = 0.0;     // K, Pa s^n
+  double flow_index = 1.0;      // n
+  double max_viscosity = 0.0;   // Pa s; 0 = 1e3 K
+  double regularisation = 0.0;  // Papanastasiou m, s; 0 = 1e3 K / tau_c (the same cap scale)
+  double cap() const { return max_viscosity > 0.0 ? max_viscosity : 1e3 * consistency; }
+};
+
+// How a material meets terrain wall particles, overriding the terrain line's
+// own condition (the paper's Pontesei run: no slip for the slide, free slip
+// for the water).
+enum class TerrainContact { kAsTerrain, kFreeSlip, kNoSlip };
+
 struct Material {
   std::string name = "water";
   double rho0 = 1000.0;     // reference density of eq. (9), kg/m3
-  double viscosity = 1e-3;  // dynamic viscosity mu of eq. (5), Pa s
+  double viscosity = 1e-3;  // dynamic viscosity mu of eq. (5), Pa s (Newtonian)
   EosKind eos = EosKind::kLinear;
   double tait_gamma = 7.0;
+  Rheology rheology;
+  TerrainContact terrain = TerrainContact::kAsTerrain;
 };
 
 // A region filled with particles on a regular grid of step dx. A rectangle is

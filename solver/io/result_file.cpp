@@ -169,6 +169,8 @@ Checkpoint ResultFile::readCheckpoint(const std::string& path) {
   ck.next_checkpoint_time = h5::attrDouble(g.get(), "next_checkpoint_time");
   ck.dt_min = h5::attrDouble(g.get(), "dt_min");
   ck.dt_max = h5::attrDouble(g.get(), "dt_max");
+  if (h5::hasAttr(g.get(), "viscous_limited_steps"))
+    ck.viscous_limited_steps = h5::attrInt(g.get(), "viscous_limited_steps");
   ck.last_sample_step = h5::attrInt(g.get(), "last_sample_step");
   ck.last_snapshot_step = h5::attrInt(g.get(), "last_snapshot_step");
   ck.particles = readParticles(g.get());
@@ -275,6 +277,7 @@ void ResultFile::onCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "next_checkpoint_time", ck.next_checkpoint_time);
   h5::setAttr(g.get(), "dt_min", ck.dt_min);
   h5::setAttr(g.get(), "dt_max", ck.dt_max);
+  h5::setAttr(g.get(), "viscous_limited_steps", ck.viscous_limited_steps);
   h5::setAttr(g.get(), "last_sample_step", ck.last_sample_step);
   h5::setAttr(g.get(), "last_snapshot_step", ck.last_snapshot_step);
   flushSeries();
@@ -291,6 +294,7 @@ void ResultFile::finish(const RunSummary& sum) {
   h5::setAttr(g.get(), "wall_seconds", sum.wall_seconds);
   h5::setAttr(g.get(), "dt_min", sum.dt_min);
   h5::setAttr(g.get(), "dt_max", sum.dt_max);
+  h5::setAttr(g.get(), "viscous_limited_steps", static_cast<std::int64_t>(sum.viscous_limited_steps));
   h5::setAttr(g.get(), "fluid_particles", static_cast<std::int64_t>(sum.fluid_particles));
   h5::setAttr(g.get(), "wall_particles", static_cast<std::int64_t>(sum.wall_particles));
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(sum.removed));

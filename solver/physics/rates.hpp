@@ -4,6 +4,8 @@
 //
 //  pressure   -sum_j m_j (p_i + p_j) / (rho_i rho_j) grad_i W_ij          eq. (4)
 //  viscous    sum_j m_j (mu_i + mu_j) r_ij.grad_i W_ij / (rho_i rho_j (r^2 + eta^2)) v_ij
+//             with mu the effective viscosity of eq. (6) for non-Newtonian materials
+//             (effectiveViscosity below); a wall particle takes mu_j = mu_i
 //             the Morris, Fox & Zhu (1997) form of (1/rho) div T with T = 2 mu S, eq. (5):
 //             for incompressible Newtonian flow div(2 mu S) = div(mu grad v), and this
 //             first-derivative form avoids the odd-even decoupling of the nested
@@ -42,7 +44,20 @@ struct RateParams {
   bool laminar = true;
   Vec accel = Vec::Zero();   // gravity plus body force
   std::vector<double> rho0;  // per material
+  // Per material: 1 when it sees terrain wall particles as no slip, 0 free
+  // slip, -1 as the particle's terrain line says (its `flips` byte).
+  std::vector<std::int8_t> terrain_no_slip;
+  std::vector<Rheology> rheology;  // per material
+  bool non_newtonian = false;      // any material with a yield stress or n != 1
 };
+
+// The velocity a fluid particle of terrain mode `mode` (see
+// RateParams::terrain_no_slip) sees at wall particle j in the viscous term:
+// wall particles carry the mirrored (free-slip) velocity in v and the
+// reversed (no-slip) velocity in a (see boundaries/wall_particles.hpp).
+inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
+  return mode > 0 || (mode < 0 && line_flag != 0);
+}
 
 // The neighbours of each fluid particle found by the density pass, with the
 // kernel factor F(r_ij), reused by the acceleration pass of the same step
@@ -84,8 +99,11 @@ struct PairView {
   const double* __restrict p;
   const double* __restrict m;
   const double* __restrict mu;
+  const double* wvx;  // kWall: no-slip velocity (stored in a); aliases the output
+  const double* wvz;
   const std::uint8_t* __restrict kind;
   const std::uint8_t* __restrict mat;
+  const std::uint8_t* __restrict flips;
   explicit PairView(const ParticleSet& ps)
       : x(ps.r[0].data()),
         z(ps.r[kVertical].data()),
@@ -95,8 +113,11 @@ struct PairView {
         p(ps.p.data()),
         m(ps.m.data()),
         mu(ps.mu.data()),
+        wvx(ps.a[0].data()),
+        wvz(ps.a[kVertical].data()),
         kind(ps.kind.data()),
-        mat(ps.material.data()) {}
+        mat(ps.material.data()),
+        flips(ps.flips.data()) {}
 };
 
 inline constexpr std::uint8_t kFluidKindByte = static_cast<std::uint8_t>(Kind::kFluid);
@@ -169,9 +190,12 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) 
   const double av_coeff = prm.artificial_viscosity * prm.c * prm.h;
   const double gx = prm.accel[0], gz = prm.accel[kVertical];
   const PairView q(ps);
-  double* __restrict ax = ps.a[0].data();
-  double* __restrict az = ps.a[kVertical].data();
+  // Not __restrict: the wall particles' `a` rows hold their no-slip velocity,
+  // read (q.wvx) while the fluid rows are written.
+  double* ax = ps.a[0].data();
+  double* az = ps.a[kVertical].data();
   const int stride = pairs.stride;
+  const std::int8_t* __restrict slipmode = prm.terrain_no_slip.data();
   pairs.computeVolumes(ps);  // densities changed since the density pass
   const double* __restrict vol = pairs.volume.data();
 
@@ -183,6 +207,7 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) 
     const int cnt = pairs.count[i];
     const double xi = q.x[i], zi = q.z[i], vxi = q.vx[i], vzi = q.vz[i];
     const double rhoi = q.rho[i], inv_rhoi = 1.0 / rhoi, pi = q.p[i], mui = q.mu[i];
+    const std::int8_t mode = slipmode[q.mat[i]];
     double sax = 0.0, saz = 0.0;
     for (int k = 0; k < cnt; ++k) {
       const std::int32_t j = nb[k];
@@ -191,7 +216,15 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) 
       const double vj = vol[j];
       // eq. (4): m_j (p_i + p_j) / (rho_i rho_j) = V_j (p_i + p_j) / rho_i
       double scal = -vj * (pi + q.p[j]) * inv_rhoi;
-      const double dvx = vxi - q.vx[j], dvz = vzi - q.vz[j];
+      double vxj = q.vx[j], vzj = q.vz[j], muj = q.mu[j];
+      if (q.kind[j] == kWallKindByte) {
+        muj = mui;
+        if (wallIsNoSlip(mode, q.flips[j])) {
+          vxj = q.wvx[j];
+          vzj = q.wvz[j];
+        }
+      }
+      const double dvx = vxi - vxj, dvz = vzi - vzj;
       if constexpr (kArtificial || kLaminar) {
         const double r2 = dx * dx + dz * dz;
         if constexpr (kArtificial) {
@@ -199,7 +232,7 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) 
           if (vr < 0.0) scal += q.m[j] * av_coeff * vr / (r2 + eta2) * 2.0 / (rhoi + q.rho[j]);
         }
         if constexpr (kLaminar) {
-          const double lam = vj * inv_rhoi * (mui + q.mu[j]) * f * r2 / (r2 + eta2);
+          const double lam = vj * inv_rhoi * (mui + muj) * f * r2 / (r2 + eta2);
           sax += lam * dvx;
           saz += lam * dvz;
         }
@@ -209,6 +242,67 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) 
     }
     ax[i] = sax + gx;
     az[i] = saz + gz;
+  }
+}
+
+// Strain-rate magnitude and effective viscosity, eq. (6), of every fluid
+// particle of a non-Newtonian material, from this step's pair list and the
+// viscous velocities of images and walls (so that a no-slip wall shears the
+// material next to it):
+//   L = grad v  ~  sum_j V_j (v_j - v_i) (x) grad_i W_ij,   D = (L + L^T) / 2,
+//   gamma = sqrt(2 D:D) = sqrt(2 Lxx^2 + 2 Lzz^2 + (Lxz + Lzx)^2),
+// which is |du/dz| in simple shear u(z).
+inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, PairList& pairs) {
+  const std::size_t n = ps.size();
+  const PairView q(ps);
+  const int stride = pairs.stride;
+  const double* __restrict vol = pairs.volume.data();
+  const std::int8_t* __restrict slipmode = prm.terrain_no_slip.data();
+  const Rheology* rh = prm.rheology.data();
+  double* __restrict mu = ps.mu.data();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (q.kind[i] != kFluidKindByte) continue;
+    const Rheology& r = rh[q.mat[i]];
+    if (r.kind == RheologyKind::kNewtonian) continue;
+    const std::int32_t* __restrict nb = pairs.index.data() + i * stride;
+    const double* __restrict fb = pairs.factor.data() + i * stride;
+    const int cnt = pairs.count[i];
+    const double xi = q.x[i], zi = q.z[i], vxi = q.vx[i], vzi = q.vz[i];
+    const std::int8_t mode = slipmode[q.mat[i]];
+    double lxx = 0.0, lxz = 0.0, lzx = 0.0, lzz = 0.0;
+    for (int k = 0; k < cnt; ++k) {
+      const std::int32_t j = nb[k];
+      double vxj = q.vx[j], vzj = q.vz[j];
+      if (q.kind[j] == kWallKindByte && wallIsNoSlip(mode, q.flips[j])) {
+        vxj = q.wvx[j];
+        vzj = q.wvz[j];
+      }
+      // grad_i W_ij = F (r_i - r_j)
+      const double w = vol[j] * fb[k];
+      const double dx = xi - q.x[j], dz = zi - q.z[j];
+      const double ux = vxj - vxi, uz = vzj - vzi;
+      lxx += w * ux * dx;
+      lxz += w * ux * dz;
+      lzx += w * uz * dx;
+      lzz += w * uz * dz;
+    }
+    const double shear = lxz + lzx;
+    const double gamma = std::sqrt(2.0 * lxx * lxx + 2.0 * lzz * lzz + shear * shear);
+    const double cap = r.cap();
+    double m = cap;
+    if (gamma > 0.0) {
+      double yield = r.yield_stress / gamma;
+      if (r.kind == RheologyKind::kPapanastasiou) {
+        const double reg = r.regularisation > 0.0 ? r.regularisation
+                                                  : (r.yield_stress > 0.0 ? cap / r.yield_stress : 0.0);
+        yield *= -std::expm1(-reg * gamma);
+      }
+      const double visc = r.flow_index == 1.0 ? r.consistency
+                                              : r.consistency * std::pow(gamma, r.flow_index - 1.0);
+      m = std::min(cap, yield + visc);
+    }
+    mu[i] = m;
   }
 }
 

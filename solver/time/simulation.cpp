@@ -72,6 +72,13 @@ Simulation::Simulation(const Case& c) : case_(c) {
   prm_.laminar = c.numerics.laminar_viscosity;
   prm_.accel = accel_;
   for (const Eos& e : eos_) prm_.rho0.push_back(e.rho0);
+  for (const Material& m : c.materials) {
+    prm_.terrain_no_slip.push_back(m.terrain == TerrainContact::kNoSlip    ? 1
+                                   : m.terrain == TerrainContact::kFreeSlip ? 0
+                                                                            : -1);
+    prm_.rheology.push_back(m.rheology);
+    if (m.rheology.kind != RheologyKind::kNewtonian) prm_.non_newtonian = true;
+  }
 
   // Neighbours within 2h on a lattice of step dx, with room for compression.
   const double reach = 2.0 * c.numerics.h_over_dx;
@@ -115,10 +122,10 @@ void Simulation::rebuildNeighbourhood() {
   box_.remapGhostSources(ps_, old_to_new_);
 }
 
-void Simulation::updateWalls(bool viscous) {
+void Simulation::updateWalls() {
   if (walls_.size() == 0) return;
   withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
-    updateWallParticles(kernel, ps_, grid_, walls_, eos_, accel_, viscous);
+    updateWallParticles(kernel, ps_, grid_, walls_, eos_, accel_);
     return 0;
   });
 }
@@ -126,7 +133,11 @@ void Simulation::updateWalls(bool viscous) {
 void Simulation::computeForces() {
   updatePressure();
   box_.refreshGhosts(ps_, eos_);
-  updateWalls(true);
+  updateWalls();
+  if (prm_.non_newtonian) {
+    effectiveViscosity(prm_, ps_, pairs_);
+    box_.refreshGhostViscosity(ps_);
+  }
   computeAccelerations(prm_, ps_, pairs_);
 }
 
@@ -139,12 +150,12 @@ void Simulation::findPairs() {
 
 void Simulation::prepare() {
   rebuildNeighbourhood();
-  updateWalls(false);
+  updateWalls();
   findPairs();  // the density rates are not used: the state is the initial one
   computeForces();
 }
 
-double Simulation::nextDt(bool& finite) const {
+double Simulation::nextDt(bool& finite, bool* viscous_bound) const {
   const std::size_t n = ps_.size();
   double v2max = 0.0, a2max = 0.0, numax = 0.0;
   bool bad = false;
@@ -167,7 +178,10 @@ double Simulation::nextDt(bool& finite) const {
   const Numerics& nu = case_.numerics;
   // eq. (10): Courant and viscous (Prandtl) limits with coefficient alpha.
   double dt = nu.alpha * h_ / (c_ + std::sqrt(v2max));
-  if (numax > 0.0) dt = std::min(dt, nu.alpha * h_ * h_ / (2.0 * numax));
+  const double dt_visc =
+      numax > 0.0 ? nu.alpha * h_ * h_ / (2.0 * numax) : std::numeric_limits<double>::infinity();
+  if (viscous_bound) *viscous_bound = dt_visc < dt;
+  dt = std::min(dt, dt_visc);
   // Force condition (Monaghan 1992): a particle must not move more than a
   // fraction of h under its acceleration alone.
   const double amax = std::sqrt(a2max);
@@ -198,7 +212,7 @@ void Simulation::step() {
     }
   }
   rebuildNeighbourhood();
-  updateWalls(false);
+  updateWalls();
   findPairs();
   const std::size_t m = ps_.size();
 #pragma omp parallel for schedule(static)
@@ -230,6 +244,7 @@ void Simulation::restore(const Checkpoint& ck) {
   next_probe_time_ = ck.next_probe_time;
   next_checkpoint_time_ = ck.next_checkpoint_time;
   dt_min_ = ck.dt_min;
+  viscous_limited_ = ck.viscous_limited_steps;
   dt_max_ = ck.dt_max;
   last_sample_step_ = ck.last_sample_step;
   last_snapshot_step_ = ck.last_snapshot_step;
@@ -250,6 +265,7 @@ Checkpoint Simulation::checkpoint() const {
   ck.next_probe_time = next_probe_time_;
   ck.next_checkpoint_time = next_checkpoint_time_;
   ck.dt_min = dt_min_;
+  ck.viscous_limited_steps = viscous_limited_;
   ck.dt_max = dt_max_;
   ck.last_sample_step = last_sample_step_;
   ck.last_snapshot_step = last_snapshot_step_;
@@ -395,7 +411,9 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
     if (time_ + dt_ > t_end) dt_ = t_end - time_;
     step();
     ++steps_this_call;
-    dt_ = nextDt(finite);
+    bool viscous_bound = false;
+    dt_ = nextDt(finite, &viscous_bound);
+    viscous_limited_ += viscous_bound;
     if (!finite) {
       std::ostringstream os;
       os << "the state became non-finite at step " << step_ << ", t = " << time_
@@ -438,6 +456,7 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
   sum.dt_min = dt_min_;
   sum.dt_max = dt_max_;
   sum.dt_last = dt_;
+  sum.viscous_limited_steps = viscous_limited_;
   sum.fluid_particles = fluidCount();
   sum.wall_particles = walls_.size();
   sum.removed = counters_.removed;

@@ -26,6 +26,10 @@ struct RunSummary {
   double time = 0.0;
   double wall_seconds = 0.0;  // of this invocation of run()
   double dt_min = 0.0, dt_max = 0.0, dt_last = 0.0;
+  // Steps whose dt was set by the viscous limit of eq. (10) rather than the
+  // Courant or force condition: how much a stiff (e.g. resting viscoplastic)
+  // material slows the run.
+  std::int64_t viscous_limited_steps = 0;
   std::size_t fluid_particles = 0;  // at the end
   std::size_t wall_particles = 0;
   std::int64_t removed = 0;    // fluid particles that left the domain
@@ -70,11 +74,13 @@ class Simulation {
  private:
   void prepare();                  // everything the first step needs from the initial state
   void rebuildNeighbourhood();     // box conditions, ghosts, cell sort
-  void updateWalls(bool viscous);  // wall-particle pressure and velocity from the fluid
+  void updateWalls();              // wall-particle pressure and velocities from the fluid
   void computeForces();            // pressure, ghosts, walls, then accelerations
   void findPairs();                // density rates and this step's pair list
   void updatePressure();           // eq. (9) for the fluid
-  double nextDt(bool& finite) const;
+  // dt of the next step; *viscous_bound tells whether the viscous limit of
+  // eq. (10) set it.
+  double nextDt(bool& finite, bool* viscous_bound = nullptr) const;
   Progress progress(double wall_seconds, double eta_seconds) const;
 
   Case case_;
@@ -93,6 +99,7 @@ class Simulation {
   std::int64_t step_ = 0;
   BoxCounters counters_;
   double dt_min_ = 0.0, dt_max_ = 0.0;
+  std::int64_t viscous_limited_ = 0;  // steps whose dt the viscous limit set
   bool started_ = false;  // initial outputs written (fresh run) or restored
   int next_snapshot_ = 0;
   double next_snapshot_time_ = 0.0, next_probe_time_ = 0.0, next_checkpoint_time_ = 0.0;

@@ -1,0 +1,141 @@
+#include "build/reservoir.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "build/case_builder.hpp"
+
+namespace slidewave {
+namespace {
+
+std::string num(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+// x of the crossing of segment a-b with z = level.
+Vec crossing(const Vec& a, const Vec& b, double level) {
+  const double t = (level - a[kVertical]) / (b[kVertical] - a[kVertical]);
+  return a + t * (b - a);
+}
+
+}  // namespace
+
+std::vector<Vec> waterPolygon(const std::vector<Vec>& ground, double level, std::string& error) {
+  const std::size_t n = ground.size();
+  std::size_t deepest = 0;
+  for (std::size_t i = 1; i < n; ++i)
+    if (ground[i][kVertical] < ground[deepest][kVertical]) deepest = i;
+  if (!(level > ground[deepest][kVertical])) {
+    error = "is " + num(level) + " m, not above the valley floor at " +
+            num(ground[deepest][kVertical]) + " m";
+    return {};
+  }
+  // Walk out from the deepest point to where the ground rises through the level.
+  std::size_t l = deepest;
+  while (l > 0 && ground[l - 1][kVertical] < level) --l;
+  std::size_t r = deepest;
+  while (r + 1 < n && ground[r + 1][kVertical] < level) ++r;
+  if (l == 0 || r + 1 == n) {
+    const bool left = l == 0;
+    error = "is " + num(level) + " m, above the " + std::string(left ? "left" : "right") +
+            " rim of the ground at " + num(ground[left ? 0 : n - 1][kVertical]) + " m";
+    return {};
+  }
+  std::vector<Vec> poly;
+  poly.push_back(crossing(ground[l - 1], ground[l], level));
+  for (std::size_t i = l; i <= r; ++i) poly.push_back(ground[i]);
+  poly.push_back(crossing(ground[r], ground[r + 1], level));
+  return poly;
+}
+
+std::vector<Vec> bankStretch(const std::vector<Vec>& ground, int first, int last, double z_bottom,
+                             double z_top, std::string& error) {
+  std::vector<Vec> bank(ground.begin() + first, ground.begin() + last + 1);
+  const bool rising = bank.back()[kVertical] > bank.front()[kVertical];
+  for (std::size_t i = 1; i < bank.size(); ++i) {
+    const double dz = bank[i][kVertical] - bank[i - 1][kVertical];
+    if (dz == 0.0 || (dz > 0.0) != rising) {
+      error = "the bank must rise or fall monotonically (a slope); it does not between points " +
+              std::to_string(first + i - 1) + " and " + std::to_string(first + i);
+      return {};
+    }
+  }
+  const double zlo = std::min(bank.front()[kVertical], bank.back()[kVertical]);
+  const double zhi = std::max(bank.front()[kVertical], bank.back()[kVertical]);
+  if (z_bottom < zlo || z_top > zhi) {
+    error = "the bank spans z in [" + num(zlo) + ", " + num(zhi) + "] m; the layer needs [" +
+            num(z_bottom) + ", " + num(z_top) + "]";
+    return {};
+  }
+  // Walk the bank from its low end, keep what lies between the elevations.
+  if (!rising) std::reverse(bank.begin(), bank.end());
+  std::vector<Vec> out;
+  for (std::size_t i = 0; i + 1 < bank.size(); ++i) {
+    const Vec a = bank[i], b = bank[i + 1];
+    if (b[kVertical] <= z_bottom || a[kVertical] >= z_top) continue;
+    if (out.empty()) out.push_back(a[kVertical] < z_bottom ? crossing(a, b, z_bottom) : a);
+    out.push_back(b[kVertical] > z_top ? crossing(a, b, z_top) : b);
+  }
+  if (!rising) std::reverse(out.begin(), out.end());
+  return out;
+}
+
+double polylineLength(const std::vector<Vec>& line) {
+  double len = 0.0;
+  for (std::size_t i = 0; i + 1 < line.size(); ++i) len += (line[i + 1] - line[i]).norm();
+  return len;
+}
+
+std::vector<Vec> layerPolygon(const std::vector<Vec>& stretch, double thickness) {
+  const std::size_t n = stretch.size();
+  auto normal = [&](std::size_t s) {  // left of segment s
+    const Vec t = (stretch[s + 1] - stretch[s]).normalized();
+    return Vec(-t[1], t[0]);
+  };
+  std::vector<Vec> poly(stretch.begin(), stretch.end());
+  for (std::size_t k = n; k-- > 0;) {
+    Vec nv;
+    if (k == 0) {
+      nv = normal(0);
+    } else if (k == n - 1) {
+      nv = normal(n - 2);
+    } else {
+      // Mitre: offset lines of both segments meet at distance thickness.
+      const Vec a = normal(k - 1), b = normal(k);
+      const Vec m = (a + b).normalized();
+      nv = m / std::max(0.2, m.dot(a));
+    }
+    poly.push_back(stretch[k] + thickness * nv);
+  }
+  return poly;
+}
+
+LayerFit fitLayer(const Case& c, const std::vector<Vec>& stretch, double area) {
+  const double dx = c.numerics.dx;
+  const long target = std::max(1L, std::lround(area / (dx * dx)));
+  auto count = [&](double t) {
+    long n = 0;
+    forLatticePointsIn(c, layerPolygon(stretch, t), [&](long, long) { ++n; });
+    return n;
+  };
+  const double len = polylineLength(stretch);
+  double lo = 0.0, hi = 2.0 * area / len + 4.0 * dx;
+  while (count(hi) < target && hi < 1e3 * (area / len + dx)) hi *= 2.0;
+  // The count is a non-decreasing step function of the thickness: bisect
+  // to the first thickness that reaches the target, to 1e-4 dx.
+  while (hi - lo > 1e-4 * dx) {
+    const double mid = 0.5 * (lo + hi);
+    (count(mid) >= target ? hi : lo) = mid;
+  }
+  LayerFit fit;
+  fit.thickness = hi;
+  fit.polygon = layerPolygon(stretch, hi);
+  fit.particles = count(hi);
+  fit.area = static_cast<double>(fit.particles) * dx * dx;
+  return fit;
+}
+
+}  // namespace slidewave

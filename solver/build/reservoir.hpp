@@ -1,0 +1,43 @@
+#pragma once
+// Reservoir scenarios: a site (ground profile across the valley and a filling
+// level) and landslides turned into the regions and terrain of a Case. Pure
+// geometry; the scenario layer validates the message and names the fields.
+#include <string>
+#include <vector>
+
+#include "core/case.hpp"
+
+namespace slidewave {
+
+// The water body of a valley: the part of the region above `ground` and below
+// `level` that holds the ground's deepest point, as a polygon closed along
+// the water line. Empty, with `error` set, when the level is not above the
+// floor or not below the rim on both sides.
+std::vector<Vec> waterPolygon(const std::vector<Vec>& ground, double level, std::string& error);
+
+// The stretch of the polyline ground[first..last] between elevations z_bottom
+// and z_top, in the ground's order. Empty, with `error` set, when the bank
+// does not span both elevations or is not monotonic in z.
+std::vector<Vec> bankStretch(const std::vector<Vec>& ground, int first, int last, double z_bottom,
+                             double z_top, std::string& error);
+
+// A layer on `stretch` (fluid side on the left of the stretch's direction):
+// the stretch and its offset by `thickness` along the vertex normals.
+std::vector<Vec> layerPolygon(const std::vector<Vec>& stretch, double thickness);
+
+double polylineLength(const std::vector<Vec>& line);
+
+struct LayerFit {
+  std::vector<Vec> polygon;
+  double thickness = 0.0;
+  long particles = 0;  // lattice points filled
+  double area = 0.0;   // particles x dx^2
+};
+
+// Chooses the layer thickness so that the particles the builder puts into it
+// (forLatticePointsIn on `c`, whose domain, dx and terrain must be final)
+// cover `area` to the nearest particle: the smallest thickness whose
+// particle count reaches round(area / dx^2).
+LayerFit fitLayer(const Case& c, const std::vector<Vec>& stretch, double area);
+
+}  // namespace slidewave
