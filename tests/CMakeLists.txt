@@ -26,6 +26,7 @@ slidewave_test_suite(solver_validation_tests validation 1800
   solver/hydrostatic_test.cpp
   solver/dambreak_test.cpp
   solver/poiseuille_test.cpp
+  solver/landslide_test.cpp
 )
 
 # Integration tests against a real slidewave-server on 127.0.0.1: label "server".

@@ -331,6 +331,19 @@ void checkTerrainClearance(const Case& c, Checker& chk, std::size_t user_lines) 
   }
 }
 
+// The material a probe counts: the named one, else the site's water, else
+// every fluid (-1).
+int probeMaterial(const v1::Scenario& s, const std::string& name,
+                  const std::map<std::string, int>& materials, Checker& chk,
+                  const std::string& field) {
+  const std::string& want = name.empty() && s.has_site() ? s.site().water_material() : name;
+  if (want.empty()) return s.has_site() ? 0 : -1;
+  auto it = materials.find(want);
+  if (it != materials.end()) return it->second;
+  if (!name.empty()) chk.fail(field, "'" + name + "' is not the name of a material");
+  return -1;
+}
+
 }  // namespace
 
 bool parseJson(const std::string& text, v1::Scenario& out, std::string& error) {
@@ -664,12 +677,15 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
       bank.still_water_level = b.still_water_level();
     else if (!b.has_still_water_level() && b.bank().empty() && s.has_site())
       bank.still_water_level = s.site().water_level();
+    bank.material = probeMaterial(s, b.material(), material_index, chk, f + ".material");
     c.probes.runup.push_back(bank);
   }
   for (int i = 0; i < s.probes().crests_size(); ++i) {
     const v1::Crest& cr = s.probes().crests(i);
     if (domain_ok) chk.range(at("probes.crests", i) + ".x", cr.x(), c.domain.lo[0], c.domain.hi[0]);
-    c.probes.crests.push_back({cr.x(), !cr.downstream_negative()});
+    c.probes.crests.push_back(
+        {cr.x(), !cr.downstream_negative(),
+         probeMaterial(s, cr.material(), material_index, chk, at("probes.crests", i) + ".material")});
   }
   return t;
 }

@@ -9,7 +9,9 @@ bool isMirror(WallKind k) { return k == WallKind::kFreeSlip || k == WallKind::kN
 
 }  // namespace
 
-void Box::configure(const Domain& domain, double support, const Vec& acceleration) {
+void Box::configure(const Domain& domain, double support, const Vec& acceleration,
+                    const std::vector<Crest>& crests) {
+  crests_ = crests;
   domain_ = domain;
   support_ = support;
   accel_ = acceleration;
@@ -49,6 +51,14 @@ void Box::enforce(ParticleSet& ps, BoxCounters& counters) const {
     }
     if (!keep) {
       ++counters.removed;
+      counters.removed_beyond.resize(crests_.size(), 0.0);
+      for (std::size_t c = 0; c < crests_.size(); ++c) {
+        const Crest& cr = crests_[c];
+        const double x = ps.r[0][i];
+        if ((cr.material < 0 || cr.material == ps.material[i]) &&
+            (cr.downstream_positive ? x > cr.x : x < cr.x))
+          counters.removed_beyond[c] += ps.m[i] / ps.rho[i];
+      }
       continue;
     }
     if (out != i) ps.copy(i, out);

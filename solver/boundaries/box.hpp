@@ -21,11 +21,15 @@ namespace slidewave {
 struct BoxCounters {
   std::int64_t removed = 0;    // left through an open side
   std::int64_t reflected = 0;  // crossed a mirror wall and were put back
+  // Per crest (Box::configure): volume m/rho of the removed particles that
+  // left beyond it, so that overtopping counts water that left the domain.
+  std::vector<double> removed_beyond;
 };
 
 class Box {
  public:
-  void configure(const Domain& domain, double support, const Vec& acceleration);
+  void configure(const Domain& domain, double support, const Vec& acceleration,
+                 const std::vector<Crest>& crests = {});
 
   // After the drift: drops last step's ghosts, wraps periodic sides,
   // reflects particles that crossed a mirror wall back inside and removes
@@ -69,6 +73,7 @@ class Box {
   int ghostChoices(const ParticleSet& ps, std::size_t i, GhostChoices& out) const;
 
   Domain domain_;
+  std::vector<Crest> crests_;
   double support_ = 0.0;
   Vec accel_ = Vec::Zero();
   std::vector<std::int32_t> first_ghost_;  // prefix sum of ghosts per particle

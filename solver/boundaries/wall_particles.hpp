@@ -24,6 +24,11 @@ namespace slidewave {
 struct WallTable {
   std::vector<Vec> normal;            // unit, pointing into the fluid
   std::vector<std::uint8_t> no_slip;  // 1 = no slip, 0 = free slip
+  // Volume of one wall particle (dx^2, its lattice cell). The mass follows
+  // the density so that the volume m/rho stays dx^2 whatever material is
+  // next to the wall: with a fixed water mass, a slide of 2000 kg/m3 saw
+  // walls of half their volume and sank through them (measured).
+  double volume = 0.0;
   std::size_t size() const { return normal.size(); }
 };
 
@@ -60,6 +65,7 @@ void updateWallParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& 
     if (sw <= 0.0) {
       ps.p[i] = 0.0;
       ps.rho[i] = e0.rho0;
+      ps.m[i] = e0.rho0 * walls.volume;
       for (int d = 0; d < kDim; ++d) ps.v[d][i] = ps.a[d][i] = 0.0;
       continue;
     }
@@ -70,6 +76,7 @@ void updateWallParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& 
     // (Adami et al. 2012, section 2.3).
     ps.p[i] = p > 0.0 ? p : 0.0;
     ps.rho[i] = e.density(ps.p[i]);
+    ps.m[i] = ps.rho[i] * walls.volume;
     const Vec vs = sv / sw;  // smoothed fluid velocity; the wall itself is at rest
     const Vec vm = vs - 2.0 * vs.dot(walls.normal[w]) * walls.normal[w];
     for (int d = 0; d < kDim; ++d) {

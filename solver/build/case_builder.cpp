@@ -40,6 +40,7 @@ void addWallParticles(const Case& c, const Eos& eos0, ParticleSet& ps, WallTable
   const Lattice lat{c.domain.lo, dx};
   std::unordered_set<long long> taken;
   const long stride = 1L << 31;
+  walls.volume = dx * dx;
   for (const TerrainLine& line : c.terrain) {
     const bool no_slip = line.slip == WallKind::kNoSlip;
     const double reach = line.layers * dx;
@@ -146,6 +147,7 @@ BuiltCase buildCase(const Case& c) {
     e.rho0 = m.rho0;
     e.c2 = out.sound_speed * out.sound_speed;
     e.gamma = m.tait_gamma;
+    e.p_min = m.pressureFloor();
     out.eos.push_back(e);
   }
 

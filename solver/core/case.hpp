@@ -2,6 +2,7 @@
 // A plain C++ description of one run: what the scenario translation layer
 // produces and what the solver consumes. No protobuf, no I/O.
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -52,6 +53,17 @@ struct Material {
   double tait_gamma = 7.0;
   Rheology rheology;
   TerrainContact terrain = TerrainContact::kAsTerrain;
+  // Pressure floor of eq. (9), Pa. A landslide material has no tensile
+  // strength: without the floor a slide stretched as it accelerates down
+  // the slope reached -1e8 Pa, and that suction pulled it through the
+  // terrain (measured on Pontesei). NaN = the default: 0 for
+  // non-Newtonian materials, none (-infinity) for Newtonian ones.
+  double min_pressure = std::numeric_limits<double>::quiet_NaN();
+  double pressureFloor() const {
+    if (!std::isnan(min_pressure)) return min_pressure;
+    return rheology.kind == RheologyKind::kNewtonian ? -std::numeric_limits<double>::infinity()
+                                                     : 0.0;
+  }
 };
 
 // A region filled with particles on a regular grid of step dx. A rectangle is
@@ -116,12 +128,14 @@ struct RunupBank {
   std::string name;
   std::vector<Vec> line;
   double still_water_level = 0.0;  // z, m
+  int material = -1;               // count only this material (-1: every fluid)
 };
 
 // Overtopping: fluid volume beyond a crest at x, downstream being +x (or -x).
 struct Crest {
   double x = 0.0;
   bool downstream_positive = true;
+  int material = -1;  // count only this material (-1: every fluid)
 };
 
 struct ProbeSettings {

@@ -59,6 +59,7 @@ struct Checkpoint {
   double next_checkpoint_time = 0.0;
   double dt_min = 0.0, dt_max = 0.0;
   std::int64_t viscous_limited_steps = 0;
+  std::vector<double> removed_beyond;  // per crest, see BoxCounters
   std::int64_t last_sample_step = -1, last_snapshot_step = -1;
   ParticleSet particles;  // real particles only, in storage order
 };

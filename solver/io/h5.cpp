@@ -194,6 +194,15 @@ double attrDouble(hid_t obj, const std::string& name) {
   return v;
 }
 
+std::vector<double> attrDoubles(hid_t obj, const std::string& name) {
+  Handle a = openAttr(obj, name);
+  Handle space(H5Aget_space(a.get()));
+  const hssize_t n = H5Sget_simple_extent_npoints(space.get());
+  std::vector<double> v(n > 0 ? static_cast<std::size_t>(n) : 0);
+  if (!v.empty()) check(H5Aread(a.get(), H5T_NATIVE_DOUBLE, v.data()), "read attribute " + name);
+  return v;
+}
+
 std::int64_t attrInt(hid_t obj, const std::string& name) {
   Handle a = openAttr(obj, name);
   std::int64_t v = 0;

@@ -97,6 +97,7 @@ void setAttr(hid_t obj, const std::string& name, std::int64_t value);
 void setAttr(hid_t obj, const std::string& name, const std::string& value);
 void setAttr(hid_t obj, const std::string& name, const std::vector<double>& value);
 double attrDouble(hid_t obj, const std::string& name);
+std::vector<double> attrDoubles(hid_t obj, const std::string& name);
 std::int64_t attrInt(hid_t obj, const std::string& name);
 std::string attrString(hid_t obj, const std::string& name);
 bool hasAttr(hid_t obj, const std::string& name);

@@ -169,6 +169,8 @@ Checkpoint ResultFile::readCheckpoint(const std::string& path) {
   ck.next_checkpoint_time = h5::attrDouble(g.get(), "next_checkpoint_time");
   ck.dt_min = h5::attrDouble(g.get(), "dt_min");
   ck.dt_max = h5::attrDouble(g.get(), "dt_max");
+  if (h5::hasAttr(g.get(), "removed_beyond"))
+    ck.removed_beyond = h5::attrDoubles(g.get(), "removed_beyond");
   if (h5::hasAttr(g.get(), "viscous_limited_steps"))
     ck.viscous_limited_steps = h5::attrInt(g.get(), "viscous_limited_steps");
   ck.last_sample_step = h5::attrInt(g.get(), "last_sample_step");
@@ -278,6 +280,7 @@ void ResultFile::onCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "dt_min", ck.dt_min);
   h5::setAttr(g.get(), "dt_max", ck.dt_max);
   h5::setAttr(g.get(), "viscous_limited_steps", ck.viscous_limited_steps);
+  h5::setAttr(g.get(), "removed_beyond", ck.removed_beyond);
   h5::setAttr(g.get(), "last_sample_step", ck.last_sample_step);
   h5::setAttr(g.get(), "last_snapshot_step", ck.last_snapshot_step);
   flushSeries();

@@ -3,6 +3,7 @@
 // Tait's, p = B ((rho/rho0)^gamma - 1) with B = c^2 rho0 / gamma (Monaghan 1994),
 // which has the same slope c^2 at rho0.
 #include <cmath>
+#include <limits>
 
 #include "core/case.hpp"
 
@@ -13,11 +14,19 @@ struct Eos {
   double rho0 = 1000.0;
   double c2 = 1.0;  // c^2
   double gamma = 7.0;
+  // Lowest pressure the material sustains: -infinity for water; 0 for a
+  // landslide material, which has no tensile strength (see Material).
+  double p_min = -std::numeric_limits<double>::infinity();
 
   double pressure(double rho) const {
-    if (kind == EosKind::kLinear) return c2 * (rho - rho0);
-    const double b = c2 * rho0 / gamma;
-    return b * (std::pow(rho / rho0, gamma) - 1.0);
+    double p;
+    if (kind == EosKind::kLinear) {
+      p = c2 * (rho - rho0);
+    } else {
+      const double b = c2 * rho0 / gamma;
+      p = b * (std::pow(rho / rho0, gamma) - 1.0);
+    }
+    return p > p_min ? p : p_min;
   }
   double density(double p) const {
     if (kind == EosKind::kLinear) return rho0 + p / c2;

@@ -3,9 +3,15 @@
 // fluid particle from its neighbours (fluid, images and wall particles).
 //
 //  pressure   -sum_j m_j (p_i + p_j) / (rho_i rho_j) grad_i W_ij          eq. (4)
-//  viscous    sum_j m_j (mu_i + mu_j) r_ij.grad_i W_ij / (rho_i rho_j (r^2 + eta^2)) v_ij
-//             with mu the effective viscosity of eq. (6) for non-Newtonian materials
-//             (effectiveViscosity below); a wall particle takes mu_j = mu_i
+//  viscous    sum_j m_j mu_ij r_ij.grad_i W_ij / (rho_i rho_j (r^2 + eta^2)) v_ij,
+//             mu_ij = 4 mu_i mu_j / (mu_i + mu_j) (twice the harmonic mean, = mu_i + mu_j
+//             for equal viscosities), with mu the effective viscosity of eq. (6) for
+//             non-Newtonian materials (effectiveViscosity below); a wall particle takes
+//             mu_j = mu_i. The harmonic mean keeps the shear stress continuous across a
+//             viscosity jump (Cleary 1998): water next to a slide at its 1e6 Pa s cap sees
+//             about twice its own viscosity, not the slide's, which with the arithmetic
+//             mean broke the viscous time-step limit at the slide's surface (measured:
+//             the Pontesei run blew up at t = 6.7 s).
 //             the Morris, Fox & Zhu (1997) form of (1/rho) div T with T = 2 mu S, eq. (5):
 //             for incompressible Newtonian flow div(2 mu S) = div(mu grad v), and this
 //             first-derivative form avoids the odd-even decoupling of the nested
@@ -232,7 +238,9 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) 
           if (vr < 0.0) scal += q.m[j] * av_coeff * vr / (r2 + eta2) * 2.0 / (rhoi + q.rho[j]);
         }
         if constexpr (kLaminar) {
-          const double lam = vj * inv_rhoi * (mui + muj) * f * r2 / (r2 + eta2);
+          const double musum = mui + muj;
+          const double muij = musum > 0.0 ? 4.0 * mui * muj / musum : 0.0;
+          const double lam = vj * inv_rhoi * muij * f * r2 / (r2 + eta2);
           sax += lam * dvx;
           saz += lam * dvz;
         }

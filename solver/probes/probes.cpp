@@ -54,6 +54,7 @@ double runup(const ParticleSet& ps, const CellGrid& grid, double support, const 
   std::vector<std::pair<double, std::size_t>> contact;  // (z, slot)
   for (std::size_t i = 0; i < ps.size(); ++i) {
     if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
+    if (bank.material >= 0 && ps.material[i] != bank.material) continue;
     const Vec p(ps.r[0][i], ps.r[kVertical][i]);
     for (std::size_t s = 0; s + 1 < bank.line.size(); ++s) {
       if (distanceToSegment(p, bank.line[s], bank.line[s + 1]) <= dx) {
@@ -73,6 +74,7 @@ double overtopping(const ParticleSet& ps, const Crest& crest) {
   double v = 0.0;
   for (std::size_t i = 0; i < ps.size(); ++i) {
     if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
+    if (crest.material >= 0 && ps.material[i] != crest.material) continue;
     const double x = ps.r[0][i];
     if (crest.downstream_positive ? x > crest.x : x < crest.x) v += ps.m[i] / ps.rho[i];
   }

@@ -74,7 +74,9 @@ double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, d
 double runup(const ParticleSet& ps, const CellGrid& grid, double support, const RunupBank& bank,
              double dx, int min_neighbours = 2);
 
-// Fluid volume (m/rho, m2 per metre of width) beyond a crest.
+// Fluid volume (m/rho, m2 per metre of width) beyond a crest, of the crest's
+// material if it names one; the caller adds what has left the domain there
+// (BoxCounters::removed_beyond).
 double overtopping(const ParticleSet& ps, const Crest& crest);
 
 // Kinetic and potential energy per material (J per metre of width);

@@ -53,7 +53,8 @@ Simulation::Simulation(const Case& c) : case_(c) {
   accel_ = c.numerics.gravity + c.numerics.body_force;
 
   const double support = 2.0 * h_;
-  box_.configure(c.domain, support, accel_);
+  box_.configure(c.domain, support, accel_, c.probes.crests);
+  counters_.removed_beyond.assign(c.probes.crests.size(), 0.0);
   // The grid covers the box, the wall particles and the images beyond it.
   Vec lo = c.domain.lo, hi = c.domain.hi;
   for (std::size_t i = 0; i < ps_.size(); ++i) {
@@ -71,7 +72,10 @@ Simulation::Simulation(const Case& c) : case_(c) {
   prm_.artificial_viscosity = c.numerics.artificial_viscosity;
   prm_.laminar = c.numerics.laminar_viscosity;
   prm_.accel = accel_;
-  for (const Eos& e : eos_) prm_.rho0.push_back(e.rho0);
+  for (const Eos& e : eos_) {
+    prm_.rho0.push_back(e.rho0);
+    rho_floor_.push_back(std::isfinite(e.p_min) ? e.density(e.p_min) : 0.0);
+  }
   for (const Material& m : c.materials) {
     prm_.terrain_no_slip.push_back(m.terrain == TerrainContact::kNoSlip    ? 1
                                    : m.terrain == TerrainContact::kFreeSlip ? 0
@@ -215,9 +219,17 @@ void Simulation::step() {
   updateWalls();
   findPairs();
   const std::size_t m = ps_.size();
+  // A material with a pressure floor (a slide, no tensile strength) keeps
+  // its density at or above the floor's: below it the density would only
+  // record how far a particle has separated from its neighbours, and its
+  // viscosity mu / rho would grow without bound (it set dt to 1/5 in the
+  // Pontesei run).
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < m; ++i) {
-    if (ps_.kind[i] == kFluidKind) ps_.rho[i] += dt * ps_.drho[i];
+    if (ps_.kind[i] != kFluidKind) continue;
+    const double rho = ps_.rho[i] + dt * ps_.drho[i];
+    const double floor = rho_floor_[ps_.material[i]];
+    ps_.rho[i] = rho > floor ? rho : floor;
   }
   computeForces();
 #pragma omp parallel for schedule(static)
@@ -238,6 +250,8 @@ void Simulation::restore(const Checkpoint& ck) {
   dt_ = ck.dt;
   step_ = ck.step;
   counters_.removed = ck.removed;
+  if (ck.removed_beyond.size() == counters_.removed_beyond.size())
+    counters_.removed_beyond = ck.removed_beyond;
   counters_.reflected = ck.reflected;
   next_snapshot_ = ck.next_snapshot;
   next_snapshot_time_ = ck.next_snapshot_time;
@@ -259,6 +273,7 @@ Checkpoint Simulation::checkpoint() const {
   ck.dt = dt_;
   ck.step = step_;
   ck.removed = counters_.removed;
+  ck.removed_beyond = counters_.removed_beyond;
   ck.reflected = counters_.reflected;
   ck.next_snapshot = next_snapshot_;
   ck.next_snapshot_time = next_snapshot_time_;
@@ -340,7 +355,9 @@ ProbeSample Simulation::sample() {
   });
   for (const RunupBank& b : case_.probes.runup)
     s.runup.push_back(runup(ps_, grid_, 2.0 * h_, b, case_.numerics.dx));
-  for (const Crest& c : case_.probes.crests) s.overtopping.push_back(overtopping(ps_, c));
+  for (std::size_t k = 0; k < case_.probes.crests.size(); ++k)
+    s.overtopping.push_back(overtopping(ps_, case_.probes.crests[k]) +
+                            counters_.removed_beyond[k]);
   s.kinetic_energy.assign(case_.materials.size(), 0.0);
   s.potential_energy.assign(case_.materials.size(), 0.0);
   energies(ps_, accel_, s.kinetic_energy, s.potential_energy);

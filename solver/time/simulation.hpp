@@ -86,6 +86,7 @@ class Simulation {
   Case case_;
   double h_ = 0.0, c_ = 0.0;
   std::vector<Eos> eos_;
+  std::vector<double> rho_floor_;  // per material: density at its pressure floor, or 0
   WallTable walls_;
   ParticleSet ps_, scratch_;
   CellGrid grid_;
