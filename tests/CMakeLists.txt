@@ -27,6 +27,7 @@ slidewave_test_suite(solver_validation_tests validation 1800
   solver/dambreak_test.cpp
   solver/poiseuille_test.cpp
   solver/landslide_test.cpp
+  solver/pontesei_test.cpp
 )
 
 # Integration tests against a real slidewave-server on 127.0.0.1: label "server".

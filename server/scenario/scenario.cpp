@@ -275,6 +275,13 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
       }
       reg.polygon = fit.polygon;
       area += fit.area;
+      if (c.probes.front_material < 0) {
+        // The front of the first slide, downhill along its bank.
+        c.probes.front_material = reg.material;
+        c.probes.front_negative = stretch.back()[0] > stretch.front()[0]
+                                      ? stretch.back()[1] > stretch.front()[1]
+                                      : stretch.back()[1] < stretch.front()[1];
+      }
     } else {
       chk.fail(f, "needs a shape: polygon or layer");
       continue;
@@ -508,6 +515,8 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
           chk.fail(fr + ".regularisation", "is needed when yield_stress is 0");
       }
     }
+    if (m.has_min_pressure() && chk.range(f + ".min_pressure", m.min_pressure(), -1e9, 0.0))
+      out.min_pressure = m.min_pressure();
     switch (m.terrain_condition()) {
       case v1::WALL_UNSPECIFIED:
         out.terrain = TerrainContact::kAsTerrain;

@@ -53,16 +53,18 @@ struct Material {
   double tait_gamma = 7.0;
   Rheology rheology;
   TerrainContact terrain = TerrainContact::kAsTerrain;
-  // Pressure floor of eq. (9), Pa. A landslide material has no tensile
-  // strength: without the floor a slide stretched as it accelerates down
-  // the slope reached -1e8 Pa, and that suction pulled it through the
-  // terrain (measured on Pontesei). NaN = the default: 0 for
-  // non-Newtonian materials, none (-infinity) for Newtonian ones.
+  // Pressure floor of eq. (9), Pa (gauge, like every pressure here). NaN =
+  // the default: 0 for non-Newtonian materials, which have no tensile
+  // strength (without the floor a slide stretched as it accelerates down
+  // the slope reached -1e8 Pa and that suction pulled it through the
+  // terrain, measured on Pontesei); -101325 Pa for Newtonian ones, the
+  // cavitation limit (absolute pressure zero under one atmosphere; without
+  // it a water droplet separating from the bulk at reservoir scale reached
+  // -5e6 Pa, stuck to the bank and was shot up it at 170 m/s).
   double min_pressure = std::numeric_limits<double>::quiet_NaN();
   double pressureFloor() const {
     if (!std::isnan(min_pressure)) return min_pressure;
-    return rheology.kind == RheologyKind::kNewtonian ? -std::numeric_limits<double>::infinity()
-                                                     : 0.0;
+    return rheology.kind == RheologyKind::kNewtonian ? -101325.0 : 0.0;
   }
 };
 
@@ -139,6 +141,10 @@ struct Crest {
 };
 
 struct ProbeSettings {
+  // The front probe follows this material (-1: every fluid) towards +x, or
+  // towards -x when front_negative (a slide moving left).
+  int front_material = -1;
+  bool front_negative = false;
   std::vector<double> gauge_x;  // free-surface gauges at these x
   std::vector<RunupBank> runup;
   std::vector<Crest> crests;

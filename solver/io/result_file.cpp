@@ -78,6 +78,17 @@ std::string snapshotGroupName(int index) {
   return os.str();
 }
 
+void ResultFile::setupDeposit(const Simulation& sim) {
+  const Case& c = sim.spec();
+  dx_ = c.numerics.dx;
+  x0_ = c.domain.lo[0];
+  const std::size_t cols =
+      static_cast<std::size_t>(std::ceil((c.domain.hi[0] - c.domain.lo[0]) / dx_ - 1e-9));
+  material_names_.clear();
+  for (const Material& m : c.materials) material_names_.push_back(m.name);
+  deposit_.assign(c.materials.size(), std::vector<double>(cols, std::nan("")));
+}
+
 ResultFile::ResultFile(const std::string& path, const Simulation& sim,
                        const std::map<std::string, std::string>& metadata)
     : path_(path), file_(h5::createFile(path)) {
@@ -85,6 +96,7 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim,
   materials_ = sim.spec().materials.size();
   banks_ = sim.spec().probes.runup.size();
   crests_ = sim.spec().probes.crests.size();
+  setupDeposit(sim);
   const hid_t root = file_.get();
   h5::setAttr(root, "format", std::string("slidewave-result"));
   h5::setAttr(root, "format_version", kFormatVersion);
@@ -102,6 +114,7 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim, Resume)
   materials_ = sim.spec().materials.size();
   banks_ = sim.spec().probes.runup.size();
   crests_ = sim.spec().probes.crests.size();
+  setupDeposit(sim);
   const hid_t root = file_.get();
   h5::Handle ckg = h5::openGroup(root, "checkpoint");
   const int next_snapshot = static_cast<int>(h5::attrInt(ckg.get(), "next_snapshot"));
@@ -247,6 +260,17 @@ void ResultFile::flushSeries() {
 }
 
 void ResultFile::onSnapshot(const Snapshot& s) {
+  if (dx_ > 0.0) {
+    for (auto& col : deposit_) std::fill(col.begin(), col.end(), std::nan(""));
+    for (std::size_t i = 0; i < s.count; ++i) {
+      if (s.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
+      auto& col = deposit_[s.material[i]];
+      const long k = std::lround(std::floor((s.position[i * kDim] - x0_) / dx_));
+      if (k < 0 || k >= static_cast<long>(col.size())) continue;
+      const double top = s.position[i * kDim + kVertical] + 0.5 * dx_;
+      if (!(col[k] >= top)) col[k] = top;  // NaN compares false
+    }
+  }
   h5::Handle g = h5::openOrCreateGroup(file_.get(), snapshotGroupName(s.index));
   const hsize_t n = s.count;
   h5::setAttr(g.get(), "time", s.time);
@@ -289,6 +313,13 @@ void ResultFile::onCheckpoint(const Checkpoint& ck) {
 
 void ResultFile::finish(const RunSummary& sum) {
   flushSeries();
+  if (dx_ > 0.0 && !deposit_.empty()) {
+    h5::Handle d = h5::openOrCreateGroup(file_.get(), "deposit");
+    std::vector<double> x(deposit_.front().size());
+    for (std::size_t k = 0; k < x.size(); ++k) x[k] = x0_ + (k + 0.5) * dx_;
+    h5::write(d.get(), "x", x);
+    for (std::size_t m = 0; m < deposit_.size(); ++m) h5::write(d.get(), material_names_[m], deposit_[m]);
+  }
   h5::Handle g = h5::openOrCreateGroup(file_.get(), "summary");
   h5::setAttr(g.get(), "status", std::string(runStatusName(sum.status)));
   h5::setAttr(g.get(), "message", sum.message);

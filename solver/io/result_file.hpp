@@ -39,6 +39,7 @@ class ResultFile : public Observer {
 
  private:
   void writeParameters(const Simulation& sim);
+  void setupDeposit(const Simulation& sim);
   void flushSeries();
   void writeXdmf() const;
 
@@ -55,6 +56,11 @@ class ResultFile : public Observer {
     std::size_t count;
   };
   std::vector<SnapInfo> snaps_;
+  // Deposit profile of the latest snapshot: per column of width dx, the top
+  // (centre + dx/2) of each material's particles; written by finish().
+  double dx_ = 0.0, x0_ = 0.0;
+  std::vector<std::string> material_names_;
+  std::vector<std::vector<double>> deposit_;  // [material][column]
 };
 
 std::string snapshotGroupName(int index);

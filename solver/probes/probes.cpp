@@ -8,7 +8,8 @@
 namespace slidewave {
 
 double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, double dx,
-                  int min_neighbours) {
+                  int min_neighbours, int material, bool negative) {
+  const double sign = negative ? -1.0 : 1.0;  // the front is the largest sign * x
   const double s2 = support * support;
   const std::size_t n = ps.size();
   double front = -std::numeric_limits<double>::infinity();
@@ -17,8 +18,9 @@ double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, d
 #pragma omp parallel for reduction(max : front) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (ps.kind[i] != kFluid) continue;
+    if (material >= 0 && ps.material[i] != material) continue;
     const double xi = ps.r[0][i], zi = ps.r[kVertical][i];
-    if (xi + 0.5 * dx <= front) continue;
+    if (sign * xi + 0.5 * dx <= front) continue;
     int count = 0;
     grid.forNeighbourRuns(grid.cellOfSlot(i), [&](std::int32_t b, std::int32_t e) {
       for (std::int32_t j = b; j < e && count < min_neighbours; ++j) {
@@ -27,9 +29,9 @@ double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, d
         if (ddx * ddx + ddz * ddz < s2) ++count;
       }
     });
-    if (count >= min_neighbours) front = std::max(front, xi + 0.5 * dx);
+    if (count >= min_neighbours) front = std::max(front, sign * xi + 0.5 * dx);
   }
-  return front;
+  return sign * front;
 }
 
 namespace {

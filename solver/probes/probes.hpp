@@ -62,8 +62,10 @@ double gaugeElevation(const Kernel& kernel, const ParticleSet& ps, double xg, do
 // lone splash particle ahead of the bulk is not counted. The dx/2 is the
 // half-width of the particle's cell: the fluid extends that far beyond the
 // last particle centre.
+// With material >= 0 only that material counts (its neighbours may be any
+// fluid); with negative the front is the smallest x - dx/2, reported as is.
 double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, double dx,
-                  int min_neighbours = 3);
+                  int min_neighbours = 3, int material = -1, bool negative = false);
 
 // Run-up on a bank: the elevation, above the bank's still-water level, of
 // the top (centre + dx/2, as for the front) of the highest fluid particle in

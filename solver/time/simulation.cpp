@@ -347,7 +347,8 @@ ProbeSample Simulation::sample() {
   s.step = step_;
   s.dt = dt_;
   s.removed = counters_.removed;
-  s.front = surgeFront(ps_, grid_, 2.0 * h_, case_.numerics.dx);
+  s.front = surgeFront(ps_, grid_, 2.0 * h_, case_.numerics.dx, 3, case_.probes.front_material,
+                       case_.probes.front_negative);
   withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
     for (double xg : case_.probes.gauge_x)
       s.gauges.push_back(gaugeElevation(kernel, ps_, xg, case_.numerics.dx, zbuf_, xbuf_, vbuf_));

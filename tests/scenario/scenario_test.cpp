@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "build/case_builder.hpp"
 #include "solver/test_cases.hpp"
 
 namespace slidewave::scenario {
@@ -32,7 +33,8 @@ const char* kValid = R"({
 })";
 
 TEST(Scenario, RepositoryCasesAreValid) {
-  for (const char* f : {"cases/dambreak.json", "cases/hydrostatic.json"}) {
+  for (const char* f : {"cases/dambreak.json", "cases/hydrostatic.json", "cases/pontesei.json",
+                        "cases/pontesei-800.json"}) {
     const Translation t = loadCaseFile(testing::sourcePath(f));
     EXPECT_TRUE(t.ok()) << f << ":\n" << formatErrors(t.errors);
   }
@@ -98,6 +100,86 @@ TEST(Scenario, RejectsRunsBeyondTheParticleLimit) {
   j.replace(j.find("\"dx\": 0.02"), 10, "\"dx\": 0.00001");
   const Translation t = fromJson(j);
   EXPECT_TRUE(hasError(t, "numerics.dx", "limit")) << formatErrors(t.errors);
+}
+
+// A reservoir site: the Pontesei cross-section with a slide layer.
+std::string site(const std::string& ground, double level, const std::string& layer) {
+  return R"({
+  "materials": [{"name": "water", "density": 1000},
+                {"name": "slide", "density": 2000,
+                 "rheology": {"model": "RHEOLOGY_HERSCHEL_BULKLEY", "yield_stress": 1500, "consistency": 1000}}],
+  "site": {"ground": )" + ground + R"(, "water_level": )" + std::to_string(level) + R"(,
+           "banks": [{"name": "left", "first_point": 0, "last_point": 1}]},
+  "landslides": [{"material": "slide", "layer": )" + layer + R"(}],
+  "probes": {"runup": [{"bank": "left"}]},
+  "numerics": {"dx": 2, "duration": 1}
+})";
+}
+const char* kGround = R"([{"x": 0, "z": 900}, {"x": 300, "z": 730}, {"x": 340, "z": 730}, {"x": 560, "z": 880}])";
+const char* kLayer = R"({"bank": "left", "z_bottom": 790, "z_top": 890, "volume": 3e6, "width": 500})";
+
+TEST(Site, SlopeLayerMatchesTheRequestedAreaWithinOnePercent) {
+  const Translation t = fromJson(site(kGround, 787, kLayer));
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  const Case& c = t.spec;
+  ASSERT_EQ(c.regions.size(), 2u);  // the slide, then the water
+  EXPECT_EQ(c.regions[0].material, 1);
+  EXPECT_EQ(c.regions[1].material, 0);
+  ASSERT_EQ(c.terrain.size(), 1u);
+  const BuiltCase b = buildCase(c);
+  double slide = 0.0, water = 0.0;
+  for (std::size_t i = 0; i < b.particles.size(); ++i) {
+    if (b.particles.kind[i] != 0) continue;
+    const double v = c.numerics.dx * c.numerics.dx;  // each particle is one lattice cell
+    (b.particles.material[i] == 1 ? slide : water) += v;
+  }
+  // 6,000 m2 = 3e6 m3 / 500 m; the builder fits the layer thickness to the
+  // nearest particle (4 m2 of 6,000).
+  EXPECT_NEAR(slide, 6000.0, 60.0);
+  // The water: the valley below 787 m, 7,524 m2 (the slide starts above the
+  // level); the lattice row at the level is exact, the banks are staircases.
+  EXPECT_NEAR(water, 7524.0, 0.05 * 7524.0);
+  // Run-up: the site's water, from the site's level.
+  ASSERT_EQ(c.probes.runup.size(), 1u);
+  EXPECT_EQ(c.probes.runup[0].material, 0);
+  EXPECT_EQ(c.probes.runup[0].still_water_level, 787.0);
+  EXPECT_EQ(c.probes.front_material, 1);
+  EXPECT_FALSE(c.probes.front_negative);  // the left bank falls towards +x
+  // The derived domain is open on every side.
+  for (WallKind w : c.domain.walls) EXPECT_EQ(w, WallKind::kOpen);
+}
+
+TEST(Site, InvalidSitesNameTheField) {
+  EXPECT_TRUE(hasError(fromJson(site(kGround, 720, kLayer)), "site.water_level", "floor"));
+  EXPECT_TRUE(hasError(fromJson(site(kGround, 885, kLayer)), "site.water_level", "rim"));
+  const char* crossing =
+      R"([{"x": 0, "z": 900}, {"x": 300, "z": 730}, {"x": 100, "z": 700}, {"x": 200, "z": 950}])";
+  EXPECT_TRUE(hasError(fromJson(site(crossing, 787, kLayer)), "site.ground", "intersects"));
+  // The bank spans 730..900 m: a layer up to 950 m does not lie on it.
+  EXPECT_TRUE(hasError(
+      fromJson(site(kGround, 787,
+                    R"({"bank": "left", "z_bottom": 790, "z_top": 950, "volume": 3e6, "width": 500})")),
+      "landslides[0].layer", "spans"));
+  // Far too much material for a 200 m stretch.
+  EXPECT_TRUE(hasError(
+      fromJson(site(kGround, 787,
+                    R"({"bank": "left", "z_bottom": 790, "z_top": 890, "volume": 3e9, "width": 500})")),
+      "landslides[0].layer.volume", "does not fit"));
+  EXPECT_TRUE(hasError(
+      fromJson(site(kGround, 787,
+                    R"({"bank": "nowhere", "z_bottom": 790, "z_top": 890, "volume": 3e6, "width": 500})")),
+      "landslides[0].layer.bank", "nowhere"));
+  // A slide polygon outside a given domain.
+  std::string j = site(kGround, 787, kLayer);
+  j.replace(j.find(R"("landslides")"), 0,
+            R"("domain": {"lower": {"x": -20, "z": 700}, "upper": {"x": 580, "z": 905}, "left": "WALL_OPEN", "right": "WALL_OPEN", "bottom": "WALL_OPEN"}, )");
+  EXPECT_TRUE(hasError(fromJson(j), "landslides[0].layer", "outside the domain"));
+}
+
+TEST(Site, RheologyIsValidated) {
+  std::string j = site(kGround, 787, kLayer);
+  j.replace(j.find(R"("consistency": 1000)"), 19, R"("consistency": -1)");
+  EXPECT_TRUE(hasError(fromJson(j), "materials[1].rheology.consistency", "(0,"));
 }
 
 }  // namespace

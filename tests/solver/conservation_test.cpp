@@ -91,3 +91,69 @@ TEST(Conservation, MomentumIsConservedInAPeriodicBox) {
 
 }  // namespace
 }  // namespace slidewave
+
+namespace slidewave {
+namespace {
+
+// The strain-rate magnitude is |du/dz| in simple shear and the effective
+// viscosity follows eq. (6): a lattice in simple shear u = g0 z, no gravity,
+// one step; interior particles (2h from the open top and bottom) must carry
+// mu = tau_c / g0 + K g0^(n-1) (capped) to the accuracy of the SPH gradient of
+// a linear field on a regular lattice (exact up to round-off in the bulk).
+double shearViscosity(const Rheology& rh, double g0) {
+  Case c;
+  c.domain.lo = Vec(0.0, 0.0);
+  c.domain.hi = Vec(0.4, 0.4);
+  c.domain.walls = {WallKind::kPeriodic, WallKind::kPeriodic, WallKind::kOpen, WallKind::kOpen};
+  Material m;
+  m.rheology = rh;
+  c.materials = {m};
+  c.regions.push_back({{Vec(0, 0), Vec(0.4, 0), Vec(0.4, 0.4), Vec(0, 0.4)}, 0, Vec::Zero()});
+  c.numerics.dx = 0.01;
+  c.numerics.gravity = Vec::Zero();
+  c.numerics.sound_speed = 10.0;
+  c.numerics.t_end = 1.0;
+  c.numerics.max_steps = 1;
+  Simulation sim(c);
+  ParticleSet& ps = sim.initialParticles();
+  for (std::size_t i = 0; i < ps.size(); ++i) ps.v[0][i] = g0 * ps.r[kVertical][i];
+  Observer quiet;
+  sim.run(quiet);
+  const ParticleSet& out = sim.particles();
+  double sum = 0.0;
+  int n = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const double z = out.r[kVertical][i];
+    if (out.kind[i] != 0 || z < 0.1 || z > 0.3) continue;
+    sum += out.mu[i];
+    ++n;
+  }
+  return sum / n;
+}
+
+TEST(Rheology, EffectiveViscosityInSimpleShear) {
+  const double g0 = 2.0;  // 1/s
+  Rheology bingham;
+  bingham.kind = RheologyKind::kHerschelBulkley;
+  bingham.yield_stress = 10.0;
+  bingham.consistency = 3.0;
+  // 1 %: the velocity gradient of a linear field on a full lattice is exact
+  // up to the kernel's discrete normalisation (measured 0.0 %); using
+  // sqrt(D:D) instead of sqrt(2 D:D) would be 41 % off.
+  EXPECT_NEAR(shearViscosity(bingham, g0), 10.0 / g0 + 3.0, 0.01 * (10.0 / g0 + 3.0));
+  Rheology hb = bingham;
+  hb.flow_index = 0.5;
+  const double hb_mu = 10.0 / g0 + 3.0 * std::pow(g0, -0.5);
+  EXPECT_NEAR(shearViscosity(hb, g0), hb_mu, 0.01 * hb_mu);
+  Rheology pap = bingham;
+  pap.kind = RheologyKind::kPapanastasiou;
+  pap.regularisation = 0.5;  // s: 1 - exp(-1) of the yield term
+  const double pap_mu = 10.0 * (1.0 - std::exp(-0.5 * g0)) / g0 + 3.0;
+  EXPECT_NEAR(shearViscosity(pap, g0), pap_mu, 0.01 * pap_mu);
+  Rheology capped = bingham;
+  capped.max_viscosity = 4.0;  // below tau_c / g0 + K = 8
+  EXPECT_NEAR(shearViscosity(capped, g0), 4.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace slidewave

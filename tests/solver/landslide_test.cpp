@@ -132,10 +132,10 @@ TEST(BinghamSlump, DepositMatchesTheYieldProfile) {
   c.domain.hi = Vec(4.0, 0.8);
   c.domain.walls = {WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kNoSlip, WallKind::kOpen};
   // A low block 1.25 m x 0.4 m: the slump stays slow (lubrication limit).
-  c.materials = {bingham(rho, tau_c, 20.0, 50.0)};
+  c.materials = {bingham(rho, tau_c, 30.0, 100.0 / 3.0)};
   c.regions.push_back({rect(0, 0, 1.25, 0.4), 0, Vec::Zero()});
   c.numerics.dx = dx;
-  c.numerics.t_end = 6.0;
+  c.numerics.t_end = 8.0;
   Simulation sim(c);
   Last out;
   const RunSummary sum = sim.run(out);
@@ -159,6 +159,7 @@ TEST(BinghamSlump, DepositMatchesTheYieldProfile) {
     const double ref = x < xf ? a * std::sqrt(xf - x) : 0.0;
     se += (z - ref) * (z - ref);
     ++n;
+    if (col % 20 == 0) std::printf("  x %.2f  h %.3f  analytic %.3f\n", x, z, ref);
   }
   const double rms = std::sqrt(se / n), hmax = a * std::sqrt(xf);
   std::printf("Bingham slump: run-out %.3f m (analytic %.3f), surface RMS error %.4f m "
@@ -243,18 +244,28 @@ TEST(TwoFluidDamBreak, ConservesEachMaterialsMassExactly) {
   c.numerics.dx = dx;
   c.numerics.t_end = 1.0;
   Simulation sim(c);
+  // Masses summed in ascending order: the particles are re-sorted by cell
+  // every step, and the sum must not depend on their storage order.
   auto totals = [&](const ParticleSet& ps, std::vector<double>& mass, std::vector<long>& count,
                     double& zc) {
-    mass.assign(2, 0.0);
-    count.assign(2, 0);
-    double mz = 0.0;
+    std::vector<std::vector<double>> by(2);
+    double mz = 0.0, m1 = 0.0;
     for (std::size_t i = 0; i < ps.size(); ++i) {
       if (ps.kind[i] != 0) continue;
-      mass[ps.material[i]] += ps.m[i];
-      count[ps.material[i]] += 1;
-      if (ps.material[i] == 1) mz += ps.m[i] * ps.r[kVertical][i];
+      by[ps.material[i]].push_back(ps.m[i]);
+      if (ps.material[i] == 1) {
+        mz += ps.m[i] * ps.r[kVertical][i];
+        m1 += ps.m[i];
+      }
     }
-    zc = mz / mass[1];
+    mass.assign(2, 0.0);
+    count.assign(2, 0);
+    for (int k = 0; k < 2; ++k) {
+      std::sort(by[k].begin(), by[k].end());
+      for (double m : by[k]) mass[k] += m;
+      count[k] = static_cast<long>(by[k].size());
+    }
+    zc = mz / m1;
   };
   std::vector<double> m0, m1;
   std::vector<long> n0, n1;

@@ -1,0 +1,104 @@
+// The paper's third case (section 5): the Pontesei landslide on the
+// synthetic cross-section of cases/pontesei.json, at the real filling (787 m)
+// and at the maximum (800 m). docs/validation.md has the numbers and pictures.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "solver/test_cases.hpp"
+#include "time/simulation.hpp"
+
+namespace slidewave {
+namespace {
+
+struct Record : Observer {
+  std::vector<ProbeSample> samples;
+  void onSample(const ProbeSample& s) override { samples.push_back(s); }
+};
+
+struct Outcome {
+  RunSummary sum;
+  double runup_max = -1e9, runup_time = 0.0, slide_ke_peak = 0.0, slide_ke_end = 0.0;
+  double overtopping = 0.0, front0 = 0.0, front1 = 0.0;
+  double slide_mass0 = 0.0, slide_mass1 = 0.0;
+};
+
+double slideMass(const ParticleSet& ps) {
+  std::vector<double> m;
+  for (std::size_t i = 0; i < ps.size(); ++i)
+    if (ps.kind[i] == 0 && ps.material[i] == 1) m.push_back(ps.m[i]);
+  std::sort(m.begin(), m.end());
+  double s = 0.0;
+  for (double v : m) s += v;
+  return s;
+}
+
+Outcome runCase(const char* file) {
+  Case c = testing::loadCase(file);
+  Simulation sim(c);
+  Outcome o;
+  o.slide_mass0 = slideMass(sim.particles());
+  Record rec;
+  o.sum = sim.run(rec);
+  o.slide_mass1 = slideMass(sim.particles());
+  for (const ProbeSample& s : rec.samples) {
+    if (s.runup[0] > o.runup_max) {
+      o.runup_max = s.runup[0];
+      o.runup_time = s.time;
+    }
+    o.slide_ke_peak = std::max(o.slide_ke_peak, s.kinetic_energy[1]);
+  }
+  o.slide_ke_end = rec.samples.back().kinetic_energy[1];
+  o.overtopping = rec.samples.back().overtopping[0];
+  o.front0 = rec.samples.front().front;
+  o.front1 = rec.samples.back().front;
+  std::printf("%s: max run-up %.1f m at %.1f s; overtopping %.0f m2/m; slide front %.1f -> %.1f m; "
+              "slide KE peak %.3g J/m, end %.3g; %lld steps (%lld viscous-limited), %.1f s wall, "
+              "%lld removed\n",
+              file, o.runup_max, o.runup_time, o.overtopping, o.front0, o.front1, o.slide_ke_peak,
+              o.slide_ke_end,
+              static_cast<long long>(o.sum.steps),
+              static_cast<long long>(o.sum.viscous_limited_steps), o.sum.wall_seconds,
+              static_cast<long long>(o.sum.removed));
+  return o;
+}
+
+TEST(Pontesei, BothFillingsOvertopTheRimTheHigherOneMoreAndTheSlideStops) {
+  const Outcome low = runCase("cases/pontesei.json");
+  const Outcome high = runCase("cases/pontesei-800.json");
+  const double rim = 880.0, dx = 2.0;
+  const double level[] = {787.0, 800.0};
+  int k = 0;
+  for (const Outcome* o : {&low, &high}) {
+    ASSERT_EQ(o->sum.status, RunStatus::kCompleted) << o->sum.message;
+    // The slide never leaves the domain: its mass is exactly conserved.
+    EXPECT_EQ(o->slide_mass1, o->slide_mass0);
+    // It crosses the valley: its front ends beyond the valley floor (x = 340 m).
+    EXPECT_GT(o->front1, 340.0);
+    // The wave reaches the opposite rim (880 m): the run-up probe then reads
+    // the rim height above the lake, to a spacing, and no more, since the
+    // bank ends there.
+    EXPECT_GT(o->runup_max, rim - level[k] - dx);
+    EXPECT_LT(o->runup_max, rim - level[k] + 2 * dx);
+    // Its maximum between the impact and the first return (the paper: 22.9 s).
+    EXPECT_GT(o->runup_time, 8.0);
+    EXPECT_LT(o->runup_time, 40.0);
+    // The slide comes to rest within the 60 s (the paper: rest at 47.6 s):
+    // its kinetic energy falls below 5 % of its peak.
+    EXPECT_LT(o->slide_ke_end, 0.05 * o->slide_ke_peak);
+    // A resting deposit must not make the run crawl: the viscous limit of
+    // eq. (10) sets dt in under 5 % of the steps (docs/physics.md).
+    EXPECT_LT(o->sum.viscous_limited_steps, 0.05 * o->sum.steps);
+    ++k;
+  }
+  // The paper's Fig. 9 trend, higher filling, bigger wave: on this section
+  // both fillings overtop the 880 m rim, so the maximum run-up is capped by
+  // the rim in both and the trend shows in the volume that overtops it
+  // (measured 788 and 888 m2/m; docs/validation.md).
+  EXPECT_GT(high.overtopping, 1.05 * low.overtopping);
+}
+
+}  // namespace
+}  // namespace slidewave
