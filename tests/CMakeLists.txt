@@ -1,13 +1,16 @@
 include(GoogleTest)
 
 # One GoogleTest executable per label; every test case is its own CTest test.
+# Each test runs its solver on one OpenMP thread: ctest -j runs tests side by
+# side, and two 2-thread solvers on 2 cores spin at every barrier (a 9 s test
+# took over 3 min that way). Results do not depend on the thread count.
 function(slidewave_test_suite name label timeout)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE slidewave_scenario GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE SLIDEWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} TIMEOUT ${timeout}
-    DISCOVERY_TIMEOUT 60)
+    ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive" DISCOVERY_TIMEOUT 60)
 endfunction()
 
 # Quick unit tests (seconds): label "unit".

@@ -1,10 +1,25 @@
 """slidewave: landslide-generated impulse waves in reservoirs (SPH).
 
-This package reads slidewave results (HDF5, see docs/output-format.md); the
-gRPC client and the command line for the server join it later.
+    Client          the gRPC client of slidewave-server (slidewave.client)
+    Result          read an HDF5 result (slidewave.results)
+    scenario        case files, dotted-path edits, reservoir scenarios
+    errors          exceptions that keep the status code and the field
 """
 
 from slidewave.results import Result, Snapshot
 
-__all__ = ["Result", "Snapshot"]
-__version__ = "0.1.0"
+__all__ = ["Result", "Snapshot", "Client", "load_scenario", "reservoir"]
+__version__ = "0.2.0"
+
+
+def __getattr__(name):
+    # The client needs the generated stubs and grpcio; reading results does not.
+    if name in ("Client", "load_scenario"):
+        from slidewave import client
+
+        return getattr(client, name)
+    if name == "reservoir":
+        from slidewave.scenario import reservoir
+
+        return reservoir
+    raise AttributeError(name)

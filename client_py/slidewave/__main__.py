@@ -1,128 +1,544 @@
 """The slidewave command line.
 
-    python -m slidewave run CASE.json [--server ADDR]   submit, stream progress and samples, summary
-    python -m slidewave summary RESULT.h5               summarise a result file
-    python -m slidewave get|cancel|watch JOB            one job
-    python -m slidewave list                            your jobs
+  slidewave submit CASE.json [--set path=value ...] [--watch]   queue a scenario
+  slidewave validate CASE.json [--set ...]                     check it without running
+  slidewave watch JOB | status JOB | list | cancel JOB | delete JOB
+  slidewave download JOB [--out FILE]                          the HDF5 result, checksum verified
+  slidewave plot JOB [--out DIR]                               run-up curve and snapshots as PNG
+  slidewave render JOB --out frames/ [--colour material|speed] snapshots as PNG frames
+  slidewave sweep CASE.json --vary water_level=780:800:5 --vary slide.volume=2e6,3e6
+  slidewave run CASE.json [--download FILE]                    submit, follow, summarise
+  slidewave summary RESULT.h5                                  summarise a result file
+
+Every command takes --json for machine-readable output. Exit codes: 0 done
+(a job SUCCEEDED), 1 a job FAILED or was CANCELLED, 2 invalid input (case
+file, scenario, server limit), 3 server unavailable or other server error,
+4 authentication, 5 no such job, 6 conflict, 7 checksum mismatch, 130
+interrupted. The server address comes from --server or $SLIDEWAVE_SERVER
+(default 127.0.0.1:50051), a token from --token or $SLIDEWAVE_TOKEN.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import itertools
+import json
 import math
 import os
 import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+
+EXIT_OK, EXIT_JOB_FAILED, EXIT_INPUT = 0, 1, 2
+
+# Short names for --vary and --set in reservoir scenarios.
+ALIASES = {
+    "water_level": "site.water_level",
+    "slide.volume": "landslides[0].layer.volume",
+    "slide.width": "landslides[0].layer.width",
+    "slide.z_bottom": "landslides[0].layer.z_bottom",
+    "slide.z_top": "landslides[0].layer.z_top",
+    "dx": "numerics.dx",
+    "duration": "numerics.duration",
+}
+
+
+def _path(p: str) -> str:
+    return ALIASES.get(p, p)
+
+
+class Bar:
+    """A progress bar on stderr (tqdm when installed), silent when stderr is
+    not a terminal and `force` is off."""
+
+    def __init__(self, total: float, desc: str, enabled: bool = True):
+        self.enabled = enabled
+        self.total = total
+        self.n = 0.0
+        self._tqdm = None
+        if enabled:
+            try:
+                from tqdm import tqdm
+
+                self._tqdm = tqdm(total=total, desc=desc, unit="s", file=sys.stderr,
+                                  bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} s "
+                                             "[{elapsed}<{remaining}]")
+            except ImportError:
+                self.desc = desc
+
+    def update_to(self, n: float) -> None:
+        if not self.enabled:
+            return
+        n = min(max(n, 0.0), self.total)
+        if self._tqdm is not None:
+            self._tqdm.update(n - self.n)
+        else:
+            print(f"\r{self.desc}: {100 * n / self.total if self.total else 100:5.1f} %", end="",
+                  file=sys.stderr, flush=True)
+        self.n = n
+
+    def close(self) -> None:
+        if not self.enabled:
+            return
+        if self._tqdm is not None:
+            self._tqdm.close()
+        else:
+            print(file=sys.stderr)
 
 
 def _client(args):
     from slidewave.client import Client
 
-    return Client(args.server, token=os.environ.get("SLIDEWAVE_TOKEN"))
+    return Client(args.server, token=args.token or os.environ.get("SLIDEWAVE_TOKEN"),
+                  tls=args.tls)
 
 
-def _print_event(ev) -> None:
-    from slidewave.client import state_name
+def _out(args, obj, text: str) -> None:
+    print(json.dumps(obj, indent=2) if args.json else text, flush=True)
 
-    kind = ev.WhichOneof("kind")
-    if kind == "state":
-        extra = f" ({ev.state.reason})" if ev.state.reason else ""
-        print(f"[{ev.seq:5d}] state {state_name(ev.state.state)}{extra}", flush=True)
-    elif kind == "progress":
+
+def _job_text(job) -> str:
+    s = job.summary
+    lines = [f"job {job.id} ({job.scenario_name}): {job.state}"
+             + (f" - {job.failure_reason}" if job.failure_reason else "")]
+    if s.steps:
+        lines.append(f"  {s.steps} steps, t = {s.simulated_time:.4g} s, wall {s.wall_seconds:.1f} s, "
+                     f"{s.fluid_particles} fluid particles ({s.particle_steps_per_second:.3g} "
+                     f"particle-steps/s)")
+        lines.append(f"  front: max {s.max_front:.4f} m at t = {s.max_front_time:.4f} s")
+        for k, (ru, t) in enumerate(zip(s.max_runup, s.max_runup_time)):
+            lines.append(f"  run-up on bank {k}: " + ("dry" if math.isinf(ru) else
+                         f"max {ru:.4f} m above still water at t = {t:.4f} s"))
+        for k, o in enumerate(s.overtopping):
+            lines.append(f"  overtopping past crest {k}: {o:.4g} m2/m")
+        for k, g in enumerate(s.max_gauge):
+            lines.append(f"  gauge {k}: " + ("dry" if math.isnan(g) else f"max elevation {g:.4f} m"))
+    return "\n".join(lines)
+
+
+def _event_text(ev) -> str:
+    if ev.kind == "state":
+        return f"[{ev.seq:5d}] state {ev.state.state}" + (f" ({ev.state.reason})" if ev.state.reason else "")
+    if ev.kind == "progress":
         p = ev.progress
-        pct = 100 * p.simulated_time / p.duration if p.duration else 0
-        print(f"[{ev.seq:5d}] t = {p.simulated_time:.4f} / {p.duration:.4f} s ({pct:5.1f} %)  "
-              f"step {p.step}  wall {p.wall_seconds:.1f} s  eta {p.eta_seconds:.0f} s", flush=True)
-    elif kind == "sample":
+        return (f"[{ev.seq:5d}] t = {p.simulated_time:.4f} / {p.duration:.4f} s ({100 * p.fraction:5.1f} %)"
+                f"  step {p.step}  wall {p.wall_seconds:.1f} s  eta {p.eta_seconds:.0f} s")
+    if ev.kind == "sample":
         s = ev.sample
         g = " ".join("dry" if math.isnan(x) else f"{x:.4f}" for x in s.gauges)
         ru = " ".join("dry" if math.isinf(x) else f"{x:.4f}" for x in s.runup)
-        print(f"[{ev.seq:5d}] t = {s.time:.4f} s  front {s.front:.4f} m  gauges {g}"
-              + (f"  run-up {ru} m" if s.runup else ""), flush=True)
-    elif kind == "snapshot":
-        print(f"[{ev.seq:5d}] snapshot {ev.snapshot.index} at t = {ev.snapshot.time:.4f} s", flush=True)
+        return (f"[{ev.seq:5d}] t = {s.time:.4f} s  front {s.front:.4f} m  gauges {g}"
+                + (f"  run-up {ru} m" if len(s.runup) else ""))
+    if ev.kind == "snapshot":
+        return f"[{ev.seq:5d}] snapshot {ev.snapshot.index} at t = {ev.snapshot.time:.4f} s"
+    if ev.kind == "summary":
+        return f"[{ev.seq:5d}] summary: {ev.summary.steps} steps, wall {ev.summary.wall_seconds:.1f} s"
+    return f"[{ev.seq:5d}] {ev.kind}"
 
 
-def _print_job(job) -> None:
-    from slidewave.client import state_name
+def _event_dict(ev) -> dict:
+    from dataclasses import asdict
 
-    s = job.summary
-    print(f"job {job.id} ({job.scenario_name}): {state_name(job.state)}"
-          + (f" - {job.failure_reason}" if job.failure_reason else ""))
-    if s.steps:
-        print(f"  {s.steps} steps, t = {s.simulated_time:.4g} s, wall {s.wall_seconds:.1f} s, "
-              f"{s.fluid_particles} fluid particles ({s.particle_steps_per_second:.3g} particle-steps/s)")
-        print(f"  surge front: max {s.max_front:.4f} m at t = {s.max_front_time:.4f} s")
-        for k, (ru, t) in enumerate(zip(s.max_runup, s.max_runup_time)):
-            print(f"  run-up on bank {k}: " + ("dry" if math.isinf(ru)
-                                               else f"max {ru:.4f} m above still water at t = {t:.4f} s"))
-        for k, o in enumerate(s.overtopping):
-            print(f"  overtopping past crest {k}: {o:.4g} m2/m")
-        for k, g in enumerate(s.max_gauge):
-            print(f"  gauge {k}: " + ("dry" if math.isnan(g) else f"max elevation {g:.4f} m"))
+    import numpy as np
+
+    d = {"seq": ev.seq, "time": ev.time, "kind": ev.kind}
+    part = getattr(ev, ev.kind, None) if ev.kind else None
+    if part is not None:
+        body = part.to_dict() if hasattr(part, "to_dict") else asdict(part)
+        d[ev.kind] = {k: ([None if not math.isfinite(x) else x for x in v.tolist()]
+                          if isinstance(v, np.ndarray) else v) for k, v in body.items()}
+    return d
+
+
+def _follow(c, job_id: str, args, show_events: bool = False) -> object:
+    """Follows a job with a progress bar (simulated time over total) and
+    returns the final Job."""
+    bar = None
+    for ev in c.watch(job_id):
+        if args.json and show_events:
+            print(json.dumps(_event_dict(ev)), flush=True)
+        elif show_events and (ev.kind != "progress"):
+            print(_event_text(ev), flush=True)
+        if ev.kind == "progress":
+            if bar is None:
+                bar = Bar(ev.progress.duration, f"job {job_id[:8]}", enabled=not args.no_progress)
+            bar.update_to(ev.progress.simulated_time)
+        elif ev.kind == "state" and ev.state.state in ("SUCCEEDED",) and bar is not None:
+            bar.update_to(bar.total)
+    if bar is not None:
+        bar.close()
+    return c.get(job_id)
+
+
+def _exit_for(job) -> int:
+    return EXIT_OK if job.state == "SUCCEEDED" else EXIT_JOB_FAILED
+
+
+def _load_case(args):
+    from slidewave.scenario import apply_settings, load
+
+    sc = load(args.case)
+    settings = [f"{_path(s.partition('=')[0])}={s.partition('=')[2]}" for s in (args.set or [])]
+    return apply_settings(sc, settings)
+
+
+# Commands.
+def cmd_submit(args) -> int:
+    c = _client(args)
+    sc = _load_case(args)
+    labels = dict(kv.split("=", 1) for kv in (args.label or []))
+    job = c.submit(sc, request_id=args.request_id, labels=labels, priority=args.priority)
+    if not args.watch:
+        _out(args, job.to_dict(), f"submitted {args.case} as job {job.id}")
+        return EXIT_OK
+    if not args.json:
+        print(f"submitted {args.case} as job {job.id}", flush=True)
+    job = _follow(c, job.id, args, show_events=args.events)
+    _out(args, job.to_dict(), _job_text(job))
+    return _exit_for(job)
+
+
+def cmd_validate(args) -> int:
+    c = _client(args)
+    v = c.validate(_load_case(args))
+    text = ("valid: " + f"{v.fluid_particles} fluid particles, about {v.estimated_steps} steps, "
+            f"{v.estimated_memory_bytes / 2**20:.1f} MiB" if v.valid else
+            "invalid:\n" + "\n".join(f"  {f}: {d}" for f, d in v.violations))
+    _out(args, {"valid": v.valid, "violations": [{"field": f, "description": d} for f, d in v.violations],
+                "fluid_particles": v.fluid_particles, "estimated_steps": v.estimated_steps,
+                "estimated_memory_bytes": v.estimated_memory_bytes}, text)
+    return EXIT_OK if v.valid else EXIT_INPUT
+
+
+def cmd_watch(args) -> int:
+    c = _client(args)
+    if args.json or args.events:
+        for ev in c.watch(args.job, from_seq=args.from_seq):
+            print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
+        return _exit_for(c.get(args.job))
+    job = _follow(c, args.job, args, show_events=False)
+    print(_job_text(job))
+    return _exit_for(job)
+
+
+def cmd_status(args) -> int:
+    job = _client(args).get(args.job)
+    _out(args, job.to_dict(), _job_text(job))
+    return EXIT_OK
+
+
+def cmd_list(args) -> int:
+    jobs = _client(args).list(state=args.state, label=args.label or "")
+    if args.json:
+        print(json.dumps([j.to_dict() for j in jobs], indent=2))
+        return EXIT_OK
+    print(f"{'job':<34} {'state':<10} {'scenario':<24} {'progress':>9} {'max run-up':>11}")
+    for j in jobs:
+        s = j.summary
+        ru = s.max_runup[0] if len(s.max_runup) and math.isfinite(s.max_runup[0]) else None
+        print(f"{j.id:<34} {j.state:<10} {j.scenario_name[:24]:<24} "
+              f"{s.simulated_time:>8.3g}s {('-' if ru is None else f'{ru:.2f} m'):>11}")
+    return EXIT_OK
+
+
+def cmd_cancel(args) -> int:
+    job = _client(args).cancel(args.job)
+    _out(args, job.to_dict(), _job_text(job))
+    return EXIT_OK
+
+
+def cmd_delete(args) -> int:
+    _client(args).delete(args.job)
+    _out(args, {"deleted": args.job}, f"deleted job {args.job}")
+    return EXIT_OK
+
+
+def cmd_download(args) -> int:
+    out = Path(args.out or f"{args.job}.h5")
+    _client(args).download(args.job, out)
+    _out(args, {"job": args.job, "path": str(out)}, f"{out}")
+    return EXIT_OK
+
+
+def cmd_plot(args) -> int:
+    from slidewave import plots
+
+    c = _client(args)
+    job = c.get(args.job)
+    out = Path(args.out or f"{args.job}-plots")
+    out.mkdir(parents=True, exist_ok=True)
+    series = c.runup(args.job)
+    files = [plots.runup_figure(series.time, series.runup, out / "runup.png",
+                                title=f"{job.scenario_name} ({job.id[:8]})")]
+    n = job.summary.snapshots
+    picks = sorted({0, n // 3, 2 * n // 3, n - 1}) if n else []
+    for i in picks:
+        snap = c.snapshot(args.job, i)
+        files.append(plots.frame(snap, out / f"snapshot-{i:04d}.png", colour=args.colour))
+    _out(args, {"files": [str(f) for f in files]}, "\n".join(str(f) for f in files))
+    return EXIT_OK
+
+
+def cmd_render(args) -> int:
+    from slidewave import plots
+
+    c = _client(args)
+    job = c.get(args.job)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    n = job.summary.snapshots
+    if n == 0:
+        raise ValueError(f"job {args.job} has no snapshots ({job.state})")
+    first = c.snapshot(args.job, 0, fields=["position", "kind"])
+    r = first["position"]
+    pad = 0.02 * (r[:, 0].max() - r[:, 0].min())
+    limits = (r[:, 0].min() - pad, r[:, 0].max() + pad, r[:, 1].min() - pad, r[:, 1].max() + pad)
+    files = []
+    bar = Bar(n, "render", enabled=not args.no_progress and not args.json)
+    for k, i in enumerate(range(0, n, args.every)):
+        snap = c.snapshot(args.job, i)
+        files.append(plots.frame(snap, out / f"frame-{i:04d}.png", colour=args.colour, limits=limits,
+                                 title=f"{job.scenario_name}  t = {snap['time']:.2f} s"))
+        bar.update_to(i + 1)
+    bar.close()
+    _out(args, {"frames": [str(f) for f in files]}, f"{len(files)} frames in {out}/")
+    return EXIT_OK
+
+
+def parse_vary(spec: str) -> tuple[str, list[float]]:
+    """"name=a:b:step" (inclusive) or "name=v1,v2,..."."""
+    name, sep, values = spec.partition("=")
+    if not sep or not values:
+        raise ValueError(f"--vary {spec}: expected name=start:stop:step or name=v1,v2,...")
+    if ":" in values:
+        parts = values.split(":")
+        if len(parts) != 3:
+            raise ValueError(f"--vary {spec}: a range is start:stop:step")
+        a, b, st = (float(x) for x in parts)
+        if st <= 0 or b < a:
+            raise ValueError(f"--vary {spec}: needs step > 0 and stop >= start")
+        n = int(math.floor((b - a) / st + 1e-9)) + 1
+        return name, [a + k * st for k in range(n)]
+    return name, [float(x) for x in values.split(",")]
+
+
+def cmd_sweep(args) -> int:
+    from slidewave import plots
+    from slidewave.scenario import apply_settings, load, set_path
+
+    base = apply_settings(load(args.case), [f"{_path(s.partition('=')[0])}={s.partition('=')[2]}"
+                                             for s in (args.set or [])])
+    varied = [parse_vary(v) for v in args.vary]
+    names = [n for n, _ in varied]
+    grid = list(itertools.product(*[vals for _, vals in varied]))
+    c = _client(args)
+    sweep_id = args.name or f"sweep-{uuid.uuid4().hex[:8]}"
+    out = Path(args.out or sweep_id)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = []
+    for combo in grid:
+        sc = json.loads(json.dumps(base))
+        for n, v in zip(names, combo):
+            set_path(sc, _path(n), v)
+        sc["name"] = f"{base.get('name', 'case')}-" + "-".join(f"{n}{v:g}" for n, v in zip(names, combo))
+        rid = f"{sweep_id}-" + "-".join(f"{v:g}" for v in combo)
+        job = c.submit(sc, request_id=rid[:64].replace("+", ""), labels={"sweep": sweep_id})
+        jobs.append((combo, job.id, float(sc["numerics"]["duration"])))
+    if not args.json:
+        print(f"sweep {sweep_id}: {len(jobs)} jobs submitted", flush=True)
+
+    # One bar for the grid: simulated time summed over the jobs.
+    done_t = {jid: 0.0 for _, jid, _ in jobs}
+    finals = {}
+    errors = []
+    bar = Bar(sum(d for *_, d in jobs), f"sweep {sweep_id}", enabled=not args.no_progress)
+    lock = threading.Lock()
+
+    def follow(jid: str, duration: float) -> None:
+        try:
+            for ev in c.watch(jid):
+                if ev.kind == "progress":
+                    with lock:
+                        done_t[jid] = ev.progress.simulated_time
+            with lock:
+                done_t[jid] = duration
+            finals[jid] = c.get(jid)
+        except Exception as e:  # noqa: BLE001 - reported below, the sweep goes on
+            errors.append((jid, e))
+
+    threads = [threading.Thread(target=follow, args=(jid, d), daemon=True) for _, jid, d in jobs]
+    for t in threads:
+        t.start()
+    while any(t.is_alive() for t in threads):
+        with lock:
+            bar.update_to(sum(done_t.values()))
+        time.sleep(0.2)
+    bar.update_to(sum(done_t.values()))
+    bar.close()
+
+    rows = []
+    for combo, jid, _ in jobs:
+        job = finals.get(jid)
+        s = job.summary if job else None
+        ru = float(s.max_runup[0]) if s is not None and len(s.max_runup) else None
+        if ru is not None and not math.isfinite(ru):
+            ru = None
+        row = dict(zip(names, combo))
+        row.update({
+            "job": jid,
+            "status": job.state if job else "UNKNOWN",
+            "max_runup": ru,
+            "max_runup_time": float(s.max_runup_time[0]) if s is not None and len(s.max_runup_time) else None,
+            "overtopping": float(s.overtopping[0]) if s is not None and len(s.overtopping) else None,
+            "wall_seconds": s.wall_seconds if s is not None else None,
+        })
+        rows.append(row)
+    table = out / "sweep.csv"
+    with open(table, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if v is None else v) for k, v in r.items()})
+    x_key = "water_level" if "water_level" in names else names[0]
+    figure = plots.sweep_figure(rows, x_key, out / "sweep.png", [n for n in names if n != x_key])
+    result = {"sweep": sweep_id, "csv": str(table), "plot": str(figure), "rows": rows}
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"{'  '.join(f'{n:>14}' for n in names)}  {'status':>10}  {'max run-up':>10}  {'at t':>7}  "
+              f"{'overtop':>8}")
+        for r in rows:
+            print("  ".join(f"{r[n]:>14.6g}" for n in names) + f"  {r['status']:>10}  "
+                  + (f"{r['max_runup']:>8.2f} m" if r["max_runup"] is not None else f"{'-':>10}")
+                  + (f"  {r['max_runup_time']:>5.1f} s" if r["max_runup_time"] is not None else "")
+                  + (f"  {r['overtopping']:>8.3g}" if r["overtopping"] is not None else ""))
+        print(f"table {table}\nplot  {figure}")
+    for jid, e in errors:
+        print(f"slidewave: job {jid}: {e}", file=sys.stderr)
+    ok = all(r["status"] == "SUCCEEDED" for r in rows) and not errors
+    return EXIT_OK if ok else EXIT_JOB_FAILED
+
+
+def cmd_run(args) -> int:
+    c = _client(args)
+    c.wait_ready(30)
+    job = c.submit(_load_case(args))
+    print(f"submitted {args.case} as job {job.id}", flush=True)
+    for ev in c.watch(job.id):
+        if not args.quiet or ev.kind == "state":
+            print(_event_text(ev), flush=True)
+    job = c.get(job.id)
+    print(_job_text(job))
+    if args.download and job.done:
+        c.download(job.id, args.download)
+        print(f"  result: {args.download}")
+    return _exit_for(job)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--server", default=os.environ.get("SLIDEWAVE_SERVER", "127.0.0.1:50051"),
+                        help="server address (default: $SLIDEWAVE_SERVER or 127.0.0.1:50051)")
+    common.add_argument("--token", default=None, help="bearer token (default: $SLIDEWAVE_TOKEN)")
+    common.add_argument("--tls", metavar="CA.pem", default=None,
+                        help="use TLS, trusting this certificate (or CA)")
+    common.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    common.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+    ap = argparse.ArgumentParser(prog="slidewave", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    def add(name, fn, help_):
+        p = sub.add_parser(name, parents=[common], help=help_, description=help_)
+        p.set_defaults(fn=fn)
+        return p
+
+    def case_args(p):
+        p.add_argument("case", help="case file (proto3 JSON of slidewave.v1.Scenario)")
+        p.add_argument("--set", action="append", metavar="PATH=VALUE",
+                       help="override a field, e.g. site.water_level=795 or "
+                            "landslides[0].layer.volume=2e6 (short: water_level, slide.volume, "
+                            "slide.width, dx, duration); repeatable")
+
+    p = add("submit", cmd_submit, "queue a scenario; with --watch follow it to the end")
+    case_args(p)
+    p.add_argument("--watch", action="store_true", help="follow the job with a progress bar")
+    p.add_argument("--events", action="store_true", help="with --watch: print every event")
+    p.add_argument("--label", action="append", metavar="KEY=VALUE", help="job label; repeatable")
+    p.add_argument("--priority", type=int, default=0, help="higher runs first, [-100, 100]")
+    p.add_argument("--request-id", help="idempotency key (default: random)")
+    p = add("validate", cmd_validate, "check a scenario on the server without running it")
+    case_args(p)
+    p = add("watch", cmd_watch, "follow a job: progress bar, or every event with --events/--json")
+    p.add_argument("job")
+    p.add_argument("--from-seq", type=int, default=0, help="start at this event number")
+    p.add_argument("--events", action="store_true", help="print every event")
+    p = add("status", cmd_status, "one job's state and summary")
+    p.add_argument("job")
+    p = add("list", cmd_list, "your jobs as a table")
+    p.add_argument("--state", choices=["QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"])
+    p.add_argument("--label", metavar="KEY=VALUE")
+    p = add("cancel", cmd_cancel, "cancel a job (keeps its partial results)")
+    p.add_argument("job")
+    p = add("delete", cmd_delete, "remove a finished job and its results")
+    p.add_argument("job")
+    p = add("download", cmd_download, "the job's HDF5 result, checksum verified")
+    p.add_argument("job")
+    p.add_argument("--out", metavar="FILE", help="default: JOB.h5")
+    p = add("plot", cmd_plot, "run-up curve and four snapshots as PNG files")
+    p.add_argument("job")
+    p.add_argument("--out", metavar="DIR", help="default: JOB-plots/")
+    p.add_argument("--colour", choices=["material", "speed"], default="material")
+    p = add("render", cmd_render, "snapshots as PNG frames, terrain drawn")
+    p.add_argument("job")
+    p.add_argument("--out", metavar="DIR", required=True)
+    p.add_argument("--colour", choices=["material", "speed"], default="material")
+    p.add_argument("--every", type=int, default=1, metavar="N", help="every N-th snapshot")
+    p = add("sweep", cmd_sweep, "run a grid of scenarios; CSV table and run-up plot")
+    case_args(p)
+    p.add_argument("--vary", action="append", required=True, metavar="NAME=A:B:STEP|V1,V2",
+                   help="a parameter and its values, e.g. water_level=780:800:5; repeatable")
+    p.add_argument("--out", metavar="DIR", help="for sweep.csv and sweep.png (default: the sweep id)")
+    p.add_argument("--name", help="sweep id, also the jobs' 'sweep' label (default: random)")
+    p = add("run", cmd_run, "submit a case, stream its events, print the summary")
+    case_args(p)
+    p.add_argument("--download", metavar="FILE", help="save the HDF5 result here")
+    p.add_argument("--quiet", action="store_true", help="state changes only")
+    p = sub.add_parser("summary", help="summarise a result file (no server needed)")
+    p.add_argument("file")
+    p.add_argument("--martin-moyce", metavar="A", type=float,
+                   help="compare the front with Martin & Moyce (1952) for a column of width A (m)")
+    p.set_defaults(fn=None)
+    return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m slidewave", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--server", default=os.environ.get("SLIDEWAVE_SERVER", "127.0.0.1:50051"),
-                    help="server address (default: $SLIDEWAVE_SERVER or 127.0.0.1:50051); "
-                         "a token is read from $SLIDEWAVE_TOKEN")
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="submit a case, stream its events, print the summary")
-    r.add_argument("case")
-    r.add_argument("--download", metavar="FILE", help="save the HDF5 result here")
-    r.add_argument("--quiet", action="store_true", help="no progress lines")
-    s = sub.add_parser("summary", help="summarise a result file")
-    s.add_argument("file")
-    s.add_argument("--martin-moyce", metavar="A", type=float,
-                   help="compare the front with Martin & Moyce (1952) for a column of width A (m)")
-    for name in ("get", "cancel", "watch"):
-        p = sub.add_parser(name)
-        p.add_argument("job")
-    sub.add_parser("list")
-    args = ap.parse_args(argv)
-
+    args = build_parser().parse_args(argv)
     if args.cmd == "summary":
         from slidewave.results import main as summary
 
         return summary([args.file] + (["--martin-moyce", str(args.martin_moyce)]
                                       if args.martin_moyce else []))
-    import grpc
+    from slidewave.errors import SlidewaveError
 
     try:
-        c = _client(args)
-        if args.cmd == "run":
-            from slidewave.client import TERMINAL, load_scenario
-
-            c.wait_ready(30)
-            job = c.submit(load_scenario(args.case))
-            print(f"submitted {args.case} as job {job.id}", flush=True)
-            for ev in c.watch(job.id):
-                if not args.quiet or ev.WhichOneof("kind") == "state":
-                    _print_event(ev)
-            job = c.get(job.id)
-            _print_job(job)
-            if args.download and job.state in TERMINAL:
-                c.download(job.id, args.download)
-                print(f"  result: {args.download}")
-            return 0 if job.state == 3 else 1
-        if args.cmd == "get":
-            _print_job(c.get(args.job))
-        elif args.cmd == "cancel":
-            _print_job(c.cancel(args.job))
-        elif args.cmd == "watch":
-            for ev in c.watch(args.job):
-                _print_event(ev)
-        elif args.cmd == "list":
-            for j in c.list():
-                _print_job(j)
-        return 0
-    except grpc.RpcError as e:
-        print(f"slidewave: {e.code().name}: {e.details()}", file=sys.stderr)
-        return 2
-    except (OSError, ValueError, TimeoutError) as e:
+        return args.fn(args)
+    except SlidewaveError as e:
+        if getattr(args, "json", False):
+            print(json.dumps({"error": e.code, "message": e.message,
+                              "violations": [{"field": f, "description": d} for f, d in e.violations]}))
+        print(f"slidewave: {e.code}: {e.message}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("slidewave: interrupted", file=sys.stderr)
+        return 130
+    except (OSError, ValueError, KeyError, TimeoutError) as e:
         print(f"slidewave: {e}", file=sys.stderr)
-        return 2
+        return EXIT_INPUT
 
 
 if __name__ == "__main__":

@@ -1,11 +1,16 @@
 """A client for slidewave-server (gRPC slidewave.v1.SimulationService).
 
+    >>> from slidewave import Client, load_scenario
     >>> c = Client("127.0.0.1:50051")
-    >>> job = c.submit(load_scenario("cases/dambreak.json"))
-    >>> for ev in c.watch(job.id):
-    ...     print(ev)
+    >>> job = c.submit(load_scenario("cases/pontesei.json"))
+    >>> job = c.wait(job.id, progress=lambda p: print(f"{100 * p.fraction:.0f} %"))
+    >>> series = c.runup(job.id)           # numpy time series
+    >>> snap = c.snapshot(job.id, -1)      # numpy arrays by field
 
-Stubs are generated from proto/ by scripts/setup into slidewave/v1/.
+Every call returns dataclasses and numpy arrays (slidewave.types); server
+errors raise slidewave.errors exceptions that keep the status code and the
+field that was wrong. Stubs are generated from proto/ by scripts/setup into
+slidewave/v1/.
 """
 
 from __future__ import annotations
@@ -15,19 +20,19 @@ import json
 import time
 import uuid
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import grpc
+import numpy as np
 from google.protobuf import json_format
 
-from slidewave.v1 import scenario_pb2, service_pb2, service_pb2_grpc
+from slidewave.errors import ChecksumMismatch, ServerUnavailable, from_rpc
+from slidewave.scenario import as_message, load_scenario  # noqa: F401 (re-exported)
+from slidewave.types import Event, Job, Progress, RunupSeries, Validation
+from slidewave.v1 import service_pb2, service_pb2_grpc
 
 TERMINAL = {service_pb2.SUCCEEDED, service_pb2.FAILED, service_pb2.CANCELLED}
-
-
-def load_scenario(path: str | Path) -> scenario_pb2.Scenario:
-    """A case file (proto3 JSON of Scenario) as a message; unknown fields are errors."""
-    return json_format.Parse(Path(path).read_text(), scenario_pb2.Scenario())
+SNAPSHOT_FIELDS = ("position", "velocity", "density", "pressure", "mass", "material", "kind", "id")
 
 
 def state_name(state: int) -> str:
@@ -35,72 +40,180 @@ def state_name(state: int) -> str:
 
 
 class Client:
-    def __init__(self, address: str = "127.0.0.1:50051", token: str | None = None):
-        self.channel = grpc.insecure_channel(address)
+    """target: "host:port". token: a bearer token (the server's --tokens file).
+    tls: None for a plain channel, True for TLS with the system's roots, or
+    the path of a PEM file with the server's certificate (or its CA)."""
+
+    def __init__(self, target: str = "127.0.0.1:50051", token: str | None = None,
+                 tls: bool | str | Path | None = None):
+        if tls:
+            roots = Path(tls).read_bytes() if not isinstance(tls, bool) else None
+            self.channel = grpc.secure_channel(target, grpc.ssl_channel_credentials(roots))
+        else:
+            self.channel = grpc.insecure_channel(target)
+        self.target = target
         self.stub = service_pb2_grpc.SimulationServiceStub(self.channel)
         self._md = [("authorization", f"Bearer {token}")] if token else []
 
     def close(self) -> None:
         self.channel.close()
 
+    def __enter__(self) -> "Client":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _call(self, rpc, request):
+        try:
+            return rpc(request, metadata=self._md)
+        except grpc.RpcError as e:
+            raise from_rpc(e) from None
+
     def wait_ready(self, timeout: float = 30.0) -> None:
-        """Blocks until the server answers, or raises TimeoutError."""
+        """Blocks until the server answers, or raises ServerUnavailable."""
         try:
             grpc.channel_ready_future(self.channel).result(timeout=timeout)
-        except grpc.FutureTimeoutError as e:
-            raise TimeoutError("the server did not answer") from e
+        except grpc.FutureTimeoutError:
+            raise ServerUnavailable("UNAVAILABLE", f"no answer from {self.target} in {timeout} s") from None
 
-    def submit(self, scenario: scenario_pb2.Scenario | dict, request_id: str | None = None,
-               labels: dict[str, str] | None = None, priority: int = 0) -> service_pb2.Job:
-        if isinstance(scenario, dict):
-            scenario = json_format.Parse(json.dumps(scenario), scenario_pb2.Scenario())
-        req = service_pb2.SubmitJobRequest(scenario=scenario,
+    # Jobs.
+    def submit(self, scenario, request_id: str | None = None, labels: dict[str, str] | None = None,
+               priority: int = 0) -> Job:
+        """Queues a scenario (a dict in case-file form, a path, or a message).
+        Retrying with the same request_id returns the same job."""
+        req = service_pb2.SubmitJobRequest(scenario=as_message(scenario),
                                            request_id=request_id or uuid.uuid4().hex,
                                            labels=labels or {}, priority=priority)
-        return self.stub.SubmitJob(req, metadata=self._md)
+        return Job.from_pb(self._call(self.stub.SubmitJob, req))
 
-    def get(self, job_id: str) -> service_pb2.Job:
-        return self.stub.GetJob(service_pb2.GetJobRequest(job_id=job_id), metadata=self._md)
+    def validate(self, scenario) -> Validation:
+        """Dry run: the violations, or the particle count and estimates."""
+        r = self._call(self.stub.ValidateScenario,
+                       service_pb2.ValidateScenarioRequest(scenario=as_message(scenario)))
+        return Validation(r.valid, [(v.field, v.description) for v in r.violations],
+                          r.fluid_particles, r.estimated_steps, r.estimated_memory_bytes)
 
-    def cancel(self, job_id: str) -> service_pb2.Job:
-        return self.stub.CancelJob(service_pb2.CancelJobRequest(job_id=job_id), metadata=self._md)
+    def get(self, job_id: str) -> Job:
+        return Job.from_pb(self._call(self.stub.GetJob, service_pb2.GetJobRequest(job_id=job_id)))
 
-    def list(self, state: int = 0, label: str = "") -> list[service_pb2.Job]:
+    def cancel(self, job_id: str) -> Job:
+        return Job.from_pb(self._call(self.stub.CancelJob, service_pb2.CancelJobRequest(job_id=job_id)))
+
+    def delete(self, job_id: str) -> None:
+        """Removes a finished job and its results."""
+        self._call(self.stub.DeleteJob, service_pb2.DeleteJobRequest(job_id=job_id))
+
+    def list(self, state: str | None = None, label: str = "") -> list[Job]:
+        """Your jobs, newest first; state e.g. "RUNNING", label "key=value"."""
+        code = service_pb2.JobState.Value(state) if state else 0
         jobs, token = [], ""
         while True:
-            r = self.stub.ListJobs(service_pb2.ListJobsRequest(page_token=token, state=state,
-                                                               label=label), metadata=self._md)
-            jobs.extend(r.jobs)
+            r = self._call(self.stub.ListJobs, service_pb2.ListJobsRequest(
+                page_token=token, state=code, label=label))
+            jobs.extend(Job.from_pb(j) for j in r.jobs)
             token = r.next_page_token
             if not token:
                 return jobs
 
-    def watch(self, job_id: str, from_seq: int = 0, retries: int = 5) -> Iterator[service_pb2.JobEvent]:
-        """Every event from from_seq to the end of the job; reconnects where it left off."""
+    # Following a job.
+    def watch(self, job_id: str, from_seq: int = 0, retries: int = 8) -> Iterator[Event]:
+        """Every event from from_seq to the end of the job, each exactly once.
+        When the connection drops (or the server restarts) it reconnects,
+        with backoff, and resumes after the last sequence number it yielded."""
         nxt = from_seq
-        for attempt in range(retries + 1):
+        failures = 0
+        while True:
             try:
                 for ev in self.stub.WatchJob(service_pb2.WatchJobRequest(job_id=job_id, from_seq=nxt),
                                              metadata=self._md):
+                    if ev.seq < nxt:
+                        continue  # already yielded before a reconnect
                     nxt = ev.seq + 1
-                    yield ev
+                    failures = 0
+                    yield Event.from_pb(ev)
                 return
             except grpc.RpcError as e:
-                if e.code() not in (grpc.StatusCode.UNAVAILABLE,) or attempt == retries:
-                    raise
-                time.sleep(min(2 ** attempt, 10))
+                if e.code() not in (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.CANCELLED,
+                                    grpc.StatusCode.UNKNOWN) or failures >= retries:
+                    raise from_rpc(e) from None
+                failures += 1
+                time.sleep(min(0.25 * 2 ** failures, 5.0))
+
+    def wait(self, job_id: str, timeout: float | None = None,
+             progress: Callable[[Progress], None] | None = None) -> Job:
+        """Follows the job to its end and returns it; `progress` is called
+        with each progress event. Raises TimeoutError after `timeout` s."""
+        start = time.monotonic()
+        for ev in self.watch(job_id):
+            if ev.progress and progress:
+                progress(ev.progress)
+            if timeout is not None and time.monotonic() - start > timeout:
+                raise TimeoutError(f"job {job_id} still running after {timeout} s")
+        return self.get(job_id)
+
+    # Results.
+    def runup(self, job_id: str) -> RunupSeries:
+        """The run-up time series of a job (from its probe samples): time (T,)
+        and runup (T, banks), m above still water (-inf while a bank is dry)."""
+        t, ru = [], []
+        for ev in self.watch(job_id):
+            if ev.sample is not None:
+                t.append(ev.sample.time)
+                ru.append(ev.sample.runup)
+        nb = len(ru[0]) if ru else 0
+        return RunupSeries(np.array(t), np.array(ru).reshape(len(t), nb))
+
+    def snapshot(self, job_id: str, index: int = -1, fields: list[str] | None = None) -> dict:
+        """One snapshot as numpy arrays by field (position and velocity (N, 2),
+        the rest (N,)), plus "time" and "index"."""
+        req = service_pb2.GetSnapshotRequest(job_id=job_id, index=index, fields=fields or [])
+        parts: dict[str, list] = {}
+        comps: dict[str, int] = {}
+        out: dict = {}
+        try:
+            for ch in self.stub.GetSnapshot(req, metadata=self._md):
+                parts.setdefault(ch.field, []).append(np.array(ch.values))
+                comps[ch.field] = ch.components or 1
+                out["time"], out["index"], out["count"] = ch.time, ch.index, ch.count
+        except grpc.RpcError as e:
+            raise from_rpc(e) from None
+        for name, chunks in parts.items():
+            a = np.concatenate(chunks) if chunks else np.zeros(0)
+            if comps[name] > 1:
+                a = a.reshape(-1, comps[name])
+            if name in ("material", "kind", "id"):
+                a = a.astype(np.int64)
+            out[name] = a
+        return out
 
     def download(self, job_id: str, path: str | Path) -> Path:
-        """The job's HDF5 result, checked against the server's SHA-256."""
+        """The job's HDF5 result, checked against the server's SHA-256; the
+        file is written to a temporary name and renamed when it checks out."""
         path = Path(path)
+        tmp = path.with_name(path.name + ".part")
         h = hashlib.sha256()
         sha = ""
-        with open(path, "wb") as f:
-            for chunk in self.stub.DownloadResult(service_pb2.DownloadResultRequest(job_id=job_id),
-                                                  metadata=self._md):
-                f.write(chunk.data)
-                h.update(chunk.data)
-                sha = chunk.sha256 or sha
+        try:
+            with open(tmp, "wb") as f:
+                for chunk in self.stub.DownloadResult(
+                        service_pb2.DownloadResultRequest(job_id=job_id), metadata=self._md):
+                    f.write(chunk.data)
+                    h.update(chunk.data)
+                    sha = chunk.sha256 or sha
+        except grpc.RpcError as e:
+            tmp.unlink(missing_ok=True)
+            raise from_rpc(e) from None
         if sha and h.hexdigest() != sha:
-            raise IOError(f"{path}: checksum mismatch")
+            tmp.unlink(missing_ok=True)
+            raise ChecksumMismatch("DATA_LOSS", f"{path}: SHA-256 {h.hexdigest()} != server's {sha}")
+        tmp.replace(path)
         return path
+
+
+def job_json(job: Job) -> str:
+    return json.dumps(job.to_dict(), indent=2)
+
+
+__all__ = ["Client", "TERMINAL", "state_name", "load_scenario", "job_json", "SNAPSHOT_FIELDS",
+           "json_format"]

@@ -1,68 +1,238 @@
 """The Python client and command line against a real slidewave-server on 127.0.0.1."""
 
+import copy
+import csv
 import json
+import os
+import signal
+import socket
 import subprocess
 import sys
+import threading
+import time
+from pathlib import Path
 
-import grpc
+import h5py
+import numpy as np
 import pytest
 
-from slidewave.client import Client, TERMINAL, state_name
+from slidewave import Client
+from slidewave.errors import AuthenticationError, InvalidScenario, NotFound
+from slidewave.scenario import apply_settings, reservoir, set_path
 
 from test_results import SMALL_DAMBREAK
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# The Pontesei cross-section scaled down 100 times: a few hundred particles,
+# about a second of wall time per run.
+TINY_RESERVOIR = {
+    "name": "tiny-reservoir",
+    "materials": [
+        {"name": "water", "density": 1000, "terrain_condition": "WALL_FREE_SLIP"},
+        {"name": "slide", "density": 2000, "terrain_condition": "WALL_NO_SLIP",
+         "rheology": {"model": "RHEOLOGY_HERSCHEL_BULKLEY", "yield_stress": 15, "consistency": 1}}],
+    "site": {"ground": [{"x": 0, "z": 9.0}, {"x": 3.0, "z": 7.3}, {"x": 3.4, "z": 7.3},
+                        {"x": 5.6, "z": 8.8}],
+             "water_level": 7.87, "water_material": "water",
+             "banks": [{"name": "slide_bank", "first_point": 0, "last_point": 1},
+                       {"name": "opposite_bank", "first_point": 2, "last_point": 3}]},
+    "landslides": [{"material": "slide", "layer": {"bank": "slide_bank", "z_bottom": 7.9,
+                                                   "z_top": 8.9, "volume": 0.6, "width": 1}}],
+    "numerics": {"dx": 0.05, "duration": 1.5},
+    "output": {"snapshot_interval": 0.2, "probe_interval": 0.02},
+    "probes": {"runup": [{"bank": "opposite_bank"}], "crests": [{"x": 5.55}]},
+}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    """slidewave-server on 127.0.0.1 with its own data directory; can be
+    killed and restarted on the same port and data."""
+
+    def __init__(self, exe: Path, data: Path, tokens: Path | None = None):
+        self.exe, self.data, self.tokens = exe, data, tokens
+        self.port = free_port()
+        self.address = f"127.0.0.1:{self.port}"
+        self.proc = None
+        self.start()
+
+    def start(self):
+        cmd = [str(self.exe), "--listen", self.address, "--metrics", "off", "--data", str(self.data)]
+        if self.tokens:
+            cmd += ["--tokens", str(self.tokens)]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        line = self.proc.stdout.readline()
+        assert "listening on" in line, line
+
+    def kill(self):
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(timeout=30)
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            self.proc.wait(timeout=60)
 
 
 @pytest.fixture()
 def server(run_binary, tmp_path):
-    exe = run_binary.parent / "slidewave-server"
-    proc = subprocess.Popen([exe, "--listen", "127.0.0.1:0", "--metrics", "off",
-                             "--data", tmp_path / "data"],
-                            stdout=subprocess.PIPE, text=True)
-    line = proc.stdout.readline()
-    assert "listening on 127.0.0.1:" in line, line
-    address = line.split("listening on ")[1].split(",")[0]
-    yield address
-    proc.terminate()
-    proc.wait(timeout=30)
+    s = Server(run_binary.parent / "slidewave-server", tmp_path / "data")
+    yield s
+    s.stop()
 
 
-def test_submit_watch_and_download(server, tmp_path):
-    c = Client(server)
+def cli(server, *args, env=None):
+    e = dict(os.environ)
+    e.update(env or {})
+    return subprocess.run([sys.executable, "-m", "slidewave", *args, "--server", server.address],
+                          capture_output=True, text=True, env=e, cwd=ROOT)
+
+
+def test_submit_watch_wait_and_arrays_match_the_hdf5_result(server, tmp_path):
+    c = Client(server.address)
     c.wait_ready(10)
-    job = c.submit(SMALL_DAMBREAK, request_id="py-1", labels={"site": "test"})
-    assert c.submit(SMALL_DAMBREAK, request_id="py-1").id == job.id  # idempotent
+    job = c.submit(TINY_RESERVOIR, request_id="py-1", labels={"site": "test"})
+    assert job.state in ("QUEUED", "RUNNING")
+    assert c.submit(TINY_RESERVOIR, request_id="py-1").id == job.id  # idempotent
+    fractions = []
+    done = c.wait(job.id, timeout=300, progress=lambda p: fractions.append(p.fraction))
+    assert done.state == "SUCCEEDED" and done.done
+    assert fractions and fractions == sorted(fractions)
     events = list(c.watch(job.id))
     assert [e.seq for e in events] == list(range(1, len(events) + 1))
-    assert events[-1].state.state == 3  # SUCCEEDED
-    # Resume from the middle: the same events from there on.
-    mid = len(events) // 2
-    assert [e.seq for e in c.watch(job.id, from_seq=mid)] == [e.seq for e in events[mid - 1:]]
-    done = c.get(job.id)
-    assert done.state in TERMINAL and state_name(done.state) == "SUCCEEDED"
+    assert events[-1].kind == "state" and events[-1].state.state == "SUCCEEDED"
     assert [j.id for j in c.list(label="site=test")] == [job.id]
+
     out = c.download(job.id, tmp_path / "r.h5")
-    from slidewave import Result
+    series = c.runup(job.id)
+    snap = c.snapshot(job.id, -1)
+    with h5py.File(out, "r") as f:
+        np.testing.assert_array_equal(series.time, f["series/time"][:])
+        np.testing.assert_array_equal(series.runup, f["series/runup"][:])
+        last = sorted(f["snapshots"].keys())[-1]
+        g = f["snapshots"][last]
+        np.testing.assert_array_equal(snap["position"], g["position"][:])
+        np.testing.assert_array_equal(snap["velocity"], g["velocity"][:])
+        np.testing.assert_array_equal(snap["material"], g["material"][:])
+        assert snap["time"] == g.attrs["time"]
+    # The wave reached the opposite bank.
+    assert np.nanmax(np.where(np.isfinite(series.runup[:, 0]), series.runup[:, 0], np.nan)) > 0.05
+    c.delete(job.id)
+    with pytest.raises(NotFound):
+        c.get(job.id)
 
-    with Result(out) as r:
-        assert abs(r.time[-1] - 0.2) < 1e-12
+
+def test_watch_survives_a_server_restart_and_yields_every_seq_once(server):
+    c = Client(server.address)
+    c.wait_ready(10)
+    slow = copy.deepcopy(TINY_RESERVOIR)
+    set_path(slow, "numerics.duration", 6.0)
+    set_path(slow, "output.checkpoint_interval", 0.5)
+    job = c.submit(slow)
+    seqs = []
+    restarted = threading.Event()
+
+    def restart():
+        time.sleep(3.0)
+        server.kill()  # kill -9 mid-run
+        time.sleep(1.0)
+        server.start()  # same port, same data: the job is re-queued and resumed
+        restarted.set()
+
+    t = threading.Thread(target=restart)
+    t.start()
+    for ev in Client(server.address).watch(job.id):
+        seqs.append(ev.seq)
+    t.join()
+    assert restarted.is_set()
+    assert seqs == list(range(1, len(seqs) + 1))  # every number exactly once, no gap
+    assert c.get(job.id).state == "SUCCEEDED"
 
 
-def test_bad_scenario_is_reported_with_the_field(server):
-    c = Client(server)
-    bad = json.loads(json.dumps(SMALL_DAMBREAK))
+def test_errors_keep_the_code_and_the_field(server, run_binary, tmp_path):
+    c = Client(server.address)
+    bad = copy.deepcopy(SMALL_DAMBREAK)
     bad["numerics"]["dx"] = -1
-    with pytest.raises(grpc.RpcError) as e:
+    with pytest.raises(InvalidScenario) as e:
         c.submit(bad)
-    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT
-    assert "scenario.numerics.dx" in e.value.details()
+    assert e.value.code == "INVALID_ARGUMENT"
+    assert e.value.field == "scenario.numerics.dx"
+    v = c.validate(bad)
+    assert not v.valid and v.violations[0][0] == "scenario.numerics.dx"
+    case = tmp_path / "bad.json"
+    case.write_text(json.dumps(bad))
+    p = cli(server, "submit", str(case))
+    assert p.returncode == 2 and "numerics.dx" in p.stderr
+
+    tokens = tmp_path / "tokens"
+    tokens.write_text("secret-token alice\n")
+    secured = Server(run_binary.parent / "slidewave-server", tmp_path / "data2", tokens)
+    try:
+        with pytest.raises(AuthenticationError) as e:
+            Client(secured.address, token="wrong").list()
+        assert e.value.code == "UNAUTHENTICATED"
+        assert Client(secured.address, token="secret-token").list() == []
+        p = cli(secured, "list", "--token", "wrong")
+        assert p.returncode == 4, p.stderr
+    finally:
+        secured.stop()
 
 
-def test_command_line_run(server, tmp_path):
+def test_cli_submit_watch_status_plot_render(server, tmp_path):
     case = tmp_path / "case.json"
-    case.write_text(json.dumps(SMALL_DAMBREAK))
-    p = subprocess.run([sys.executable, "-m", "slidewave", "--server", server, "run", str(case),
-                        "--download", str(tmp_path / "out.h5")], capture_output=True, text=True)
+    case.write_text(json.dumps(TINY_RESERVOIR))
+    p = cli(server, "submit", str(case), "--set", "duration=0.4", "--watch", "--json")
     assert p.returncode == 0, p.stderr
-    assert "state SUCCEEDED" in p.stdout
-    assert "surge front: max" in p.stdout
-    assert (tmp_path / "out.h5").exists()
+    job = json.loads(p.stdout)
+    assert job["state"] == "SUCCEEDED"
+    assert abs(job["summary"]["simulated_time"] - 0.4) < 1e-9  # --set took effect
+    p = cli(server, "status", job["id"])
+    assert p.returncode == 0 and "SUCCEEDED" in p.stdout
+    p = cli(server, "list")
+    assert job["id"] in p.stdout
+    p = cli(server, "plot", job["id"], "--out", str(tmp_path / "plots"))
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "plots" / "runup.png").stat().st_size > 1000
+    p = cli(server, "render", job["id"], "--out", str(tmp_path / "frames"), "--colour", "speed")
+    assert p.returncode == 0, p.stderr
+    assert len(list((tmp_path / "frames").glob("frame-*.png"))) == job["summary"]["snapshots"]
+    p = cli(server, "download", job["id"], "--out", str(tmp_path / "job.h5"))
+    assert p.returncode == 0 and (tmp_path / "job.h5").exists()
+    p = cli(server, "status", "no-such-job")
+    assert p.returncode == 5
+
+
+def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
+    case = tmp_path / "case.json"
+    case.write_text(json.dumps(TINY_RESERVOIR))
+    p = cli(server, "sweep", str(case), "--vary", "water_level=7.80,7.95",
+            "--vary", "slide.volume=0.5,0.6", "--out", str(tmp_path / "sw"))
+    assert p.returncode == 0, p.stderr + p.stdout
+    rows = list(csv.DictReader(open(tmp_path / "sw" / "sweep.csv")))
+    assert len(rows) == 4
+    assert {r["status"] for r in rows} == {"SUCCEEDED"}
+    assert {(float(r["water_level"]), float(r["slide.volume"])) for r in rows} == {
+        (7.8, 0.5), (7.8, 0.6), (7.95, 0.5), (7.95, 0.6)}
+    assert all(float(r["max_runup"]) > 0 for r in rows)
+    assert (tmp_path / "sw" / "sweep.png").stat().st_size > 1000
+
+
+def test_scenario_helpers():
+    base = json.loads(json.dumps(TINY_RESERVOIR))
+    s = apply_settings(base, ["site.water_level=7.9", "landslides[0].layer.volume=5e-1"])
+    assert s["site"]["water_level"] == 7.9 and s["landslides"][0]["layer"]["volume"] == 0.5
+    assert base["site"]["water_level"] == 7.87  # a copy
+    r = reservoir(ROOT / "cases/pontesei.json", water_level=795, volume=2e6, width=400,
+                  rheology="debris-flow")
+    assert r["site"]["water_level"] == 795
+    assert r["landslides"][0]["layer"] == {"bank": "slide_bank", "z_bottom": 790, "z_top": 890,
+                                           "volume": 2e6, "width": 400}
+    assert r["materials"][1]["rheology"]["yield_stress"] == 500
+    with pytest.raises(ValueError):
+        reservoir(ROOT / "cases/pontesei.json", 795, 2e6, 400, rheology="nonsense")

@@ -1,0 +1,86 @@
+"""Pictures: run-up curves, particle frames coloured by material or speed
+(terrain wall particles in grey), and the sweep plot of maximum run-up
+against filling level (the paper's Fig. 9)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+MATERIAL_COLOURS = ["tab:blue", "tab:brown", "tab:orange", "tab:green", "tab:red", "tab:purple"]
+
+
+def runup_figure(time: np.ndarray, runup: np.ndarray, path: str | Path, title: str = "",
+                 names: list[str] | None = None) -> Path:
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for k in range(runup.shape[1]):
+        col = np.where(np.isfinite(runup[:, k]), runup[:, k], np.nan)
+        ax.plot(time, col, label=(names[k] if names and k < len(names) else f"bank {k}"))
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("run-up (m above still water)")
+    ax.grid(alpha=0.3)
+    if runup.shape[1]:
+        ax.legend()
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return Path(path)
+
+
+def frame(snap: dict, path: str | Path, colour: str = "material", title: str = "",
+          limits: tuple | None = None) -> Path:
+    """One snapshot (Client.snapshot or Result.snapshot arrays) as a PNG."""
+    r, kind = snap["position"], snap["kind"]
+    wall, fluid = kind == 1, kind == 0
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.scatter(r[wall, 0], r[wall, 1], s=0.6, c="0.6", label="terrain")
+    if colour == "speed":
+        v = snap["velocity"][fluid]
+        sc = ax.scatter(r[fluid, 0], r[fluid, 1], s=2, c=np.hypot(v[:, 0], v[:, 1]), cmap="viridis")
+        fig.colorbar(sc, ax=ax, label="speed (m/s)")
+    else:
+        mat = snap["material"]
+        for m in np.unique(mat[fluid]):
+            sel = fluid & (mat == m)
+            ax.scatter(r[sel, 0], r[sel, 1], s=2, c=MATERIAL_COLOURS[int(m) % len(MATERIAL_COLOURS)],
+                       label=f"material {int(m)}")
+        ax.legend(loc="upper right", markerscale=5)
+    if limits:
+        ax.set_xlim(limits[0], limits[1])
+        ax.set_ylim(limits[2], limits[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    ax.set_title(title or f"t = {snap.get('time', 0.0):.2f} s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return Path(path)
+
+
+def sweep_figure(rows: list[dict], x_key: str, path: str | Path, group_keys: list[str]) -> Path:
+    """Maximum run-up against x_key (e.g. the filling level), one line per
+    combination of the other varied parameters."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(tuple(r[k] for k in group_keys), []).append(r)
+    for key, rs in sorted(groups.items(), key=lambda kv: str(kv[0])):
+        rs = sorted((r for r in rs if r["max_runup"] is not None), key=lambda r: r[x_key])
+        label = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                          for k, v in zip(group_keys, key)) or "run-up"
+        ax.plot([r[x_key] for r in rs], [r["max_runup"] for r in rs], "o-", label=label)
+    ax.set_xlabel(x_key)
+    ax.set_ylabel("maximum run-up (m above still water)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,182 @@
+"""Scenario helpers: case files (the proto3 JSON form of slidewave.v1.Scenario)
+as plain dicts, dotted-path edits, and a reservoir scenario from a few
+parameters.
+
+    >>> s = load("cases/pontesei.json")
+    >>> set_path(s, "site.water_level", 795)
+    >>> set_path(s, "landslides[0].layer.volume", 2e6)
+    >>> save(s, "out/my-case.json")
+    >>> r = reservoir("cases/pontesei.json", water_level=790, volume=2.5e6, width=500,
+    ...               rheology="bingham-pontesei")
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+from pathlib import Path
+
+from google.protobuf import json_format
+
+from slidewave.v1 import scenario_pb2
+
+# Rheology presets for reservoir(): slide materials met in the literature the
+# paper cites (its Pontesei values first).
+RHEOLOGY_PRESETS = {
+    "bingham-pontesei": {"density": 2000, "rheology": {
+        "model": "RHEOLOGY_HERSCHEL_BULKLEY", "yield_stress": 1500, "consistency": 1000}},
+    "debris-flow": {"density": 2000, "rheology": {
+        "model": "RHEOLOGY_HERSCHEL_BULKLEY", "yield_stress": 500, "consistency": 100}},
+    "mudflow": {"density": 1800, "rheology": {
+        "model": "RHEOLOGY_HERSCHEL_BULKLEY", "yield_stress": 100, "consistency": 20,
+        "flow_index": 0.6}},
+    "water-like": {"density": 2000, "viscosity": 1.0},
+}
+
+
+def load(path: str | Path) -> dict:
+    """A case file as a dict, checked against the Scenario message (unknown
+    fields raise ValueError naming them)."""
+    data = json.loads(Path(path).read_text())
+    as_message(data)
+    return data
+
+
+def save(scenario: dict, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(scenario, indent=2) + "\n")
+    return path
+
+
+def load_scenario(path: str | Path) -> scenario_pb2.Scenario:
+    """A case file as a Scenario message."""
+    return as_message(json.loads(Path(path).read_text()))
+
+
+def as_message(scenario) -> scenario_pb2.Scenario:
+    """A dict in case-file form, a path to a case file, or a message."""
+    if isinstance(scenario, scenario_pb2.Scenario):
+        return scenario
+    if isinstance(scenario, (str, Path)):
+        return load_scenario(scenario)
+    try:
+        return json_format.Parse(json.dumps(scenario), scenario_pb2.Scenario())
+    except json_format.ParseError as e:
+        raise ValueError(f"not a valid Scenario: {e}") from None
+
+
+_STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
+
+
+def _parse_path(path: str) -> list:
+    keys: list = []
+    for part in path.split("."):
+        m = _STEP.fullmatch(part)
+        if not m:
+            raise ValueError(f"bad path '{path}' at '{part}' (expected name or name[index])")
+        keys.append(m.group(1))
+        keys.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
+    return keys
+
+
+def _alias(d: dict, key: str) -> str:
+    """Accepts snake_case or lowerCamelCase for keys already present."""
+    if key in d:
+        return key
+    camel = re.sub(r"_([a-z])", lambda m: m.group(1).upper(), key)
+    return camel if camel in d else key
+
+
+def get_path(scenario: dict, path: str):
+    node = scenario
+    for k in _parse_path(path):
+        node = node[_alias(node, k) if isinstance(k, str) else k]
+    return node
+
+
+def set_path(scenario: dict, path: str, value) -> dict:
+    """Sets e.g. "site.water_level" or "landslides[0].layer.volume" in place
+    (creating objects on the way); a string value is parsed as JSON when it
+    can be ("2e6" -> 2000000.0, "true" -> True), else kept as text. Returns the
+    scenario."""
+    if isinstance(value, str):
+        try:
+            value = json.loads(value)
+        except json.JSONDecodeError:
+            pass
+    keys = _parse_path(path)
+    node = scenario
+    for k, nxt in zip(keys[:-1], keys[1:]):
+        if isinstance(k, int):
+            if not isinstance(node, list) or k >= len(node):
+                raise KeyError(f"{path}: index {k} is out of range")
+            node = node[k]
+        else:
+            k = _alias(node, k)
+            if k not in node:
+                node[k] = [] if isinstance(nxt, int) else {}
+            node = node[k]
+    last = keys[-1]
+    if isinstance(last, int):
+        node[last] = value
+    else:
+        node[_alias(node, last)] = value
+    return scenario
+
+
+def apply_settings(scenario: dict, settings: list[str]) -> dict:
+    """Applies "path=value" strings (the command line's --set) to a copy."""
+    out = copy.deepcopy(scenario)
+    for s in settings:
+        path, sep, value = s.partition("=")
+        if not sep:
+            raise ValueError(f"--set {s}: expected path=value")
+        set_path(out, path.strip(), value.strip())
+    return out
+
+
+def reservoir(site: str | Path | dict, water_level: float, volume: float, width: float,
+              rheology: str | dict = "bingham-pontesei", bank: str | None = None,
+              z_bottom: float | None = None, z_top: float | None = None,
+              duration: float | None = None, dx: float | None = None, name: str | None = None) -> dict:
+    """A reservoir scenario from a site file (a case file with a `site`, e.g.
+    cases/pontesei.json), a filling level, a slide volume (m3) and lateral
+    width (m) and a rheology preset name (RHEOLOGY_PRESETS) or material dict.
+    The slide lies on `bank` (default: the site file's first landslide's bank,
+    or its first bank) between z_bottom and z_top (default: the site file's)."""
+    base = copy.deepcopy(load(site) if not isinstance(site, dict) else site)
+    if "site" not in base:
+        raise ValueError("the site file has no 'site' section")
+    if isinstance(rheology, str) and rheology not in RHEOLOGY_PRESETS:
+        raise ValueError(f"unknown rheology preset '{rheology}'; known: {sorted(RHEOLOGY_PRESETS)}")
+    slide_mat = copy.deepcopy(RHEOLOGY_PRESETS[rheology] if isinstance(rheology, str) else rheology)
+    slide_mat.setdefault("terrain_condition", "WALL_NO_SLIP")
+    slide_mat["name"] = "slide"
+    water = next((m for m in base.get("materials", []) if m.get("name") ==
+                  base["site"].get("water_material", "water")),
+                 {"name": "water", "density": 1000, "viscosity": 1e-3,
+                  "terrain_condition": "WALL_FREE_SLIP"})
+    base["materials"] = [water, slide_mat]
+    base["site"]["water_material"] = water["name"]
+    base["site"]["water_level"] = water_level
+    old = (base.get("landslides") or [{}])[0].get("layer", {})
+    banks = base["site"].get("banks", [])
+    layer = {
+        "bank": bank or old.get("bank") or (banks[0]["name"] if banks else ""),
+        "z_bottom": z_bottom if z_bottom is not None else old.get("z_bottom"),
+        "z_top": z_top if z_top is not None else old.get("z_top"),
+        "volume": volume,
+        "width": width,
+    }
+    if layer["z_bottom"] is None or layer["z_top"] is None:
+        raise ValueError("z_bottom and z_top are needed (the site file has no slide layer)")
+    base["landslides"] = [{"material": "slide", "layer": layer}]
+    if duration is not None:
+        base.setdefault("numerics", {})["duration"] = duration
+    if dx is not None:
+        base.setdefault("numerics", {})["dx"] = dx
+    base["name"] = name or f"reservoir-{water_level:g}m-{volume:.3g}m3"
+    as_message(base)
+    return base

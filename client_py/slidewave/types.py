@@ -1,0 +1,176 @@
+"""Plain-Python views of the service's messages: dataclasses and numpy arrays.
+
+Every client call returns these, never protobuf messages.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+STATES = {0: "UNSPECIFIED", 1: "QUEUED", 2: "RUNNING", 3: "SUCCEEDED", 4: "FAILED", 5: "CANCELLED"}
+TERMINAL_STATES = {"SUCCEEDED", "FAILED", "CANCELLED"}
+
+
+@dataclass
+class JobSummary:
+    """What a finished (or running) job measured so far."""
+
+    steps: int = 0
+    simulated_time: float = 0.0
+    wall_seconds: float = 0.0
+    fluid_particles: int = 0
+    removed_particles: int = 0
+    max_front: float = math.nan
+    max_front_time: float = math.nan
+    max_gauge: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    snapshots: int = 0
+    particle_steps_per_second: float = 0.0
+    max_runup: np.ndarray = field(default_factory=lambda: np.zeros(0))       # per bank, m
+    max_runup_time: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per bank, s
+    overtopping: np.ndarray = field(default_factory=lambda: np.zeros(0))     # per crest, m2/m
+
+    @classmethod
+    def from_pb(cls, s) -> "JobSummary":
+        return cls(s.steps, s.simulated_time, s.wall_seconds, s.fluid_particles,
+                   s.removed_particles, s.max_front, s.max_front_time, np.array(s.max_gauge),
+                   s.snapshots, s.particle_steps_per_second, np.array(s.max_runup),
+                   np.array(s.max_runup_time), np.array(s.overtopping))
+
+    def to_dict(self) -> dict:
+        d = dict(self.__dict__)
+        for k, v in d.items():
+            if isinstance(v, np.ndarray):
+                d[k] = [_json_float(x) for x in v.tolist()]
+            elif isinstance(v, float):
+                d[k] = _json_float(v)
+        return d
+
+
+def _json_float(x: float):
+    """JSON has no NaN or infinity: they become None."""
+    return None if isinstance(x, float) and not math.isfinite(x) else x
+
+
+@dataclass
+class Job:
+    id: str
+    state: str                 # QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED
+    scenario_name: str = ""
+    request_id: str = ""
+    priority: int = 0
+    labels: dict[str, str] = field(default_factory=dict)
+    create_time: float = 0.0   # Unix s
+    start_time: float = 0.0
+    end_time: float = 0.0
+    failure_reason: str = ""
+    last_seq: int = 0
+    summary: JobSummary = field(default_factory=JobSummary)
+
+    @property
+    def done(self) -> bool:
+        return self.state in TERMINAL_STATES
+
+    @classmethod
+    def from_pb(cls, j) -> "Job":
+        return cls(j.id, STATES.get(j.state, str(j.state)), j.scenario_name, j.request_id,
+                   j.priority, dict(j.labels), j.create_time, j.start_time, j.end_time,
+                   j.failure_reason, j.last_seq, JobSummary.from_pb(j.summary))
+
+    def to_dict(self) -> dict:
+        d = {k: v for k, v in self.__dict__.items() if k != "summary"}
+        d["summary"] = self.summary.to_dict()
+        return d
+
+
+@dataclass
+class StateChange:
+    state: str
+    reason: str = ""
+
+
+@dataclass
+class Progress:
+    step: int
+    simulated_time: float
+    duration: float
+    dt: float
+    wall_seconds: float
+    eta_seconds: float
+
+    @property
+    def fraction(self) -> float:
+        return self.simulated_time / self.duration if self.duration > 0 else 0.0
+
+
+@dataclass
+class Sample:
+    time: float
+    step: int
+    front: float
+    gauges: np.ndarray
+    kinetic_energy: np.ndarray
+    runup: np.ndarray       # per bank, m above still water; -inf while dry
+    overtopping: np.ndarray  # per crest, m2/m
+
+
+@dataclass
+class SnapshotInfo:
+    index: int
+    time: float
+    particles: int
+
+
+@dataclass
+class Event:
+    """One entry of a job's event log. `kind` names which of state,
+    progress, sample, snapshot or summary is set."""
+
+    seq: int
+    time: float  # Unix s when recorded
+    kind: str
+    state: StateChange | None = None
+    progress: Progress | None = None
+    sample: Sample | None = None
+    snapshot: SnapshotInfo | None = None
+    summary: JobSummary | None = None
+
+    @classmethod
+    def from_pb(cls, ev) -> "Event":
+        kind = ev.WhichOneof("kind") or ""
+        out = cls(ev.seq, ev.time, kind)
+        if kind == "state":
+            out.state = StateChange(STATES.get(ev.state.state, str(ev.state.state)), ev.state.reason)
+        elif kind == "progress":
+            p = ev.progress
+            out.progress = Progress(p.step, p.simulated_time, p.duration, p.dt, p.wall_seconds,
+                                    p.eta_seconds)
+        elif kind == "sample":
+            s = ev.sample
+            out.sample = Sample(s.time, s.step, s.front, np.array(s.gauges),
+                                np.array(s.kinetic_energy), np.array(s.runup),
+                                np.array(s.overtopping))
+        elif kind == "snapshot":
+            out.snapshot = SnapshotInfo(ev.snapshot.index, ev.snapshot.time, ev.snapshot.particles)
+        elif kind == "summary":
+            out.summary = JobSummary.from_pb(ev.summary)
+        return out
+
+
+@dataclass
+class Validation:
+    valid: bool
+    violations: list[tuple[str, str]]
+    fluid_particles: int = 0
+    estimated_steps: int = 0
+    estimated_memory_bytes: int = 0
+
+
+@dataclass
+class RunupSeries:
+    """Run-up time series of one job: time (T,) and runup (T, banks), m."""
+
+    time: np.ndarray
+    runup: np.ndarray
