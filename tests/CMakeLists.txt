@@ -9,8 +9,13 @@ function(slidewave_test_suite name label timeout)
   target_link_libraries(${name} PRIVATE slidewave_scenario GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE SLIDEWAVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  # The server tests' jobs run in the server's processes, with its own threads.
+  set(env "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive")
+  if(label STREQUAL "server")
+    set(env "OMP_WAIT_POLICY=passive")
+  endif()
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} TIMEOUT ${timeout}
-    ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive" DISCOVERY_TIMEOUT 60)
+    ENVIRONMENT "${env}" DISCOVERY_TIMEOUT 60)
 endfunction()
 
 # Quick unit tests (seconds): label "unit".
