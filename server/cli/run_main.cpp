@@ -60,9 +60,10 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
               static_cast<long long>(sum.removed), static_cast<long long>(sum.reflected));
   std::printf("  numerics    dx %.4g m, h %.4g m, c %.4g m/s, kernel %s\n", sim.spec().numerics.dx,
               sum.h, sum.sound_speed, slidewave::kernelName(sim.spec().numerics.kernel));
-  std::printf("  steps       %lld, dt %.3e .. %.3e s (last %.3e s); %lld set by the viscous limit\n",
-              static_cast<long long>(sum.steps), sum.dt_min, sum.dt_max, sum.dt_last,
-              static_cast<long long>(sum.viscous_limited_steps));
+  std::printf(
+      "  steps       %lld, dt %.3e .. %.3e s (last %.3e s); %lld set by the viscous limit\n",
+      static_cast<long long>(sum.steps), sum.dt_min, sum.dt_max, sum.dt_last,
+      static_cast<long long>(sum.viscous_limited_steps));
   const double ps = sum.wall_seconds > 0.0
                         ? static_cast<double>(sum.fluid_particles) * sum.steps / sum.wall_seconds
                         : 0.0;

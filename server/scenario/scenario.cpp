@@ -74,7 +74,6 @@ bool inside(const Vec& p, const Domain& d, double slack = 0.0) {
   return true;
 }
 
-
 std::vector<Vec> groundOf(const v1::Site& site) {
   std::vector<Vec> g;
   for (const v1::Point& p : site.ground()) g.push_back(toVec(p));
@@ -186,8 +185,8 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
                                       std::to_string(bk.first_point() + 1) + ", " +
                                       std::to_string(n - 1) + "]");
     } else {
-      bank_lines[bk.name()] = std::vector<Vec>(ground.begin() + bk.first_point(),
-                                               ground.begin() + bk.last_point() + 1);
+      bank_lines[bk.name()] =
+          std::vector<Vec>(ground.begin() + bk.first_point(), ground.begin() + bk.last_point() + 1);
     }
   }
 
@@ -252,7 +251,8 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
       if (want < 100.0 * dx * dx) {
         chk.fail(fl + ".volume", "gives a cross-section of " + num(want) +
                                      " m2, fewer than 100 particles at numerics.dx = " + num(dx) +
-                                     "; needs at least " + num(100.0 * dx * dx * l.width()) + " m3");
+                                     "; needs at least " + num(100.0 * dx * dx * l.width()) +
+                                     " m3");
         continue;
       }
       if (want / len > 0.5 * len) {
@@ -296,7 +296,8 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
   } else if (auto it = materials.find(site.water_material()); it != materials.end()) {
     water.material = it->second;
   } else {
-    chk.fail("site.water_material", "'" + site.water_material() + "' is not the name of a material");
+    chk.fail("site.water_material",
+             "'" + site.water_material() + "' is not the name of a material");
   }
   std::string err;
   water.polygon = waterPolygon(ground, site.water_level(), err);
@@ -326,8 +327,9 @@ void checkTerrainClearance(const Case& c, Checker& chk, std::size_t user_lines) 
         const int axis = w / 2;
         const double plane = (w % 2) ? c.domain.hi[axis] : c.domain.lo[axis];
         if (std::abs(p[axis] - plane) < reach) {
-          chk.fail(t < user_lines ? "terrain[" + std::to_string(t) + "].points[" + std::to_string(k) + "]"
-                                  : at("site.ground", k),
+          chk.fail(t < user_lines
+                       ? "terrain[" + std::to_string(t) + "].points[" + std::to_string(k) + "]"
+                       : at("site.ground", k),
                    "is within 2h (" + num(reach) + " m) of the domain's " + side[w] +
                        " mirror wall; terrain wall particles have no images, so end the "
                        "terrain at an open side or keep it 2h away");
@@ -663,8 +665,8 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     const v1::RunupBank& b = s.probes().runup(i);
     const std::string f = at("probes.runup", i);
     RunupBank bank;
-    bank.name = b.name().empty() ? (b.bank().empty() ? "bank" + std::to_string(i) : b.bank())
-                                 : b.name();
+    bank.name =
+        b.name().empty() ? (b.bank().empty() ? "bank" + std::to_string(i) : b.bank()) : b.name();
     if (!b.bank().empty()) {
       if (b.line_size() > 0) chk.fail(f + ".line", "must be empty when `bank` names a site bank");
       auto it = bank_lines.find(b.bank());
@@ -673,7 +675,8 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
       } else {
         bank.line = it->second;
       }
-      if (!b.has_still_water_level() && s.has_site()) bank.still_water_level = s.site().water_level();
+      if (!b.has_still_water_level() && s.has_site())
+        bank.still_water_level = s.site().water_level();
     } else if (b.line_size() < 2) {
       chk.fail(f + ".line", "needs at least 2 points (or name a site bank in `bank`)");
     }
@@ -692,9 +695,9 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   for (int i = 0; i < s.probes().crests_size(); ++i) {
     const v1::Crest& cr = s.probes().crests(i);
     if (domain_ok) chk.range(at("probes.crests", i) + ".x", cr.x(), c.domain.lo[0], c.domain.hi[0]);
-    c.probes.crests.push_back(
-        {cr.x(), !cr.downstream_negative(),
-         probeMaterial(s, cr.material(), material_index, chk, at("probes.crests", i) + ".material")});
+    c.probes.crests.push_back({cr.x(), !cr.downstream_negative(),
+                               probeMaterial(s, cr.material(), material_index, chk,
+                                             at("probes.crests", i) + ".material")});
   }
   return t;
 }

@@ -100,8 +100,8 @@ void forLatticePointsIn(const Case& c, const std::vector<Vec>& polygon,
   const long i1 = std::min(nx - 1, static_cast<long>(std::ceil((hi[0] - c.domain.lo[0]) / dx)));
   const long k0 =
       std::max(0L, static_cast<long>(std::floor((lo[kVertical] - c.domain.lo[kVertical]) / dx)));
-  const long k1 = std::min(
-      nz - 1, static_cast<long>(std::ceil((hi[kVertical] - c.domain.lo[kVertical]) / dx)));
+  const long k1 =
+      std::min(nz - 1, static_cast<long>(std::ceil((hi[kVertical] - c.domain.lo[kVertical]) / dx)));
   for (long k = k0; k <= k1; ++k) {
     for (long i = i0; i <= i1; ++i) {
       const Vec p = lat.point(i, k);
@@ -167,7 +167,8 @@ BuiltCase buildCase(const Case& c) {
     if (reg.material < 0 || reg.material >= static_cast<int>(c.materials.size()))
       throw std::invalid_argument("buildCase: region material out of range");
     forLatticePointsIn(c, reg.polygon, [&](long i, long k) {
-      if (taken.insert(k * (nx + 1) + i).second) seeds.push_back({i, k, reg.material, reg.velocity});
+      if (taken.insert(k * (nx + 1) + i).second)
+        seeds.push_back({i, k, reg.material, reg.velocity});
     });
   }
 

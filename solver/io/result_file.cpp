@@ -318,7 +318,8 @@ void ResultFile::finish(const RunSummary& sum) {
     std::vector<double> x(deposit_.front().size());
     for (std::size_t k = 0; k < x.size(); ++k) x[k] = x0_ + (k + 0.5) * dx_;
     h5::write(d.get(), "x", x);
-    for (std::size_t m = 0; m < deposit_.size(); ++m) h5::write(d.get(), material_names_[m], deposit_[m]);
+    for (std::size_t m = 0; m < deposit_.size(); ++m)
+      h5::write(d.get(), material_names_[m], deposit_[m]);
   }
   h5::Handle g = h5::openOrCreateGroup(file_.get(), "summary");
   h5::setAttr(g.get(), "status", std::string(runStatusName(sum.status)));
@@ -328,7 +329,8 @@ void ResultFile::finish(const RunSummary& sum) {
   h5::setAttr(g.get(), "wall_seconds", sum.wall_seconds);
   h5::setAttr(g.get(), "dt_min", sum.dt_min);
   h5::setAttr(g.get(), "dt_max", sum.dt_max);
-  h5::setAttr(g.get(), "viscous_limited_steps", static_cast<std::int64_t>(sum.viscous_limited_steps));
+  h5::setAttr(g.get(), "viscous_limited_steps",
+              static_cast<std::int64_t>(sum.viscous_limited_steps));
   h5::setAttr(g.get(), "fluid_particles", static_cast<std::int64_t>(sum.fluid_particles));
   h5::setAttr(g.get(), "wall_particles", static_cast<std::int64_t>(sum.wall_particles));
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(sum.removed));

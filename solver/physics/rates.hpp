@@ -302,12 +302,13 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, PairList&
     if (gamma > 0.0) {
       double yield = r.yield_stress / gamma;
       if (r.kind == RheologyKind::kPapanastasiou) {
-        const double reg = r.regularisation > 0.0 ? r.regularisation
-                                                  : (r.yield_stress > 0.0 ? cap / r.yield_stress : 0.0);
+        const double reg = r.regularisation > 0.0
+                               ? r.regularisation
+                               : (r.yield_stress > 0.0 ? cap / r.yield_stress : 0.0);
         yield *= -std::expm1(-reg * gamma);
       }
-      const double visc = r.flow_index == 1.0 ? r.consistency
-                                              : r.consistency * std::pow(gamma, r.flow_index - 1.0);
+      const double visc =
+          r.flow_index == 1.0 ? r.consistency : r.consistency * std::pow(gamma, r.flow_index - 1.0);
       m = std::min(cap, yield + visc);
     }
     mu[i] = m;

@@ -77,7 +77,7 @@ Simulation::Simulation(const Case& c) : case_(c) {
     rho_floor_.push_back(std::isfinite(e.p_min) ? e.density(e.p_min) : 0.0);
   }
   for (const Material& m : c.materials) {
-    prm_.terrain_no_slip.push_back(m.terrain == TerrainContact::kNoSlip    ? 1
+    prm_.terrain_no_slip.push_back(m.terrain == TerrainContact::kNoSlip     ? 1
                                    : m.terrain == TerrainContact::kFreeSlip ? 0
                                                                             : -1);
     prm_.rheology.push_back(m.rheology);
@@ -357,8 +357,7 @@ ProbeSample Simulation::sample() {
   for (const RunupBank& b : case_.probes.runup)
     s.runup.push_back(runup(ps_, grid_, 2.0 * h_, b, case_.numerics.dx));
   for (std::size_t k = 0; k < case_.probes.crests.size(); ++k)
-    s.overtopping.push_back(overtopping(ps_, case_.probes.crests[k]) +
-                            counters_.removed_beyond[k]);
+    s.overtopping.push_back(overtopping(ps_, case_.probes.crests[k]) + counters_.removed_beyond[k]);
   s.kinetic_energy.assign(case_.materials.size(), 0.0);
   s.potential_energy.assign(case_.materials.size(), 0.0);
   energies(ps_, accel_, s.kinetic_energy, s.potential_energy);

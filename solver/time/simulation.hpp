@@ -72,12 +72,12 @@ class Simulation {
   const CellGrid& grid() const { return grid_; }
 
  private:
-  void prepare();                  // everything the first step needs from the initial state
-  void rebuildNeighbourhood();     // box conditions, ghosts, cell sort
-  void updateWalls();              // wall-particle pressure and velocities from the fluid
-  void computeForces();            // pressure, ghosts, walls, then accelerations
-  void findPairs();                // density rates and this step's pair list
-  void updatePressure();           // eq. (9) for the fluid
+  void prepare();               // everything the first step needs from the initial state
+  void rebuildNeighbourhood();  // box conditions, ghosts, cell sort
+  void updateWalls();           // wall-particle pressure and velocities from the fluid
+  void computeForces();         // pressure, ghosts, walls, then accelerations
+  void findPairs();             // density rates and this step's pair list
+  void updatePressure();        // eq. (9) for the fluid
   // dt of the next step; *viscous_bound tells whether the viscous limit of
   // eq. (10) set it.
   double nextDt(bool& finite, bool* viscous_bound = nullptr) const;
@@ -101,7 +101,7 @@ class Simulation {
   BoxCounters counters_;
   double dt_min_ = 0.0, dt_max_ = 0.0;
   std::int64_t viscous_limited_ = 0;  // steps whose dt the viscous limit set
-  bool started_ = false;  // initial outputs written (fresh run) or restored
+  bool started_ = false;              // initial outputs written (fresh run) or restored
   int next_snapshot_ = 0;
   double next_snapshot_time_ = 0.0, next_probe_time_ = 0.0, next_checkpoint_time_ = 0.0;
   double probe_interval_ = 0.0;

@@ -108,15 +108,19 @@ std::string site(const std::string& ground, double level, const std::string& lay
   "materials": [{"name": "water", "density": 1000},
                 {"name": "slide", "density": 2000,
                  "rheology": {"model": "RHEOLOGY_HERSCHEL_BULKLEY", "yield_stress": 1500, "consistency": 1000}}],
-  "site": {"ground": )" + ground + R"(, "water_level": )" + std::to_string(level) + R"(,
+  "site": {"ground": )" +
+         ground + R"(, "water_level": )" + std::to_string(level) + R"(,
            "banks": [{"name": "left", "first_point": 0, "last_point": 1}]},
-  "landslides": [{"material": "slide", "layer": )" + layer + R"(}],
+  "landslides": [{"material": "slide", "layer": )" +
+         layer + R"(}],
   "probes": {"runup": [{"bank": "left"}]},
   "numerics": {"dx": 2, "duration": 1}
 })";
 }
-const char* kGround = R"([{"x": 0, "z": 900}, {"x": 300, "z": 730}, {"x": 340, "z": 730}, {"x": 560, "z": 880}])";
-const char* kLayer = R"({"bank": "left", "z_bottom": 790, "z_top": 890, "volume": 3e6, "width": 500})";
+const char* kGround =
+    R"([{"x": 0, "z": 900}, {"x": 300, "z": 730}, {"x": 340, "z": 730}, {"x": 560, "z": 880}])";
+const char* kLayer =
+    R"({"bank": "left", "z_bottom": 790, "z_top": 890, "volume": 3e6, "width": 500})";
 
 TEST(Site, SlopeLayerMatchesTheRequestedAreaWithinOnePercent) {
   const Translation t = fromJson(site(kGround, 787, kLayer));
@@ -157,22 +161,26 @@ TEST(Site, InvalidSitesNameTheField) {
   EXPECT_TRUE(hasError(fromJson(site(crossing, 787, kLayer)), "site.ground", "intersects"));
   // The bank spans 730..900 m: a layer up to 950 m does not lie on it.
   EXPECT_TRUE(hasError(
-      fromJson(site(kGround, 787,
-                    R"({"bank": "left", "z_bottom": 790, "z_top": 950, "volume": 3e6, "width": 500})")),
+      fromJson(
+          site(kGround, 787,
+               R"({"bank": "left", "z_bottom": 790, "z_top": 950, "volume": 3e6, "width": 500})")),
       "landslides[0].layer", "spans"));
   // Far too much material for a 200 m stretch.
   EXPECT_TRUE(hasError(
-      fromJson(site(kGround, 787,
-                    R"({"bank": "left", "z_bottom": 790, "z_top": 890, "volume": 3e9, "width": 500})")),
+      fromJson(
+          site(kGround, 787,
+               R"({"bank": "left", "z_bottom": 790, "z_top": 890, "volume": 3e9, "width": 500})")),
       "landslides[0].layer.volume", "does not fit"));
   EXPECT_TRUE(hasError(
-      fromJson(site(kGround, 787,
-                    R"({"bank": "nowhere", "z_bottom": 790, "z_top": 890, "volume": 3e6, "width": 500})")),
+      fromJson(site(
+          kGround, 787,
+          R"({"bank": "nowhere", "z_bottom": 790, "z_top": 890, "volume": 3e6, "width": 500})")),
       "landslides[0].layer.bank", "nowhere"));
   // A slide polygon outside a given domain.
   std::string j = site(kGround, 787, kLayer);
-  j.replace(j.find(R"("landslides")"), 0,
-            R"("domain": {"lower": {"x": -20, "z": 700}, "upper": {"x": 580, "z": 905}, "left": "WALL_OPEN", "right": "WALL_OPEN", "bottom": "WALL_OPEN"}, )");
+  j.replace(
+      j.find(R"("landslides")"), 0,
+      R"("domain": {"lower": {"x": -20, "z": 700}, "upper": {"x": 580, "z": 905}, "left": "WALL_OPEN", "right": "WALL_OPEN", "bottom": "WALL_OPEN"}, )");
   EXPECT_TRUE(hasError(fromJson(j), "landslides[0].layer", "outside the domain"));
 }
 

@@ -111,9 +111,10 @@ TEST(BinghamPoiseuille, PlugWidthAndCentrelineVelocity) {
   const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
   const double icept = (sy - slope * sx) / n;
   const double plug = -icept / slope;
-  std::printf("Bingham Poiseuille: centreline %.4f m/s (analytic %.4f), plug half-width %.4f m "
-              "(analytic %.4f), slope %.1f 1/s per m (analytic %.1f)\n",
-              centre, umax, plug, z0, slope, rho * F / K);
+  std::printf(
+      "Bingham Poiseuille: centreline %.4f m/s (analytic %.4f), plug half-width %.4f m "
+      "(analytic %.4f), slope %.1f 1/s per m (analytic %.1f)\n",
+      centre, umax, plug, z0, slope, rho * F / K);
   // 10 %: the tolerance; 0.1 z0 is 0.6 particle spacing here.
   EXPECT_NEAR(plug, z0, 0.1 * z0);
 }
@@ -162,12 +163,13 @@ TEST(BinghamSlump, DepositMatchesTheYieldProfile) {
     if (col % 20 == 0) std::printf("  x %.2f  h %.3f  analytic %.3f\n", x, z, ref);
   }
   const double rms = std::sqrt(se / n), hmax = a * std::sqrt(xf);
-  std::printf("Bingham slump: run-out %.3f m (analytic %.3f), surface RMS error %.4f m "
-              "(%.1f %% of h(0) = %.3f m), max speed at the end %.4f m/s, %lld steps\n",
-              run_out, xf, rms, 100.0 * rms / hmax, hmax, vmax, static_cast<long long>(sum.steps));
+  std::printf(
+      "Bingham slump: run-out %.3f m (analytic %.3f), surface RMS error %.4f m "
+      "(%.1f %% of h(0) = %.3f m), max speed at the end %.4f m/s, %lld steps\n",
+      run_out, xf, rms, 100.0 * rms / hmax, hmax, vmax, static_cast<long long>(sum.steps));
   EXPECT_NEAR(run_out, xf, 0.1 * xf);  // the 10 %
-  EXPECT_LT(rms, 0.1 * hmax);           // the 10 % of the maximum height
-  EXPECT_LT(vmax, 0.05);                // at rest: the deposit has stopped
+  EXPECT_LT(rms, 0.1 * hmax);          // the 10 % of the maximum height
+  EXPECT_LT(vmax, 0.05);               // at rest: the deposit has stopped
 }
 
 // Water over a dense layer at rest in an image-wall tank: the interface must
@@ -210,10 +212,11 @@ void twoLayersAtRest(double heavy_density) {
   const RunSummary sum = sim.run(watch);
   ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
   const double ref = std::sqrt(9.81 * H);
-  std::printf("two layers, %.0f kg/m3 under water: interface within %.4f m (dx/2 = %.3f), "
-              "max speed %.5f m/s (%.3f %% of sqrt(gH))\n",
-              heavy_density, watch.worst_interface, 0.5 * dx, watch.worst_speed,
-              100.0 * watch.worst_speed / ref);
+  std::printf(
+      "two layers, %.0f kg/m3 under water: interface within %.4f m (dx/2 = %.3f), "
+      "max speed %.5f m/s (%.3f %% of sqrt(gH))\n",
+      heavy_density, watch.worst_interface, 0.5 * dx, watch.worst_speed,
+      100.0 * watch.worst_speed / ref);
   EXPECT_LE(watch.worst_interface, 0.5 * dx);
   EXPECT_LT(watch.worst_speed, 0.01 * ref);
   EXPECT_EQ(sum.removed, 0);
@@ -313,9 +316,10 @@ TEST(TerrainValleyAtRest, StaysAtRestInsideTheGround) {
   double runup_max = 0.0;
   for (const ProbeSample& s : out.samples) runup_max = std::max(runup_max, std::abs(s.runup[0]));
   const double ref = std::sqrt(9.81 * 57.0), dx = c.numerics.dx;
-  std::printf("valley at rest, 20 s: max speed %.3f m/s (%.2f %% of sqrt(gH)), deepest particle "
-              "%.3f m behind the ground line, |run-up| <= %.3f m\n",
-              vmax, 100 * vmax / ref, -deepest, runup_max);
+  std::printf(
+      "valley at rest, 20 s: max speed %.3f m/s (%.2f %% of sqrt(gH)), deepest particle "
+      "%.3f m behind the ground line, |run-up| <= %.3f m\n",
+      vmax, 100 * vmax / ref, -deepest, runup_max);
   EXPECT_EQ(sum.removed, 0);
   // 2 % of sqrt(gH): the noise of a resting WCSPH lattice against a staircase
   // wall; the wall particles along the line used before reached 25 %.

@@ -54,14 +54,14 @@ Outcome runCase(const char* file) {
   o.overtopping = rec.samples.back().overtopping[0];
   o.front0 = rec.samples.front().front;
   o.front1 = rec.samples.back().front;
-  std::printf("%s: max run-up %.1f m at %.1f s; overtopping %.0f m2/m; slide front %.1f -> %.1f m; "
-              "slide KE peak %.3g J/m, end %.3g; %lld steps (%lld viscous-limited), %.1f s wall, "
-              "%lld removed; slide mass kept %.2f %%\n",
-              file, o.runup_max, o.runup_time, o.overtopping, o.front0, o.front1, o.slide_ke_peak,
-              o.slide_ke_end,
-              static_cast<long long>(o.sum.steps),
-              static_cast<long long>(o.sum.viscous_limited_steps), o.sum.wall_seconds,
-              static_cast<long long>(o.sum.removed), 100.0 * o.slide_mass1 / o.slide_mass0);
+  std::printf(
+      "%s: max run-up %.1f m at %.1f s; overtopping %.0f m2/m; slide front %.1f -> %.1f m; "
+      "slide KE peak %.3g J/m, end %.3g; %lld steps (%lld viscous-limited), %.1f s wall, "
+      "%lld removed; slide mass kept %.2f %%\n",
+      file, o.runup_max, o.runup_time, o.overtopping, o.front0, o.front1, o.slide_ke_peak,
+      o.slide_ke_end, static_cast<long long>(o.sum.steps),
+      static_cast<long long>(o.sum.viscous_limited_steps), o.sum.wall_seconds,
+      static_cast<long long>(o.sum.removed), 100.0 * o.slide_mass1 / o.slide_mass0);
   return o;
 }
 
