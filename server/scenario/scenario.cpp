@@ -152,6 +152,14 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
     chk.fail("site.ground", "the profile intersects itself");
     ok = false;
   }
+  if (ok && !(ground.back()[0] > ground.front()[0])) {
+    // Fluid is on the left of travel: a profile drawn right to left would
+    // put the wall particles on the water's side.
+    chk.fail("site.ground", "must run left to right (x of the last point " +
+                                num(ground.back()[0]) + " is not greater than the first's " +
+                                num(ground.front()[0]) + ")");
+    ok = false;
+  }
   if (!ok) return 0.0;
 
   TerrainLine line;

@@ -159,6 +159,9 @@ TEST(Site, InvalidSitesNameTheField) {
   const char* crossing =
       R"([{"x": 0, "z": 900}, {"x": 300, "z": 730}, {"x": 100, "z": 700}, {"x": 200, "z": 950}])";
   EXPECT_TRUE(hasError(fromJson(site(crossing, 787, kLayer)), "site.ground", "intersects"));
+  const char* reversed =
+      R"([{"x": 560, "z": 880}, {"x": 340, "z": 730}, {"x": 300, "z": 730}, {"x": 0, "z": 900}])";
+  EXPECT_TRUE(hasError(fromJson(site(reversed, 787, kLayer)), "site.ground", "left to right"));
   // The bank spans 730..900 m: a layer up to 950 m does not lie on it.
   EXPECT_TRUE(hasError(
       fromJson(
