@@ -309,10 +309,40 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
   }
   std::string err;
   water.polygon = waterPolygon(ground, site.water_level(), err);
+  // Dams: crests with an elevation become walls; the water stays upstream.
+  for (int i = 0; i < s.probes().crests_size(); ++i) {
+    const v1::Crest& cr = s.probes().crests(i);
+    if (!cr.has_elevation()) continue;
+    const std::string f = at("probes.crests", i);
+    const double zg = elevationAt(ground, cr.x());
+    if (!std::isfinite(zg)) {
+      chk.fail(f + ".x", "is " + num(cr.x()) + ", outside the ground's x range");
+      continue;
+    }
+    if (!(cr.elevation() > site.water_level()) || !(cr.elevation() > zg + 2.0 * dx)) {
+      chk.fail(f + ".elevation", "is " + num(cr.elevation()) + " m, must be above site.water_level (" +
+                                     num(site.water_level()) + " m) and 2 numerics.dx above the "
+                                     "ground there (" + num(zg) + " m)");
+      continue;
+    }
+    if (!inside(Vec(cr.x(), cr.elevation()), c.domain)) {
+      chk.fail(f + ".elevation", "reaches outside the domain");
+      continue;
+    }
+    // Upstream on the left of travel: up the dam when downstream is +x.
+    TerrainLine dam;
+    dam.layers = line.layers;
+    dam.slip = line.slip;
+    const Vec foot(cr.x(), zg - line.layers * dx), top(cr.x(), cr.elevation());
+    dam.points = cr.downstream_negative() ? std::vector<Vec>{top, foot} : std::vector<Vec>{foot, top};
+    c.terrain.push_back(dam);
+    if (!water.polygon.empty())
+      water.polygon = clipPolygonX(water.polygon, cr.x(), !cr.downstream_negative());
+  }
   if (!std::isfinite(site.water_level())) {
     chk.fail("site.water_level", "must be a finite number");
-  } else if (water.polygon.empty()) {
-    chk.fail("site.water_level", err);
+  } else if (water.polygon.size() < 3) {
+    chk.fail("site.water_level", err.empty() ? "leaves no water upstream of the dam" : err);
   } else {
     area += 0.5 * std::abs(signedArea2(water.polygon));
     // After the slides: the water fills around them.

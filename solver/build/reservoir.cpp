@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "build/case_builder.hpp"
@@ -81,6 +82,32 @@ std::vector<Vec> bankStretch(const std::vector<Vec>& ground, int first, int last
   }
   if (!rising) std::reverse(out.begin(), out.end());
   return out;
+}
+
+std::vector<Vec> clipPolygonX(const std::vector<Vec>& poly, double x0, bool keep_below) {
+  auto inside = [&](const Vec& p) { return keep_below ? p[0] <= x0 : p[0] >= x0; };
+  std::vector<Vec> out;
+  const std::size_t n = poly.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec& a = poly[i];
+    const Vec& b = poly[(i + 1) % n];
+    if (inside(a)) out.push_back(a);
+    if (inside(a) != inside(b)) {
+      const double t = (x0 - a[0]) / (b[0] - a[0]);
+      out.push_back(a + t * (b - a));
+    }
+  }
+  return out;
+}
+
+double elevationAt(const std::vector<Vec>& line, double x) {
+  for (std::size_t i = 0; i + 1 < line.size(); ++i) {
+    const Vec a = line[i], b = line[i + 1];
+    if ((x - a[0]) * (x - b[0]) > 0.0) continue;
+    if (a[0] == b[0]) return std::max(a[kVertical], b[kVertical]);
+    return a[kVertical] + (x - a[0]) / (b[0] - a[0]) * (b[kVertical] - a[kVertical]);
+  }
+  return std::numeric_limits<double>::quiet_NaN();
 }
 
 double polylineLength(const std::vector<Vec>& line) {

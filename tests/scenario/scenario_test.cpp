@@ -187,6 +187,24 @@ TEST(Site, InvalidSitesNameTheField) {
   EXPECT_TRUE(hasError(fromJson(j), "landslides[0].layer", "outside the domain"));
 }
 
+TEST(Site, ACrestWithAnElevationIsADamHoldingTheWaterUpstream) {
+  std::string j = site(kGround, 787, kLayer);
+  j.replace(j.find(R"("probes": {)"), 11,
+            R"("probes": {"crests": [{"name": "dam", "x": 320, "elevation": 800}], )");
+  const Translation t = fromJson(j);
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  ASSERT_EQ(t.spec.terrain.size(), 2u);  // the ground and the dam
+  const auto& dam = t.spec.terrain[1].points;
+  EXPECT_EQ(dam.front()[0], 320.0);
+  EXPECT_LT(dam.front()[1], 730.0);  // from below the ground ...
+  EXPECT_EQ(dam.back()[1], 800.0);   // ... up to the crest
+  const FluidRegion& water = t.spec.regions.back();
+  for (const Vec& p : water.polygon) EXPECT_LE(p[0], 320.0);  // upstream only
+  std::string low = j;
+  low.replace(low.find(R"("elevation": 800)"), 16, R"("elevation": 780)");
+  EXPECT_TRUE(hasError(fromJson(low), "probes.crests[0].elevation", "above site.water_level"));
+}
+
 TEST(Site, RheologyIsValidated) {
   std::string j = site(kGround, 787, kLayer);
   j.replace(j.find(R"("consistency": 1000)"), 19, R"("consistency": -1)");
