@@ -155,9 +155,8 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
   if (ok && !(ground.back()[0] > ground.front()[0])) {
     // Fluid is on the left of travel: a profile drawn right to left would
     // put the wall particles on the water's side.
-    chk.fail("site.ground", "must run left to right (x of the last point " +
-                                num(ground.back()[0]) + " is not greater than the first's " +
-                                num(ground.front()[0]) + ")");
+    chk.fail("site.ground", "must run left to right (x of the last point " + num(ground.back()[0]) +
+                                " is not greater than the first's " + num(ground.front()[0]) + ")");
     ok = false;
   }
   if (!ok) return 0.0;
@@ -320,9 +319,12 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
       continue;
     }
     if (!(cr.elevation() > site.water_level()) || !(cr.elevation() > zg + 2.0 * dx)) {
-      chk.fail(f + ".elevation", "is " + num(cr.elevation()) + " m, must be above site.water_level (" +
-                                     num(site.water_level()) + " m) and 2 numerics.dx above the "
-                                     "ground there (" + num(zg) + " m)");
+      chk.fail(f + ".elevation", "is " + num(cr.elevation()) +
+                                     " m, must be above site.water_level (" +
+                                     num(site.water_level()) +
+                                     " m) and 2 numerics.dx above the "
+                                     "ground there (" +
+                                     num(zg) + " m)");
       continue;
     }
     if (!inside(Vec(cr.x(), cr.elevation()), c.domain)) {
@@ -334,7 +336,8 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
     dam.layers = line.layers;
     dam.slip = line.slip;
     const Vec foot(cr.x(), zg - line.layers * dx), top(cr.x(), cr.elevation());
-    dam.points = cr.downstream_negative() ? std::vector<Vec>{top, foot} : std::vector<Vec>{foot, top};
+    dam.points =
+        cr.downstream_negative() ? std::vector<Vec>{top, foot} : std::vector<Vec>{foot, top};
     c.terrain.push_back(dam);
     if (!water.polygon.empty())
       water.polygon = clipPolygonX(water.polygon, cr.x(), !cr.downstream_negative());
@@ -407,6 +410,34 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   Case& c = t.spec;
   Checker chk(t.errors);
   c.name = s.name().empty() ? "scenario" : s.name();
+
+  // Size limits first: the geometric checks below are quadratic in the
+  // number of vertices, and a request must not hold a server thread for long.
+  constexpr int kMaxVertices = 10000, kMaxItems = 1000;
+  auto tooMany = [&](const std::string& field, int n, int limit) {
+    if (n > limit)
+      chk.fail(field, "has " + std::to_string(n) + " entries, at most " + std::to_string(limit));
+  };
+  tooMany("materials", s.materials_size(), 255);
+  tooMany("fluids", s.fluids_size(), kMaxItems);
+  tooMany("terrain", s.terrain_size(), kMaxItems);
+  tooMany("landslides", s.landslides_size(), kMaxItems);
+  tooMany("site.banks", s.site().banks_size(), kMaxItems);
+  tooMany("site.ground", s.site().ground_size(), kMaxVertices);
+  tooMany("probes.gauges", s.probes().gauges_size(), kMaxItems);
+  tooMany("probes.runup", s.probes().runup_size(), kMaxItems);
+  tooMany("probes.crests", s.probes().crests_size(), kMaxItems);
+  for (int i = 0; i < s.fluids_size(); ++i)
+    tooMany(at("fluids", i) + ".polygon.vertices", s.fluids(i).polygon().vertices_size(),
+            kMaxVertices);
+  for (int i = 0; i < s.terrain_size(); ++i)
+    tooMany(at("terrain", i) + ".points", s.terrain(i).points_size(), kMaxVertices);
+  for (int i = 0; i < s.landslides_size(); ++i)
+    tooMany(at("landslides", i) + ".polygon.vertices", s.landslides(i).polygon().vertices_size(),
+            kMaxVertices);
+  for (int i = 0; i < s.probes().runup_size(); ++i)
+    tooMany(at("probes.runup", i) + ".line", s.probes().runup(i).line_size(), kMaxVertices);
+  if (!t.errors.empty()) return t;
 
   // Numerics first: dx sets the scale of several geometric checks.
   const v1::Numerics& n = s.numerics();
@@ -505,7 +536,6 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   // Materials.
   std::map<std::string, int> material_index;
   if (s.materials_size() == 0) chk.fail("materials", "at least one material is required");
-  if (s.materials_size() > 255) chk.fail("materials", "at most 255 materials");
   c.materials.clear();
   for (int i = 0; i < s.materials_size(); ++i) {
     const v1::Material& m = s.materials(i);

@@ -205,6 +205,15 @@ TEST(Site, ACrestWithAnElevationIsADamHoldingTheWaterUpstream) {
   EXPECT_TRUE(hasError(fromJson(low), "probes.crests[0].elevation", "above site.water_level"));
 }
 
+TEST(Site, OversizedGeometryIsRejectedBeforeAnyGeometricCheck) {
+  std::string ground = "[";
+  for (int k = 0; k < 20001; ++k)
+    ground += (k ? "," : "") + std::string(R"({"x": )") + std::to_string(k) + R"(, "z": 0})";
+  ground += "]";
+  const Translation t = fromJson(site(ground, 787, kLayer));
+  EXPECT_TRUE(hasError(t, "site.ground", "at most 10000")) << formatErrors(t.errors);
+}
+
 TEST(Site, RheologyIsValidated) {
   std::string j = site(kGround, 787, kLayer);
   j.replace(j.find(R"("consistency": 1000)"), 19, R"("consistency": -1)");
