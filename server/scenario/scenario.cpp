@@ -74,6 +74,55 @@ bool inside(const Vec& p, const Domain& d, double slack = 0.0) {
   return true;
 }
 
+// WALL_FREE_SLIP (the default) or WALL_NO_SLIP of a terrain line.
+WallKind lineSlip(v1::Wall w, const std::string& field, Checker& chk) {
+  switch (w) {
+    case v1::WALL_UNSPECIFIED:
+    case v1::WALL_FREE_SLIP:
+      return WallKind::kFreeSlip;
+    case v1::WALL_NO_SLIP:
+      return WallKind::kNoSlip;
+    default:
+      chk.fail(field, "must be WALL_FREE_SLIP or WALL_NO_SLIP");
+      return WallKind::kFreeSlip;
+  }
+}
+
+Vec checkedVelocity(const v1::Point& v, const std::string& field, Checker& chk) {
+  if (chk.finite(field + ".x", v.x()) && chk.finite(field + ".z", v.z())) return toVec(v);
+  return Vec::Zero();
+}
+
+// The vertices of a body's polygon (`field` names it), each inside the
+// domain (unless domain is null), the polygon simple and with area. Returns
+// false, with the errors reported, when it is not.
+bool checkedPolygon(const v1::Polygon& poly, const std::string& field, const Domain* domain,
+                    Checker& chk, std::vector<Vec>& out) {
+  const auto& vs = poly.vertices();
+  out.clear();
+  if (vs.size() < 3) {
+    chk.fail(field, "needs at least 3 vertices, has " + std::to_string(vs.size()));
+    return false;
+  }
+  bool ok = true;
+  for (int k = 0; k < vs.size(); ++k) {
+    out.push_back(toVec(vs[k]));
+    if (domain && !inside(out.back(), *domain)) {
+      chk.fail(at(field, k), "lies outside the domain");
+      ok = false;
+    }
+  }
+  if (selfIntersects(out, true)) {
+    chk.fail(field, "the polygon intersects itself");
+    return false;
+  }
+  if (std::abs(signedArea2(out)) == 0.0) {
+    chk.fail(field, "the polygon has no area");
+    return false;
+  }
+  return ok;
+}
+
 std::vector<Vec> groundOf(const v1::Site& site) {
   std::vector<Vec> g;
   for (const v1::Point& p : site.ground()) g.push_back(toVec(p));
@@ -163,17 +212,7 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
 
   TerrainLine line;
   line.points = ground;
-  switch (site.ground_condition()) {
-    case v1::WALL_UNSPECIFIED:
-    case v1::WALL_FREE_SLIP:
-      line.slip = WallKind::kFreeSlip;
-      break;
-    case v1::WALL_NO_SLIP:
-      line.slip = WallKind::kNoSlip;
-      break;
-    default:
-      chk.fail("site.ground_condition", "must be WALL_FREE_SLIP or WALL_NO_SLIP");
-  }
+  line.slip = lineSlip(site.ground_condition(), "site.ground_condition", chk);
   if (site.ground_layers() != 0 && chk.range("site.ground_layers", site.ground_layers(), 1, 8))
     line.layers = site.ground_layers();
   c.terrain.push_back(line);
@@ -208,24 +247,10 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
     } else {
       chk.fail(f + ".material", "'" + ls.material() + "' is not the name of a material");
     }
-    if (chk.finite(f + ".velocity.x", ls.velocity().x()) &&
-        chk.finite(f + ".velocity.z", ls.velocity().z()))
-      reg.velocity = toVec(ls.velocity());
+    reg.velocity = checkedVelocity(ls.velocity(), f + ".velocity", chk);
     if (ls.has_polygon()) {
-      const auto& vs = ls.polygon().vertices();
-      if (vs.size() < 3) {
-        chk.fail(f + ".polygon.vertices", "needs at least 3 vertices");
+      if (!checkedPolygon(ls.polygon(), f + ".polygon.vertices", &c.domain, chk, reg.polygon))
         continue;
-      }
-      for (int k = 0; k < vs.size(); ++k) {
-        reg.polygon.push_back(toVec(vs[k]));
-        if (!inside(reg.polygon.back(), c.domain))
-          chk.fail(at(f + ".polygon.vertices", k), "lies outside the domain");
-      }
-      if (selfIntersects(reg.polygon, true)) {
-        chk.fail(f + ".polygon.vertices", "the polygon intersects itself");
-        continue;
-      }
       area += 0.5 * std::abs(signedArea2(reg.polygon));
     } else if (ls.has_layer()) {
       const v1::SlopeLayer& l = ls.layer();
@@ -637,28 +662,13 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
       }
       reg.polygon = {lo, Vec(hi[0], lo[1]), hi, Vec(lo[0], hi[1])};
     } else if (b.has_polygon()) {
-      const auto& vs = b.polygon().vertices();
-      if (vs.size() < 3) {
-        chk.fail(f + ".polygon.vertices",
-                 "needs at least 3 vertices, has " + std::to_string(vs.size()));
-      } else {
-        for (int k = 0; k < vs.size(); ++k) {
-          reg.polygon.push_back(toVec(vs[k]));
-          if (domain_ok && !inside(reg.polygon.back(), c.domain))
-            chk.fail(at(f + ".polygon.vertices", k), "lies outside the domain");
-        }
-        if (selfIntersects(reg.polygon, true))
-          chk.fail(f + ".polygon.vertices", "the polygon intersects itself");
-        else if (std::abs(signedArea2(reg.polygon)) == 0.0)
-          chk.fail(f + ".polygon.vertices", "the polygon has no area");
-      }
+      checkedPolygon(b.polygon(), f + ".polygon.vertices", domain_ok ? &c.domain : nullptr, chk,
+                     reg.polygon);
     } else {
       chk.fail(f, "needs a shape: rectangle or polygon");
     }
     if (!reg.polygon.empty()) fluid_area += 0.5 * std::abs(signedArea2(reg.polygon));
-    if (chk.finite(f + ".velocity.x", b.velocity().x()) &&
-        chk.finite(f + ".velocity.z", b.velocity().z()))
-      reg.velocity = toVec(b.velocity());
+    reg.velocity = checkedVelocity(b.velocity(), f + ".velocity", chk);
     c.regions.push_back(reg);
   }
   if (dx_ok && fluid_area / (nu.dx * nu.dx) > limits.max_particles)
@@ -681,17 +691,7 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     }
     if (line.points.size() >= 4 && selfIntersects(line.points, false))
       chk.fail(f + ".points", "the polyline intersects itself");
-    switch (tr.condition()) {
-      case v1::WALL_UNSPECIFIED:
-      case v1::WALL_FREE_SLIP:
-        line.slip = WallKind::kFreeSlip;
-        break;
-      case v1::WALL_NO_SLIP:
-        line.slip = WallKind::kNoSlip;
-        break;
-      default:
-        chk.fail(f + ".condition", "must be WALL_FREE_SLIP or WALL_NO_SLIP");
-    }
+    line.slip = lineSlip(tr.condition(), f + ".condition", chk);
     if (tr.layers() != 0 && chk.range(f + ".layers", tr.layers(), 1, 8)) line.layers = tr.layers();
     c.terrain.push_back(line);
   }

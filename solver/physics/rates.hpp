@@ -53,7 +53,7 @@ struct RateParams {
   // Per material: 1 when it sees terrain wall particles as no slip, 0 free
   // slip, -1 as the particle's terrain line says (its `flips` byte).
   std::vector<std::int8_t> terrain_no_slip;
-  std::vector<Rheology> rheology;  // per material
+  std::vector<Rheology> rheology;  // per material; max_viscosity, regularisation resolved
   bool non_newtonian = false;      // any material with a yield stress or n != 1
 };
 
@@ -297,16 +297,13 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, PairList&
     }
     const double shear = lxz + lzx;
     const double gamma = std::sqrt(2.0 * lxx * lxx + 2.0 * lzz * lzz + shear * shear);
-    const double cap = r.cap();
+    // max_viscosity and regularisation come resolved (defaults applied) from
+    // Simulation's set-up, not per particle and step.
+    const double cap = r.max_viscosity;
     double m = cap;
     if (gamma > 0.0) {
       double yield = r.yield_stress / gamma;
-      if (r.kind == RheologyKind::kPapanastasiou) {
-        const double reg = r.regularisation > 0.0
-                               ? r.regularisation
-                               : (r.yield_stress > 0.0 ? cap / r.yield_stress : 0.0);
-        yield *= -std::expm1(-reg * gamma);
-      }
+      if (r.kind == RheologyKind::kPapanastasiou) yield *= -std::expm1(-r.regularisation * gamma);
       const double visc =
           r.flow_index == 1.0 ? r.consistency : r.consistency * std::pow(gamma, r.flow_index - 1.0);
       m = std::min(cap, yield + visc);

@@ -80,7 +80,12 @@ Simulation::Simulation(const Case& c) : case_(c) {
     prm_.terrain_no_slip.push_back(m.terrain == TerrainContact::kNoSlip     ? 1
                                    : m.terrain == TerrainContact::kFreeSlip ? 0
                                                                             : -1);
-    prm_.rheology.push_back(m.rheology);
+    // Defaults resolved once here, not per particle and step.
+    Rheology r = m.rheology;
+    r.max_viscosity = r.cap();
+    if (r.regularisation <= 0.0 && r.yield_stress > 0.0)
+      r.regularisation = r.max_viscosity / r.yield_stress;
+    prm_.rheology.push_back(r);
     if (m.rheology.kind != RheologyKind::kNewtonian) prm_.non_newtonian = true;
   }
 
