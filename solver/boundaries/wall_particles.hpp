@@ -32,9 +32,17 @@ struct WallTable {
   std::size_t size() const { return normal.size(); }
 };
 
-template <class Kernel>
-void updateWallParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& grid,
-                         const WallTable& walls, const std::vector<Eos>& eos, const Vec& accel) {
+// Moving boundary particles (rigid bodies) use the same update with the
+// wall's own velocity v_w and acceleration a_w (Adami et al. 2012, eq. 27):
+//   p_w = sum_f (p_f + rho_f (g - a_w).(r_w - r_f)) W_wf / sum_f W_wf,
+// the free-slip velocity mirrors the fluid's velocity relative to v_w, the
+// no-slip one is 2 v_w - v_f. `bodies` (a BodyParticleMotion,
+// bodies/rigid_bodies.hpp) may be null when there are none.
+
+template <class Kernel, class BodyMotion>
+void updateBoundaryParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& grid,
+                             const WallTable& walls, const BodyMotion* bodies,
+                             const std::vector<Eos>& eos, const Vec& accel) {
   const double s2 = kernel.support() * kernel.support();
   const std::size_t n = ps.size();
   const double* x = ps.r[0].data();
@@ -42,31 +50,41 @@ void updateWallParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& 
   const std::uint8_t wall_kind = static_cast<std::uint8_t>(Kind::kWall);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    if (ps.kind[i] != wall_kind) continue;
+    const std::uint8_t ki = ps.kind[i];
+    if (!isBoundaryKind(ki)) continue;
+    const std::size_t t = static_cast<std::size_t>(ps.aux[i]);
+    Vec normal, vw = Vec::Zero(), aw = Vec::Zero();
+    if (ki == wall_kind) {
+      normal = walls.normal[t];
+      ps.flips[i] = walls.no_slip[t];
+    } else {
+      normal = bodies->normal[t];
+      vw = bodies->velocity[t];
+      aw = bodies->accel[t];
+      ps.flips[i] = bodies->no_slip[t];
+    }
+    const Vec ga = accel - aw;
     double sw = 0.0, sp = 0.0, srho0 = 0.0;
     Vec sv = Vec::Zero();
     grid.forNeighbourRuns(grid.cellOfSlot(i), [&](std::int32_t b, std::int32_t e) {
       for (std::int32_t j = b; j < e; ++j) {
-        const std::uint8_t kj = ps.kind[j];
-        if (kj == wall_kind) continue;
+        if (isBoundaryKind(ps.kind[j])) continue;
         const double dx = x[i] - x[j], dz = z[i] - z[j];
         const double r2 = dx * dx + dz * dz;
         if (r2 >= s2) continue;
         const double w = kernel.W(std::sqrt(r2));
         sw += w;
-        sp += (ps.p[j] + ps.rho[j] * (accel[0] * dx + accel[kVertical] * dz)) * w;
+        sp += (ps.p[j] + ps.rho[j] * (ga[0] * dx + ga[kVertical] * dz)) * w;
         srho0 += eos[ps.material[j]].rho0 * w;
         for (int d = 0; d < kDim; ++d) sv[d] += ps.v[d][j] * w;
       }
     });
-    const int w = ps.aux[i];
     const Eos& e0 = eos[ps.material[i]];
-    ps.flips[i] = walls.no_slip[w];
     if (sw <= 0.0) {
       ps.p[i] = 0.0;
       ps.rho[i] = e0.rho0;
       ps.m[i] = e0.rho0 * walls.volume;
-      for (int d = 0; d < kDim; ++d) ps.v[d][i] = ps.a[d][i] = 0.0;
+      for (int d = 0; d < kDim; ++d) ps.v[d][i] = ps.a[d][i] = vw[d];
       continue;
     }
     const double p = sp / sw;
@@ -77,11 +95,11 @@ void updateWallParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& 
     ps.p[i] = p > 0.0 ? p : 0.0;
     ps.rho[i] = e.density(ps.p[i]);
     ps.m[i] = ps.rho[i] * walls.volume;
-    const Vec vs = sv / sw;  // smoothed fluid velocity; the wall itself is at rest
-    const Vec vm = vs - 2.0 * vs.dot(walls.normal[w]) * walls.normal[w];
+    const Vec rel = sv / sw - vw;  // smoothed fluid velocity relative to the wall
+    const Vec vm = vw + rel - 2.0 * rel.dot(normal) * normal;
     for (int d = 0; d < kDim; ++d) {
       ps.v[d][i] = vm[d];
-      ps.a[d][i] = -vs[d];
+      ps.a[d][i] = vw[d] - rel[d];
     }
   }
 }

@@ -163,12 +163,24 @@ BuiltCase buildCase(const Case& c) {
     Vec v;
   };
   std::vector<Seed> seeds;
+  // The bodies first: the fluid keeps a quarter spacing off their surfaces.
+  // Lattice points inside a body are "phantom" seeds: no particle, but they
+  // count in the hydrostatic column below, so that the fluid under a
+  // submerged or floating body starts with the pressure of the surrounding
+  // fluid's free surface.
+  ParticleSet body_particles;
+  std::uint64_t body_ids = 0;  // renumbered after the fluid and the walls
+  out.bodies.build(c, out.h, body_particles, body_ids);
+  std::vector<char> phantom;
   for (const FluidRegion& reg : c.regions) {
     if (reg.material < 0 || reg.material >= static_cast<int>(c.materials.size()))
       throw std::invalid_argument("buildCase: region material out of range");
     forLatticePointsIn(c, reg.polygon, [&](long i, long k) {
-      if (taken.insert(k * (nx + 1) + i).second)
+      if (taken.insert(k * (nx + 1) + i).second) {
         seeds.push_back({i, k, reg.material, reg.velocity});
+        phantom.push_back(!out.bodies.empty() &&
+                          out.bodies.initialClearance(lat.point(i, k)) < 0.25 * dx);
+      }
     });
   }
 
@@ -202,6 +214,7 @@ BuiltCase buildCase(const Case& c) {
   std::uint64_t next_id = 0;
   ps.resize(0);
   for (std::size_t s = 0; s < seeds.size(); ++s) {
+    if (phantom[s]) continue;
     const Seed& sd = seeds[s];
     const std::size_t k = ps.size();
     ps.resize(k + 1);
@@ -226,6 +239,27 @@ BuiltCase buildCase(const Case& c) {
   }
   out.fluid_count = ps.size();
   addWallParticles(c, out.eos[0], ps, out.walls, next_id);
+  // Body particles last.
+  for (std::size_t b = 0; b < body_particles.size(); ++b) {
+    const std::size_t k = ps.size();
+    ps.resize(k + 1);
+    for (int d = 0; d < kDim; ++d) {
+      ps.r[d][k] = body_particles.r[d][b];
+      ps.v[d][k] = body_particles.v[d][b];
+      ps.a[d][k] = body_particles.a[d][b];
+    }
+    ps.rho[k] = body_particles.rho[b];
+    ps.drho[k] = 0.0;
+    ps.p[k] = 0.0;
+    ps.m[k] = body_particles.m[b];
+    ps.mu[k] = 0.0;
+    ps.offset[k] = 0.0;
+    ps.flips[k] = body_particles.flips[b];
+    ps.kind[k] = body_particles.kind[b];
+    ps.material[k] = body_particles.material[b];
+    ps.aux[k] = body_particles.aux[b];
+    ps.id[k] = next_id++;
+  }
   return out;
 }
 

@@ -1,10 +1,12 @@
 #pragma once
 // Turns a Case into particles: fluid regions filled on a regular lattice of
 // step dx, wall particles along terrain polylines, hydrostatic initial
-// pressure and density.
+// pressure and density, and the particles of the rigid bodies (the fluid
+// fill leaves their shapes out).
 #include <functional>
 #include <vector>
 
+#include "bodies/rigid_bodies.hpp"
 #include "boundaries/wall_particles.hpp"
 #include "core/case.hpp"
 #include "core/particles.hpp"
@@ -15,6 +17,7 @@ namespace slidewave {
 struct BuiltCase {
   ParticleSet particles;
   WallTable walls;
+  RigidBodies bodies;
   std::vector<Eos> eos;  // per material
   double h = 0.0;
   double sound_speed = 0.0;

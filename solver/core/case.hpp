@@ -86,6 +86,41 @@ struct TerrainLine {
   int layers = 3;
 };
 
+// A rigid mass (the paper's section 2, two strategies).
+//  kBoundary (strategy 1): an analytic shape whose surface is a moving
+//    boundary, discretised by `layers` rows of boundary particles that
+//    follow the surface at dx/2, 3dx/2, ... inside it and move with the body;
+//    mass and inertia from the exact shape.
+//  kParticles (strategy 2): any shape (a union of shapes), filled with
+//    particles on the fluid's lattice that take part in the SPH sums; mass
+//    and inertia are the particles' sums.
+// Either way the body moves rigidly: Newton-Euler for the summed reaction of
+// the fluid's pair forces on its particles, plus its weight, plus the
+// constraint and contact forces (docs/physics.md, "Rigid bodies").
+enum class BodyModel { kBoundary, kParticles };
+enum class ShapeKind { kCircle, kRectangle, kPolygon };
+struct BodyShape {
+  ShapeKind kind = ShapeKind::kCircle;
+  Vec center = Vec::Zero();  // circle and rectangle
+  double radius = 0.0;       // circle
+  double width = 0.0, height = 0.0, angle = 0.0;  // rectangle; angle in rad, counter-clockwise
+  std::vector<Vec> polygon;  // polygon (counter-clockwise or clockwise)
+};
+struct RigidBody {
+  std::string name = "body";
+  BodyModel model = BodyModel::kBoundary;
+  // kBoundary: exactly one convex shape. kParticles: their union.
+  std::vector<BodyShape> shapes;
+  double density = 1000.0;   // kg/m3
+  Vec velocity = Vec::Zero();  // initial, of the centre of mass, m/s
+  double spin = 0.0;           // initial angular velocity, rad/s, counter-clockwise
+  bool fix_rotation = false;   // no rotation (the paper's cylinder on pins)
+  // Non-zero: the centre of mass moves along this direction only.
+  Vec axis = Vec::Zero();
+  bool no_slip = false;  // how the fluid sees its surface; the paper: free slip
+  int layers = 0;        // kBoundary: rows of boundary particles; 0 = enough for 2h
+};
+
 struct Domain {
   Vec lo = Vec::Zero();
   Vec hi = Vec::Ones();
@@ -156,6 +191,7 @@ struct Case {
   std::vector<Material> materials{Material{}};
   std::vector<FluidRegion> regions;
   std::vector<TerrainLine> terrain;
+  std::vector<RigidBody> bodies;
   Numerics numerics;
   OutputSettings output;
   ProbeSettings probes;

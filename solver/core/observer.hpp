@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "core/dimension.hpp"
 #include "core/particles.hpp"
 
 namespace slidewave {
@@ -19,6 +20,19 @@ struct Progress {
   std::size_t fluid_particles = 0;
 };
 
+// The state of one rigid body: centre of mass, orientation and their rates.
+// `force` and `torque` are what the fluid exerts (pressure and viscous
+// stress integrated over the body by the SPH pair forces), without the
+// weight or contact forces; `contact_impulse` sums the contact impulses from
+// walls and terrain since the start.
+struct BodyState {
+  Vec x = Vec::Zero(), v = Vec::Zero(), a = Vec::Zero();
+  double angle = 0.0, omega = 0.0, alpha = 0.0;  // rad, rad/s, rad/s2, counter-clockwise
+  Vec force = Vec::Zero();
+  double torque = 0.0;
+  Vec contact_impulse = Vec::Zero();
+};
+
 // One sample of every probe.
 struct ProbeSample {
   double time = 0.0;
@@ -31,6 +45,8 @@ struct ProbeSample {
   std::vector<double> kinetic_energy;    // per material, J per metre of width
   std::vector<double> potential_energy;  // per material, relative to z = 0
   std::int64_t removed = 0;              // fluid particles removed so far
+  std::vector<BodyState> bodies;         // per rigid body
+  std::vector<double> body_kinetic_energy;    // per body, translation + rotation, J/m
 };
 
 // The real particles (fluid and wall) at one instant, ghosts left out.
@@ -61,6 +77,7 @@ struct Checkpoint {
   std::int64_t viscous_limited_steps = 0;
   std::vector<double> removed_beyond;  // per crest, see BoxCounters
   std::int64_t last_sample_step = -1, last_snapshot_step = -1;
+  std::vector<BodyState> bodies;
   ParticleSet particles;  // real particles only, in storage order
 };
 

@@ -15,7 +15,14 @@ enum class Kind : std::uint8_t {
   kFluid = 0,
   kWall = 1,   // fixed boundary particle along a terrain polyline
   kGhost = 2,  // image or periodic copy of a fluid particle, this step only
+  kBody = 3,   // particle of a rigid body, moving with it (bodies/rigid_bodies.hpp)
 };
+
+// Wall and body particles are boundaries: their pressure and velocities are
+// set from the fluid around them, they are never integrated themselves.
+inline bool isBoundaryKind(std::uint8_t k) {
+  return k == static_cast<std::uint8_t>(Kind::kWall) || k == static_cast<std::uint8_t>(Kind::kBody);
+}
 
 struct ParticleSet {
   std::array<std::vector<double>, kDim> r;  // position, m
@@ -36,7 +43,8 @@ struct ParticleSet {
   std::vector<std::uint8_t> flips;
   std::vector<std::uint8_t> kind;
   std::vector<std::uint8_t> material;
-  // kWall: index into the wall table; kGhost: its source; kFluid: unused.
+  // kWall: index into the wall table; kBody: into the body-particle table;
+  // kGhost: its source; kFluid: unused.
   std::vector<std::int32_t> aux;
   std::vector<std::uint64_t> id;
 

@@ -70,6 +70,30 @@ ParticleSet readParticles(hid_t g) {
   return ps;
 }
 
+// One row per body, for the checkpoint: every field of BodyState.
+constexpr std::size_t kBodyRow = 15;
+void bodyToRow(const BodyState& b, std::vector<double>& out) {
+  const double row[kBodyRow] = {b.x[0],     b.x[1],     b.v[0],       b.v[1],     b.a[0],
+                                b.a[1],     b.angle,    b.omega,      b.alpha,    b.force[0],
+                                b.force[1], b.torque,   b.contact_impulse[0], b.contact_impulse[1], 0.0};
+  out.insert(out.end(), row, row + kBodyRow);
+}
+BodyState rowToBody(const double* r) {
+  BodyState b;
+  b.x << r[0], r[1];
+  b.v << r[2], r[3];
+  b.a << r[4], r[5];
+  b.angle = r[6];
+  b.omega = r[7];
+  b.alpha = r[8];
+  b.force << r[9], r[10];
+  b.torque = r[11];
+  b.contact_impulse << r[12], r[13];
+  return b;
+}
+// The series columns of a body, see docs/output-format.md.
+constexpr std::size_t kBodySeries = 9;
+
 }  // namespace
 
 std::string snapshotGroupName(int index) {
@@ -96,6 +120,7 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim,
   materials_ = sim.spec().materials.size();
   banks_ = sim.spec().probes.runup.size();
   crests_ = sim.spec().probes.crests.size();
+  bodies_ = sim.spec().bodies.size();
   setupDeposit(sim);
   const hid_t root = file_.get();
   h5::setAttr(root, "format", std::string("slidewave-result"));
@@ -114,6 +139,7 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim, Resume)
   materials_ = sim.spec().materials.size();
   banks_ = sim.spec().probes.runup.size();
   crests_ = sim.spec().probes.crests.size();
+  bodies_ = sim.spec().bodies.size();
   setupDeposit(sim);
   const hid_t root = file_.get();
   h5::Handle ckg = h5::openGroup(root, "checkpoint");
@@ -143,6 +169,12 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim, Resume)
   pe_.resize(keep * materials_);
   runup_.resize(keep * banks_);
   over_.resize(keep * crests_);
+  if (bodies_ > 0) {
+    body_ = h5::read<double>(s.get(), "bodies");
+    body_ke_ = h5::read<double>(s.get(), "body_kinetic_energy");
+    body_.resize(keep * bodies_ * kBodySeries);
+    body_ke_.resize(keep * bodies_);
+  }
   for (int i = 0;; ++i) {
     const std::string name = snapshotGroupName(i);
     if (!h5::exists(root, name)) break;
@@ -188,6 +220,11 @@ Checkpoint ResultFile::readCheckpoint(const std::string& path) {
     ck.viscous_limited_steps = h5::attrInt(g.get(), "viscous_limited_steps");
   ck.last_sample_step = h5::attrInt(g.get(), "last_sample_step");
   ck.last_snapshot_step = h5::attrInt(g.get(), "last_snapshot_step");
+  if (h5::exists(g.get(), "bodies")) {
+    const auto rows = h5::read<double>(g.get(), "bodies");
+    for (std::size_t k = 0; k + kBodyRow <= rows.size(); k += kBodyRow)
+      ck.bodies.push_back(rowToBody(rows.data() + k));
+  }
   ck.particles = readParticles(g.get());
   return ck;
 }
@@ -229,6 +266,16 @@ void ResultFile::writeParameters(const Simulation& sim) {
   h5::setAttr(g.get(), "materials", names);
   h5::setAttr(g.get(), "initial_fluid_particles",
               static_cast<std::int64_t>(sim.initialFluidCount()));
+  std::string body_names;
+  std::vector<double> body_mass, body_inertia;
+  for (const BodyInfo& b : sim.bodies().info()) {
+    body_names += (body_names.empty() ? "" : ",") + b.name;
+    body_mass.push_back(b.mass);
+    body_inertia.push_back(b.inertia);
+  }
+  h5::setAttr(g.get(), "bodies", body_names);
+  h5::setAttr(g.get(), "body_mass", body_mass);
+  h5::setAttr(g.get(), "body_inertia", body_inertia);
 }
 
 void ResultFile::onSample(const ProbeSample& s) {
@@ -242,6 +289,12 @@ void ResultFile::onSample(const ProbeSample& s) {
   pe_.insert(pe_.end(), s.potential_energy.begin(), s.potential_energy.end());
   runup_.insert(runup_.end(), s.runup.begin(), s.runup.end());
   over_.insert(over_.end(), s.overtopping.begin(), s.overtopping.end());
+  for (const BodyState& b : s.bodies) {
+    const double row[kBodySeries] = {b.x[0],     b.x[1],     b.angle,    b.v[0],  b.v[1],
+                                     b.omega,    b.force[0], b.force[1], b.torque};
+    body_.insert(body_.end(), row, row + kBodySeries);
+  }
+  body_ke_.insert(body_ke_.end(), s.body_kinetic_energy.begin(), s.body_kinetic_energy.end());
 }
 
 void ResultFile::flushSeries() {
@@ -257,6 +310,10 @@ void ResultFile::flushSeries() {
   h5::write(g.get(), "potential_energy", pe_, {n, static_cast<hsize_t>(materials_)});
   h5::write(g.get(), "runup", runup_, {n, static_cast<hsize_t>(banks_)});
   h5::write(g.get(), "overtopping", over_, {n, static_cast<hsize_t>(crests_)});
+  if (bodies_ > 0) {
+    h5::write(g.get(), "bodies", body_, {n, static_cast<hsize_t>(bodies_), kBodySeries});
+    h5::write(g.get(), "body_kinetic_energy", body_ke_, {n, static_cast<hsize_t>(bodies_)});
+  }
 }
 
 void ResultFile::onSnapshot(const Snapshot& s) {
@@ -292,6 +349,11 @@ void ResultFile::onSnapshot(const Snapshot& s) {
 void ResultFile::onCheckpoint(const Checkpoint& ck) {
   h5::Handle g = h5::openOrCreateGroup(file_.get(), "checkpoint");
   writeParticles(g.get(), ck.particles);
+  if (!ck.bodies.empty()) {
+    std::vector<double> rows;
+    for (const BodyState& b : ck.bodies) bodyToRow(b, rows);
+    h5::write(g.get(), "bodies", rows, {ck.bodies.size(), kBodyRow});
+  }
   h5::setAttr(g.get(), "time", ck.time);
   h5::setAttr(g.get(), "dt", ck.dt);
   h5::setAttr(g.get(), "step", static_cast<std::int64_t>(ck.step));

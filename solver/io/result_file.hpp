@@ -45,10 +45,10 @@ class ResultFile : public Observer {
 
   std::string path_;
   h5::Handle file_;
-  std::size_t gauges_ = 0, materials_ = 0, banks_ = 0, crests_ = 0;
+  std::size_t gauges_ = 0, materials_ = 0, banks_ = 0, crests_ = 0, bodies_ = 0;
   int dim_ = kDim;
   // Series kept in memory, rewritten at checkpoints and at the end.
-  std::vector<double> t_, dt_, front_, gauge_, ke_, pe_, runup_, over_;
+  std::vector<double> t_, dt_, front_, gauge_, ke_, pe_, runup_, over_, body_, body_ke_;
   std::vector<std::int64_t> step_, removed_;
   struct SnapInfo {
     int index;

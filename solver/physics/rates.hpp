@@ -105,7 +105,7 @@ struct PairView {
   const double* __restrict p;
   const double* __restrict m;
   const double* __restrict mu;
-  const double* wvx;  // kWall: no-slip velocity (stored in a); aliases the output
+  const double* wvx;  // kWall, kBody: no-slip velocity (stored in a); aliases the output
   const double* wvz;
   const std::uint8_t* __restrict kind;
   const std::uint8_t* __restrict mat;
@@ -127,7 +127,7 @@ struct PairView {
 };
 
 inline constexpr std::uint8_t kFluidKindByte = static_cast<std::uint8_t>(Kind::kFluid);
-inline constexpr std::uint8_t kWallKindByte = static_cast<std::uint8_t>(Kind::kWall);
+inline constexpr std::uint8_t kBodyKindByte = static_cast<std::uint8_t>(Kind::kBody);
 
 // Density rate: continuity (8) and, if enabled, delta-SPH diffusion.
 template <class Kernel, bool kDiffusion, bool kHydrostatic>
@@ -172,7 +172,7 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
         const double vj = vol[j];
         cont += vj * f * ((vxi - q.vx[j]) * dx + (vzi - q.vz[j]) * dz);
         if constexpr (kDiffusion) {
-          if (q.mat[j] == mati && q.kind[j] != kWallKindByte) {
+          if (q.mat[j] == mati && !isBoundaryKind(q.kind[j])) {
             double drho_ji = q.rho[j] - rhoi;
             // minus (rho^H_j - rho^H_i) = rho0 accel.(r_i - r_j) / c^2 (linear EOS)
             if constexpr (kHydrostatic) drho_ji += hydro * (gx * dx + gz * dz);
@@ -188,6 +188,61 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
   return !overflow;
 }
 
+// The fluid particle i's own values the pair terms of (4) need.
+struct PairSide {
+  double x, z, vx, vz, rho, inv_rho, p, mu;
+  std::int8_t mode;  // RateParams::terrain_no_slip of its material
+  PairSide(const PairView& q, const RateParams& prm, std::size_t i)
+      : x(q.x[i]),
+        z(q.z[i]),
+        vx(q.vx[i]),
+        vz(q.vz[i]),
+        rho(q.rho[i]),
+        inv_rho(1.0 / q.rho[i]),
+        p(q.p[i]),
+        mu(q.mu[i]),
+        mode(prm.terrain_no_slip[q.mat[i]]) {}
+};
+
+// The acceleration of fluid particle i (values `s`) due to neighbour j, with
+// F(r_ij) = f: the summand of accelerationsImpl, added to (sax, saz). The
+// rigid-body reactions (computeBodyReactions) use the same function, so that
+// the force a body feels is exactly minus what it does to the fluid.
+template <bool kLaminar, bool kArtificial>
+inline void addPairAcceleration(const PairView& q, const double* __restrict vol, const PairSide& s,
+                                std::int32_t j, double f, double av_coeff, double eta2,
+                                double& sax, double& saz) {
+  const double dx = s.x - q.x[j], dz = s.z - q.z[j];
+  const double vj = vol[j];
+  // eq. (4): m_j (p_i + p_j) / (rho_i rho_j) = V_j (p_i + p_j) / rho_i
+  double scal = -vj * (s.p + q.p[j]) * s.inv_rho;
+  double vxj = q.vx[j], vzj = q.vz[j], muj = q.mu[j];
+  if (isBoundaryKind(q.kind[j])) {
+    muj = s.mu;
+    if (wallIsNoSlip(s.mode, q.flips[j])) {
+      vxj = q.wvx[j];
+      vzj = q.wvz[j];
+    }
+  }
+  const double dvx = s.vx - vxj, dvz = s.vz - vzj;
+  if constexpr (kArtificial || kLaminar) {
+    const double r2 = dx * dx + dz * dz;
+    if constexpr (kArtificial) {
+      const double vr = dvx * dx + dvz * dz;
+      if (vr < 0.0) scal += q.m[j] * av_coeff * vr / (r2 + eta2) * 2.0 / (s.rho + q.rho[j]);
+    }
+    if constexpr (kLaminar) {
+      const double musum = s.mu + muj;
+      const double muij = musum > 0.0 ? 4.0 * s.mu * muj / musum : 0.0;
+      const double lam = vj * s.inv_rho * muij * f * r2 / (r2 + eta2);
+      sax += lam * dvx;
+      saz += lam * dvz;
+    }
+  }
+  sax += scal * f * dx;
+  saz += scal * f * dz;
+}
+
 // Acceleration: pressure and viscous terms of (4), artificial viscosity, body forces.
 template <bool kLaminar, bool kArtificial>
 void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) {
@@ -201,7 +256,6 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) 
   double* ax = ps.a[0].data();
   double* az = ps.a[kVertical].data();
   const int stride = pairs.stride;
-  const std::int8_t* __restrict slipmode = prm.terrain_no_slip.data();
   pairs.computeVolumes(ps);  // densities changed since the density pass
   const double* __restrict vol = pairs.volume.data();
 
@@ -211,45 +265,66 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) 
     const std::int32_t* __restrict nb = pairs.index.data() + i * stride;
     const double* __restrict fb = pairs.factor.data() + i * stride;
     const int cnt = pairs.count[i];
-    const double xi = q.x[i], zi = q.z[i], vxi = q.vx[i], vzi = q.vz[i];
-    const double rhoi = q.rho[i], inv_rhoi = 1.0 / rhoi, pi = q.p[i], mui = q.mu[i];
-    const std::int8_t mode = slipmode[q.mat[i]];
+    const PairSide side(q, prm, i);
     double sax = 0.0, saz = 0.0;
-    for (int k = 0; k < cnt; ++k) {
-      const std::int32_t j = nb[k];
-      const double f = fb[k];
-      const double dx = xi - q.x[j], dz = zi - q.z[j];
-      const double vj = vol[j];
-      // eq. (4): m_j (p_i + p_j) / (rho_i rho_j) = V_j (p_i + p_j) / rho_i
-      double scal = -vj * (pi + q.p[j]) * inv_rhoi;
-      double vxj = q.vx[j], vzj = q.vz[j], muj = q.mu[j];
-      if (q.kind[j] == kWallKindByte) {
-        muj = mui;
-        if (wallIsNoSlip(mode, q.flips[j])) {
-          vxj = q.wvx[j];
-          vzj = q.wvz[j];
-        }
-      }
-      const double dvx = vxi - vxj, dvz = vzi - vzj;
-      if constexpr (kArtificial || kLaminar) {
-        const double r2 = dx * dx + dz * dz;
-        if constexpr (kArtificial) {
-          const double vr = dvx * dx + dvz * dz;
-          if (vr < 0.0) scal += q.m[j] * av_coeff * vr / (r2 + eta2) * 2.0 / (rhoi + q.rho[j]);
-        }
-        if constexpr (kLaminar) {
-          const double musum = mui + muj;
-          const double muij = musum > 0.0 ? 4.0 * mui * muj / musum : 0.0;
-          const double lam = vj * inv_rhoi * muij * f * r2 / (r2 + eta2);
-          sax += lam * dvx;
-          saz += lam * dvz;
-        }
-      }
-      sax += scal * f * dx;
-      saz += scal * f * dz;
-    }
+    for (int k = 0; k < cnt; ++k)
+      addPairAcceleration<kLaminar, kArtificial>(q, vol, side, nb[k], fb[k], av_coeff, eta2, sax,
+                                                 saz);
     ax[i] = sax + gx;
     az[i] = saz + gz;
+  }
+}
+
+// The force on every body particle (kind kBody) from the fluid: minus the sum
+// over its fluid neighbours i of m_i times the pair acceleration it gives i,
+// evaluated by the same function and with the same kernel factor as the
+// fluid's own pass, so that fluid plus bodies conserve momentum to round-off.
+// Written to fx, fz (per slot; other slots untouched). One body particle per
+// thread, no atomics.
+template <class Kernel, bool kLaminar, bool kArtificial>
+void bodyReactionsImpl(const Kernel& kernel, const RateParams& prm, const ParticleSet& ps,
+                       const CellGrid& grid, const PairList& pairs, double* fx, double* fz) {
+  const std::size_t n = ps.size();
+  const double s2 = kernel.support() * kernel.support();
+  const double eta2 = 0.01 * prm.h * prm.h;
+  const double av_coeff = prm.artificial_viscosity * prm.c * prm.h;
+  const PairView q(ps);
+  const double* __restrict vol = pairs.volume.data();
+#pragma omp parallel for schedule(dynamic, 64)
+  for (std::size_t jj = 0; jj < n; ++jj) {
+    if (q.kind[jj] != kBodyKindByte) continue;
+    const auto j = static_cast<std::int32_t>(jj);
+    double sfx = 0.0, sfz = 0.0;
+    grid.forNeighbourRuns(grid.cellOfSlot(jj), [&](std::int32_t b, std::int32_t e) {
+      for (std::int32_t i = b; i < e; ++i) {
+        if (q.kind[i] != kFluidKindByte) continue;
+        // The same operands, in the same order, as the density pass: the same F.
+        const double dx = q.x[i] - q.x[j], dz = q.z[i] - q.z[j];
+        const double r2 = dx * dx + dz * dz;
+        if (r2 >= s2 || r2 == 0.0) continue;
+        const PairSide side(q, prm, static_cast<std::size_t>(i));
+        double ax = 0.0, az = 0.0;
+        addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, kernel.F(std::sqrt(r2)),
+                                                   av_coeff, eta2, ax, az);
+        sfx -= q.m[i] * ax;
+        sfz -= q.m[i] * az;
+      }
+    });
+    fx[jj] = sfx;
+    fz[jj] = sfz;
+  }
+}
+
+template <class Kernel>
+void computeBodyReactions(const Kernel& kernel, const RateParams& prm, const ParticleSet& ps,
+                          const CellGrid& grid, const PairList& pairs, double* fx, double* fz) {
+  const bool av = prm.artificial_viscosity > 0.0;
+  if (prm.laminar) {
+    av ? bodyReactionsImpl<Kernel, true, true>(kernel, prm, ps, grid, pairs, fx, fz)
+       : bodyReactionsImpl<Kernel, true, false>(kernel, prm, ps, grid, pairs, fx, fz);
+  } else {
+    av ? bodyReactionsImpl<Kernel, false, true>(kernel, prm, ps, grid, pairs, fx, fz)
+       : bodyReactionsImpl<Kernel, false, false>(kernel, prm, ps, grid, pairs, fx, fz);
   }
 }
 
@@ -282,7 +357,7 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, PairList&
     for (int k = 0; k < cnt; ++k) {
       const std::int32_t j = nb[k];
       double vxj = q.vx[j], vzj = q.vz[j];
-      if (q.kind[j] == kWallKindByte && wallIsNoSlip(mode, q.flips[j])) {
+      if (isBoundaryKind(q.kind[j]) && wallIsNoSlip(mode, q.flips[j])) {
         vxj = q.wvx[j];
         vzj = q.wvz[j];
       }

@@ -14,7 +14,6 @@ double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, d
   const std::size_t n = ps.size();
   double front = -std::numeric_limits<double>::infinity();
   constexpr auto kFluid = static_cast<std::uint8_t>(Kind::kFluid);
-  constexpr auto kWall = static_cast<std::uint8_t>(Kind::kWall);
 #pragma omp parallel for reduction(max : front) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (ps.kind[i] != kFluid) continue;
@@ -24,7 +23,7 @@ double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, d
     int count = 0;
     grid.forNeighbourRuns(grid.cellOfSlot(i), [&](std::int32_t b, std::int32_t e) {
       for (std::int32_t j = b; j < e && count < min_neighbours; ++j) {
-        if (static_cast<std::size_t>(j) == i || ps.kind[j] == kWall) continue;
+        if (static_cast<std::size_t>(j) == i || isBoundaryKind(ps.kind[j])) continue;
         const double ddx = xi - ps.r[0][j], ddz = zi - ps.r[kVertical][j];
         if (ddx * ddx + ddz * ddz < s2) ++count;
       }

@@ -26,7 +26,7 @@ double gaugeElevation(const Kernel& kernel, const ParticleSet& ps, double xg, do
   vbuf.clear();
   double ztop = -std::numeric_limits<double>::infinity(), zbot = -ztop;
   for (std::size_t j = 0; j < ps.size(); ++j) {
-    if (ps.kind[j] == static_cast<std::uint8_t>(Kind::kWall)) continue;
+    if (isBoundaryKind(ps.kind[j])) continue;
     const double ddx = ps.r[0][j] - xg;
     if (std::abs(ddx) >= s) continue;
     const double z = ps.r[kVertical][j];

@@ -16,7 +16,6 @@ namespace slidewave {
 namespace {
 constexpr auto kFluidKind = static_cast<std::uint8_t>(Kind::kFluid);
 constexpr auto kGhostKind = static_cast<std::uint8_t>(Kind::kGhost);
-constexpr auto kWallKind = static_cast<std::uint8_t>(Kind::kWall);
 // Outputs fall due at the first step that reaches their time, within this
 // relative slack so that a time reached up to round-off still counts.
 constexpr double kTimeSlack = 1e-9;
@@ -48,6 +47,7 @@ Simulation::Simulation(const Case& c) : case_(c) {
   c_ = built.sound_speed;
   eos_ = std::move(built.eos);
   walls_ = std::move(built.walls);
+  bodies_ = std::move(built.bodies);
   ps_ = std::move(built.particles);
   initial_fluid_ = built.fluid_count;
   accel_ = c.numerics.gravity + c.numerics.body_force;
@@ -132,9 +132,10 @@ void Simulation::rebuildNeighbourhood() {
 }
 
 void Simulation::updateWalls() {
-  if (walls_.size() == 0) return;
+  if (walls_.size() == 0 && bodies_.empty()) return;
   withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
-    updateWallParticles(kernel, ps_, grid_, walls_, eos_, accel_);
+    updateBoundaryParticles(kernel, ps_, grid_, walls_, bodies_.empty() ? nullptr : &bodies_.motion(),
+                            eos_, accel_);
     return 0;
   });
 }
@@ -148,6 +149,12 @@ void Simulation::computeForces() {
     box_.refreshGhostViscosity(ps_);
   }
   computeAccelerations(prm_, ps_, pairs_);
+  if (!bodies_.empty()) {
+    withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
+      bodies_.computeForces(kernel, prm_, ps_, grid_, pairs_, accel_);
+      return 0;
+    });
+  }
 }
 
 void Simulation::findPairs() {
@@ -158,6 +165,7 @@ void Simulation::findPairs() {
 }
 
 void Simulation::prepare() {
+  bodies_.place(ps_);
   rebuildNeighbourhood();
   updateWalls();
   findPairs();  // the density rates are not used: the state is the initial one
@@ -184,6 +192,7 @@ double Simulation::nextDt(bool& finite, bool* viscous_bound) const {
     numax = std::max(numax, ps_.mu[i] / ps_.rho[i]);
   }
   finite = !bad;
+  for (const Vec& v : bodies_.motion().velocity) v2max = std::max(v2max, v.squaredNorm());
   const Numerics& nu = case_.numerics;
   // eq. (10): Courant and viscous (Prandtl) limits with coefficient alpha.
   double dt = nu.alpha * h_ / (c_ + std::sqrt(v2max));
@@ -220,6 +229,14 @@ void Simulation::step() {
       ps_.r[d][i] += dt * ps_.v[d][i];
     }
   }
+  if (!bodies_.empty()) {
+    bodies_.kick(half);
+    bodies_.drift(dt);
+    bodies_.resolveContacts(case_.domain, case_.terrain);
+    // A body particle outside the grid would corrupt the cell sort.
+    if (!bodies_.insideBox(case_.domain, &step_failure_)) return;
+    bodies_.place(ps_);
+  }
   rebuildNeighbourhood();
   updateWalls();
   findPairs();
@@ -242,6 +259,7 @@ void Simulation::step() {
     if (ps_.kind[i] != kFluidKind) continue;
     for (int d = 0; d < kDim; ++d) ps_.v[d][i] += half * ps_.a[d][i];
   }
+  bodies_.kick(half);
   time_ += dt;
   ++step_;
 }
@@ -267,6 +285,7 @@ void Simulation::restore(const Checkpoint& ck) {
   dt_max_ = ck.dt_max;
   last_sample_step_ = ck.last_sample_step;
   last_snapshot_step_ = ck.last_snapshot_step;
+  bodies_.restore(ck.bodies);
   // The stored rates and dt are those the interrupted run would have used
   // for its next step; ghosts and the grid are rebuilt inside that step.
   started_ = true;
@@ -289,6 +308,7 @@ Checkpoint Simulation::checkpoint() const {
   ck.dt_max = dt_max_;
   ck.last_sample_step = last_sample_step_;
   ck.last_snapshot_step = last_snapshot_step_;
+  ck.bodies = bodies_.states();
   ParticleSet& out = ck.particles;
   std::size_t n = 0;
   for (std::size_t i = 0; i < ps_.size(); ++i) n += ps_.kind[i] != kGhostKind;
@@ -366,6 +386,9 @@ ProbeSample Simulation::sample() {
   s.kinetic_energy.assign(case_.materials.size(), 0.0);
   s.potential_energy.assign(case_.materials.size(), 0.0);
   energies(ps_, accel_, s.kinetic_energy, s.potential_energy);
+  s.bodies = bodies_.states();
+  for (std::size_t b = 0; b < bodies_.size(); ++b)
+    s.body_kinetic_energy.push_back(bodies_.kineticEnergy(b));
   return s;
 }
 
@@ -433,6 +456,11 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
     if (time_ + dt_ > t_end) dt_ = t_end - time_;
     step();
     ++steps_this_call;
+    if (!step_failure_.empty()) {
+      fail(step_failure_ + " at step " + std::to_string(step_) + ", t = " + std::to_string(time_) +
+           " s; bodies may not leave through an open side");
+      break;
+    }
     bool viscous_bound = false;
     dt_ = nextDt(finite, &viscous_bound);
     viscous_limited_ += viscous_bound;

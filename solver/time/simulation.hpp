@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "bodies/rigid_bodies.hpp"
 #include "boundaries/box.hpp"
 #include "boundaries/wall_particles.hpp"
 #include "build/case_builder.hpp"
@@ -70,6 +71,7 @@ class Simulation {
   std::size_t initialFluidCount() const { return initial_fluid_; }
   const BoxCounters& counters() const { return counters_; }
   const CellGrid& grid() const { return grid_; }
+  const RigidBodies& bodies() const { return bodies_; }
 
  private:
   void prepare();               // everything the first step needs from the initial state
@@ -88,6 +90,8 @@ class Simulation {
   std::vector<Eos> eos_;
   std::vector<double> rho_floor_;  // per material: density at its pressure floor, or 0
   WallTable walls_;
+  RigidBodies bodies_;
+  std::string step_failure_;  // set by step() when it cannot go on (a body left the box)
   ParticleSet ps_, scratch_;
   CellGrid grid_;
   Box box_;

@@ -1,0 +1,465 @@
+#include "bodies/rigid_bodies.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "build/geometry.hpp"
+
+namespace slidewave {
+namespace {
+
+// 2D cross product and rotation.
+double cross(const Vec& a, const Vec& b) { return a[0] * b[1] - a[1] * b[0]; }
+Vec rotate(const Vec& v, double angle) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  Vec out;
+  out << c * v[0] - s * v[1], s * v[0] + c * v[1];
+  return out;
+}
+// omega x r for an angular velocity about the out-of-plane axis.
+Vec perp(double omega, const Vec& r) {
+  Vec out;
+  out << -omega * r[1], omega * r[0];
+  return out;
+}
+
+// The vertices of a rectangle or polygon, counter-clockwise.
+std::vector<Vec> shapeVertices(const BodyShape& s) {
+  std::vector<Vec> v;
+  if (s.kind == ShapeKind::kRectangle) {
+    const double hw = 0.5 * s.width, hh = 0.5 * s.height;
+    for (const auto& [a, b] : {std::pair{-hw, -hh}, {hw, -hh}, {hw, hh}, {-hw, hh}}) {
+      Vec p;
+      p << a, b;
+      v.push_back(s.center + rotate(p, s.angle));
+    }
+  } else {
+    v = s.polygon;
+    if (signedArea2(v) < 0.0) std::reverse(v.begin(), v.end());
+  }
+  return v;
+}
+
+struct MassProps {
+  double area = 0.0;
+  Vec centroid = Vec::Zero();
+  double second_moment = 0.0;  // of area about the centroid, m^4 per m
+};
+
+MassProps shapeMassProps(const BodyShape& s) {
+  MassProps m;
+  if (s.kind == ShapeKind::kCircle) {
+    m.area = M_PI * s.radius * s.radius;
+    m.centroid = s.center;
+    m.second_moment = 0.5 * m.area * s.radius * s.radius;
+    return m;
+  }
+  // Polygon formulas, with vertices relative to the first for precision.
+  const std::vector<Vec> v = shapeVertices(s);
+  const Vec o = v.front();
+  double a2 = 0.0, jo = 0.0;
+  Vec c = Vec::Zero();
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const Vec p = v[i] - o, q = v[(i + 1) % v.size()] - o;
+    const double w = cross(p, q);
+    a2 += w;
+    c += w * (p + q);
+    jo += w * (p.squaredNorm() + p.dot(q) + q.squaredNorm());
+  }
+  m.area = 0.5 * a2;
+  const Vec cr = c / (3.0 * a2);
+  m.centroid = o + cr;
+  m.second_moment = jo / 12.0 - m.area * cr.squaredNorm();
+  return m;
+}
+
+// Boundary particles of strategy 1 for one shape: rows at (k + 1/2) dx
+// inside the surface, about dx apart along it, each with the outward normal
+// of its row.
+void sampleBoundary(const BodyShape& s, double dx, int layers, std::vector<Vec>& pos,
+                    std::vector<Vec>& normal) {
+  if (s.kind == ShapeKind::kCircle) {
+    for (int k = 0; k < layers; ++k) {
+      const double r = s.radius - (k + 0.5) * dx;
+      if (r <= 0.0) break;
+      const int n = std::max(1, static_cast<int>(std::lround(2.0 * M_PI * r / dx)));
+      for (int i = 0; i < n; ++i) {
+        const double t = 2.0 * M_PI * i / n;
+        Vec u;
+        u << std::cos(t), std::sin(t);
+        pos.push_back(s.center + r * u);
+        normal.push_back(u);
+      }
+    }
+    return;
+  }
+  const std::vector<Vec> v = shapeVertices(s);
+  const std::size_t nv = v.size();
+  // Outward edge normals (counter-clockwise vertices: the outside is on the right).
+  std::vector<Vec> en(nv);
+  for (std::size_t i = 0; i < nv; ++i) {
+    const Vec t = (v[(i + 1) % nv] - v[i]).normalized();
+    en[i] << t[1], -t[0];
+  }
+  for (int k = 0; k < layers; ++k) {
+    const double d = (k + 0.5) * dx;
+    // Inset polygon: each vertex moves along its bisector so that both
+    // edges move inwards by d.
+    std::vector<Vec> w(nv);
+    for (std::size_t i = 0; i < nv; ++i) {
+      const Vec& n1 = en[(i + nv - 1) % nv];
+      const Vec& n2 = en[i];
+      w[i] = v[i] - d * (n1 + n2) / (1.0 + n1.dot(n2));
+    }
+    if (signedArea2(w) <= 0.0) break;
+    // An edge that turned round means the inset has collapsed there.
+    bool collapsed = false;
+    for (std::size_t i = 0; i < nv; ++i)
+      collapsed = collapsed || (w[(i + 1) % nv] - w[i]).dot(v[(i + 1) % nv] - v[i]) <= 0.0;
+    if (collapsed) break;
+    for (std::size_t i = 0; i < nv; ++i) {
+      const Vec a = w[i], b = w[(i + 1) % nv];
+      const int n = std::max(1, static_cast<int>(std::lround((b - a).norm() / dx)));
+      for (int m = 0; m < n; ++m) {
+        pos.push_back(a + (b - a) * (static_cast<double>(m) / n));
+        normal.push_back(m == 0 ? (en[(i + nv - 1) % nv] + en[i]).normalized() : en[i]);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal) {
+  if (s.kind == ShapeKind::kCircle) {
+    const Vec d = p - s.center;
+    const double r = d.norm();
+    if (normal) *normal = r > 0.0 ? Vec(d / r) : Vec(Vec::Unit(kVertical));
+    return r - s.radius;
+  }
+  const std::vector<Vec> v = shapeVertices(s);
+  double best = std::numeric_limits<double>::infinity();
+  Vec nearest = v.front();
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const Vec a = v[i], ab = v[(i + 1) % v.size()] - a;
+    const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    const Vec q = a + t * ab;
+    const double dd = (p - q).squaredNorm();
+    if (dd < best) {
+      best = dd;
+      nearest = q;
+    }
+  }
+  const bool inside = pointInPolygon(p, v);
+  const double dist = std::sqrt(best);
+  if (normal) {
+    if (dist > 0.0) {
+      *normal = (inside ? nearest - p : p - nearest) / dist;
+    } else {
+      *normal = Vec::Unit(kVertical);
+    }
+  }
+  return inside ? -dist : dist;
+}
+
+void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t& next_id) {
+  dx_ = c.numerics.dx;
+  spec_ = c.bodies;
+  info_.clear();
+  state_.clear();
+  const double dx = dx_;
+  const int auto_layers = static_cast<int>(std::ceil(2.0 * h / dx - 1e-9));
+  for (const RigidBody& b : c.bodies) {
+    if (b.shapes.empty()) throw std::invalid_argument("RigidBodies: body without a shape");
+    BodyInfo inf;
+    inf.name = b.name;
+    inf.axis = b.axis.norm() > 0.0 ? Vec(b.axis.normalized()) : Vec(Vec::Zero());
+    inf.fix_rotation = b.fix_rotation;
+    inf.first = local_.size();
+    std::vector<Vec> pos, nor;
+    Vec com = Vec::Zero();
+    if (b.model == BodyModel::kBoundary) {
+      const BodyShape& s = b.shapes.front();
+      sampleBoundary(s, dx, b.layers > 0 ? b.layers : auto_layers, pos, nor);
+      const MassProps mp = shapeMassProps(s);
+      inf.mass = b.density * mp.area;
+      inf.inertia = b.density * mp.second_moment;
+      com = mp.centroid;
+    } else {
+      // Lattice points of the case (cell centres, like the fluid's) inside
+      // the union of the shapes.
+      Vec lo = Vec::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+      for (const BodyShape& s : b.shapes) {
+        if (s.kind == ShapeKind::kCircle) {
+          lo = lo.cwiseMin(s.center - Vec::Constant(s.radius));
+          hi = hi.cwiseMax(s.center + Vec::Constant(s.radius));
+        } else {
+          for (const Vec& q : shapeVertices(s)) {
+            lo = lo.cwiseMin(q);
+            hi = hi.cwiseMax(q);
+          }
+        }
+      }
+      const long i0 = static_cast<long>(std::floor((lo[0] - c.domain.lo[0]) / dx)) - 1;
+      const long i1 = static_cast<long>(std::ceil((hi[0] - c.domain.lo[0]) / dx)) + 1;
+      const long k0 = static_cast<long>(std::floor((lo[1] - c.domain.lo[1]) / dx)) - 1;
+      const long k1 = static_cast<long>(std::ceil((hi[1] - c.domain.lo[1]) / dx)) + 1;
+      for (long k = k0; k <= k1; ++k) {
+        for (long i = i0; i <= i1; ++i) {
+          Vec p;
+          p << c.domain.lo[0] + (i + 0.5) * dx, c.domain.lo[1] + (k + 0.5) * dx;
+          double best = std::numeric_limits<double>::infinity();
+          Vec n = Vec::Unit(kVertical);
+          for (const BodyShape& s : b.shapes) {
+            Vec ns;
+            const double d = shapeSignedDistance(s, p, &ns);
+            if (d < best) {
+              best = d;
+              n = ns;
+            }
+          }
+          if (best >= 0.0) continue;
+          pos.push_back(p);
+          nor.push_back(n);
+        }
+      }
+      if (pos.empty()) throw std::invalid_argument("RigidBodies: body smaller than a particle");
+      const double mp = b.density * dx * dx;
+      for (const Vec& p : pos) com += p;
+      com /= static_cast<double>(pos.size());
+      inf.mass = mp * static_cast<double>(pos.size());
+      double j = 0.0;
+      for (const Vec& p : pos) j += mp * ((p - com).squaredNorm() + dx * dx / 6.0);
+      inf.inertia = j;
+    }
+    if (pos.empty()) throw std::invalid_argument("RigidBodies: body too thin for one row");
+    inf.count = pos.size();
+    const std::size_t b_index = info_.size();
+    for (std::size_t k = 0; k < pos.size(); ++k) {
+      body_.push_back(static_cast<std::int32_t>(b_index));
+      local_.push_back(pos[k] - com);
+      local_normal_.push_back(nor[k]);
+      const std::size_t g = ps.size();
+      ps.resize(g + 1);
+      for (int d = 0; d < kDim; ++d) {
+        ps.r[d][g] = pos[k][d];
+        ps.v[d][g] = 0.0;
+        ps.a[d][g] = 0.0;
+      }
+      ps.rho[g] = c.materials.front().rho0;
+      ps.p[g] = 0.0;
+      ps.drho[g] = 0.0;
+      ps.m[g] = ps.rho[g] * dx * dx;
+      ps.mu[g] = 0.0;
+      ps.offset[g] = 0.0;
+      ps.flips[g] = b.no_slip;
+      ps.kind[g] = static_cast<std::uint8_t>(Kind::kBody);
+      ps.material[g] = 0;
+      ps.aux[g] = static_cast<std::int32_t>(local_.size() - 1);
+      ps.id[g] = next_id++;
+      motion_.no_slip.push_back(b.no_slip);
+    }
+    BodyState st;
+    st.x = com;
+    st.v = b.velocity;
+    st.omega = b.fix_rotation ? 0.0 : b.spin;
+    info_.push_back(inf);
+    state_.push_back(st);
+  }
+  const std::size_t n = local_.size();
+  motion_.normal.assign(n, Vec::Zero());
+  motion_.velocity.assign(n, Vec::Zero());
+  motion_.accel.assign(n, Vec::Zero());
+  for (std::size_t b = 0; b < info_.size(); ++b) state_[b].v = constrained(b, state_[b].v);
+}
+
+void RigidBodies::restore(const std::vector<BodyState>& s) {
+  if (s.size() != state_.size())
+    throw std::invalid_argument("RigidBodies::restore: the checkpoint has another body count");
+  state_ = s;
+}
+
+double RigidBodies::initialClearance(const Vec& p) const {
+  double best = std::numeric_limits<double>::infinity();
+  for (const RigidBody& b : spec_) {
+    const std::size_t use = b.model == BodyModel::kBoundary ? 1 : b.shapes.size();
+    for (std::size_t k = 0; k < use; ++k) best = std::min(best, shapeSignedDistance(b.shapes[k], p));
+  }
+  return best;
+}
+
+Vec RigidBodies::constrained(std::size_t b, const Vec& v) const {
+  const Vec& ax = info_[b].axis;
+  return ax.squaredNorm() > 0.0 ? Vec(ax * ax.dot(v)) : v;
+}
+
+Vec RigidBodies::worldOffset(std::size_t b, std::size_t t) const {
+  return rotate(local_[t], state_[b].angle);
+}
+
+void RigidBodies::kick(double half_dt) {
+  for (std::size_t b = 0; b < state_.size(); ++b) {
+    BodyState& s = state_[b];
+    s.v += half_dt * s.a;
+    if (!info_[b].fix_rotation) s.omega += half_dt * s.alpha;
+  }
+}
+
+void RigidBodies::drift(double dt) {
+  for (BodyState& s : state_) {
+    s.x += dt * s.v;
+    s.angle += dt * s.omega;
+  }
+}
+
+void RigidBodies::resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain) {
+  const double radius = 0.5 * dx_;  // a body particle's half spacing: its surface
+  const double tol = 0.05 * dx_;
+  for (std::size_t b = 0; b < info_.size(); ++b) {
+    BodyInfo& inf = info_[b];
+    BodyState& s = state_[b];
+    auto gather = [&] {
+      contacts_.clear();
+      for (std::size_t t = inf.first; t < inf.first + inf.count; ++t) {
+        const Vec r = worldOffset(b, t);
+        const Vec p = s.x + r;
+        for (int d = 0; d < kDim; ++d) {
+          const WallKind lo = domain.walls[2 * d], hi = domain.walls[2 * d + 1];
+          if (lo == WallKind::kFreeSlip || lo == WallKind::kNoSlip) {
+            const double gap = p[d] - domain.lo[d] - radius;
+            if (gap < tol) contacts_.push_back({r, Vec::Unit(d), gap});
+          }
+          if (hi == WallKind::kFreeSlip || hi == WallKind::kNoSlip) {
+            const double gap = domain.hi[d] - p[d] - radius;
+            if (gap < tol) contacts_.push_back({r, -Vec::Unit(d), gap});
+          }
+        }
+        for (const TerrainLine& line : terrain) {
+          const LineSide side = sideOfLine(p, line.points);
+          // Within the wall particles' rows only: further behind is the ground's inside.
+          if (!side.within || side.signed_distance >= radius + tol ||
+              side.signed_distance < -(line.layers + 1) * dx_)
+            continue;
+          contacts_.push_back({r, side.normal, side.signed_distance - radius});
+        }
+      }
+    };
+    // Positions: push out along the deepest contact's normal, a few passes
+    // for corners.
+    for (int pass = 0; pass < 4; ++pass) {
+      gather();
+      const Contact* deepest = nullptr;
+      for (const Contact& ct : contacts_)
+        if (ct.gap < 0.0 && (!deepest || ct.gap < deepest->gap)) deepest = &ct;
+      if (!deepest) break;
+      Vec shift = -deepest->gap * deepest->n;
+      if (inf.axis.squaredNorm() > 0.0) {
+        const double an = inf.axis.dot(deepest->n);
+        if (std::abs(an) < 1e-9) break;  // the constraint holds it against this wall
+        shift = inf.axis * (-deepest->gap / an);
+      }
+      s.x += shift;
+    }
+    if (contacts_.empty()) continue;
+    // Velocities: inelastic normal impulses, accumulated and kept pushing
+    // (sequential impulses); no friction.
+    std::vector<double> lambda(contacts_.size(), 0.0);
+    for (int it = 0; it < 20; ++it) {
+      double change = 0.0;
+      for (std::size_t k = 0; k < contacts_.size(); ++k) {
+        const Contact& ct = contacts_[k];
+        const Vec u = s.v + perp(s.omega, ct.r);
+        const double un = u.dot(ct.n);
+        const Vec pn = constrained(b, ct.n);
+        const double rn = cross(ct.r, ct.n);
+        const double keff =
+            pn.dot(ct.n) / inf.mass + (inf.fix_rotation ? 0.0 : rn * rn / inf.inertia);
+        if (keff <= 0.0) continue;
+        const double next = std::max(0.0, lambda[k] - un / keff);
+        const double dl = next - lambda[k];
+        lambda[k] = next;
+        if (dl == 0.0) continue;
+        s.v += pn * (dl / inf.mass);
+        s.contact_impulse += pn * dl;
+        if (!inf.fix_rotation) s.omega += rn * dl / inf.inertia;
+        change = std::max(change, std::abs(dl));
+      }
+      if (change <= 1e-14 * inf.mass) break;
+    }
+  }
+}
+
+void RigidBodies::place(ParticleSet& ps) {
+  for (std::size_t t = 0; t < local_.size(); ++t) {
+    const std::size_t b = static_cast<std::size_t>(body_[t]);
+    const BodyState& s = state_[b];
+    const Vec r = worldOffset(b, t);
+    motion_.normal[t] = rotate(local_normal_[t], s.angle);
+    motion_.velocity[t] = s.v + perp(s.omega, r);
+    motion_.accel[t] = s.a + perp(s.alpha, r) - s.omega * s.omega * r;
+  }
+  const std::size_t n = ps.size();
+  const std::uint8_t body_kind = static_cast<std::uint8_t>(Kind::kBody);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (ps.kind[i] != body_kind) continue;
+    const std::size_t t = static_cast<std::size_t>(ps.aux[i]);
+    const std::size_t b = static_cast<std::size_t>(body_[t]);
+    const Vec r = state_[b].x + worldOffset(b, t);
+    for (int d = 0; d < kDim; ++d) ps.r[d][i] = r[d];
+  }
+}
+
+void RigidBodies::sumForces(const ParticleSet& ps, const Vec& accel) {
+  for (BodyState& s : state_) {
+    s.force.setZero();
+    s.torque = 0.0;
+  }
+  // Serial and in slot order: the sums do not depend on the thread count.
+  const std::uint8_t body_kind = static_cast<std::uint8_t>(Kind::kBody);
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    if (ps.kind[i] != body_kind) continue;
+    const std::size_t b = static_cast<std::size_t>(body_[static_cast<std::size_t>(ps.aux[i])]);
+    BodyState& s = state_[b];
+    Vec f, r;
+    f << fx_[i], fz_[i];
+    r << ps.r[0][i] - s.x[0], ps.r[kVertical][i] - s.x[kVertical];
+    s.force += f;
+    s.torque += cross(r, f);
+  }
+  for (std::size_t b = 0; b < state_.size(); ++b) {
+    BodyState& s = state_[b];
+    s.a = constrained(b, Vec(s.force / info_[b].mass + accel));
+    s.alpha = info_[b].fix_rotation ? 0.0 : s.torque / info_[b].inertia;
+  }
+}
+
+bool RigidBodies::insideBox(const Domain& domain, std::string* why) const {
+  for (std::size_t b = 0; b < info_.size(); ++b) {
+    for (std::size_t t = info_[b].first; t < info_[b].first + info_[b].count; ++t) {
+      const Vec p = state_[b].x + worldOffset(b, t);
+      for (int d = 0; d < kDim; ++d) {
+        if (p[d] < domain.lo[d] || p[d] > domain.hi[d] || !std::isfinite(p[d])) {
+          if (why) {
+            std::ostringstream os;
+            os << "body '" << info_[b].name << "' left the domain at (" << state_[b].x[0] << ", "
+               << state_[b].x[kVertical] << ")";
+            *why = os.str();
+          }
+          return false;
+        }
+      }
+    }
+  }
+  return true;
+}
+
+double RigidBodies::kineticEnergy(std::size_t b) const {
+  const BodyState& s = state_[b];
+  return 0.5 * info_[b].mass * s.v.squaredNorm() + 0.5 * info_[b].inertia * s.omega * s.omega;
+}
+
+}  // namespace slidewave

@@ -1,0 +1,128 @@
+#pragma once
+// Rigid masses in the fluid: the paper's two strategies (section 2) on one
+// mechanism.
+//
+//  strategy 1, BodyModel::kBoundary: an analytic shape (circle, rectangle,
+//    convex polygon) whose surface is a moving boundary made of `layers` rows
+//    of boundary particles that follow the surface at dx/2, 3dx/2, ... inside
+//    it; mass and moment of inertia of the exact shape.
+//  strategy 2, BodyModel::kParticles: any union of shapes filled with
+//    particles on the fluid's lattice (no gap, no overlap at the start);
+//    mass and inertia are the particles' sums.
+//
+// In both, the body's particles are boundary particles in the SPH sums: the
+// fluid sees them with a pressure extrapolated from itself and a velocity
+// that imposes free slip (the paper) or no slip relative to the moving
+// surface (Adami, Hu & Adams 2012, moving walls; boundaries/wall_particles.hpp).
+// The body moves by Newton-Euler for
+//   M dV/dt = F + M g,   I dw/dt = T,
+//   F = - sum_{j in body} sum_{i fluid} m_i a_ij,   T = sum_j (r_j - X) x F_j,
+// a_ij the pair acceleration of eq. (4) that body particle j gives fluid
+// particle i (physics/rates.hpp): the paper's "pressure and tangential
+// stresses integrated over the border" in the form that balances momentum
+// exactly. Rigidity is exact (rigid-body integration), not the paper's
+// internal forces (docs/physics.md says why). Constraints: no rotation, and
+// translation along one axis only. Contact with the box's mirror walls and
+// terrain lines is a non-penetration projection with inelastic normal
+// impulses and no friction: no penetration, no sticking.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/case.hpp"
+#include "core/observer.hpp"
+#include "core/particles.hpp"
+#include "neighbours/cell_grid.hpp"
+#include "physics/rates.hpp"
+
+namespace slidewave {
+
+// World-frame kinematics of each body particle this step, indexed by its
+// table entry (ParticleSet::aux of a kBody particle), for the boundary update.
+struct BodyParticleMotion {
+  std::vector<Vec> normal;    // unit, out of the body
+  std::vector<Vec> velocity;  // of the body's material point
+  std::vector<Vec> accel;     // of the body's material point
+  std::vector<std::uint8_t> no_slip;
+  std::size_t size() const { return normal.size(); }
+};
+
+// Mass properties and the particles of one body.
+struct BodyInfo {
+  std::string name;
+  double mass = 0.0;     // kg per metre of width
+  double inertia = 0.0;  // about the centre of mass, kg m2 per m
+  Vec axis = Vec::Zero();
+  bool fix_rotation = false;
+  std::size_t first = 0, count = 0;  // its entries in the body-particle table
+};
+
+class RigidBodies {
+ public:
+  // Appends the particles of every body of `c` to `ps` (ids from next_id)
+  // and sets the initial states. dx and h are the case's.
+  void build(const Case& c, double h, ParticleSet& ps, std::uint64_t& next_id);
+
+  bool empty() const { return info_.empty(); }
+  std::size_t size() const { return info_.size(); }
+  const std::vector<BodyInfo>& info() const { return info_; }
+  const std::vector<BodyState>& states() const { return state_; }
+  void restore(const std::vector<BodyState>& s);
+  const BodyParticleMotion& motion() const { return motion_; }
+
+  // Signed distance from p to the nearest body at its initial position
+  // (negative inside): the case builder keeps the fluid out of the bodies.
+  double initialClearance(const Vec& p) const;
+
+  // Velocity Verlet halves of the body motion; constraints applied.
+  void kick(double half_dt);
+  void drift(double dt);
+  // After the drift: pushes each body out of the box's mirror walls and the
+  // terrain lines and removes its approaching normal velocity at the contacts.
+  void resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain);
+  // Puts the body particles at their bodies' positions and fills motion().
+  void place(ParticleSet& ps);
+  // The fluid's force and torque on each body from this step's pair list,
+  // then the accelerations (with `accel`, gravity plus body force).
+  template <class Kernel>
+  void computeForces(const Kernel& kernel, const RateParams& prm, const ParticleSet& ps,
+                     const CellGrid& grid, const PairList& pairs, const Vec& accel) {
+    fx_.resize(ps.size());
+    fz_.resize(ps.size());
+    computeBodyReactions(kernel, prm, ps, grid, pairs, fx_.data(), fz_.data());
+    sumForces(ps, accel);
+  }
+  // False (and which body in *why) if a body particle left the box: a body
+  // may not leave through an open side.
+  bool insideBox(const Domain& domain, std::string* why) const;
+  // Kinetic energy of body b (translation and rotation), J per metre.
+  double kineticEnergy(std::size_t b) const;
+
+ private:
+  void sumForces(const ParticleSet& ps, const Vec& accel);
+  Vec constrained(std::size_t b, const Vec& v) const;
+  Vec worldOffset(std::size_t b, std::size_t t) const;  // R(angle) local_[t]
+
+  double dx_ = 0.0;
+  std::vector<BodyInfo> info_;
+  std::vector<BodyState> state_;
+  std::vector<RigidBody> spec_;  // the bodies as given, for initialClearance
+  // Body-particle table: body, offset from the centre of mass and outward
+  // normal in the body frame (angle 0).
+  std::vector<std::int32_t> body_;
+  std::vector<Vec> local_, local_normal_;
+  BodyParticleMotion motion_;
+  std::vector<double> fx_, fz_;  // per slot, this step's reaction on body particles
+  struct Contact {
+    Vec r;  // from the centre of mass
+    Vec n;  // into the fluid side
+    double gap;
+  };
+  std::vector<Contact> contacts_;
+};
+
+// Signed distance from p to a shape (negative inside) and the outward
+// normal of its nearest surface point.
+double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal = nullptr);
+
+}  // namespace slidewave
