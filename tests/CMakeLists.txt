@@ -37,6 +37,7 @@ slidewave_test_suite(solver_validation_tests validation 1800
   solver/poiseuille_test.cpp
   solver/landslide_test.cpp
   solver/pontesei_test.cpp
+  solver/body_validation_test.cpp
 )
 
 # Integration tests against a real slidewave-server on 127.0.0.1: label "server".

@@ -168,6 +168,7 @@ double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal) {
 void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t& next_id) {
   dx_ = c.numerics.dx;
   spec_ = c.bodies;
+  lattice_lo_ = c.domain.lo;
   info_.clear();
   state_.clear();
   const double dx = dx_;
@@ -282,13 +283,89 @@ void RigidBodies::restore(const std::vector<BodyState>& s) {
   state_ = s;
 }
 
-double RigidBodies::initialClearance(const Vec& p) const {
-  double best = std::numeric_limits<double>::infinity();
+std::vector<long long> RigidBodies::initialFootprint(long long stride) const {
+  std::vector<long long> keys;
+  const double dx = dx_;
   for (const RigidBody& b : spec_) {
-    const std::size_t use = b.model == BodyModel::kBoundary ? 1 : b.shapes.size();
-    for (std::size_t k = 0; k < use; ++k) best = std::min(best, shapeSignedDistance(b.shapes[k], p));
+    const bool boundary = b.model == BodyModel::kBoundary;
+    const std::size_t use = boundary ? 1 : b.shapes.size();
+    Vec lo = Vec::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (std::size_t k = 0; k < use; ++k) {
+      const BodyShape& s = b.shapes[k];
+      if (s.kind == ShapeKind::kCircle) {
+        lo = lo.cwiseMin(s.center - Vec::Constant(s.radius));
+        hi = hi.cwiseMax(s.center + Vec::Constant(s.radius));
+      } else {
+        for (const Vec& q : shapeVertices(s)) {
+          lo = lo.cwiseMin(q);
+          hi = hi.cwiseMax(q);
+        }
+      }
+    }
+    struct Point {
+      double sd;
+      long i, k;
+    };
+    std::vector<Point> pts;
+    const long i0 = static_cast<long>(std::floor((lo[0] - lattice_lo_[0]) / dx)) - 2;
+    const long i1 = static_cast<long>(std::ceil((hi[0] - lattice_lo_[0]) / dx)) + 2;
+    const long k0 = static_cast<long>(std::floor((lo[1] - lattice_lo_[1]) / dx)) - 2;
+    const long k1 = static_cast<long>(std::ceil((hi[1] - lattice_lo_[1]) / dx)) + 2;
+    for (long k = k0; k <= k1; ++k) {
+      for (long i = i0; i <= i1; ++i) {
+        Vec p;
+        p << lattice_lo_[0] + (i + 0.5) * dx, lattice_lo_[1] + (k + 0.5) * dx;
+        double sd = std::numeric_limits<double>::infinity();
+        for (std::size_t m = 0; m < use; ++m) sd = std::min(sd, shapeSignedDistance(b.shapes[m], p));
+        if (sd < dx) pts.push_back({sd, i, k});
+      }
+    }
+    std::size_t take = 0;
+    if (boundary) {
+      // Nearest inside first. Points at the same distance (a circle centred
+      // on the lattice has them in rings of 4 to 16) are ordered so that
+      // mirror images about the vertical through the centroid come in
+      // pairs, and a ring only partly taken is taken in whole pairs: the hole
+      // stays mirror-symmetric and exerts no torque (an asymmetric pick spun
+      // a free circle up to 2 rad/s in 2 s).
+      const MassProps mp = shapeMassProps(b.shapes.front());
+      const double cx = mp.centroid[0];
+      auto tie = [&](double sd) { return std::lround(sd / dx * 1e6); };
+      auto xoff = [&](const Point& p) { return lattice_lo_[0] + (p.i + 0.5) * dx - cx; };
+      std::sort(pts.begin(), pts.end(), [&](const Point& a, const Point& c) {
+        if (tie(a.sd) != tie(c.sd)) return a.sd < c.sd;
+        const long ma = std::lround(std::abs(xoff(a)) / dx * 1e6), mc = std::lround(std::abs(xoff(c)) / dx * 1e6);
+        if (ma != mc) return ma < mc;
+        if (a.k != c.k) return a.k < c.k;
+        return a.i < c.i;
+      });
+      const std::size_t target = std::min(
+          pts.size(), static_cast<std::size_t>(std::max(0L, std::lround(mp.area / (dx * dx)))));
+      while (take < target) {
+        std::size_t end = take;
+        while (end < pts.size() && tie(pts[end].sd) == tie(pts[take].sd)) ++end;
+        if (end <= target) {
+          take = end;
+          continue;
+        }
+        // Partly: whole mirror pairs (adjacent after the sort), or a point on the axis.
+        std::size_t n = take;
+        while (n < end) {
+          const bool on_axis = std::abs(xoff(pts[n])) < 1e-9 * dx;
+          const std::size_t step = on_axis ? 1 : 2;
+          if (n + step > target) break;
+          n += step;
+        }
+        take = n;
+        break;
+      }
+    } else {
+      for (const Point& p : pts) take += p.sd < 0.0;
+      std::stable_partition(pts.begin(), pts.end(), [](const Point& p) { return p.sd < 0.0; });
+    }
+    for (std::size_t n = 0; n < take; ++n) keys.push_back(pts[n].k * stride + pts[n].i);
   }
-  return best;
+  return keys;
 }
 
 Vec RigidBodies::constrained(std::size_t b, const Vec& v) const {

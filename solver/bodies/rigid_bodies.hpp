@@ -70,9 +70,15 @@ class RigidBodies {
   void restore(const std::vector<BodyState>& s);
   const BodyParticleMotion& motion() const { return motion_; }
 
-  // Signed distance from p to the nearest body at its initial position
-  // (negative inside): the case builder keeps the fluid out of the bodies.
-  double initialClearance(const Vec& p) const;
+  // The lattice points (cell centres lo + (i + 1/2, k + 1/2) dx of the
+  // case's domain, as key k * stride + i) the bodies cover at the start: the
+  // case builder leaves them out of the fluid. A particle body covers its own
+  // particles' points. A boundary body covers the round(area / dx^2) points
+  // nearest inside its surface, so that the hole in the fluid has the
+  // body's exact area: the points merely inside a circle of 8 spacings
+  // radius are 3.4 % more, and that circle, of the water's density, rose at
+  // 3 cm/s.
+  std::vector<long long> initialFootprint(long long stride) const;
 
   // Velocity Verlet halves of the body motion; constraints applied.
   void kick(double half_dt);
@@ -106,7 +112,8 @@ class RigidBodies {
   double dx_ = 0.0;
   std::vector<BodyInfo> info_;
   std::vector<BodyState> state_;
-  std::vector<RigidBody> spec_;  // the bodies as given, for initialClearance
+  std::vector<RigidBody> spec_;  // the bodies as given, for initialFootprint
+  Vec lattice_lo_ = Vec::Zero();
   // Body-particle table: body, offset from the centre of mass and outward
   // normal in the body frame (angle 0).
   std::vector<std::int32_t> body_;

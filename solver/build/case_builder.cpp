@@ -163,7 +163,10 @@ BuiltCase buildCase(const Case& c) {
     Vec v;
   };
   std::vector<Seed> seeds;
-  // The bodies first: the fluid keeps a quarter spacing off their surfaces.
+  // The bodies first: the fluid leaves out the lattice points they cover
+  // (RigidBodies::initialFootprint), so that a body filled on the lattice
+  // (strategy 2) and the fluid tile it with no gap and no overlap, and the
+  // hole left for a boundary body (strategy 1) has the body's area.
   // Lattice points inside a body are "phantom" seeds: no particle, but they
   // count in the hydrostatic column below, so that the fluid under a
   // submerged or floating body starts with the pressure of the surrounding
@@ -171,6 +174,8 @@ BuiltCase buildCase(const Case& c) {
   ParticleSet body_particles;
   std::uint64_t body_ids = 0;  // renumbered after the fluid and the walls
   out.bodies.build(c, out.h, body_particles, body_ids);
+  std::unordered_set<long long> covered;
+  for (long long key : out.bodies.initialFootprint(nx + 1)) covered.insert(key);
   std::vector<char> phantom;
   for (const FluidRegion& reg : c.regions) {
     if (reg.material < 0 || reg.material >= static_cast<int>(c.materials.size()))
@@ -178,8 +183,7 @@ BuiltCase buildCase(const Case& c) {
     forLatticePointsIn(c, reg.polygon, [&](long i, long k) {
       if (taken.insert(k * (nx + 1) + i).second) {
         seeds.push_back({i, k, reg.material, reg.velocity});
-        phantom.push_back(!out.bodies.empty() &&
-                          out.bodies.initialClearance(lat.point(i, k)) < 0.25 * dx);
+        phantom.push_back(covered.count(k * (nx + 1) + i) > 0);
       }
     });
   }
