@@ -43,6 +43,20 @@ class JobObserver : public Observer {
     for (double k : s.kinetic_energy) se->add_kinetic_energy(k);
     for (double r : s.runup) se->add_runup(r);
     for (double o : s.overtopping) se->add_overtopping(o);
+    for (std::size_t b = 0; b < s.bodies.size(); ++b) {
+      const BodyState& st = s.bodies[b];
+      v1::BodySample* bs = se->add_bodies();
+      bs->set_x(st.x[0]);
+      bs->set_z(st.x[kVertical]);
+      bs->set_angle(st.angle);
+      bs->set_vx(st.v[0]);
+      bs->set_vz(st.v[kVertical]);
+      bs->set_omega(st.omega);
+      bs->set_force_x(st.force[0]);
+      bs->set_force_z(st.force[kVertical]);
+      bs->set_torque(st.torque);
+      if (b < s.body_kinetic_energy.size()) bs->set_kinetic_energy(s.body_kinetic_energy[b]);
+    }
     append(ev);
   }
   void onSnapshot(const Snapshot& s) override {

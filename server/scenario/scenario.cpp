@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "build/geometry.hpp"
@@ -419,6 +420,130 @@ int probeMaterial(const v1::Scenario& s, const std::string& name,
   return -1;
 }
 
+// One shape of a rigid body; false (errors reported) if it is not usable.
+bool translateShape(const v1::BodyShape& in, const std::string& f, double dx, bool convex,
+                    const Domain* domain, Checker& chk, BodyShape& out) {
+  const double min_size = 2.0 * dx;
+  auto inDomain = [&](const Vec& lo, const Vec& hi, const std::string& field) {
+    if (domain && (!inside(lo, *domain) || !inside(hi, *domain))) {
+      chk.fail(field, "must lie inside the domain");
+      return false;
+    }
+    return true;
+  };
+  if (in.has_circle()) {
+    out.kind = ShapeKind::kCircle;
+    out.center = toVec(in.circle().center());
+    if (!chk.finite(f + ".circle.center.x", out.center[0]) ||
+        !chk.finite(f + ".circle.center.z", out.center[1]))
+      return false;
+    out.radius = in.circle().radius();
+    if (!chk.range(f + ".circle.radius", out.radius, min_size, 1e6)) return false;
+    const Vec r = Vec::Constant(out.radius);
+    return inDomain(out.center - r, out.center + r, f + ".circle");
+  }
+  if (in.has_box()) {
+    const v1::BoxShape& b = in.box();
+    out.kind = ShapeKind::kRectangle;
+    out.center = toVec(b.center());
+    out.width = b.width();
+    out.height = b.height();
+    out.angle = b.angle();
+    bool ok = chk.finite(f + ".box.center.x", out.center[0]) &&
+              chk.finite(f + ".box.center.z", out.center[1]);
+    ok = chk.range(f + ".box.width", out.width, min_size, 1e6) && ok;
+    ok = chk.range(f + ".box.height", out.height, min_size, 1e6) && ok;
+    ok = chk.finite(f + ".box.angle", out.angle) && ok;
+    if (!ok) return false;
+    const double c = std::abs(std::cos(out.angle)), sn = std::abs(std::sin(out.angle));
+    const Vec half(0.5 * (c * out.width + sn * out.height), 0.5 * (sn * out.width + c * out.height));
+    return inDomain(out.center - half, out.center + half, f + ".box");
+  }
+  if (in.has_polygon()) {
+    out.kind = ShapeKind::kPolygon;
+    if (!checkedPolygon(in.polygon(), f + ".polygon.vertices", domain, chk, out.polygon))
+      return false;
+    if (convex) {
+      const std::size_t n = out.polygon.size();
+      int sign = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        const Vec a = out.polygon[(k + 1) % n] - out.polygon[k];
+        const Vec b = out.polygon[(k + 2) % n] - out.polygon[(k + 1) % n];
+        const double cr = a[0] * b[1] - a[1] * b[0];
+        const int sg = cr > 0.0 ? 1 : (cr < 0.0 ? -1 : 0);
+        if (sg != 0 && sign != 0 && sg != sign) {
+          chk.fail(f + ".polygon.vertices", "must be convex for a BODY_BOUNDARY body (it is not at vertex " +
+                                                std::to_string((k + 1) % n) + "); use BODY_PARTICLES");
+          return false;
+        }
+        if (sg != 0) sign = sg;
+      }
+    }
+    Vec lo = out.polygon.front(), hi = lo;
+    for (const Vec& p : out.polygon) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    if ((hi - lo).minCoeff() < min_size) {
+      chk.fail(f + ".polygon.vertices", "spans less than 2 numerics.dx in x or z");
+      return false;
+    }
+    return true;
+  }
+  chk.fail(f, "needs a shape: circle, box or polygon");
+  return false;
+}
+
+void translateBodies(const v1::Scenario& s, const Domain* domain, double dx, Checker& chk, Case& c) {
+  std::set<std::string> names;
+  for (int i = 0; i < s.bodies_size(); ++i) {
+    const v1::RigidBody& in = s.bodies(i);
+    const std::string f = at("bodies", i);
+    RigidBody b;
+    b.name = in.name().empty() ? "body" + std::to_string(i) : in.name();
+    if (!names.insert(b.name).second) chk.fail(f + ".name", "'" + b.name + "' is used twice");
+    switch (in.model()) {
+      case v1::BODY_MODEL_UNSPECIFIED:
+      case v1::BODY_BOUNDARY:
+        b.model = BodyModel::kBoundary;
+        break;
+      case v1::BODY_PARTICLES:
+        b.model = BodyModel::kParticles;
+        break;
+      default:
+        chk.fail(f + ".model", "must be BODY_BOUNDARY or BODY_PARTICLES");
+    }
+    const bool boundary = b.model == BodyModel::kBoundary;
+    if (in.shapes_size() == 0) chk.fail(f + ".shapes", "needs a shape");
+    if (boundary && in.shapes_size() > 1)
+      chk.fail(f + ".shapes", "has " + std::to_string(in.shapes_size()) +
+                                  "; a BODY_BOUNDARY body has exactly one (use BODY_PARTICLES for a union)");
+    for (int k = 0; k < in.shapes_size(); ++k) {
+      BodyShape shape;
+      if (translateShape(in.shapes(k), at(f + ".shapes", k), dx, boundary, domain, chk, shape))
+        b.shapes.push_back(shape);
+    }
+    chk.range(f + ".density", in.density(), 0.0, 1e5, true);
+    b.density = in.density();
+    b.velocity = checkedVelocity(in.velocity(), f + ".velocity", chk);
+    if (chk.finite(f + ".spin", in.spin())) b.spin = in.spin();
+    b.fix_rotation = in.fix_rotation();
+    if (b.fix_rotation && b.spin != 0.0) chk.fail(f + ".spin", "must be 0 with fix_rotation");
+    b.axis = checkedVelocity(in.axis(), f + ".axis", chk);
+    if (b.axis.norm() > 0.0) {
+      const Vec a = b.axis.normalized();
+      if ((b.velocity - a * a.dot(b.velocity)).norm() > 1e-12 * std::max(1.0, b.velocity.norm()))
+        chk.fail(f + ".velocity", "must be along `axis` (the body moves along it only)");
+    }
+    const WallKind w = lineSlip(in.surface(), f + ".surface", chk);
+    b.no_slip = w == WallKind::kNoSlip;
+    if (in.layers() != 0 && chk.range(f + ".layers", in.layers(), 1, 8)) b.layers = in.layers();
+    if (in.has_friction() && chk.range(f + ".friction", in.friction(), 0.0, 2.0))
+      b.friction = in.friction();
+    c.bodies.push_back(b);
+  }
+}
+
 }  // namespace
 
 bool parseJson(const std::string& text, v1::Scenario& out, std::string& error) {
@@ -447,6 +572,13 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   tooMany("fluids", s.fluids_size(), kMaxItems);
   tooMany("terrain", s.terrain_size(), kMaxItems);
   tooMany("landslides", s.landslides_size(), kMaxItems);
+  tooMany("bodies", s.bodies_size(), kMaxItems);
+  for (int i = 0; i < s.bodies_size(); ++i) {
+    tooMany(at("bodies", i) + ".shapes", s.bodies(i).shapes_size(), kMaxItems);
+    for (int k = 0; k < s.bodies(i).shapes_size(); ++k)
+      tooMany(at(at("bodies", i) + ".shapes", k) + ".polygon.vertices",
+              s.bodies(i).shapes(k).polygon().vertices_size(), kMaxVertices);
+  }
   tooMany("site.banks", s.site().banks_size(), kMaxItems);
   tooMany("site.ground", s.site().ground_size(), kMaxVertices);
   tooMany("probes.gauges", s.probes().gauges_size(), kMaxItems);
@@ -707,6 +839,7 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
                                      num(fluid_area / (nu.dx * nu.dx)) +
                                      " particles, the limit is " + num(limits.max_particles));
   checkTerrainClearance(c, chk, static_cast<std::size_t>(s.terrain_size()));
+  if (dx_ok) translateBodies(s, domain_ok ? &c.domain : nullptr, nu.dx, chk, c);
 
   // Output and probes.
   const v1::Output& o = s.output();

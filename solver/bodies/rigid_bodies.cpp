@@ -441,28 +441,45 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
       s.x += shift;
     }
     if (contacts_.empty()) continue;
-    // Velocities: inelastic normal impulses, accumulated and kept pushing
-    // (sequential impulses); no friction.
-    std::vector<double> lambda(contacts_.size(), 0.0);
-    for (int it = 0; it < 20; ++it) {
+    // Velocities: inelastic normal impulses that only push (no sticking) and
+    // Coulomb friction |J_t| <= mu J_n, accumulated over the contacts and
+    // iterated (sequential impulses).
+    const double mu = spec_[b].friction;
+    std::vector<double> lambda(contacts_.size(), 0.0), tangent(contacts_.size(), 0.0);
+    auto apply = [&](const Contact& ct, const Vec& dir, double dl) {
+      const Vec pj = constrained(b, dir) * dl;
+      s.v += pj / inf.mass;
+      s.contact_impulse += pj;
+      if (!inf.fix_rotation) s.omega += cross(ct.r, dir) * dl / inf.inertia;
+    };
+    auto keff = [&](const Contact& ct, const Vec& dir) {
+      const double rn = cross(ct.r, dir);
+      return constrained(b, dir).dot(dir) / inf.mass + (inf.fix_rotation ? 0.0 : rn * rn / inf.inertia);
+    };
+    for (int it = 0; it < 30; ++it) {
       double change = 0.0;
       for (std::size_t k = 0; k < contacts_.size(); ++k) {
         const Contact& ct = contacts_[k];
-        const Vec u = s.v + perp(s.omega, ct.r);
-        const double un = u.dot(ct.n);
-        const Vec pn = constrained(b, ct.n);
-        const double rn = cross(ct.r, ct.n);
-        const double keff =
-            pn.dot(ct.n) / inf.mass + (inf.fix_rotation ? 0.0 : rn * rn / inf.inertia);
-        if (keff <= 0.0) continue;
-        const double next = std::max(0.0, lambda[k] - un / keff);
+        const double kn = keff(ct, ct.n);
+        if (kn <= 0.0) continue;
+        const double un = (s.v + perp(s.omega, ct.r)).dot(ct.n);
+        const double next = std::max(0.0, lambda[k] - un / kn);
         const double dl = next - lambda[k];
         lambda[k] = next;
-        if (dl == 0.0) continue;
-        s.v += pn * (dl / inf.mass);
-        s.contact_impulse += pn * dl;
-        if (!inf.fix_rotation) s.omega += rn * dl / inf.inertia;
+        if (dl != 0.0) apply(ct, ct.n, dl);
         change = std::max(change, std::abs(dl));
+        if (mu <= 0.0) continue;
+        Vec t;
+        t << -ct.n[1], ct.n[0];
+        const double kt = keff(ct, t);
+        if (kt <= 0.0) continue;
+        const double ut = (s.v + perp(s.omega, ct.r)).dot(t);
+        const double bound = mu * lambda[k];
+        const double nt = std::clamp(tangent[k] - ut / kt, -bound, bound);
+        const double dt = nt - tangent[k];
+        tangent[k] = nt;
+        if (dt != 0.0) apply(ct, t, dt);
+        change = std::max(change, std::abs(dt));
       }
       if (change <= 1e-14 * inf.mass) break;
     }

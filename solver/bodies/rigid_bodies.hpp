@@ -24,7 +24,7 @@
 // internal forces (docs/physics.md says why). Constraints: no rotation, and
 // translation along one axis only. Contact with the box's mirror walls and
 // terrain lines is a non-penetration projection with inelastic normal
-// impulses and no friction: no penetration, no sticking.
+// impulses that only push, and Coulomb friction: no penetration, no sticking.
 #include <cstdint>
 #include <string>
 #include <vector>

@@ -129,6 +129,7 @@ double chooseSoundSpeed(const Case& c) {
     }
     v0 = std::max(v0, r.velocity.norm());
   }
+  for (const RigidBody& b : c.bodies) v0 = std::max(v0, b.velocity.norm());
   const double g = (c.numerics.gravity + c.numerics.body_force).norm();
   const double height = zmax > zmin ? zmax - zmin : c.numerics.dx;
   const double vref = std::max(std::sqrt(g * height), v0);

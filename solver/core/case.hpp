@@ -118,6 +118,7 @@ struct RigidBody {
   // Non-zero: the centre of mass moves along this direction only.
   Vec axis = Vec::Zero();
   bool no_slip = false;  // how the fluid sees its surface; the paper: free slip
+  double friction = 0.5;  // Coulomb coefficient at wall and terrain contacts
   int layers = 0;        // kBoundary: rows of boundary particles; 0 = enough for 2h
 };
 

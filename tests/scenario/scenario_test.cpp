@@ -34,7 +34,8 @@ const char* kValid = R"({
 
 TEST(Scenario, RepositoryCasesAreValid) {
   for (const char* f : {"cases/dambreak.json", "cases/hydrostatic.json", "cases/pontesei.json",
-                        "cases/pontesei-800.json"}) {
+                        "cases/pontesei-800.json", "cases/cylinder-tank.json",
+                        "cases/block-two-layer.json"}) {
     const Translation t = loadCaseFile(testing::sourcePath(f));
     EXPECT_TRUE(t.ok()) << f << ":\n" << formatErrors(t.errors);
   }
@@ -64,6 +65,68 @@ TEST(Scenario, ErrorsNameTheFieldAndTheRange) {
   t = fromJson(j);
   EXPECT_TRUE(hasError(t, "numerics.duration")) << formatErrors(t.errors);
   EXPECT_TRUE(hasError(t, "numerics.alpha", "(0, 1]")) << formatErrors(t.errors);
+}
+
+// A scenario with one rigid body; `body` is the JSON of bodies[0].
+Translation withBody(const std::string& body) {
+  std::string j = kValid;
+  j.replace(j.rfind('}'), 1, ", \"bodies\": [" + body + "]}");
+  return fromJson(j);
+}
+
+TEST(Scenario, RigidBodiesAreTranslatedWithDefaults) {
+  Translation t = withBody(R"({"shapes": [{"circle": {"center": {"x": 0.5, "z": 0.7}, "radius": 0.1}}],
+                               "density": 2700, "fix_rotation": true, "axis": {"z": 1}})");
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  ASSERT_EQ(t.spec.bodies.size(), 1u);
+  const RigidBody& b = t.spec.bodies[0];
+  EXPECT_EQ(b.name, "body0");
+  EXPECT_EQ(b.model, BodyModel::kBoundary);
+  EXPECT_EQ(b.shapes[0].kind, ShapeKind::kCircle);
+  EXPECT_EQ(b.density, 2700.0);
+  EXPECT_TRUE(b.fix_rotation);
+  EXPECT_EQ(b.axis, Vec(0.0, 1.0));
+  EXPECT_FALSE(b.no_slip);
+  EXPECT_EQ(b.friction, 0.5);
+  // The builder makes its particles and leaves the fluid out of it.
+  const BuiltCase built = buildCase(t.spec);
+  EXPECT_FALSE(built.bodies.empty());
+  EXPECT_NEAR(built.bodies.info()[0].mass, 2700.0 * M_PI * 0.01, 1e-9);
+}
+
+TEST(Scenario, InvalidRigidBodiesNameTheField) {
+  const std::string circle = R"({"circle": {"center": {"x": 0.5, "z": 0.7}, "radius": 0.1}})";
+  EXPECT_TRUE(hasError(withBody(R"({"shapes": [], "density": 1000})"), "bodies[0].shapes", "needs a shape"));
+  EXPECT_TRUE(hasError(withBody("{\"shapes\": [" + circle + "], \"density\": 0}"), "bodies[0].density",
+                       "must be in (0"));
+  EXPECT_TRUE(hasError(withBody(R"({"shapes": [{"circle": {"center": {"x": 0.5, "z": 0.7}, "radius": 0.01}}],
+                                    "density": 1000})"),
+                       "bodies[0].shapes[0].circle.radius", "must be in [0.04"));
+  EXPECT_TRUE(hasError(withBody(R"({"shapes": [{"circle": {"center": {"x": 0.95, "z": 0.7}, "radius": 0.1}}],
+                                    "density": 1000})"),
+                       "bodies[0].shapes[0].circle", "inside the domain"));
+  EXPECT_TRUE(hasError(withBody("{\"shapes\": [" + circle + ", " + circle + "], \"density\": 1000}"),
+                       "bodies[0].shapes", "exactly one"));
+  EXPECT_TRUE(hasError(withBody(R"({"shapes": [{"polygon": {"vertices": [{"x": 0.3, "z": 0.6},
+      {"x": 0.7, "z": 0.6}, {"x": 0.5, "z": 0.65}, {"x": 0.5, "z": 0.9}]}}], "density": 1000})"),
+                       "bodies[0].shapes[0].polygon.vertices", "convex"));
+  EXPECT_TRUE(hasError(withBody("{\"shapes\": [" + circle + "], \"density\": 1000, \"spin\": 2, "
+                                "\"fix_rotation\": true}"),
+                       "bodies[0].spin", "fix_rotation"));
+  EXPECT_TRUE(hasError(withBody("{\"shapes\": [" + circle + "], \"density\": 1000, "
+                                "\"axis\": {\"z\": 1}, \"velocity\": {\"x\": 1}}"),
+                       "bodies[0].velocity", "along `axis`"));
+  EXPECT_TRUE(hasError(withBody("{\"shapes\": [" + circle + "], \"density\": 1000, \"friction\": -1}"),
+                       "bodies[0].friction", "[0, 2]"));
+  EXPECT_TRUE(hasError(withBody("{\"shapes\": [" + circle + "], \"density\": 1000, "
+                                "\"surface\": \"WALL_OPEN\"}"),
+                       "bodies[0].surface", "WALL_FREE_SLIP or WALL_NO_SLIP"));
+  // A union is fine for a particle body, and a concave polygon too.
+  const Translation t = withBody(R"({"model": "BODY_PARTICLES", "density": 800, "shapes": [
+      {"box": {"center": {"x": 0.5, "z": 0.7}, "width": 0.2, "height": 0.1, "angle": 0.3}},
+      {"polygon": {"vertices": [{"x": 0.3, "z": 0.6}, {"x": 0.7, "z": 0.6}, {"x": 0.5, "z": 0.65},
+                                {"x": 0.5, "z": 0.9}]}}]})");
+  EXPECT_TRUE(t.ok()) << formatErrors(t.errors);
 }
 
 TEST(Scenario, RejectsUnknownFieldsAndBadJson) {

@@ -102,3 +102,105 @@ TEST(NeutralBody, StaysPutInStillWaterBothStrategies) {
 
 }  // namespace
 }  // namespace slidewave
+
+namespace slidewave {
+namespace {
+
+// Lowest body particle and highest centre-line gauge over a run.
+struct CaseRecorder : testing::BodyRecorder {
+  double lowest = 1e9;
+  std::vector<std::vector<double>> gauges;
+  void onSample(const ProbeSample& p) override {
+    BodyRecorder::onSample(p);
+    gauges.push_back(p.gauges);
+  }
+  void onSnapshot(const Snapshot& s) override {
+    for (std::size_t i = 0; i < s.count; ++i)
+      if (s.kind[i] == static_cast<std::int32_t>(Kind::kBody))
+        lowest = std::min(lowest, s.position[i * kDim + kVertical]);
+  }
+};
+
+// cases/cylinder-tank.json, the paper's section 3, to 0.45 s. No reference
+// series exists (the paper shows video frames), so the test checks what
+// physics bounds: the cylinder keeps x and its angle exactly (the pins);
+// it reaches the bottom no sooner than the buoyancy-only free fall
+// (g (1 - 1000/2700), no drag, no added mass: 0.256 s for the 0.2025 m its
+// centre falls to touch) and within 0.45 s (measured 0.30 s); its surface
+// never goes below the bottom by more than 1 % of dx; after it passes,
+// the two lateral streams meet above it and raise the centre-line surface
+// above the still water (the paper's central wave; measured 0.38 m).
+TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
+  Case c = testing::loadCase("cases/cylinder-tank.json");
+  c.numerics.t_end = 0.45;
+  const double dx = c.numerics.dx, R = 0.0775;
+  Simulation sim(c);
+  CaseRecorder rec;
+  const RunSummary sum = sim.run(rec);
+  ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
+  double t_bottom = -1.0, centre_peak = 0.0;
+  for (std::size_t k = 0; k < rec.t.size(); ++k) {
+    const BodyState& s = rec.s[k];
+    EXPECT_EQ(s.x[0], 0.25);
+    EXPECT_EQ(s.angle, 0.0);
+    EXPECT_GE(s.x[1] - R, -0.01 * dx) << "t = " << rec.t[k];
+    if (t_bottom < 0.0 && s.x[1] - R < 0.05 * dx) t_bottom = rec.t[k];
+    if (t_bottom > 0.0 && std::isfinite(rec.gauges[k][0]))
+      centre_peak = std::max(centre_peak, rec.gauges[k][0]);
+  }
+  RecordProperty("t_bottom", std::to_string(t_bottom));
+  RecordProperty("centre_wave", std::to_string(centre_peak));
+  EXPECT_GT(t_bottom, 0.256);
+  EXPECT_LT(t_bottom, 0.45);
+  EXPECT_GT(centre_peak, 0.28 + 0.03);
+  EXPECT_GE(rec.lowest, 0.5 * dx - 0.01 * dx);
+}
+
+// cases/block-two-layer.json, the paper's section 4, 4 s. The block must
+// cross the water and reach the bottom through the dense layer: its lowest
+// particle comes within 1.5 spacings of the bottom and never below half a
+// spacing (its surface on the wall: no penetration). It stays in the tank,
+// and over the last second its kinetic energy averages under 1 % of the
+// initial 4727 J/m (measured 0.2 %). It does NOT come fully to rest: lying on
+// the bottom it rattles at a few cm/s (median 6 cm/s, peaks 0.4 m/s over the
+// last second, driven by pressure spikes of the dense fluid trapped under
+// it); docs/validation.md. The surface waves on either side differ
+// (asymmetric impact): the highest surface at x = 1 m and x = 4 m in the
+// first 1.5 s differ by more than a spacing.
+TEST(BlockTwoLayer, CrossesTheWaterAndSettlesOnTheBottom) {
+  Case c = testing::loadCase("cases/block-two-layer.json");
+  const double dx = c.numerics.dx;
+  Simulation sim(c);
+  CaseRecorder rec;
+  const RunSummary sum = sim.run(rec);
+  ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
+  EXPECT_LT(rec.lowest, 1.5 * dx);
+  EXPECT_GE(rec.lowest, 0.5 * dx - 0.01 * dx);
+  const double ke0 = sim.bodies().info()[0].mass * 0.5 * (9.0 + 1.0) +
+                     0.5 * sim.bodies().info()[0].inertia * 25.0;
+  double late_ke = 0.0, left = 0.0, right = 0.0;
+  int late = 0;
+  std::vector<double> ke;
+  for (std::size_t k = 0; k < rec.t.size(); ++k) {
+    const BodyState& s = rec.s[k];
+    if (rec.t[k] >= 3.0) {
+      late_ke += 0.5 * sim.bodies().info()[0].mass * s.v.squaredNorm() +
+                 0.5 * sim.bodies().info()[0].inertia * s.omega * s.omega;
+      ++late;
+    }
+    if (rec.t[k] < 1.5) {
+      if (std::isfinite(rec.gauges[k][0])) left = std::max(left, rec.gauges[k][0]);
+      if (std::isfinite(rec.gauges[k][2])) right = std::max(right, rec.gauges[k][2]);
+    }
+  }
+  late_ke /= late;
+  RecordProperty("late_kinetic_energy_fraction", std::to_string(late_ke / ke0));
+  RecordProperty("final_angle_deg", std::to_string(rec.s.back().angle * 180.0 / M_PI));
+  EXPECT_LT(late_ke, 0.01 * ke0);
+  EXPECT_GT(std::abs(left - right), dx);
+  EXPECT_GT(rec.s.back().x[0], 0.0);
+  EXPECT_LT(rec.s.back().x[0], 5.0);
+}
+
+}  // namespace
+}  // namespace slidewave
