@@ -37,9 +37,11 @@ def frame(snap: dict, path: str | Path, colour: str = "material", title: str = "
           limits: tuple | None = None) -> Path:
     """One snapshot (Client.snapshot or Result.snapshot arrays) as a PNG."""
     r, kind = snap["position"], snap["kind"]
-    wall, fluid = kind == 1, kind == 0
+    wall, fluid, body = kind == 1, kind == 0, kind == 3
     fig, ax = plt.subplots(figsize=(10, 4.5))
     ax.scatter(r[wall, 0], r[wall, 1], s=0.6, c="0.6", label="terrain")
+    if body.any():
+        ax.scatter(r[body, 0], r[body, 1], s=1.5, c="k", label="rigid body")
     if colour == "speed":
         v = snap["velocity"][fluid]
         sc = ax.scatter(r[fluid, 0], r[fluid, 1], s=2, c=np.hypot(v[:, 0], v[:, 1]), cmap="viridis")

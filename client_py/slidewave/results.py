@@ -35,7 +35,7 @@ class Snapshot:
     pressure: np.ndarray
     mass: np.ndarray
     material: np.ndarray
-    kind: np.ndarray  # 0 fluid, 1 wall
+    kind: np.ndarray  # 0 fluid, 1 wall, 3 rigid-body particle
     id: np.ndarray
 
     @property
@@ -66,6 +66,12 @@ class Result:
         self.runup: np.ndarray = s["runup"][:] if "runup" in s else np.zeros((len(self.time), 0))
         self.overtopping: np.ndarray = (s["overtopping"][:] if "overtopping" in s
                                         else np.zeros((len(self.time), 0)))
+        # Rigid bodies: (samples, bodies, 9) with columns x, z, angle, vx, vz,
+        # omega, force_x, force_z, torque, and their kinetic energy (samples, bodies).
+        self.bodies: np.ndarray = (s["bodies"][:] if "bodies" in s
+                                   else np.zeros((len(self.time), 0, 9)))
+        self.body_kinetic_energy: np.ndarray = (s["body_kinetic_energy"][:] if "body_kinetic_energy" in s
+                                                else np.zeros((len(self.time), 0)))
         p = self._f["parameters"]
         self.parameters = {k: _plain(v) for k, v in p.attrs.items()}
         self.summary = {k: _plain(v) for k, v in self._f["summary"].attrs.items()} \
@@ -152,6 +158,11 @@ def _summary(r: Result, a: float | None) -> str:
             out.append(f"  run-up on {name}: max {col[i]:.4g} m above still water at t = {r.time[i]:.4g} s")
     for k in range(r.overtopping.shape[1]):
         out.append(f"  overtopping past crest {k}: {r.overtopping[-1, k]:.4g} m2/m at the end")
+    body_names = [b for b in str(r.parameters.get("bodies", "")).split(",") if b]
+    for k, name in enumerate(body_names[: r.bodies.shape[1]]):
+        b = r.bodies[:, k, :]
+        out.append(f"  body {name}: from ({b[0, 0]:.4g}, {b[0, 1]:.4g}) to ({b[-1, 0]:.4g}, {b[-1, 1]:.4g}) m, "
+                   f"turned {np.degrees(b[-1, 2]):.1f} deg; fastest {np.hypot(b[:, 3], b[:, 4]).max():.3g} m/s")
     gx = r.parameters.get("gauge_x")
     if gx is not None and r.gauges.size:
         for k, x in enumerate(np.atleast_1d(gx)):

@@ -114,6 +114,13 @@ class Sample:
     kinetic_energy: np.ndarray
     runup: np.ndarray       # per bank, m above still water; -inf while dry
     overtopping: np.ndarray  # per crest, m2/m
+    # Per rigid body (Scenario.bodies order), columns x, z, angle, vx, vz,
+    # omega, force_x, force_z, torque, kinetic_energy (BODY_COLUMNS); shape (bodies, 10).
+    bodies: np.ndarray = field(default_factory=lambda: np.zeros((0, 10)))
+
+
+BODY_COLUMNS = ("x", "z", "angle", "vx", "vz", "omega", "force_x", "force_z", "torque",
+                "kinetic_energy")
 
 
 @dataclass
@@ -151,7 +158,9 @@ class Event:
             s = ev.sample
             out.sample = Sample(s.time, s.step, s.front, np.array(s.gauges),
                                 np.array(s.kinetic_energy), np.array(s.runup),
-                                np.array(s.overtopping))
+                                np.array(s.overtopping),
+                                np.array([[getattr(b, c) for c in BODY_COLUMNS] for b in s.bodies])
+                                .reshape(len(s.bodies), len(BODY_COLUMNS)))
         elif kind == "snapshot":
             out.snapshot = SnapshotInfo(ev.snapshot.index, ev.snapshot.time, ev.snapshot.particles)
         elif kind == "summary":

@@ -18,6 +18,7 @@ import pytest
 
 from slidewave import Client
 from slidewave.errors import AuthenticationError, InvalidScenario, NotFound
+from slidewave.results import Result, _summary
 from slidewave.scenario import apply_settings, reservoir, set_path
 
 from test_results import SMALL_DAMBREAK
@@ -236,3 +237,38 @@ def test_scenario_helpers():
     assert r["materials"][1]["rheology"]["yield_stress"] == 500
     with pytest.raises(ValueError):
         reservoir(ROOT / "cases/pontesei.json", 795, 2e6, 400, rheology="nonsense")
+
+
+# A box thrown into a small tank: about a second of wall time.
+TINY_BODY = {
+    "name": "tiny-body",
+    "domain": {"lower": {"x": 0, "z": 0}, "upper": {"x": 1, "z": 1}},
+    "materials": [{"name": "water", "density": 1000}],
+    "fluids": [{"rectangle": {"lower": {"x": 0, "z": 0}, "upper": {"x": 1, "z": 0.3}}}],
+    "bodies": [{"name": "block", "model": "BODY_PARTICLES", "density": 1500,
+                "shapes": [{"box": {"center": {"x": 0.3, "z": 0.5}, "width": 0.1, "height": 0.2}}],
+                "velocity": {"x": 1, "z": -1}, "spin": 2}],
+    "numerics": {"dx": 0.02, "duration": 0.5},
+    "output": {"snapshot_interval": 0.25, "probe_interval": 0.01},
+}
+
+
+def test_body_samples_stream_and_match_the_hdf5_series(server, tmp_path):
+    c = Client(server.address)
+    c.wait_ready(10)
+    job = c.submit(TINY_BODY)
+    assert c.wait(job.id, timeout=300).state == "SUCCEEDED"
+    samples = [e.sample for e in c.watch(job.id) if e.kind == "sample"]
+    assert samples and all(s.bodies.shape == (1, 10) for s in samples)
+    out = c.download(job.id, tmp_path / "b.h5")
+    with Result(out) as r:
+        assert r.bodies.shape == (len(samples), 1, 9)
+        np.testing.assert_array_equal(r.bodies[:, 0, :], np.array([s.bodies[0, :9] for s in samples]))
+        np.testing.assert_array_equal(r.body_kinetic_energy[:, 0], [s.bodies[0, 9] for s in samples])
+        # It fell: into the water, below its start, and slowed by it.
+        assert r.bodies[-1, 0, 1] < 0.3
+        assert "body block: from (0.3" in _summary(r, None)
+        snap = r.snapshot(-1)
+        # The lattice points strictly inside the 0.1 x 0.2 m box: 4 x 10 (the
+        # columns at x = 0.25 and 0.35 lie on its edges).
+        assert (snap.kind == 3).sum() == 40

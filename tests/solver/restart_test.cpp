@@ -20,10 +20,7 @@ std::vector<std::size_t> byId(const ParticleSet& ps) {
   return idx;
 }
 
-TEST(Restart, ContinuesBitForBitFromACheckpoint) {
-  // Long enough for the front to hit the far wall (mirror reflections), with
-  // particles being re-sorted every step.
-  Case c = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
+void expectBitForBitRestart(const Case& c, const std::string& tag) {
   const std::int64_t n = 600;
   Observer none;
 
@@ -57,7 +54,7 @@ TEST(Restart, ContinuesBitForBitFromACheckpoint) {
   const ParticleSet& a = whole.particles();
   const ParticleSet& b = second.particles();
   const auto ia = byId(a), ib = byId(b);
-  ASSERT_EQ(ia.size(), ib.size());
+  ASSERT_EQ(ia.size(), ib.size()) << tag;
   std::size_t moved = 0;
   for (std::size_t k = 0; k < ia.size(); ++k) {
     const std::size_t i = ia[k], j = ib[k];
@@ -70,8 +67,42 @@ TEST(Restart, ContinuesBitForBitFromACheckpoint) {
     moved += a.v[0][i] != 0.0;
   }
   EXPECT_GT(moved, ia.size() / 2) << "the test must compare a moving state";
+  ASSERT_EQ(whole.bodies().size(), second.bodies().size());
+  for (std::size_t k = 0; k < whole.bodies().size(); ++k) {
+    const BodyState &p = whole.bodies().states()[k], &q = second.bodies().states()[k];
+    EXPECT_EQ(p.x, q.x) << tag;
+    EXPECT_EQ(p.v, q.v) << tag;
+    EXPECT_EQ(p.angle, q.angle) << tag;
+    EXPECT_EQ(p.omega, q.omega) << tag;
+    EXPECT_NE(p.v, Vec::Zero()) << tag;
+  }
   std::remove(path.c_str());
   std::remove((path.substr(0, path.size() - 3) + ".xdmf").c_str());
+}
+
+TEST(Restart, ContinuesBitForBitFromACheckpoint) {
+  // Long enough for the front to hit the far wall (mirror reflections), with
+  // particles being re-sorted every step.
+  expectBitForBitRestart(testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0), "dam break");
+}
+
+TEST(Restart, ContinuesBitForBitWithARigidBody) {
+  // A spinning box thrown into the dam-break column: the body states go
+  // through the checkpoint too.
+  Case c = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
+  RigidBody b;
+  b.model = BodyModel::kParticles;
+  b.density = 1500.0;
+  BodyShape box;
+  box.kind = ShapeKind::kRectangle;
+  box.center = Vec(0.15, 0.25);
+  box.width = 0.04;
+  box.height = 0.03;
+  b.shapes = {box};
+  b.velocity = Vec(-0.5, -0.5);
+  b.spin = 3.0;
+  c.bodies = {b};
+  expectBitForBitRestart(c, "with a body");
 }
 
 TEST(Restart, ResultsDoNotDependOnTheThreadCount) {
