@@ -21,7 +21,7 @@ void Box::enforce(ParticleSet& ps, BoxCounters& counters) const {
   const std::size_t n = ps.size();
   std::size_t out = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kGhost)) continue;
+    if (isGhostKind(ps.kind[i])) continue;
     bool keep = true;
     if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kFluid)) {
       for (int d = 0; d < kDim && keep; ++d) {
@@ -104,8 +104,13 @@ void Box::addGhosts(ParticleSet& ps, const std::vector<Eos>& eos) {
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     GhostChoices ch;
-    first_ghost_[i + 1] =
-        ps.kind[i] == static_cast<std::uint8_t>(Kind::kFluid) ? ghostChoices(ps, i, ch) : 0;
+    // Fluid particles, and the wall and body particles (boundary images) when
+    // the case asks for them.
+    const std::uint8_t k = ps.kind[i];
+    const bool source = k == static_cast<std::uint8_t>(Kind::kFluid) ||
+                        (boundary_images_ && (k == static_cast<std::uint8_t>(Kind::kWall) ||
+                                              k == static_cast<std::uint8_t>(Kind::kBody)));
+    first_ghost_[i + 1] = source ? ghostChoices(ps, i, ch) : 0;
   }
   for (std::size_t i = 0; i < n; ++i) first_ghost_[i + 1] += first_ghost_[i];
   ps.resize(n + static_cast<std::size_t>(first_ghost_[n]));
@@ -147,13 +152,24 @@ void Box::addGhosts(ParticleSet& ps, const std::vector<Eos>& eos) {
       const double p = ps.p[i] + ps.rho[i] * offset;
       ps.p[g] = p;
       ps.offset[g] = offset;
-      ps.flips[g] = static_cast<std::uint8_t>(kin | (visc << kDim));
-      ps.rho[g] = offset == 0.0 ? ps.rho[i] : eos[ps.material[i]].density(p);
       ps.drho[g] = 0.0;
       ps.m[g] = ps.m[i];
       ps.mu[g] = ps.mu[i];
-      ps.kind[g] = static_cast<std::uint8_t>(Kind::kGhost);
       ps.material[g] = ps.material[i];
+      if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kFluid)) {
+        ps.flips[g] = static_cast<std::uint8_t>(kin | (visc << kDim));
+        ps.rho[g] = offset == 0.0 ? ps.rho[i] : eos[ps.material[i]].density(p);
+        ps.kind[g] = static_cast<std::uint8_t>(Kind::kGhost);
+      } else {
+        // An image of a boundary particle: its source's values of this
+        // moment (set by last step's boundary update), the free-slip velocity
+        // (v) mirrored like a fluid velocity, the no-slip one (a) like a
+        // viscous one; the source's volume (rho, m) and no-slip flag.
+        for (int k = 0; k < kDim; ++k) ps.a[k][g] = (visc >> k) & 1u ? -ps.a[k][i] : ps.a[k][i];
+        ps.flips[g] = ps.flips[i];
+        ps.rho[g] = ps.rho[i];
+        ps.kind[g] = static_cast<std::uint8_t>(Kind::kBoundaryImage);
+      }
       ps.aux[g] = static_cast<std::int32_t>(i);
       ps.id[g] = ps.id[i];
       ++g;
@@ -164,7 +180,7 @@ void Box::addGhosts(ParticleSet& ps, const std::vector<Eos>& eos) {
 void Box::remapGhostSources(ParticleSet& ps, const std::vector<std::int32_t>& old_to_new) const {
   const std::size_t n = ps.size();
   for (std::size_t i = 0; i < n; ++i) {
-    if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kGhost)) ps.aux[i] = old_to_new[ps.aux[i]];
+    if (isGhostKind(ps.kind[i])) ps.aux[i] = old_to_new[ps.aux[i]];
   }
 }
 

@@ -55,6 +55,10 @@ class Box {
   void refreshGhostViscosity(ParticleSet& ps) const;
 
   const Domain& domain() const { return domain_; }
+  // Also images of wall and body particles (kind kBoundaryImage), so that a
+  // body touching an image wall, or terrain reaching one, has its mirror
+  // image beyond it like the fluid has. Off by default.
+  void setBoundaryImages(bool on) { boundary_images_ = on; }
 
  private:
   // One way a particle can be copied along one axis.
@@ -77,6 +81,7 @@ class Box {
   double support_ = 0.0;
   Vec accel_ = Vec::Zero();
   std::vector<std::int32_t> first_ghost_;  // prefix sum of ghosts per particle
+  bool boundary_images_ = false;
 };
 
 }  // namespace slidewave

@@ -51,7 +51,8 @@ void updateBoundaryParticles(const Kernel& kernel, ParticleSet& ps, const CellGr
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t ki = ps.kind[i];
-    if (!isBoundaryKind(ki)) continue;
+    // Wall and body particles; their images (kBoundaryImage) copy them.
+    if (ki != wall_kind && ki != static_cast<std::uint8_t>(Kind::kBody)) continue;
     const std::size_t t = static_cast<std::size_t>(ps.aux[i]);
     Vec normal, vw = Vec::Zero(), aw = Vec::Zero();
     if (ki == wall_kind) {

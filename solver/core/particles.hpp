@@ -16,12 +16,20 @@ enum class Kind : std::uint8_t {
   kWall = 1,   // fixed boundary particle along a terrain polyline
   kGhost = 2,  // image or periodic copy of a fluid particle, this step only
   kBody = 3,   // particle of a rigid body, moving with it (bodies/rigid_bodies.hpp)
+  kBoundaryImage = 4,  // image of a wall or body particle through a box wall, this step only
 };
 
 // Wall and body particles are boundaries: their pressure and velocities are
 // set from the fluid around them, they are never integrated themselves.
 inline bool isBoundaryKind(std::uint8_t k) {
-  return k == static_cast<std::uint8_t>(Kind::kWall) || k == static_cast<std::uint8_t>(Kind::kBody);
+  return k == static_cast<std::uint8_t>(Kind::kWall) || k == static_cast<std::uint8_t>(Kind::kBody) ||
+         k == static_cast<std::uint8_t>(Kind::kBoundaryImage);
+}
+// Ghosts (of fluid or boundary particles) exist for one step only: never
+// stored in snapshots or checkpoints.
+inline bool isGhostKind(std::uint8_t k) {
+  return k == static_cast<std::uint8_t>(Kind::kGhost) ||
+         k == static_cast<std::uint8_t>(Kind::kBoundaryImage);
 }
 
 struct ParticleSet {

@@ -15,7 +15,6 @@
 namespace slidewave {
 namespace {
 constexpr auto kFluidKind = static_cast<std::uint8_t>(Kind::kFluid);
-constexpr auto kGhostKind = static_cast<std::uint8_t>(Kind::kGhost);
 // Outputs fall due at the first step that reaches their time, within this
 // relative slack so that a time reached up to round-off still counts.
 constexpr double kTimeSlack = 1e-9;
@@ -54,6 +53,8 @@ Simulation::Simulation(const Case& c) : case_(c) {
 
   const double support = 2.0 * h_;
   box_.configure(c.domain, support, accel_, c.probes.crests);
+  // A body can touch an image wall: it needs images as the fluid does.
+  box_.setBoundaryImages(!c.bodies.empty());
   counters_.removed_beyond.assign(c.probes.crests.size(), 0.0);
   // The grid covers the box, the wall particles and the images beyond it.
   Vec lo = c.domain.lo, hi = c.domain.hi;
@@ -311,11 +312,11 @@ Checkpoint Simulation::checkpoint() const {
   ck.bodies = bodies_.states();
   ParticleSet& out = ck.particles;
   std::size_t n = 0;
-  for (std::size_t i = 0; i < ps_.size(); ++i) n += ps_.kind[i] != kGhostKind;
+  for (std::size_t i = 0; i < ps_.size(); ++i) n += !isGhostKind(ps_.kind[i]);
   out.resize(n);
   std::size_t k = 0;
   for (std::size_t i = 0; i < ps_.size(); ++i) {
-    if (ps_.kind[i] == kGhostKind) continue;
+    if (isGhostKind(ps_.kind[i])) continue;
     for (int d = 0; d < kDim; ++d) {
       out.r[d][k] = ps_.r[d][i];
       out.v[d][k] = ps_.v[d][i];
@@ -341,7 +342,7 @@ Snapshot Simulation::snapshot(int index) const {
   s.time = time_;
   s.step = step_;
   std::size_t real = 0;
-  for (std::size_t i = 0; i < ps_.size(); ++i) real += ps_.kind[i] != kGhostKind;
+  for (std::size_t i = 0; i < ps_.size(); ++i) real += !isGhostKind(ps_.kind[i]);
   s.position.reserve(real * kDim);
   s.velocity.reserve(real * kDim);
   for (auto* v : {&s.density, &s.pressure, &s.mass}) v->reserve(real);
@@ -349,7 +350,7 @@ Snapshot Simulation::snapshot(int index) const {
   s.kind.reserve(real);
   s.id.reserve(real);
   for (std::size_t i = 0; i < ps_.size(); ++i) {
-    if (ps_.kind[i] == kGhostKind) continue;
+    if (isGhostKind(ps_.kind[i])) continue;
     for (int d = 0; d < kDim; ++d) {
       s.position.push_back(ps_.r[d][i]);
       s.velocity.push_back(ps_.v[d][i]);

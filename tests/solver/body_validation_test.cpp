@@ -2,6 +2,7 @@
 // the draft Archimedes gives, a neutrally buoyant body stays put.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "solver/body_cases.hpp"
@@ -159,15 +160,15 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // cases/block-two-layer.json, the paper's section 4, 4 s. The block must
 // cross the water and reach the bottom through the dense layer: its lowest
 // particle comes within 1.5 spacings of the bottom and never below half a
-// spacing (its surface on the wall: no penetration). It stays in the tank,
-// and over the last second its kinetic energy averages under 1 % of the
-// initial 4727 J/m (measured 0.2 %). It does NOT come fully to rest: lying on
-// the bottom it rattles at a few cm/s (median 6 cm/s, peaks 0.4 m/s over the
-// last second, driven by pressure spikes of the dense fluid trapped under
-// it); docs/validation.md. The surface waves on either side differ
-// (asymmetric impact): the highest surface at x = 1 m and x = 4 m in the
-// first 1.5 s differ by more than a spacing.
-TEST(BlockTwoLayer, CrossesTheWaterAndSettlesOnTheBottom) {
+// spacing (its surface on the wall: no penetration). It must come to rest
+// there: over the last second its speed has a median under 1 cm/s and never
+// exceeds 5 cm/s (measured 0.2 cm/s and 2.8 cm/s; without images of the body
+// particles through the bottom wall it rattled at a median 6 cm/s, peaks
+// 0.4 m/s), and its kinetic energy averages under 1e-4 of the initial 4727 J/m
+// (measured 1.4e-6). The surface waves on either side differ (asymmetric
+// impact): the highest surface at x = 1 m and x = 4 m in the first 1.5 s
+// differ by more than a spacing.
+TEST(BlockTwoLayer, CrossesTheWaterAndComesToRestOnTheBottom) {
   Case c = testing::loadCase("cases/block-two-layer.json");
   const double dx = c.numerics.dx;
   Simulation sim(c);
@@ -180,10 +181,11 @@ TEST(BlockTwoLayer, CrossesTheWaterAndSettlesOnTheBottom) {
                      0.5 * sim.bodies().info()[0].inertia * 25.0;
   double late_ke = 0.0, left = 0.0, right = 0.0;
   int late = 0;
-  std::vector<double> ke;
+  std::vector<double> speeds;
   for (std::size_t k = 0; k < rec.t.size(); ++k) {
     const BodyState& s = rec.s[k];
     if (rec.t[k] >= 3.0) {
+      speeds.push_back(s.v.norm());
       late_ke += 0.5 * sim.bodies().info()[0].mass * s.v.squaredNorm() +
                  0.5 * sim.bodies().info()[0].inertia * s.omega * s.omega;
       ++late;
@@ -194,9 +196,15 @@ TEST(BlockTwoLayer, CrossesTheWaterAndSettlesOnTheBottom) {
     }
   }
   late_ke /= late;
+  std::sort(speeds.begin(), speeds.end());
+  const double median = speeds[speeds.size() / 2], fastest = speeds.back();
   RecordProperty("late_kinetic_energy_fraction", std::to_string(late_ke / ke0));
+  RecordProperty("late_median_speed", std::to_string(median));
+  RecordProperty("late_max_speed", std::to_string(fastest));
+  EXPECT_LT(median, 0.01);
+  EXPECT_LT(fastest, 0.05);
   RecordProperty("final_angle_deg", std::to_string(rec.s.back().angle * 180.0 / M_PI));
-  EXPECT_LT(late_ke, 0.01 * ke0);
+  EXPECT_LT(late_ke, 1e-4 * ke0);
   EXPECT_GT(std::abs(left - right), dx);
   EXPECT_GT(rec.s.back().x[0], 0.0);
   EXPECT_LT(rec.s.back().x[0], 5.0);

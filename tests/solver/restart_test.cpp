@@ -15,7 +15,7 @@ namespace {
 std::vector<std::size_t> byId(const ParticleSet& ps) {
   std::vector<std::size_t> idx;
   for (std::size_t i = 0; i < ps.size(); ++i)
-    if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kGhost)) idx.push_back(i);
+    if (!isGhostKind(ps.kind[i])) idx.push_back(i);
   std::sort(idx.begin(), idx.end(), [&](auto a, auto b) { return ps.id[a] < ps.id[b]; });
   return idx;
 }
