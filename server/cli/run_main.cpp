@@ -69,6 +69,12 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
                         : 0.0;
   std::printf("  time        %.4g s simulated in %.2f s wall (%.3g particle-steps/s, %d threads)\n",
               sum.time, sum.wall_seconds, ps, omp_get_max_threads());
+  const auto& bodies = sim.bodies();
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    const slidewave::BodyState& st = bodies.states()[b];
+    std::printf("  body        %s: at (%.4g, %.4g) m, angle %.4g rad, speed %.3g m/s\n",
+                bodies.info()[b].name.c_str(), st.x[0], st.x[1], st.angle, st.v.norm());
+  }
   std::printf("  result      %s (%d snapshots)\n", out.c_str(), sum.snapshots);
 }
 

@@ -232,6 +232,10 @@ void Simulation::step() {
   }
   if (!bodies_.empty()) {
     bodies_.kick(half);
+    // Contacts before the drift too, so that a body resting on a wall or a
+    // slope does not drift into it with gravity's half kick and creep along
+    // it when pushed back out (0.4 mm in 0.5 s on a 1:4 slope, measured).
+    bodies_.resolveContacts(case_.domain, case_.terrain);
     bodies_.drift(dt);
     bodies_.resolveContacts(case_.domain, case_.terrain);
     // A body particle outside the grid would corrupt the cell sort.

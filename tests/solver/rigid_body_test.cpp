@@ -112,5 +112,87 @@ TEST(RigidBody, FluidPlusBodyMomentumChangesByTheGravityImpulse) {
   }
 }
 
+// Contact with a terrain line and a wall, no fluid: a box dropped onto a
+// 1:4 slope (terrain line rising to the right, no fluid). With friction
+// 0.5 > tan(14 deg) = 0.25 it must come to rest on the slope; without
+// friction it must slide down it (no sticking) towards the left wall. Never deeper than
+// 1 % of dx behind the line (its surface at dx/2 from its particles).
+TEST(RigidBody, RestsOnASlopeWithFrictionSlidesWithoutAndNeverPenetrates) {
+  for (double friction : {0.5, 0.0}) {
+    Case c;
+    c.domain.lo = Vec(0.0, 0.0);
+    c.domain.hi = Vec(2.0, 1.5);
+    c.domain.walls = {WallKind::kFreeSlip, WallKind::kOpen, WallKind::kOpen, WallKind::kOpen};
+    c.numerics.dx = 0.02;
+    c.numerics.t_end = 1.5;
+    c.numerics.sound_speed = 20.0;
+    c.output.probe_interval = 0.01;
+    TerrainLine slope;
+    slope.points = {Vec(0.0, 0.0), Vec(2.0, 0.5)};  // the open side (above) on the left of travel
+    c.terrain = {slope};
+    RigidBody b;
+    b.model = BodyModel::kParticles;
+    b.density = 2000.0;
+    b.friction = friction;
+    b.shapes = {rectangle(Vec(1.0, 0.35), 0.2, 0.1, std::atan2(0.5, 2.0))};
+    c.bodies = {b};
+    Simulation sim(c);
+    BodyRecorder rec;
+    const RunSummary sum = sim.run(rec);
+    ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message << " (friction " << friction << ")";
+    // Depth behind the line of every body particle at the end.
+    const Vec n = Vec(-0.5, 2.0).normalized();  // the line's normal, into the open side
+    const ParticleSet& ps = sim.particles();
+    double deepest = 1e9;
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kBody))
+        deepest = std::min(deepest, Vec(ps.r[0][i], ps.r[1][i]).dot(n));
+    EXPECT_GE(deepest, 0.5 * c.numerics.dx - 0.01 * c.numerics.dx) << "friction " << friction;
+    const BodyState& end = rec.s.back();
+    if (friction > 0.0) {
+      // At rest: not a tenth of a millimetre over the last half second (at
+      // whole steps it shows gravity's last half kick, g dt / 2, in v).
+      std::size_t k = 0;
+      while (rec.t[k] < 1.0) ++k;
+      EXPECT_LT((end.x - rec.s[k].x).norm(), 1e-4);
+      EXPECT_LT(end.v.norm(), 9.81 * sim.dt());
+      EXPECT_NEAR(end.x[0], 1.0, 0.1);  // landed and stayed
+    } else {
+      EXPECT_LT(end.x[0], 0.5);  // slid down towards the wall at x = 0
+    }
+  }
+}
+
+// A body resting on the bottom wall, no fluid: it stays where it is, and
+// the wall's contact impulse J is the external impulse of the momentum
+// balance M v(t) = M v(0) - M g t + J, to 1e-9 relative. (Contacts are
+// resolved at the half step, so at whole steps the body shows the last
+// half kick of gravity, -g dt / 2, and J lags M g t by as much.)
+TEST(RigidBody, TheFloorSupportsTheWeightOfARestingBody) {
+  Case c;
+  c.domain.lo = Vec(0.0, 0.0);
+  c.domain.hi = Vec(1.0, 1.0);
+  c.domain.walls = {WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kOpen};
+  c.numerics.dx = 0.02;
+  c.numerics.t_end = 0.5;
+  c.numerics.sound_speed = 20.0;
+  RigidBody b;
+  b.model = BodyModel::kBoundary;
+  b.density = 800.0;
+  b.shapes = {rectangle(Vec(0.5, 0.05), 0.2, 0.1)};
+  c.bodies = {b};
+  Simulation sim(c);
+  Observer none;
+  ASSERT_EQ(sim.run(none).status, RunStatus::kCompleted);
+  const BodyState& s = sim.bodies().states()[0];
+  const double mass = sim.bodies().info()[0].mass;
+  const double weight_impulse = mass * 9.81 * sim.time();
+  EXPECT_NEAR(mass * s.v[1], -weight_impulse + s.contact_impulse[1], 1e-9 * weight_impulse);
+  EXPECT_NEAR(s.contact_impulse[1], weight_impulse, 0.01 * weight_impulse);
+  EXPECT_LE(std::abs(s.v[1]), 0.5 * 9.81 * sim.dt() * 1.5);
+  EXPECT_NEAR(s.v[0], 0.0, 1e-12);
+  EXPECT_NEAR(s.x[1], 0.05, 1e-9);
+}
+
 }  // namespace
 }  // namespace slidewave
