@@ -21,9 +21,12 @@ enum class Kind : std::uint8_t {
 
 // Wall and body particles are boundaries: their pressure and velocities are
 // set from the fluid around them, they are never integrated themselves.
+// One shift and mask (this test sits in the pair loops).
 inline bool isBoundaryKind(std::uint8_t k) {
-  return k == static_cast<std::uint8_t>(Kind::kWall) || k == static_cast<std::uint8_t>(Kind::kBody) ||
-         k == static_cast<std::uint8_t>(Kind::kBoundaryImage);
+  constexpr unsigned kMask = (1u << static_cast<unsigned>(Kind::kWall)) |
+                             (1u << static_cast<unsigned>(Kind::kBody)) |
+                             (1u << static_cast<unsigned>(Kind::kBoundaryImage));
+  return (kMask >> k) & 1u;
 }
 // Ghosts (of fluid or boundary particles) exist for one step only: never
 // stored in snapshots or checkpoints.
