@@ -43,6 +43,24 @@ std::vector<Vec> shapeVertices(const BodyShape& s) {
   return v;
 }
 
+// The bounding box of the first `count` shapes.
+void shapeBounds(const std::vector<BodyShape>& shapes, std::size_t count, Vec& lo, Vec& hi) {
+  lo = Vec::Constant(std::numeric_limits<double>::infinity());
+  hi = -lo;
+  for (std::size_t k = 0; k < count; ++k) {
+    const BodyShape& s = shapes[k];
+    if (s.kind == ShapeKind::kCircle) {
+      lo = lo.cwiseMin(s.center - Vec::Constant(s.radius));
+      hi = hi.cwiseMax(s.center + Vec::Constant(s.radius));
+    } else {
+      for (const Vec& q : shapeVertices(s)) {
+        lo = lo.cwiseMin(q);
+        hi = hi.cwiseMax(q);
+      }
+    }
+  }
+}
+
 struct MassProps {
   double area = 0.0;
   Vec centroid = Vec::Zero();
@@ -192,18 +210,8 @@ void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t&
     } else {
       // Lattice points of the case (cell centres, like the fluid's) inside
       // the union of the shapes.
-      Vec lo = Vec::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-      for (const BodyShape& s : b.shapes) {
-        if (s.kind == ShapeKind::kCircle) {
-          lo = lo.cwiseMin(s.center - Vec::Constant(s.radius));
-          hi = hi.cwiseMax(s.center + Vec::Constant(s.radius));
-        } else {
-          for (const Vec& q : shapeVertices(s)) {
-            lo = lo.cwiseMin(q);
-            hi = hi.cwiseMax(q);
-          }
-        }
-      }
+      Vec lo, hi;
+      shapeBounds(b.shapes, b.shapes.size(), lo, hi);
       const long i0 = static_cast<long>(std::floor((lo[0] - c.domain.lo[0]) / dx)) - 1;
       const long i1 = static_cast<long>(std::ceil((hi[0] - c.domain.lo[0]) / dx)) + 1;
       const long k0 = static_cast<long>(std::floor((lo[1] - c.domain.lo[1]) / dx)) - 1;
@@ -289,19 +297,8 @@ std::vector<long long> RigidBodies::initialFootprint(long long stride) const {
   for (const RigidBody& b : spec_) {
     const bool boundary = b.model == BodyModel::kBoundary;
     const std::size_t use = boundary ? 1 : b.shapes.size();
-    Vec lo = Vec::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-    for (std::size_t k = 0; k < use; ++k) {
-      const BodyShape& s = b.shapes[k];
-      if (s.kind == ShapeKind::kCircle) {
-        lo = lo.cwiseMin(s.center - Vec::Constant(s.radius));
-        hi = hi.cwiseMax(s.center + Vec::Constant(s.radius));
-      } else {
-        for (const Vec& q : shapeVertices(s)) {
-          lo = lo.cwiseMin(q);
-          hi = hi.cwiseMax(q);
-        }
-      }
-    }
+    Vec lo, hi;
+    shapeBounds(b.shapes, use, lo, hi);
     struct Point {
       double sd;
       long i, k;

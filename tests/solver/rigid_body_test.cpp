@@ -2,6 +2,7 @@
 // free flight, floating, neutral buoyancy and the momentum balance.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 
 #include "solver/body_cases.hpp"
@@ -13,6 +14,20 @@ using testing::BodyRecorder;
 using testing::circle;
 using testing::rectangle;
 
+// An empty box [0, size]^2 with the given sides, spacing dx.
+Case emptyBox(double size, std::array<WallKind, 4> walls, double dx, double t_end, double c0) {
+  Case c;
+  c.domain.lo = Vec(0.0, 0.0);
+  c.domain.hi = Vec(size, size);
+  c.domain.walls = walls;
+  c.numerics.dx = dx;
+  c.numerics.t_end = t_end;
+  c.numerics.sound_speed = c0;
+  return c;
+}
+constexpr auto kOpen = WallKind::kOpen;
+constexpr auto kSlip = WallKind::kFreeSlip;
+
 // With no fluid a body's only force is its weight: velocity Verlet is exact
 // for a constant acceleration and the spin is constant, so position, velocity
 // and angle follow x0 + v0 t + g t^2 / 2, theta0 + w t to round-off (1e-12
@@ -20,13 +35,7 @@ using testing::rectangle;
 // off by dt g, about 1e-4 here).
 TEST(RigidBody, BallisticFlightWithoutFluidIsExact) {
   for (BodyModel model : {BodyModel::kBoundary, BodyModel::kParticles}) {
-    Case c;
-    c.domain.lo = Vec(0.0, 0.0);
-    c.domain.hi = Vec(10.0, 10.0);
-    c.domain.walls = {WallKind::kOpen, WallKind::kOpen, WallKind::kOpen, WallKind::kOpen};
-    c.numerics.dx = 0.02;
-    c.numerics.t_end = 0.8;
-    c.numerics.sound_speed = 30.0;
+    Case c = emptyBox(10.0, {kOpen, kOpen, kOpen, kOpen}, 0.02, 0.8, 30.0);
     RigidBody b;
     b.model = model;
     b.density = 1500.0;
@@ -66,15 +75,9 @@ TEST(RigidBody, BallisticFlightWithoutFluidIsExact) {
 // boundary pressure) misses it by percent.
 TEST(RigidBody, FluidPlusBodyMomentumChangesByTheGravityImpulse) {
   for (BodyModel model : {BodyModel::kBoundary, BodyModel::kParticles}) {
-    Case c;
-    c.domain.lo = Vec(0.0, 0.0);
-    c.domain.hi = Vec(3.0, 3.0);
-    c.domain.walls = {WallKind::kOpen, WallKind::kOpen, WallKind::kOpen, WallKind::kOpen};
+    Case c = emptyBox(3.0, {kOpen, kOpen, kOpen, kOpen}, 0.02, 0.15, 40.0);
     c.regions.push_back(
         {{Vec(1.2, 1.2), Vec(1.8, 1.2), Vec(1.8, 1.6), Vec(1.2, 1.6)}, 0, Vec(0.0, 0.5)});
-    c.numerics.dx = 0.02;
-    c.numerics.t_end = 0.15;
-    c.numerics.sound_speed = 40.0;
     c.output.probe_interval = 0.01;
     RigidBody b;
     b.model = model;
@@ -169,13 +172,7 @@ TEST(RigidBody, RestsOnASlopeWithFrictionSlidesWithoutAndNeverPenetrates) {
 // resolved at the half step, so at whole steps the body shows the last
 // half kick of gravity, -g dt / 2, and J lags M g t by as much.)
 TEST(RigidBody, TheFloorSupportsTheWeightOfARestingBody) {
-  Case c;
-  c.domain.lo = Vec(0.0, 0.0);
-  c.domain.hi = Vec(1.0, 1.0);
-  c.domain.walls = {WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kOpen};
-  c.numerics.dx = 0.02;
-  c.numerics.t_end = 0.5;
-  c.numerics.sound_speed = 20.0;
+  Case c = emptyBox(1.0, {kSlip, kSlip, kSlip, kOpen}, 0.02, 0.5, 20.0);
   RigidBody b;
   b.model = BodyModel::kBoundary;
   b.density = 800.0;
