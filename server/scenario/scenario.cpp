@@ -839,7 +839,22 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
                                      num(fluid_area / (nu.dx * nu.dx)) +
                                      " particles, the limit is " + num(limits.max_particles));
   checkTerrainClearance(c, chk, static_cast<std::size_t>(s.terrain_size()));
-  if (dx_ok) translateBodies(s, domain_ok ? &c.domain : nullptr, nu.dx, chk, c);
+  if (dx_ok) {
+    translateBodies(s, domain_ok ? &c.domain : nullptr, nu.dx, chk, c);
+    // Particle bodies are filled like fluid: they count towards the limit.
+    double body_area = 0.0;
+    for (const RigidBody& b : c.bodies) {
+      if (b.model != BodyModel::kParticles) continue;
+      for (const BodyShape& sh : b.shapes)
+        body_area += sh.kind == ShapeKind::kCircle      ? M_PI * sh.radius * sh.radius
+                     : sh.kind == ShapeKind::kRectangle ? sh.width * sh.height
+                                                        : 0.5 * std::abs(signedArea2(sh.polygon));
+    }
+    if (body_area > 0.0 && (fluid_area + body_area) / (nu.dx * nu.dx) > limits.max_particles)
+      chk.overLimit("numerics.dx", "is " + num(nu.dx) + ": the fluid and the particle bodies need about " +
+                                       num((fluid_area + body_area) / (nu.dx * nu.dx)) +
+                                       " particles, the limit is " + num(limits.max_particles));
+  }
 
   // Output and probes.
   const v1::Output& o = s.output();

@@ -121,6 +121,21 @@ TEST(Scenario, InvalidRigidBodiesNameTheField) {
   EXPECT_TRUE(hasError(withBody("{\"shapes\": [" + circle + "], \"density\": 1000, "
                                 "\"surface\": \"WALL_OPEN\"}"),
                        "bodies[0].surface", "WALL_FREE_SLIP or WALL_NO_SLIP"));
+  // A particle body counts towards the particle limit: the fluid's 625
+  // particles pass a limit of 1000, with a 0.8 x 0.4 m body (800 more) they do not.
+  {
+    std::string j = kValid;
+    j.replace(j.rfind('}'), 1, R"(, "bodies": [{"model": "BODY_PARTICLES", "density": 800,
+        "shapes": [{"box": {"center": {"x": 0.5, "z": 0.75}, "width": 0.8, "height": 0.4}}]}]})");
+    v1::Scenario msg;
+    std::string error;
+    ASSERT_TRUE(parseJson(j, msg, error)) << error;
+    Limits limits;
+    limits.max_particles = 1000;
+    EXPECT_TRUE(hasError(translate(msg, limits), "numerics.dx", "particle bodies"));
+    msg.mutable_bodies(0)->set_model(v1::BODY_BOUNDARY);
+    EXPECT_TRUE(translate(msg, limits).ok());
+  }
   // A union is fine for a particle body, and a concave polygon too.
   const Translation t = withBody(R"({"model": "BODY_PARTICLES", "density": 800, "shapes": [
       {"box": {"center": {"x": 0.5, "z": 0.7}, "width": 0.2, "height": 0.1, "angle": 0.3}},

@@ -20,6 +20,22 @@ std::vector<std::size_t> byId(const ParticleSet& ps) {
   return idx;
 }
 
+// A spinning box of 1500 kg/m3 thrown into the dam-break column.
+RigidBody thrownBox() {
+  RigidBody b;
+  b.model = BodyModel::kParticles;
+  b.density = 1500.0;
+  BodyShape box;
+  box.kind = ShapeKind::kRectangle;
+  box.center = Vec(0.125, 0.22);  // just off the column's top right corner
+  box.width = 0.04;
+  box.height = 0.03;
+  b.shapes = {box};
+  b.velocity = Vec(-0.5, -0.5);
+  b.spin = 3.0;
+  return b;
+}
+
 void expectBitForBitRestart(const Case& c, const std::string& tag) {
   const std::int64_t n = 600;
   Observer none;
@@ -75,6 +91,7 @@ void expectBitForBitRestart(const Case& c, const std::string& tag) {
     EXPECT_EQ(p.angle, q.angle) << tag;
     EXPECT_EQ(p.omega, q.omega) << tag;
     EXPECT_NE(p.v, Vec::Zero()) << tag;
+    EXPECT_GT(p.force.norm(), 0.0) << tag << ": the body must be in the water";
   }
   std::remove(path.c_str());
   std::remove((path.substr(0, path.size() - 3) + ".xdmf").c_str());
@@ -90,37 +107,36 @@ TEST(Restart, ContinuesBitForBitWithARigidBody) {
   // A spinning box thrown into the dam-break column: the body states go
   // through the checkpoint too.
   Case c = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
-  RigidBody b;
-  b.model = BodyModel::kParticles;
-  b.density = 1500.0;
-  BodyShape box;
-  box.kind = ShapeKind::kRectangle;
-  box.center = Vec(0.15, 0.25);
-  box.width = 0.04;
-  box.height = 0.03;
-  b.shapes = {box};
-  b.velocity = Vec(-0.5, -0.5);
-  b.spin = 3.0;
-  c.bodies = {b};
+  c.bodies = {thrownBox()};
   expectBitForBitRestart(c, "with a body");
 }
 
 TEST(Restart, ResultsDoNotDependOnTheThreadCount) {
-  Case c = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
-  Observer none;
-  const int saved = omp_get_max_threads();
-  omp_set_num_threads(1);
-  Simulation one(c);
-  one.run(none, 200);
-  omp_set_num_threads(std::max(2, saved));
-  Simulation two(c);
-  two.run(none, 200);
-  omp_set_num_threads(saved);
-  const auto ia = byId(one.particles()), ib = byId(two.particles());
-  ASSERT_EQ(ia.size(), ib.size());
-  for (std::size_t k = 0; k < ia.size(); ++k) {
-    ASSERT_EQ(one.particles().r[0][ia[k]], two.particles().r[0][ib[k]]);
-    ASSERT_EQ(one.particles().rho[ia[k]], two.particles().rho[ib[k]]);
+  // With and without a rigid body (its reactions are summed per particle by
+  // one thread each, then serially in slot order).
+  Case plain = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
+  Case with_body = plain;
+  with_body.bodies = {thrownBox()};
+  for (const Case& c : {plain, with_body}) {
+    Observer none;
+    const int saved = omp_get_max_threads();
+    omp_set_num_threads(1);
+    Simulation one(c);
+    one.run(none, 300);
+    omp_set_num_threads(std::max(2, saved));
+    Simulation two(c);
+    two.run(none, 300);
+    omp_set_num_threads(saved);
+    const auto ia = byId(one.particles()), ib = byId(two.particles());
+    ASSERT_EQ(ia.size(), ib.size());
+    for (std::size_t k = 0; k < ia.size(); ++k) {
+      ASSERT_EQ(one.particles().r[0][ia[k]], two.particles().r[0][ib[k]]);
+      ASSERT_EQ(one.particles().rho[ia[k]], two.particles().rho[ib[k]]);
+    }
+    for (std::size_t b = 0; b < one.bodies().size(); ++b) {
+      EXPECT_EQ(one.bodies().states()[b].x, two.bodies().states()[b].x);
+      EXPECT_EQ(one.bodies().states()[b].omega, two.bodies().states()[b].omega);
+    }
   }
 }
 
