@@ -537,6 +537,29 @@ void translateBodies(const v1::Scenario& s, const Domain* domain, double dx, Che
     }
     const WallKind w = lineSlip(in.surface(), f + ".surface", chk);
     b.no_slip = w == WallKind::kNoSlip;
+    // Not starting in the ground: its outline (polygon or box corners, a
+    // circle's 16 points) must be on the open side of every terrain line.
+    for (std::size_t k = 0; k < b.shapes.size(); ++k) {
+      const BodyShape& sh = b.shapes[k];
+      std::vector<Vec> outline = sh.polygon;
+      if (sh.kind == ShapeKind::kCircle) {
+        for (int m = 0; m < 16; ++m)
+          outline.push_back(sh.center + sh.radius * Vec(std::cos(M_PI * m / 8), std::sin(M_PI * m / 8)));
+      } else if (sh.kind == ShapeKind::kRectangle) {
+        const double cs = std::cos(sh.angle), sn = std::sin(sh.angle);
+        for (const auto& [u, w] : {std::pair{-0.5, -0.5}, {0.5, -0.5}, {0.5, 0.5}, {-0.5, 0.5}}) {
+          const double x = u * sh.width, z = w * sh.height;
+          outline.push_back(sh.center + Vec(cs * x - sn * z, sn * x + cs * z));
+        }
+      }
+      bool buried = false;
+      for (const TerrainLine& line : c.terrain)
+        for (const Vec& q : outline) {
+          const LineSide side = sideOfLine(q, line.points);
+          buried = buried || (side.within && side.signed_distance < 0.0);
+        }
+      if (buried) chk.fail(at(f + ".shapes", k), "lies partly in the ground (behind a terrain line)");
+    }
     if (in.layers() != 0 && chk.range(f + ".layers", in.layers(), 1, 8)) b.layers = in.layers();
     if (in.has_friction() && chk.range(f + ".friction", in.friction(), 0.0, 2.0))
       b.friction = in.friction();

@@ -121,6 +121,15 @@ TEST(Scenario, InvalidRigidBodiesNameTheField) {
   EXPECT_TRUE(hasError(withBody("{\"shapes\": [" + circle + "], \"density\": 1000, "
                                 "\"surface\": \"WALL_OPEN\"}"),
                        "bodies[0].surface", "WALL_FREE_SLIP or WALL_NO_SLIP"));
+  // Not in the ground.
+  {
+    std::string j = kValid;
+    j.replace(j.rfind('}'), 1, R"(, "terrain": [{"points": [{"x": 0.1, "z": 0.6}, {"x": 0.9, "z": 0.6}]}],
+        "bodies": [{"density": 800, "shapes": [{"circle": {"center": {"x": 0.7, "z": 0.65}, "radius": 0.1}}]}]})");
+    EXPECT_TRUE(hasError(fromJson(j), "bodies[0].shapes[0]", "in the ground")) << formatErrors(fromJson(j).errors);
+    j.replace(j.find("\"z\": 0.65"), 9, "\"z\": 0.75");
+    EXPECT_TRUE(fromJson(j).ok()) << formatErrors(fromJson(j).errors);
+  }
   // A particle body counts towards the particle limit: the fluid's 625
   // particles pass a limit of 1000, with a 0.8 x 0.4 m body (800 more) they do not.
   {
