@@ -283,12 +283,14 @@ void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t&
   motion_.velocity.assign(n, Vec::Zero());
   motion_.accel.assign(n, Vec::Zero());
   for (std::size_t b = 0; b < info_.size(); ++b) state_[b].v = constrained(b, state_[b].v);
+  updateRotations();
 }
 
 void RigidBodies::restore(const std::vector<BodyState>& s) {
   if (s.size() != state_.size())
     throw std::invalid_argument("RigidBodies::restore: the checkpoint has another body count");
   state_ = s;
+  updateRotations();
 }
 
 std::vector<long long> RigidBodies::initialFootprint(long long stride) const {
@@ -370,8 +372,21 @@ Vec RigidBodies::constrained(std::size_t b, const Vec& v) const {
   return ax.squaredNorm() > 0.0 ? Vec(ax * ax.dot(v)) : v;
 }
 
+void RigidBodies::updateRotations() {
+  rotation_.resize(state_.size());
+  for (std::size_t b = 0; b < state_.size(); ++b)
+    rotation_[b] = {std::cos(state_[b].angle), std::sin(state_[b].angle)};
+}
+
+Vec RigidBodies::turn(std::size_t b, const Vec& v) const {
+  const auto [c, s] = rotation_[b];
+  Vec out;
+  out << c * v[0] - s * v[1], s * v[0] + c * v[1];
+  return out;
+}
+
 Vec RigidBodies::worldOffset(std::size_t b, std::size_t t) const {
-  return rotate(local_[t], state_[b].angle);
+  return turn(b, local_[t]);
 }
 
 void RigidBodies::kick(double half_dt) {
@@ -387,6 +402,7 @@ void RigidBodies::drift(double dt) {
     s.x += dt * s.v;
     s.angle += dt * s.omega;
   }
+  updateRotations();
 }
 
 void RigidBodies::resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain) {
@@ -442,7 +458,10 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
     // Coulomb friction |J_t| <= mu J_n, accumulated over the contacts and
     // iterated (sequential impulses).
     const double mu = spec_[b].friction;
-    std::vector<double> lambda(contacts_.size(), 0.0), tangent(contacts_.size(), 0.0);
+    std::vector<double>& lambda = lambda_;
+    std::vector<double>& tangent = tangent_;
+    lambda.assign(contacts_.size(), 0.0);  // no allocation once grown
+    tangent.assign(contacts_.size(), 0.0);
     auto apply = [&](const Contact& ct, const Vec& dir, double dl) {
       const Vec pj = constrained(b, dir) * dl;
       s.v += pj / inf.mass;
@@ -488,7 +507,7 @@ void RigidBodies::place(ParticleSet& ps) {
     const std::size_t b = static_cast<std::size_t>(body_[t]);
     const BodyState& s = state_[b];
     const Vec r = worldOffset(b, t);
-    motion_.normal[t] = rotate(local_normal_[t], s.angle);
+    motion_.normal[t] = turn(b, local_normal_[t]);
     motion_.velocity[t] = s.v + perp(s.omega, r);
     motion_.accel[t] = s.a + perp(s.alpha, r) - s.omega * s.omega * r;
   }

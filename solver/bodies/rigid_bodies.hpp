@@ -27,6 +27,7 @@
 // impulses that only push, and Coulomb friction: no penetration, no sticking.
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/case.hpp"
@@ -108,10 +109,13 @@ class RigidBodies {
   void sumForces(const ParticleSet& ps, const Vec& accel);
   Vec constrained(std::size_t b, const Vec& v) const;
   Vec worldOffset(std::size_t b, std::size_t t) const;  // R(angle) local_[t]
+  Vec turn(std::size_t b, const Vec& v) const;           // R(angle of body b) v
+  void updateRotations();                                // after every change of an angle
 
   double dx_ = 0.0;
   std::vector<BodyInfo> info_;
   std::vector<BodyState> state_;
+  std::vector<std::pair<double, double>> rotation_;  // cos, sin of each body's angle
   std::vector<RigidBody> spec_;  // the bodies as given, for initialFootprint
   Vec lattice_lo_ = Vec::Zero();
   // Body-particle table: body, offset from the centre of mass and outward
@@ -126,6 +130,7 @@ class RigidBodies {
     double gap;
   };
   std::vector<Contact> contacts_;
+  std::vector<double> lambda_, tangent_;  // accumulated normal and friction impulses per contact
 };
 
 // Signed distance from p to a shape (negative inside) and the outward
