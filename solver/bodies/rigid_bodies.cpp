@@ -246,6 +246,7 @@ void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t&
     }
     if (pos.empty()) throw std::invalid_argument("RigidBodies: body too thin for one row");
     inf.count = pos.size();
+    for (const Vec& p : pos) inf.reach = std::max(inf.reach, (p - com).norm() + 0.5 * dx);
     const std::size_t b_index = info_.size();
     for (std::size_t k = 0; k < pos.size(); ++k) {
       body_.push_back(static_cast<std::int32_t>(b_index));
@@ -411,6 +412,17 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
   for (std::size_t b = 0; b < info_.size(); ++b) {
     BodyInfo& inf = info_[b];
     BodyState& s = state_[b];
+    // Terrain lines whose bounding box the body's bounding circle reaches.
+    near_lines_.clear();
+    for (std::size_t l = 0; l < terrain.size(); ++l) {
+      Vec lo = terrain[l].points.front(), hi = lo;
+      for (const Vec& q : terrain[l].points) {
+        lo = lo.cwiseMin(q);
+        hi = hi.cwiseMax(q);
+      }
+      const Vec gap = (lo - s.x).cwiseMax(s.x - hi).cwiseMax(Vec::Zero());
+      if (gap.norm() < inf.reach + (terrain[l].layers + 2) * dx_) near_lines_.push_back(l);
+    }
     auto gather = [&] {
       contacts_.clear();
       for (std::size_t t = inf.first; t < inf.first + inf.count; ++t) {
@@ -427,7 +439,8 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
             if (gap < tol) contacts_.push_back({r, -Vec::Unit(d), gap});
           }
         }
-        for (const TerrainLine& line : terrain) {
+        for (std::size_t l : near_lines_) {
+          const TerrainLine& line = terrain[l];
           const LineSide side = sideOfLine(p, line.points);
           // Within the wall particles' rows only: further behind is the ground's inside.
           if (!side.within || side.signed_distance >= radius + tol ||

@@ -56,6 +56,7 @@ struct BodyInfo {
   Vec axis = Vec::Zero();
   bool fix_rotation = false;
   std::size_t first = 0, count = 0;  // its entries in the body-particle table
+  double reach = 0.0;  // radius of its bounding circle about the centre of mass, m
 };
 
 class RigidBodies {
@@ -130,7 +131,8 @@ class RigidBodies {
     double gap;
   };
   std::vector<Contact> contacts_;
-  std::vector<double> lambda_, tangent_;  // accumulated normal and friction impulses per contact
+  std::vector<double> lambda_, tangent_;
+  std::vector<std::size_t> near_lines_;  // terrain lines a body can touch this step  // accumulated normal and friction impulses per contact
 };
 
 // Signed distance from p to a shape (negative inside) and the outward
