@@ -273,6 +273,10 @@ def cmd_plot(args) -> int:
     series = c.runup(args.job)
     files = [plots.runup_figure(series.time, series.runup, out / "runup.png",
                                 title=f"{job.scenario_name} ({job.id[:8]})")]
+    bodies = c.bodies(args.job)
+    if bodies.bodies.shape[1]:
+        files.append(plots.body_figure(bodies.time, bodies.bodies, out / "bodies.png",
+                                       title=f"{job.scenario_name} ({job.id[:8]})"))
     n = job.summary.snapshots
     picks = sorted({0, n // 3, 2 * n // 3, n - 1}) if n else []
     for i in picks:
@@ -489,7 +493,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("download", cmd_download, "the job's HDF5 result, checksum verified")
     p.add_argument("job")
     p.add_argument("--out", metavar="FILE", help="default: JOB.h5")
-    p = add("plot", cmd_plot, "run-up curve and four snapshots as PNG files")
+    p = add("plot", cmd_plot, "run-up curve, rigid-body trajectories (if any) and four snapshots as PNG files")
     p.add_argument("job")
     p.add_argument("--out", metavar="DIR", help="default: JOB-plots/")
     p.add_argument("--colour", choices=["material", "speed"], default="material")

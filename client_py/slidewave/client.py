@@ -28,7 +28,7 @@ from google.protobuf import json_format
 
 from slidewave.errors import ChecksumMismatch, ServerUnavailable, from_rpc
 from slidewave.scenario import as_message, load_scenario  # noqa: F401 (re-exported)
-from slidewave.types import Event, Job, Progress, RunupSeries, Validation
+from slidewave.types import BodySeries, Event, Job, Progress, RunupSeries, Validation
 from slidewave.v1 import service_pb2, service_pb2_grpc
 
 TERMINAL = {service_pb2.SUCCEEDED, service_pb2.FAILED, service_pb2.CANCELLED}
@@ -163,6 +163,17 @@ class Client:
                 ru.append(ev.sample.runup)
         nb = len(ru[0]) if ru else 0
         return RunupSeries(np.array(t), np.array(ru).reshape(len(t), nb))
+
+    def bodies(self, job_id: str) -> BodySeries:
+        """The rigid-body time series of a job (from its probe samples): time
+        (T,) and bodies (T, bodies, 10), columns slidewave.types.BODY_COLUMNS."""
+        t, b = [], []
+        for ev in self.watch(job_id):
+            if ev.sample is not None:
+                t.append(ev.sample.time)
+                b.append(ev.sample.bodies)
+        nb = b[0].shape[0] if b else 0
+        return BodySeries(np.array(t), np.array(b).reshape(len(t), nb, 10))
 
     def snapshot(self, job_id: str, index: int = -1, fields: list[str] | None = None) -> dict:
         """One snapshot as numpy arrays by field (position and velocity (N, 2),

@@ -33,6 +33,28 @@ def runup_figure(time: np.ndarray, runup: np.ndarray, path: str | Path, title: s
     return Path(path)
 
 
+def body_figure(time: np.ndarray, bodies: np.ndarray, path: str | Path, title: str = "") -> Path:
+    """Rigid bodies against time: centre of mass, angle, speed (bodies as in
+    Client.bodies: (T, bodies, 10))."""
+    fig, axs = plt.subplots(1, 3, figsize=(12, 3.5))
+    for k in range(bodies.shape[1]):
+        b = bodies[:, k, :]
+        axs[0].plot(time, b[:, 0], label=f"x, body {k}")
+        axs[0].plot(time, b[:, 1], "--", label=f"z, body {k}")
+        axs[1].plot(time, np.degrees(b[:, 2]), label=f"body {k}")
+        axs[2].plot(time, np.hypot(b[:, 3], b[:, 4]), label=f"body {k}")
+    for ax, lab in zip(axs, ("centre of mass (m)", "angle (deg)", "speed (m/s)")):
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return Path(path)
+
+
 def frame(snap: dict, path: str | Path, colour: str = "material", title: str = "",
           limits: tuple | None = None) -> Path:
     """One snapshot (Client.snapshot or Result.snapshot arrays) as a PNG."""

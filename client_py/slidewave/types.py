@@ -183,3 +183,13 @@ class RunupSeries:
 
     time: np.ndarray
     runup: np.ndarray
+
+
+@dataclass
+class BodySeries:
+    """Rigid-body time series of one job: time (T,) and bodies (T, bodies, 10)
+    with columns BODY_COLUMNS (x, z, angle, vx, vz, omega, force_x, force_z,
+    torque, kinetic_energy)."""
+
+    time: np.ndarray
+    bodies: np.ndarray

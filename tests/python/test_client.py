@@ -269,6 +269,11 @@ def test_body_samples_stream_and_match_the_hdf5_series(server, tmp_path):
         assert r.bodies[-1, 0, 1] < 0.3
         assert "body block: from (0.3" in _summary(r, None)
         snap = r.snapshot(-1)
+        series = c.bodies(job.id)
+        np.testing.assert_array_equal(series.bodies[:, 0, :9], r.bodies[:, 0, :])
         # The lattice points strictly inside the 0.1 x 0.2 m box: 4 x 10 (the
         # columns at x = 0.25 and 0.35 lie on its edges).
         assert (snap.kind == 3).sum() == 40
+    res = cli(server, "plot", job.id, "--out", str(tmp_path / "plots"), "--json")
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "plots" / "bodies.png").stat().st_size > 1000
