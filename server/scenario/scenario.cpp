@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "bodies/rigid_bodies.hpp"
 #include "build/geometry.hpp"
 #include "build/reservoir.hpp"
 
@@ -540,18 +541,7 @@ void translateBodies(const v1::Scenario& s, const Domain* domain, double dx, Che
     // Not starting in the ground: its outline (polygon or box corners, a
     // circle's 16 points) must be on the open side of every terrain line.
     for (std::size_t k = 0; k < b.shapes.size(); ++k) {
-      const BodyShape& sh = b.shapes[k];
-      std::vector<Vec> outline = sh.polygon;
-      if (sh.kind == ShapeKind::kCircle) {
-        for (int m = 0; m < 16; ++m)
-          outline.push_back(sh.center + sh.radius * Vec(std::cos(M_PI * m / 8), std::sin(M_PI * m / 8)));
-      } else if (sh.kind == ShapeKind::kRectangle) {
-        const double cs = std::cos(sh.angle), sn = std::sin(sh.angle);
-        for (const auto& [u, w] : {std::pair{-0.5, -0.5}, {0.5, -0.5}, {0.5, 0.5}, {-0.5, 0.5}}) {
-          const double x = u * sh.width, z = w * sh.height;
-          outline.push_back(sh.center + Vec(cs * x - sn * z, sn * x + cs * z));
-        }
-      }
+      const std::vector<Vec> outline = shapeOutline(b.shapes[k]);
       bool buried = false;
       for (const TerrainLine& line : c.terrain)
         for (const Vec& q : outline) {
@@ -868,10 +858,7 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     double body_area = 0.0;
     for (const RigidBody& b : c.bodies) {
       if (b.model != BodyModel::kParticles) continue;
-      for (const BodyShape& sh : b.shapes)
-        body_area += sh.kind == ShapeKind::kCircle      ? M_PI * sh.radius * sh.radius
-                     : sh.kind == ShapeKind::kRectangle ? sh.width * sh.height
-                                                        : 0.5 * std::abs(signedArea2(sh.polygon));
+      for (const BodyShape& sh : b.shapes) body_area += shapeArea(sh);
     }
     if (body_area > 0.0 && (fluid_area + body_area) / (nu.dx * nu.dx) > limits.max_particles)
       chk.overLimit("numerics.dx", "is " + num(nu.dx) + ": the fluid and the particle bodies need about " +

@@ -61,6 +61,45 @@ void shapeBounds(const std::vector<BodyShape>& shapes, std::size_t count, Vec& l
   }
 }
 
+// Lattice points (cell centres lo + (i + 1/2, k + 1/2) dx) within `margin`
+// cells of the bounding box of the first `count` shapes whose signed
+// distance to their union is below `below`, row by row; with the outward
+// normal of the nearest shape.
+struct LatticePoint {
+  Vec p, normal;
+  double sd;
+  long i, k;
+};
+std::vector<LatticePoint> latticePointsNear(const std::vector<BodyShape>& shapes, std::size_t count,
+                                            const Vec& lattice_lo, double dx, long margin,
+                                            double below) {
+  Vec lo, hi;
+  shapeBounds(shapes, count, lo, hi);
+  const long i0 = static_cast<long>(std::floor((lo[0] - lattice_lo[0]) / dx)) - margin;
+  const long i1 = static_cast<long>(std::ceil((hi[0] - lattice_lo[0]) / dx)) + margin;
+  const long k0 = static_cast<long>(std::floor((lo[1] - lattice_lo[1]) / dx)) - margin;
+  const long k1 = static_cast<long>(std::ceil((hi[1] - lattice_lo[1]) / dx)) + margin;
+  std::vector<LatticePoint> out;
+  for (long k = k0; k <= k1; ++k) {
+    for (long i = i0; i <= i1; ++i) {
+      Vec p;
+      p << lattice_lo[0] + (i + 0.5) * dx, lattice_lo[1] + (k + 0.5) * dx;
+      double best = std::numeric_limits<double>::infinity();
+      Vec n = Vec::Unit(kVertical);
+      for (std::size_t m = 0; m < count; ++m) {
+        Vec ns;
+        const double d = shapeSignedDistance(shapes[m], p, &ns);
+        if (d < best) {
+          best = d;
+          n = ns;
+        }
+      }
+      if (best < below) out.push_back({p, n, best, i, k});
+    }
+  }
+  return out;
+}
+
 struct MassProps {
   double area = 0.0;
   Vec centroid = Vec::Zero();
@@ -151,6 +190,18 @@ void sampleBoundary(const BodyShape& s, double dx, int layers, std::vector<Vec>&
 
 }  // namespace
 
+std::vector<Vec> shapeOutline(const BodyShape& s, int circle_points) {
+  if (s.kind != ShapeKind::kCircle) return shapeVertices(s);
+  std::vector<Vec> out;
+  for (int m = 0; m < circle_points; ++m) {
+    const double t = 2.0 * M_PI * m / circle_points;
+    out.push_back(s.center + s.radius * Vec(std::cos(t), std::sin(t)));
+  }
+  return out;
+}
+
+double shapeArea(const BodyShape& s) { return shapeMassProps(s).area; }
+
 double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal) {
   if (s.kind == ShapeKind::kCircle) {
     const Vec d = p - s.center;
@@ -210,30 +261,10 @@ void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t&
     } else {
       // Lattice points of the case (cell centres, like the fluid's) inside
       // the union of the shapes.
-      Vec lo, hi;
-      shapeBounds(b.shapes, b.shapes.size(), lo, hi);
-      const long i0 = static_cast<long>(std::floor((lo[0] - c.domain.lo[0]) / dx)) - 1;
-      const long i1 = static_cast<long>(std::ceil((hi[0] - c.domain.lo[0]) / dx)) + 1;
-      const long k0 = static_cast<long>(std::floor((lo[1] - c.domain.lo[1]) / dx)) - 1;
-      const long k1 = static_cast<long>(std::ceil((hi[1] - c.domain.lo[1]) / dx)) + 1;
-      for (long k = k0; k <= k1; ++k) {
-        for (long i = i0; i <= i1; ++i) {
-          Vec p;
-          p << c.domain.lo[0] + (i + 0.5) * dx, c.domain.lo[1] + (k + 0.5) * dx;
-          double best = std::numeric_limits<double>::infinity();
-          Vec n = Vec::Unit(kVertical);
-          for (const BodyShape& s : b.shapes) {
-            Vec ns;
-            const double d = shapeSignedDistance(s, p, &ns);
-            if (d < best) {
-              best = d;
-              n = ns;
-            }
-          }
-          if (best >= 0.0) continue;
-          pos.push_back(p);
-          nor.push_back(n);
-        }
+      for (const LatticePoint& q :
+           latticePointsNear(b.shapes, b.shapes.size(), c.domain.lo, dx, 1, 0.0)) {
+        pos.push_back(q.p);
+        nor.push_back(q.normal);
       }
       if (pos.empty()) throw std::invalid_argument("RigidBodies: body smaller than a particle");
       const double mp = b.density * dx * dx;
@@ -300,26 +331,8 @@ std::vector<long long> RigidBodies::initialFootprint(long long stride) const {
   for (const RigidBody& b : spec_) {
     const bool boundary = b.model == BodyModel::kBoundary;
     const std::size_t use = boundary ? 1 : b.shapes.size();
-    Vec lo, hi;
-    shapeBounds(b.shapes, use, lo, hi);
-    struct Point {
-      double sd;
-      long i, k;
-    };
-    std::vector<Point> pts;
-    const long i0 = static_cast<long>(std::floor((lo[0] - lattice_lo_[0]) / dx)) - 2;
-    const long i1 = static_cast<long>(std::ceil((hi[0] - lattice_lo_[0]) / dx)) + 2;
-    const long k0 = static_cast<long>(std::floor((lo[1] - lattice_lo_[1]) / dx)) - 2;
-    const long k1 = static_cast<long>(std::ceil((hi[1] - lattice_lo_[1]) / dx)) + 2;
-    for (long k = k0; k <= k1; ++k) {
-      for (long i = i0; i <= i1; ++i) {
-        Vec p;
-        p << lattice_lo_[0] + (i + 0.5) * dx, lattice_lo_[1] + (k + 0.5) * dx;
-        double sd = std::numeric_limits<double>::infinity();
-        for (std::size_t m = 0; m < use; ++m) sd = std::min(sd, shapeSignedDistance(b.shapes[m], p));
-        if (sd < dx) pts.push_back({sd, i, k});
-      }
-    }
+    using Point = LatticePoint;
+    std::vector<Point> pts = latticePointsNear(b.shapes, use, lattice_lo_, dx, 2, dx);
     std::size_t take = 0;
     if (boundary) {
       // Nearest inside first. Points at the same distance (a circle centred

@@ -138,5 +138,9 @@ class RigidBodies {
 // Signed distance from p to a shape (negative inside) and the outward
 // normal of its nearest surface point.
 double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal = nullptr);
+// A shape's outline: its vertices counter-clockwise, or `circle_points`
+// points on a circle; and its area.
+std::vector<Vec> shapeOutline(const BodyShape& s, int circle_points = 16);
+double shapeArea(const BodyShape& s);
 
 }  // namespace slidewave
