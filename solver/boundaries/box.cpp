@@ -18,10 +18,13 @@ void Box::configure(const Domain& domain, double support, const Vec& acceleratio
 }
 
 void Box::enforce(ParticleSet& ps, BoxCounters& counters) const {
+  constexpr auto kDropped = static_cast<std::uint8_t>(Kind::kDropped);
   const std::size_t n = ps.size();
-  std::size_t out = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (isGhostKind(ps.kind[i])) continue;
+    if (isGhostKind(ps.kind[i]) || ps.kind[i] == kDropped) {
+      ps.kind[i] = kDropped;
+      continue;
+    }
     bool keep = true;
     if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kFluid)) {
       for (int d = 0; d < kDim && keep; ++d) {
@@ -59,12 +62,9 @@ void Box::enforce(ParticleSet& ps, BoxCounters& counters) const {
             (cr.downstream_positive ? x > cr.x : x < cr.x))
           counters.removed_beyond[c] += ps.m[i] / ps.rho[i];
       }
-      continue;
+      ps.kind[i] = kDropped;
     }
-    if (out != i) ps.copy(i, out);
-    ++out;
   }
-  ps.resize(out);
 }
 
 int Box::ghostChoices(const ParticleSet& ps, std::size_t i, GhostChoices& out) const {

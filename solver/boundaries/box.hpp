@@ -31,9 +31,11 @@ class Box {
   void configure(const Domain& domain, double support, const Vec& acceleration,
                  const std::vector<Crest>& crests = {});
 
-  // After the drift: drops last step's ghosts, wraps periodic sides,
-  // reflects particles that crossed a mirror wall back inside and removes
-  // those past an open side. Keeps the relative order of the survivors.
+  // After the drift: marks last step's ghosts kDropped, wraps periodic
+  // sides, reflects particles that crossed a mirror wall back inside and
+  // marks those past an open side kDropped (counted as removed). The next
+  // CellGrid::sort drops the marked slots, keeping the survivors' relative
+  // order: one parallel permutation instead of a serial compaction.
   void enforce(ParticleSet& ps, BoxCounters& counters) const;
 
   // Appends this step's ghosts (images and periodic copies) of the fluid

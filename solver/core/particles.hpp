@@ -17,6 +17,7 @@ enum class Kind : std::uint8_t {
   kGhost = 2,  // image or periodic copy of a fluid particle, this step only
   kBody = 3,   // particle of a rigid body, moving with it (bodies/rigid_bodies.hpp)
   kBoundaryImage = 4,  // image of a wall or body particle through a box wall, this step only
+  kDropped = 5,        // a ghost of last step or a removed particle: dropped by the next sort
 };
 
 // Wall and body particles are boundaries: their pressure and velocities are

@@ -20,7 +20,7 @@ void CellGrid::configure(const Vec& lo, const Vec& hi, double cell_size, double 
   if (cells > (std::int64_t{1} << 30)) {
     throw std::invalid_argument("CellGrid: domain too large for the particle spacing");
   }
-  start_.assign(static_cast<std::size_t>(cells) + 1, 0);
+  start_.assign(static_cast<std::size_t>(cells) + 2, 0);
 }
 
 bool CellGrid::covers(double x, double z) const {
@@ -36,8 +36,11 @@ void CellGrid::sort(ParticleSet& ps, ParticleSet& scratch) {
   cell_of_.resize(n);
   const double* x = ps.r[0].data();
   const double* z = ps.r[kVertical].data();
+  const std::uint8_t* kind = ps.kind.data();
+  const int dropped = static_cast<int>(cellCount());  // the extra last bucket
 #pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) key_[i] = cellIndex(x[i], z[i]);
+  for (std::size_t i = 0; i < n; ++i)
+    key_[i] = kind[i] == static_cast<std::uint8_t>(Kind::kDropped) ? dropped : cellIndex(x[i], z[i]);
 
   // Stable counting sort: equal cells keep their previous relative order, so
   // the summation order (and so the bits) depends only on the state.
@@ -53,7 +56,10 @@ void CellGrid::sort(ParticleSet& ps, ParticleSet& scratch) {
   // start: shift back by one cell.
   for (std::size_t c = start_.size() - 1; c > 0; --c) start_[c] = start_[c - 1];
   start_[0] = 0;
-  for (std::size_t k = 0; k < n; ++k) cell_of_[k] = key_[order_[k]];
+  const std::size_t kept = static_cast<std::size_t>(start_[dropped]);
+  order_.resize(kept);
+  cell_of_.resize(kept);
+  for (std::size_t k = 0; k < kept; ++k) cell_of_[k] = key_[order_[k]];
   ps.permute(order_, scratch);
 }
 

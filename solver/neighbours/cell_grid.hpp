@@ -30,8 +30,9 @@ class CellGrid {
     return cz * n_[0] + cx;
   }
 
-  // Sorts `ps` by cell and rebuilds the cell table. All particles must satisfy
-  // covers(). Allocation-free once the buffers have grown to the set's size.
+  // Sorts `ps` by cell, drops the slots of kind kDropped and rebuilds the
+  // cell table. All other particles must satisfy covers(). Allocation-free
+  // once the buffers have grown to the set's size.
   void sort(ParticleSet& ps, ParticleSet& scratch);
 
   // Calls fn(begin, end) for the three runs of slots holding the candidates
@@ -43,15 +44,32 @@ class CellGrid {
       fn(start_[first], start_[first + 3]);
     }
   }
+  // The half stencil of the particle in `slot`: calls fn(begin, end) for the
+  // slots after it in its own cell and the cell to its right (one run), and
+  // the three cells of the row above (one run). Every pair of particles
+  // closer than the cell size is visited from exactly one of the two, and
+  // the partner is always in the same row of cells or the row above.
+  template <class Fn>
+  void forHalfNeighbourRuns(std::size_t slot, Fn&& fn) const {
+    const int c = cell_of_[slot];
+    fn(static_cast<std::int32_t>(slot) + 1, start_[c + 2]);
+    const int above = c + n_[0] - 1;
+    fn(start_[above], start_[above + 3]);
+  }
+  // Slots of row r of cells (all cells with that z index), r in [0, cellsZ()].
+  std::int32_t rowBegin(int r) const { return start_[static_cast<std::size_t>(r) * n_[0]]; }
   int cellOfSlot(std::size_t slot) const { return cell_of_[slot]; }
-  // After sort(): new slot k holds the particle that was at order()[k].
+  // After sort(): new slot k holds the particle that was at order()[k]
+  // (order().size() is the new size).
   const std::vector<std::int32_t>& order() const { return order_; }
 
  private:
   Vec origin_ = Vec::Zero();
   double cell_ = 1.0, inv_cell_ = 1.0;
   std::array<int, kDim> n_{};
-  std::vector<std::int32_t> start_;    // slots of cell c: [start_[c], start_[c+1])
+  // Slots of cell c: [start_[c], start_[c+1]); start_[cells] is the number
+  // of particles; one more bucket holds the dropped ones during the sort.
+  std::vector<std::int32_t> start_;
   std::vector<std::int32_t> cell_of_;  // cell of each slot after sort
   std::vector<std::int32_t> order_;
   std::vector<std::int32_t> key_;

@@ -27,10 +27,19 @@
 //
 // The two halves are separate passes because the time integrator needs the
 // density at the new positions before the pressure force (see
-// time/simulation.cpp). Each particle's sums are computed by one thread in a
-// fixed neighbour order: no atomics, and results do not depend on the thread
-// count.
+// time/simulation.cpp).
+//
+// Each pair is visited once (CellGrid's half stencil) and its term added to
+// both particles with the signs and the partner's values that the full sum
+// over j of each would use. Rows of cells are processed in two phases, the
+// even rows, then the odd ones: a row's pairs touch only that row and the one
+// above, so no two threads write the same particle, with no atomics; each row
+// is one thread's, in slot order, so every particle's sums are added in the
+// same order whatever the thread count or the schedule (bit-identical
+// results on 1 and 2 threads). Half the pair work of visiting every pair from
+// both sides (measured in docs/performance.md).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -65,35 +74,68 @@ inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
   return mode > 0 || (mode < 0 && line_flag != 0);
 }
 
-// The neighbours of each fluid particle found by the density pass, with the
+// The pairs found by the density pass, each once (from the particle whose
+// half stencil holds the other; at least one of the two is fluid), with the
 // kernel factor F(r_ij), reused by the acceleration pass of the same step
 // (positions do not move in between): the second pass does no distance
-// tests, square roots or kernel evaluations. Fixed stride per particle so
-// that both passes stay parallel without atomics; sized once, grown only if
-// a particle ever has more neighbours than the stride.
+// tests, square roots or kernel evaluations. Fixed stride per slot so that
+// both passes stay parallel without atomics; sized once, grown only if a
+// particle ever has more pairs than the stride.
 struct PairList {
   int stride = 0;
   std::vector<std::int32_t> count;  // per slot
   std::vector<std::int32_t> index;  // slot * stride + k
   std::vector<double> factor;       // F(r_ij) of the same pair
   std::vector<double> volume;       // m_j / rho_j of each slot, per pass
+  std::vector<double> inv_rho;      // 1 / rho_j of each slot, acceleration pass
+  // Per-slot sums the passes accumulate from both sides of a pair.
+  std::array<std::vector<double>, 4> sum;
   void prepare(std::size_t n) {
     count.resize(n);
     index.resize(n * static_cast<std::size_t>(stride));
     factor.resize(n * static_cast<std::size_t>(stride));
   }
+  // Zeroed sums 0..k-1 over n slots.
+  void clearSums(std::size_t n, int k) {
+    for (int c = 0; c < k; ++c) sum[c].resize(n);
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i)
+      for (int c = 0; c < k; ++c) sum[c][i] = 0.0;
+  }
   // Particle volumes m/rho for the pass about to run: one division per
   // particle instead of one per pair.
-  void computeVolumes(const ParticleSet& ps) {
+  void computeVolumes(const ParticleSet& ps, bool with_inverse = false) {
     const std::size_t n = ps.size();
     volume.resize(n);
+    if (with_inverse) inv_rho.resize(n);
     double* __restrict vol = volume.data();
+    double* __restrict inv = inv_rho.data();
     const double* __restrict m = ps.m.data();
     const double* __restrict rho = ps.rho.data();
 #pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) vol[i] = m[i] / rho[i];
+    for (std::size_t i = 0; i < n; ++i) {
+      vol[i] = m[i] / rho[i];
+      if (with_inverse) inv[i] = 1.0 / rho[i];
+    }
   }
 };
+
+// Runs fn(begin, end) over the slots of every row of cells, the even rows in
+// parallel, then the odd ones (see the top of this file). `flag` is OR-ed
+// over all calls' return values.
+template <class Fn>
+bool forEachRowInTwoPhases(const CellGrid& grid, Fn&& fn) {
+  const int rows = grid.cellsZ();
+  bool flag = false;
+#pragma omp parallel reduction(|| : flag)
+  for (int phase = 0; phase < 2; ++phase) {
+#pragma omp for schedule(dynamic, 1)
+    for (int r = phase; r < rows; r += 2) {
+      if (fn(grid.rowBegin(r), grid.rowBegin(r + 1))) flag = true;
+    }
+  }
+  return flag;
+}
 
 // Shared set-up of both passes: raw pointers into the particle arrays.
 struct PairView {
@@ -142,48 +184,68 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
   const double* __restrict rho0 = prm.rho0.data();
   double* __restrict drho = ps.drho.data();
   pairs.prepare(n);
+  pairs.clearSums(n, 2);
   const int stride = pairs.stride;
   std::int32_t* __restrict count = pairs.count.data();
-  bool overflow = false;
   pairs.computeVolumes(ps);
   const double* __restrict vol = pairs.volume.data();
+  double* __restrict cont = pairs.sum[0].data();
+  double* __restrict diff = pairs.sum[1].data();
 
-#pragma omp parallel for schedule(static) reduction(|| : overflow)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (q.kind[i] != kFluidKindByte) continue;
-    std::int32_t* __restrict nb = pairs.index.data() + i * stride;
-    double* __restrict fb = pairs.factor.data() + i * stride;
-    const double xi = q.x[i], zi = q.z[i], vxi = q.vx[i], vzi = q.vz[i], rhoi = q.rho[i];
-    const std::uint8_t mati = q.mat[i];
-    const double hydro = kHydrostatic ? rho0[mati] * inv_c2 : 0.0;
-    double cont = 0.0, diff = 0.0;
-    int k = 0;
-    grid.forNeighbourRuns(grid.cellOfSlot(i), [&](std::int32_t b, std::int32_t e) {
-      for (std::int32_t j = b; j < e; ++j) {
-        const double dx = xi - q.x[j], dz = zi - q.z[j];
-        const double r2 = dx * dx + dz * dz;
-        if (r2 >= s2 || r2 == 0.0) continue;
-        const double f = kernel.F(std::sqrt(r2));  // grad_i W_ij = f (r_i - r_j)
-        if (k < stride) {
-          nb[k] = j;
-          fb[k] = f;
-        }
-        ++k;
-        const double vj = vol[j];
-        cont += vj * f * ((vxi - q.vx[j]) * dx + (vzi - q.vz[j]) * dz);
-        if constexpr (kDiffusion) {
-          if (q.mat[j] == mati && !isBoundaryKind(q.kind[j])) {
-            double drho_ji = q.rho[j] - rhoi;
-            // minus (rho^H_j - rho^H_i) = rho0 accel.(r_i - r_j) / c^2 (linear EOS)
-            if constexpr (kHydrostatic) drho_ji += hydro * (gx * dx + gz * dz);
-            diff += drho_ji * f * vj;
+  const bool overflow = forEachRowInTwoPhases(grid, [&](std::int32_t b, std::int32_t e) {
+    bool over = false;
+    for (std::int32_t i = b; i < e; ++i) {
+      std::int32_t* __restrict nb = pairs.index.data() + static_cast<std::size_t>(i) * stride;
+      double* __restrict fb = pairs.factor.data() + static_cast<std::size_t>(i) * stride;
+      const bool fi = q.kind[i] == kFluidKindByte;
+      const bool bi = isBoundaryKind(q.kind[i]);
+      const double xi = q.x[i], zi = q.z[i], vxi = q.vx[i], vzi = q.vz[i], rhoi = q.rho[i];
+      const double voli = vol[i];
+      const std::uint8_t mati = q.mat[i];
+      const double hydro = kHydrostatic ? rho0[mati] * inv_c2 : 0.0;
+      double ci = 0.0, di = 0.0;
+      int k = 0;
+      grid.forHalfNeighbourRuns(i, [&](std::int32_t jb, std::int32_t je) {
+        for (std::int32_t j = jb; j < je; ++j) {
+          const double dx = xi - q.x[j], dz = zi - q.z[j];
+          const double r2 = dx * dx + dz * dz;
+          if (r2 >= s2 || r2 == 0.0) continue;
+          const bool fj = q.kind[j] == kFluidKindByte;
+          if (!fi && !fj) continue;
+          const double f = kernel.F(std::sqrt(r2));  // grad_i W_ij = f (r_i - r_j)
+          if (k < stride) {
+            nb[k] = j;
+            fb[k] = f;
+          }
+          ++k;
+          // v_ij . grad_i W_ij, the same seen from j
+          const double fvr = f * ((vxi - q.vx[j]) * dx + (vzi - q.vz[j]) * dz);
+          if (fi) ci += vol[j] * fvr;
+          if (fj) cont[j] += voli * fvr;
+          if constexpr (kDiffusion) {
+            if (q.mat[j] == mati && !bi && !isBoundaryKind(q.kind[j])) {
+              double drho_ji = q.rho[j] - rhoi;
+              // minus (rho^H_j - rho^H_i) = rho0 accel.(r_i - r_j) / c^2 (linear EOS)
+              if constexpr (kHydrostatic) drho_ji += hydro * (gx * dx + gz * dz);
+              if (fi) di += drho_ji * f * vol[j];
+              if (fj) diff[j] -= drho_ji * f * voli;  // rho_ij^... is odd in the pair
+            }
           }
         }
+      });
+      if (k > stride) over = true;
+      count[i] = std::min(k, stride);
+      if (fi) {
+        cont[i] += ci;
+        diff[i] += di;
       }
-    });
-    if (k > stride) overflow = true;
-    count[i] = std::min(k, stride);
-    drho[i] = rhoi * cont + diff_coeff * diff;
+    }
+    return over;
+  });
+
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (q.kind[i] == kFluidKindByte) drho[i] = q.rho[i] * cont[i] + diff_coeff * diff[i];
   }
   return !overflow;
 }
@@ -243,9 +305,55 @@ inline void addPairAcceleration(const PairView& q, const double* __restrict vol,
   saz += scal * f * dz;
 }
 
+// The pair term of (4) between two fluid particles i and j, with F(r_ij) = f,
+// added to both: to i as addPairAcceleration would with j as the neighbour
+// (into sax, saz), and to j as it would with i as the neighbour (into
+// ax[j], az[j]).
+template <bool kLaminar, bool kArtificial>
+inline void addFluidPair(const PairView& q, const double* __restrict vol,
+                         const double* __restrict inv_rho, const PairSide& s, double voli,
+                         double mi, std::int32_t j, double f, double av_coeff, double eta2,
+                         double& sax, double& saz, double* ax, double* az) {
+  const double dx = s.x - q.x[j], dz = s.z - q.z[j];
+  const double volj = vol[j], inv_rhoj = inv_rho[j];
+  // eq. (4): m_j (p_i + p_j) / (rho_i rho_j) = V_j (p_i + p_j) / rho_i
+  const double psum = s.p + q.p[j];
+  double scal_i = -volj * psum * s.inv_rho;
+  double scal_j = -voli * psum * inv_rhoj;
+  const double dvx = s.vx - q.vx[j], dvz = s.vz - q.vz[j];
+  double lx_i = 0.0, lz_i = 0.0, lx_j = 0.0, lz_j = 0.0;
+  if constexpr (kArtificial || kLaminar) {
+    const double r2 = dx * dx + dz * dz;
+    if constexpr (kArtificial) {
+      const double vr = dvx * dx + dvz * dz;  // the same seen from j
+      if (vr < 0.0) {
+        const double pi = av_coeff * vr / (r2 + eta2) * 2.0 / (s.rho + q.rho[j]);
+        scal_i += q.m[j] * pi;
+        scal_j += mi * pi;
+      }
+    }
+    if constexpr (kLaminar) {
+      const double muj = q.mu[j];
+      const double musum = s.mu + muj;
+      const double muij = musum > 0.0 ? 4.0 * s.mu * muj / musum : 0.0;
+      const double g = muij * f * r2 / (r2 + eta2);
+      const double lam_i = volj * s.inv_rho * g, lam_j = voli * inv_rhoj * g;
+      lx_i = lam_i * dvx;
+      lz_i = lam_i * dvz;
+      lx_j = -lam_j * dvx;  // v_ji = -v_ij
+      lz_j = -lam_j * dvz;
+    }
+  }
+  sax += scal_i * f * dx + lx_i;
+  saz += scal_i * f * dz + lz_i;
+  ax[j] += lx_j - scal_j * f * dx;  // r_ji = -r_ij
+  az[j] += lz_j - scal_j * f * dz;
+}
+
 // Acceleration: pressure and viscous terms of (4), artificial viscosity, body forces.
 template <bool kLaminar, bool kArtificial>
-void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) {
+void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& grid,
+                       PairList& pairs) {
   const std::size_t n = ps.size();
   const double eta2 = 0.01 * prm.h * prm.h;
   const double av_coeff = prm.artificial_viscosity * prm.c * prm.h;
@@ -256,22 +364,58 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, PairList& pairs) 
   double* ax = ps.a[0].data();
   double* az = ps.a[kVertical].data();
   const int stride = pairs.stride;
-  pairs.computeVolumes(ps);  // densities changed since the density pass
+  pairs.computeVolumes(ps, true);  // densities changed since the density pass
   const double* __restrict vol = pairs.volume.data();
+  const double* __restrict inv_rho = pairs.inv_rho.data();
 
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    if (q.kind[i] != kFluidKindByte) continue;
-    const std::int32_t* __restrict nb = pairs.index.data() + i * stride;
-    const double* __restrict fb = pairs.factor.data() + i * stride;
-    const int cnt = pairs.count[i];
-    const PairSide side(q, prm, i);
-    double sax = 0.0, saz = 0.0;
-    for (int k = 0; k < cnt; ++k)
-      addPairAcceleration<kLaminar, kArtificial>(q, vol, side, nb[k], fb[k], av_coeff, eta2, sax,
-                                                 saz);
-    ax[i] = sax + gx;
-    az[i] = saz + gz;
+    if (q.kind[i] == kFluidKindByte) ax[i] = az[i] = 0.0;
+  }
+  forEachRowInTwoPhases(grid, [&](std::int32_t b, std::int32_t e) {
+    for (std::int32_t i = b; i < e; ++i) {
+      const std::int32_t* __restrict nb =
+          pairs.index.data() + static_cast<std::size_t>(i) * stride;
+      const double* __restrict fb = pairs.factor.data() + static_cast<std::size_t>(i) * stride;
+      const int cnt = pairs.count[i];
+      if (cnt == 0) continue;
+      if (q.kind[i] == kFluidKindByte) {
+        const PairSide side(q, prm, static_cast<std::size_t>(i));
+        const double voli = vol[i], mi = q.m[i];
+        double sax = 0.0, saz = 0.0;
+        for (int k = 0; k < cnt; ++k) {
+          const std::int32_t j = nb[k];
+          if (q.kind[j] == kFluidKindByte) {
+            addFluidPair<kLaminar, kArtificial>(q, vol, inv_rho, side, voli, mi, j, fb[k],
+                                                av_coeff, eta2, sax, saz, ax, az);
+          } else {
+            addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2,
+                                                       sax, saz);
+          }
+        }
+        ax[i] += sax;
+        az[i] += saz;
+      } else {
+        // A boundary particle or image: only its fluid partners move.
+        for (int k = 0; k < cnt; ++k) {
+          const std::int32_t j = nb[k];
+          const PairSide side(q, prm, static_cast<std::size_t>(j));
+          double sax = 0.0, saz = 0.0;
+          addPairAcceleration<kLaminar, kArtificial>(q, vol, side, i, fb[k], av_coeff, eta2,
+                                                     sax, saz);
+          ax[j] += sax;
+          az[j] += saz;
+        }
+      }
+    }
+    return false;
+  });
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (q.kind[i] == kFluidKindByte) {
+      ax[i] += gx;
+      az[i] += gz;
+    }
   }
 }
 
@@ -335,7 +479,8 @@ void computeBodyReactions(const Kernel& kernel, const RateParams& prm, const Par
 //   L = grad v  ~  sum_j V_j (v_j - v_i) (x) grad_i W_ij,   D = (L + L^T) / 2,
 //   gamma = sqrt(2 D:D) = sqrt(2 Lxx^2 + 2 Lzz^2 + (Lxz + Lzx)^2),
 // which is |du/dz| in simple shear u(z).
-inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, PairList& pairs) {
+inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, const CellGrid& grid,
+                               PairList& pairs) {
   const std::size_t n = ps.size();
   const PairView q(ps);
   const int stride = pairs.stride;
@@ -343,35 +488,77 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, PairList&
   const std::int8_t* __restrict slipmode = prm.terrain_no_slip.data();
   const Rheology* rh = prm.rheology.data();
   double* __restrict mu = ps.mu.data();
+  // The velocity gradient L of every fluid particle, summed from both sides
+  // of each pair: L_i += V_j (v_j - v_i) (x) F (r_i - r_j), and for j the
+  // same tensor with V_i.
+  pairs.clearSums(n, 4);
+  double* __restrict lxx = pairs.sum[0].data();
+  double* __restrict lxz = pairs.sum[1].data();
+  double* __restrict lzx = pairs.sum[2].data();
+  double* __restrict lzz = pairs.sum[3].data();
+  // The velocity fluid particle `f` sees at neighbour `o` (a boundary's
+  // no-slip velocity where f's material and o's line say so).
+  auto seen = [&](std::int32_t f, std::int32_t o, double& ux, double& uz) {
+    ux = q.vx[o];
+    uz = q.vz[o];
+    if (isBoundaryKind(q.kind[o]) && wallIsNoSlip(slipmode[q.mat[f]], q.flips[o])) {
+      ux = q.wvx[o];
+      uz = q.wvz[o];
+    }
+  };
+  forEachRowInTwoPhases(grid, [&](std::int32_t b, std::int32_t e) {
+    for (std::int32_t i = b; i < e; ++i) {
+      const std::int32_t* __restrict nb =
+          pairs.index.data() + static_cast<std::size_t>(i) * stride;
+      const double* __restrict fb = pairs.factor.data() + static_cast<std::size_t>(i) * stride;
+      const int cnt = pairs.count[i];
+      const bool fi = q.kind[i] == kFluidKindByte;
+      const double xi = q.x[i], zi = q.z[i];
+      double sxx = 0.0, sxz = 0.0, szx = 0.0, szz = 0.0;
+      for (int k = 0; k < cnt; ++k) {
+        const std::int32_t j = nb[k];
+        const bool fj = q.kind[j] == kFluidKindByte;
+        // grad_i W_ij = F (r_i - r_j)
+        const double dx = xi - q.x[j], dz = zi - q.z[j];
+        if (fi) {
+          double vxj, vzj;
+          seen(i, j, vxj, vzj);
+          const double w = vol[j] * fb[k];
+          const double ux = vxj - q.vx[i], uz = vzj - q.vz[i];
+          sxx += w * ux * dx;
+          sxz += w * ux * dz;
+          szx += w * uz * dx;
+          szz += w * uz * dz;
+        }
+        if (fj) {
+          double vxi, vzi;
+          seen(j, i, vxi, vzi);
+          // (v_i - v_j) (x) F (r_j - r_i) = (v_j - v_i) (x) F (r_i - r_j)
+          const double w = vol[i] * fb[k];
+          const double ux = q.vx[j] - vxi, uz = q.vz[j] - vzi;
+          lxx[j] += w * ux * dx;
+          lxz[j] += w * ux * dz;
+          lzx[j] += w * uz * dx;
+          lzz[j] += w * uz * dz;
+        }
+      }
+      if (fi) {
+        lxx[i] += sxx;
+        lxz[i] += sxz;
+        lzx[i] += szx;
+        lzz[i] += szz;
+      }
+    }
+    return false;
+  });
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (q.kind[i] != kFluidKindByte) continue;
     const Rheology& r = rh[q.mat[i]];
     if (r.kind == RheologyKind::kNewtonian) continue;
-    const std::int32_t* __restrict nb = pairs.index.data() + i * stride;
-    const double* __restrict fb = pairs.factor.data() + i * stride;
-    const int cnt = pairs.count[i];
-    const double xi = q.x[i], zi = q.z[i], vxi = q.vx[i], vzi = q.vz[i];
-    const std::int8_t mode = slipmode[q.mat[i]];
-    double lxx = 0.0, lxz = 0.0, lzx = 0.0, lzz = 0.0;
-    for (int k = 0; k < cnt; ++k) {
-      const std::int32_t j = nb[k];
-      double vxj = q.vx[j], vzj = q.vz[j];
-      if (isBoundaryKind(q.kind[j]) && wallIsNoSlip(mode, q.flips[j])) {
-        vxj = q.wvx[j];
-        vzj = q.wvz[j];
-      }
-      // grad_i W_ij = F (r_i - r_j)
-      const double w = vol[j] * fb[k];
-      const double dx = xi - q.x[j], dz = zi - q.z[j];
-      const double ux = vxj - vxi, uz = vzj - vzi;
-      lxx += w * ux * dx;
-      lxz += w * ux * dz;
-      lzx += w * uz * dx;
-      lzz += w * uz * dz;
-    }
-    const double shear = lxz + lzx;
-    const double gamma = std::sqrt(2.0 * lxx * lxx + 2.0 * lzz * lzz + shear * shear);
+    const double shear = lxz[i] + lzx[i];
+    const double gamma =
+        std::sqrt(2.0 * lxx[i] * lxx[i] + 2.0 * lzz[i] * lzz[i] + shear * shear);
     // max_viscosity and regularisation come resolved (defaults applied) from
     // Simulation's set-up, not per particle and step.
     const double cap = r.max_viscosity;
@@ -407,14 +594,15 @@ void computeDensityRates(const Kernel& kernel, const RateParams& prm, ParticleSe
 }
 
 // Needs the pair list of this step's computeDensityRates.
-inline void computeAccelerations(const RateParams& prm, ParticleSet& ps, PairList& pairs) {
+inline void computeAccelerations(const RateParams& prm, ParticleSet& ps, const CellGrid& grid,
+                                 PairList& pairs) {
   const bool av = prm.artificial_viscosity > 0.0;
   if (prm.laminar) {
-    av ? accelerationsImpl<true, true>(prm, ps, pairs)
-       : accelerationsImpl<true, false>(prm, ps, pairs);
+    av ? accelerationsImpl<true, true>(prm, ps, grid, pairs)
+       : accelerationsImpl<true, false>(prm, ps, grid, pairs);
   } else {
-    av ? accelerationsImpl<false, true>(prm, ps, pairs)
-       : accelerationsImpl<false, false>(prm, ps, pairs);
+    av ? accelerationsImpl<false, true>(prm, ps, grid, pairs)
+       : accelerationsImpl<false, false>(prm, ps, grid, pairs);
   }
 }
 

@@ -124,9 +124,9 @@ void Simulation::updatePressure() {
 void Simulation::rebuildNeighbourhood() {
   box_.enforce(ps_, counters_);
   box_.addGhosts(ps_, eos_);
-  grid_.sort(ps_, scratch_);
+  old_to_new_.resize(ps_.size());
+  grid_.sort(ps_, scratch_);  // also drops what enforce() marked
   const std::vector<std::int32_t>& order = grid_.order();
-  old_to_new_.resize(order.size());
   for (std::size_t k = 0; k < order.size(); ++k)
     old_to_new_[order[k]] = static_cast<std::int32_t>(k);
   box_.remapGhostSources(ps_, old_to_new_);
@@ -146,10 +146,10 @@ void Simulation::computeForces() {
   box_.refreshGhosts(ps_, eos_);
   updateWalls();
   if (prm_.non_newtonian) {
-    effectiveViscosity(prm_, ps_, pairs_);
+    effectiveViscosity(prm_, ps_, grid_, pairs_);
     box_.refreshGhostViscosity(ps_);
   }
-  computeAccelerations(prm_, ps_, pairs_);
+  computeAccelerations(prm_, ps_, grid_, pairs_);
   if (!bodies_.empty()) {
     withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
       bodies_.computeForces(kernel, prm_, ps_, grid_, pairs_, accel_);
