@@ -95,6 +95,11 @@ struct PairList {
     index.resize(n * static_cast<std::size_t>(stride));
     factor.resize(n * static_cast<std::size_t>(stride));
   }
+  // The pair list of one slot: partner slots and their F.
+  std::int32_t* partners(std::size_t slot) { return index.data() + slot * stride; }
+  double* factors(std::size_t slot) { return factor.data() + slot * stride; }
+  const std::int32_t* partners(std::size_t slot) const { return index.data() + slot * stride; }
+  const double* factors(std::size_t slot) const { return factor.data() + slot * stride; }
   // Zeroed sums 0..k-1 over n slots.
   void clearSums(std::size_t n, int k) {
     for (int c = 0; c < k; ++c) sum[c].resize(n);
@@ -195,8 +200,8 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
   const bool overflow = forEachRowInTwoPhases(grid, [&](std::int32_t b, std::int32_t e) {
     bool over = false;
     for (std::int32_t i = b; i < e; ++i) {
-      std::int32_t* __restrict nb = pairs.index.data() + static_cast<std::size_t>(i) * stride;
-      double* __restrict fb = pairs.factor.data() + static_cast<std::size_t>(i) * stride;
+      std::int32_t* __restrict nb = pairs.partners(i);
+      double* __restrict fb = pairs.factors(i);
       const bool fi = q.kind[i] == kFluidKindByte;
       const bool bi = isBoundaryKind(q.kind[i]);
       const double xi = q.x[i], zi = q.z[i], vxi = q.vx[i], vzi = q.vz[i], rhoi = q.rho[i];
@@ -363,7 +368,6 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
   // read (q.wvx) while the fluid rows are written.
   double* ax = ps.a[0].data();
   double* az = ps.a[kVertical].data();
-  const int stride = pairs.stride;
   pairs.computeVolumes(ps, true);  // densities changed since the density pass
   const double* __restrict vol = pairs.volume.data();
   const double* __restrict inv_rho = pairs.inv_rho.data();
@@ -374,9 +378,8 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
   }
   forEachRowInTwoPhases(grid, [&](std::int32_t b, std::int32_t e) {
     for (std::int32_t i = b; i < e; ++i) {
-      const std::int32_t* __restrict nb =
-          pairs.index.data() + static_cast<std::size_t>(i) * stride;
-      const double* __restrict fb = pairs.factor.data() + static_cast<std::size_t>(i) * stride;
+      const std::int32_t* __restrict nb = pairs.partners(i);
+      const double* __restrict fb = pairs.factors(i);
       const int cnt = pairs.count[i];
       if (cnt == 0) continue;
       if (q.kind[i] == kFluidKindByte) {
@@ -483,7 +486,6 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, const Cel
                                PairList& pairs) {
   const std::size_t n = ps.size();
   const PairView q(ps);
-  const int stride = pairs.stride;
   const double* __restrict vol = pairs.volume.data();
   const std::int8_t* __restrict slipmode = prm.terrain_no_slip.data();
   const Rheology* rh = prm.rheology.data();
@@ -508,9 +510,8 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, const Cel
   };
   forEachRowInTwoPhases(grid, [&](std::int32_t b, std::int32_t e) {
     for (std::int32_t i = b; i < e; ++i) {
-      const std::int32_t* __restrict nb =
-          pairs.index.data() + static_cast<std::size_t>(i) * stride;
-      const double* __restrict fb = pairs.factor.data() + static_cast<std::size_t>(i) * stride;
+      const std::int32_t* __restrict nb = pairs.partners(i);
+      const double* __restrict fb = pairs.factors(i);
       const int cnt = pairs.count[i];
       const bool fi = q.kind[i] == kFluidKindByte;
       const double xi = q.x[i], zi = q.z[i];
