@@ -17,6 +17,6 @@ target_include_directories(slidewave_solver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(slidewave_solver SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slidewave_solver PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX ${HDF5_C_LIBRARIES})
 target_compile_definitions(slidewave_solver PUBLIC ${HDF5_C_DEFINITIONS})
-# errno is never read: without this g++ keeps a branch to the libm sqrt for
-# errno in the pair loops, which stops them vectorising.
+# errno is never read: without this g++ keeps a branch to libm's sqrt (for
+# errno) after every square root in the pair loops.
 target_compile_options(slidewave_solver PUBLIC -fno-math-errno)

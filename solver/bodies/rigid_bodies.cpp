@@ -549,7 +549,7 @@ void RigidBodies::place(ParticleSet& ps) {
   }
 }
 
-void RigidBodies::sumForces(const ParticleSet& ps, const Vec& accel) {
+void RigidBodies::computeForces(const ParticleSet& ps, const Vec& accel) {
   for (BodyState& s : state_) {
     s.force.setZero();
     s.torque = 0.0;

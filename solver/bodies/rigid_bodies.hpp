@@ -33,8 +33,6 @@
 #include "core/case.hpp"
 #include "core/observer.hpp"
 #include "core/particles.hpp"
-#include "neighbours/cell_grid.hpp"
-#include "physics/rates.hpp"
 
 namespace slidewave {
 
@@ -90,16 +88,16 @@ class RigidBodies {
   void resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain);
   // Puts the body particles at their bodies' positions and fills motion().
   void place(ParticleSet& ps);
-  // The fluid's force and torque on each body from this step's pair list,
-  // then the accelerations (with `accel`, gravity plus body force).
-  template <class Kernel>
-  void computeForces(const Kernel& kernel, const RateParams& prm, const ParticleSet& ps,
-                     const CellGrid& grid, const PairList& pairs, const Vec& accel) {
-    fx_.resize(ps.size());
-    fz_.resize(ps.size());
-    computeBodyReactions(kernel, prm, ps, grid, pairs, fx_.data(), fz_.data());
-    sumForces(ps, accel);
+  // Per-slot buffers for the fluid's force on each body particle, for n
+  // slots: the acceleration pass fills them (computeAccelerations).
+  std::pair<double*, double*> reactionBuffers(std::size_t n) {
+    fx_.resize(n);
+    fz_.resize(n);
+    return {fx_.data(), fz_.data()};
   }
+  // The fluid's force and torque on each body from those buffers, then the
+  // accelerations (with `accel`, gravity plus body force).
+  void computeForces(const ParticleSet& ps, const Vec& accel);
   // False (and which body in *why) if a body particle left the box: a body
   // may not leave through an open side.
   bool insideBox(const Domain& domain, std::string* why) const;
@@ -107,7 +105,6 @@ class RigidBodies {
   double kineticEnergy(std::size_t b) const;
 
  private:
-  void sumForces(const ParticleSet& ps, const Vec& accel);
   Vec constrained(std::size_t b, const Vec& v) const;
   Vec worldOffset(std::size_t b, std::size_t t) const;  // R(angle) local_[t]
   Vec turn(std::size_t b, const Vec& v) const;           // R(angle of body b) v
@@ -131,8 +128,8 @@ class RigidBodies {
     double gap;
   };
   std::vector<Contact> contacts_;
-  std::vector<double> lambda_, tangent_;
-  std::vector<std::size_t> near_lines_;  // terrain lines a body can touch this step  // accumulated normal and friction impulses per contact
+  std::vector<double> lambda_, tangent_;  // accumulated normal and friction impulses per contact
+  std::vector<std::size_t> near_lines_;   // terrain lines a body can touch this step
 };
 
 // Signed distance from p to a shape (negative inside) and the outward

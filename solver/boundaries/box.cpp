@@ -21,7 +21,7 @@ void Box::enforce(ParticleSet& ps, BoxCounters& counters) const {
   constexpr auto kDropped = static_cast<std::uint8_t>(Kind::kDropped);
   const std::size_t n = ps.size();
   for (std::size_t i = 0; i < n; ++i) {
-    if (isGhostKind(ps.kind[i]) || ps.kind[i] == kDropped) {
+    if (isGhostKind(ps.kind[i])) {
       ps.kind[i] = kDropped;
       continue;
     }

@@ -233,7 +233,7 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
               // minus (rho^H_j - rho^H_i) = rho0 accel.(r_i - r_j) / c^2 (linear EOS)
               if constexpr (kHydrostatic) drho_ji += hydro * (gx * dx + gz * dz);
               if (fi) di += drho_ji * f * vol[j];
-              if (fj) diff[j] -= drho_ji * f * voli;  // rho_ij^... is odd in the pair
+              if (fj) diff[j] -= drho_ji * f * voli;  // drho_ji is odd in the pair
             }
           }
         }
@@ -272,9 +272,10 @@ struct PairSide {
 };
 
 // The acceleration of fluid particle i (values `s`) due to neighbour j, with
-// F(r_ij) = f: the summand of accelerationsImpl, added to (sax, saz). The
-// rigid-body reactions (computeBodyReactions) use the same function, so that
-// the force a body feels is exactly minus what it does to the fluid.
+// F(r_ij) = f: the summand of accelerationsImpl for a partner that is not
+// fluid, added to (sax, saz). For a body particle j the same pass gives j
+// minus m_i times this term, so that the force a body feels is exactly minus
+// what it does to the fluid.
 template <bool kLaminar, bool kArtificial>
 inline void addPairAcceleration(const PairView& q, const double* __restrict vol, const PairSide& s,
                                 std::int32_t j, double f, double av_coeff, double eta2,
@@ -356,9 +357,13 @@ inline void addFluidPair(const PairView& q, const double* __restrict vol,
 }
 
 // Acceleration: pressure and viscous terms of (4), artificial viscosity, body forces.
+// With body_fx, body_fz (per slot, else null) it also gives every body particle
+// (kind kBody) the fluid's force on it: minus the sum over its fluid partners i
+// of m_i times the very pair acceleration it gives i, so that fluid plus bodies
+// conserve momentum to round-off.
 template <bool kLaminar, bool kArtificial>
 void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& grid,
-                       PairList& pairs) {
+                       PairList& pairs, double* body_fx, double* body_fz) {
   const std::size_t n = ps.size();
   const double eta2 = 0.01 * prm.h * prm.h;
   const double av_coeff = prm.artificial_viscosity * prm.c * prm.h;
@@ -375,6 +380,7 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (q.kind[i] == kFluidKindByte) ax[i] = az[i] = 0.0;
+    if (body_fx && q.kind[i] == kBodyKindByte) body_fx[i] = body_fz[i] = 0.0;
   }
   forEachRowInTwoPhases(grid, [&](std::int32_t b, std::int32_t e) {
     for (std::int32_t i = b; i < e; ++i) {
@@ -391,6 +397,14 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
           if (q.kind[j] == kFluidKindByte) {
             addFluidPair<kLaminar, kArtificial>(q, vol, inv_rho, side, voli, mi, j, fb[k],
                                                 av_coeff, eta2, sax, saz, ax, az);
+          } else if (body_fx && q.kind[j] == kBodyKindByte) {
+            double tx = 0.0, tz = 0.0;
+            addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2,
+                                                       tx, tz);
+            sax += tx;
+            saz += tz;
+            body_fx[j] -= mi * tx;
+            body_fz[j] -= mi * tz;
           } else {
             addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2,
                                                        sax, saz);
@@ -399,7 +413,9 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
         ax[i] += sax;
         az[i] += saz;
       } else {
-        // A boundary particle or image: only its fluid partners move.
+        // A boundary particle or image: only its fluid partners move (and a
+        // body particle takes the reaction).
+        const bool body = body_fx && q.kind[i] == kBodyKindByte;
         for (int k = 0; k < cnt; ++k) {
           const std::int32_t j = nb[k];
           const PairSide side(q, prm, static_cast<std::size_t>(j));
@@ -408,6 +424,10 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
                                                      sax, saz);
           ax[j] += sax;
           az[j] += saz;
+          if (body) {
+            body_fx[i] -= q.m[j] * sax;
+            body_fz[i] -= q.m[j] * saz;
+          }
         }
       }
     }
@@ -419,59 +439,6 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
       ax[i] += gx;
       az[i] += gz;
     }
-  }
-}
-
-// The force on every body particle (kind kBody) from the fluid: minus the sum
-// over its fluid neighbours i of m_i times the pair acceleration it gives i,
-// evaluated by the same function and with the same kernel factor as the
-// fluid's own pass, so that fluid plus bodies conserve momentum to round-off.
-// Written to fx, fz (per slot; other slots untouched). One body particle per
-// thread, no atomics.
-template <class Kernel, bool kLaminar, bool kArtificial>
-void bodyReactionsImpl(const Kernel& kernel, const RateParams& prm, const ParticleSet& ps,
-                       const CellGrid& grid, const PairList& pairs, double* fx, double* fz) {
-  const std::size_t n = ps.size();
-  const double s2 = kernel.support() * kernel.support();
-  const double eta2 = 0.01 * prm.h * prm.h;
-  const double av_coeff = prm.artificial_viscosity * prm.c * prm.h;
-  const PairView q(ps);
-  const double* __restrict vol = pairs.volume.data();
-#pragma omp parallel for schedule(dynamic, 64)
-  for (std::size_t jj = 0; jj < n; ++jj) {
-    if (q.kind[jj] != kBodyKindByte) continue;
-    const auto j = static_cast<std::int32_t>(jj);
-    double sfx = 0.0, sfz = 0.0;
-    grid.forNeighbourRuns(grid.cellOfSlot(jj), [&](std::int32_t b, std::int32_t e) {
-      for (std::int32_t i = b; i < e; ++i) {
-        if (q.kind[i] != kFluidKindByte) continue;
-        // The same operands, in the same order, as the density pass: the same F.
-        const double dx = q.x[i] - q.x[j], dz = q.z[i] - q.z[j];
-        const double r2 = dx * dx + dz * dz;
-        if (r2 >= s2 || r2 == 0.0) continue;
-        const PairSide side(q, prm, static_cast<std::size_t>(i));
-        double ax = 0.0, az = 0.0;
-        addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, kernel.F(std::sqrt(r2)),
-                                                   av_coeff, eta2, ax, az);
-        sfx -= q.m[i] * ax;
-        sfz -= q.m[i] * az;
-      }
-    });
-    fx[jj] = sfx;
-    fz[jj] = sfz;
-  }
-}
-
-template <class Kernel>
-void computeBodyReactions(const Kernel& kernel, const RateParams& prm, const ParticleSet& ps,
-                          const CellGrid& grid, const PairList& pairs, double* fx, double* fz) {
-  const bool av = prm.artificial_viscosity > 0.0;
-  if (prm.laminar) {
-    av ? bodyReactionsImpl<Kernel, true, true>(kernel, prm, ps, grid, pairs, fx, fz)
-       : bodyReactionsImpl<Kernel, true, false>(kernel, prm, ps, grid, pairs, fx, fz);
-  } else {
-    av ? bodyReactionsImpl<Kernel, false, true>(kernel, prm, ps, grid, pairs, fx, fz)
-       : bodyReactionsImpl<Kernel, false, false>(kernel, prm, ps, grid, pairs, fx, fz);
   }
 }
 
@@ -594,16 +561,18 @@ void computeDensityRates(const Kernel& kernel, const RateParams& prm, ParticleSe
   }
 }
 
-// Needs the pair list of this step's computeDensityRates.
+// Needs the pair list of this step's computeDensityRates. body_fx, body_fz:
+// see accelerationsImpl (null in a case without bodies).
 inline void computeAccelerations(const RateParams& prm, ParticleSet& ps, const CellGrid& grid,
-                                 PairList& pairs) {
+                                 PairList& pairs, double* body_fx = nullptr,
+                                 double* body_fz = nullptr) {
   const bool av = prm.artificial_viscosity > 0.0;
   if (prm.laminar) {
-    av ? accelerationsImpl<true, true>(prm, ps, grid, pairs)
-       : accelerationsImpl<true, false>(prm, ps, grid, pairs);
+    av ? accelerationsImpl<true, true>(prm, ps, grid, pairs, body_fx, body_fz)
+       : accelerationsImpl<true, false>(prm, ps, grid, pairs, body_fx, body_fz);
   } else {
-    av ? accelerationsImpl<false, true>(prm, ps, grid, pairs)
-       : accelerationsImpl<false, false>(prm, ps, grid, pairs);
+    av ? accelerationsImpl<false, true>(prm, ps, grid, pairs, body_fx, body_fz)
+       : accelerationsImpl<false, false>(prm, ps, grid, pairs, body_fx, body_fz);
   }
 }
 

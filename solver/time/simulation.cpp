@@ -149,12 +149,12 @@ void Simulation::computeForces() {
     effectiveViscosity(prm_, ps_, grid_, pairs_);
     box_.refreshGhostViscosity(ps_);
   }
-  computeAccelerations(prm_, ps_, grid_, pairs_);
-  if (!bodies_.empty()) {
-    withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
-      bodies_.computeForces(kernel, prm_, ps_, grid_, pairs_, accel_);
-      return 0;
-    });
+  if (bodies_.empty()) {
+    computeAccelerations(prm_, ps_, grid_, pairs_);
+  } else {
+    const auto [fx, fz] = bodies_.reactionBuffers(ps_.size());
+    computeAccelerations(prm_, ps_, grid_, pairs_, fx, fz);
+    bodies_.computeForces(ps_, accel_);
   }
 }
 
