@@ -76,6 +76,50 @@ bool inside(const Vec& p, const Domain& d, double slack = 0.0) {
   return true;
 }
 
+// Material.wall_stress: the basal layer of controlled slip, its unset
+// fields taken from the material's rheology (`out.rheology`, already read).
+void translateWallStress(const v1::Material& m, Material& out, const std::string& f,
+                         Checker& chk) {
+  const std::string fw = f + ".wall_stress";
+  const bool controlled = out.terrain == TerrainContact::kControlledSlip;
+  if (!controlled) {
+    if (m.has_wall_stress())
+      chk.fail(fw, "is used only with terrain_condition WALL_CONTROLLED_SLIP");
+    return;
+  }
+  if (!m.has_wall_stress()) {
+    chk.fail(fw + ".layer_thickness", "is required with terrain_condition WALL_CONTROLLED_SLIP");
+    return;
+  }
+  const v1::WallStress& w = m.wall_stress();
+  WallStress& o = out.wall_stress;
+  if (chk.range(fw + ".layer_thickness", w.layer_thickness(), 0.0, 1e3, true))
+    o.layer_thickness = w.layer_thickness();
+  const Rheology& mat = out.rheology;
+  const bool newtonian = mat.kind == RheologyKind::kNewtonian;
+  Rheology& law = o.law;
+  // Papanastasiou only if the material is; the layer's law is otherwise
+  // Herschel-Bulkley (a Newtonian layer is one with no yield stress).
+  law.kind = mat.kind == RheologyKind::kPapanastasiou ? RheologyKind::kPapanastasiou
+                                                       : RheologyKind::kHerschelBulkley;
+  law.yield_stress = newtonian ? 0.0 : mat.yield_stress;
+  law.consistency = newtonian ? out.viscosity : mat.consistency;
+  law.flow_index = newtonian ? 1.0 : mat.flow_index;
+  if (w.has_yield_stress() && chk.range(fw + ".yield_stress", w.yield_stress(), 0.0, 1e7))
+    law.yield_stress = w.yield_stress();
+  if (w.has_consistency() && chk.range(fw + ".consistency", w.consistency(), 0.0, 1e7, true))
+    law.consistency = w.consistency();
+  if (!(law.consistency > 0.0))
+    chk.fail(fw + ".consistency", "must be set (> 0) for a material of zero viscosity");
+  if (w.has_flow_index() && chk.range(fw + ".flow_index", w.flow_index(), 0.1, 2.0))
+    law.flow_index = w.flow_index();
+  law.max_viscosity = newtonian || w.has_consistency() ? 0.0 : mat.max_viscosity;
+  if (w.has_max_viscosity() &&
+      chk.range(fw + ".max_viscosity", w.max_viscosity(), law.consistency, 1e12))
+    law.max_viscosity = w.max_viscosity();
+  law.regularisation = w.has_yield_stress() ? 0.0 : mat.regularisation;
+}
+
 // WALL_FREE_SLIP (the default) or WALL_NO_SLIP of a terrain line.
 WallKind lineSlip(v1::Wall w, const std::string& field, Checker& chk) {
   switch (w) {
@@ -687,6 +731,12 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   if (derived_domain)
     c.domain.walls = {WallKind::kOpen, WallKind::kOpen, WallKind::kOpen, WallKind::kOpen};
   const char* side[] = {"domain.left", "domain.right", "domain.bottom", "domain.top"};
+  {
+    const v1::Wall sides[] = {d.left(), d.right(), d.bottom(), d.top()};
+    for (int k = 0; k < 4; ++k)
+      if (sides[k] == v1::WALL_CONTROLLED_SLIP)
+        chk.fail(side[k], "WALL_CONTROLLED_SLIP applies to terrain only (materials[].terrain_condition)");
+  }
   for (int k = 0; k < kDim; ++k) {
     const bool p0 = c.domain.walls[2 * k] == WallKind::kPeriodic;
     const bool p1 = c.domain.walls[2 * k + 1] == WallKind::kPeriodic;
@@ -767,9 +817,14 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
       case v1::WALL_NO_SLIP:
         out.terrain = TerrainContact::kNoSlip;
         break;
+      case v1::WALL_CONTROLLED_SLIP:
+        out.terrain = TerrainContact::kControlledSlip;
+        break;
       default:
-        chk.fail(f + ".terrain_condition", "must be WALL_FREE_SLIP or WALL_NO_SLIP (or unset)");
+        chk.fail(f + ".terrain_condition",
+                 "must be WALL_FREE_SLIP, WALL_NO_SLIP or WALL_CONTROLLED_SLIP (or unset)");
     }
+    translateWallStress(m, out, f, chk);
     c.materials.push_back(out);
   }
 

@@ -8,6 +8,7 @@
 #include <unordered_set>
 
 #include "build/geometry.hpp"
+#include "kernels/kernels.hpp"
 
 namespace slidewave {
 namespace {
@@ -23,6 +24,53 @@ struct Lattice {
     return p;
   }
 };
+
+// On or behind a terrain line near it: such lattice points are wall
+// particles (addWallParticles), further behind is ground; fluid fills the
+// others.
+bool behindTerrain(const Case& c, const Vec& p) {
+  for (const TerrainLine& line : c.terrain) {
+    const LineSide side = sideOfLine(p, line.points);
+    if (side.within && side.signed_distance <= 0.0 &&
+        -side.signed_distance < (line.layers + 1) * c.numerics.dx)
+      return true;
+  }
+  return false;
+}
+
+// Controlled slip (WallTable::share): a wall particle of the first layer
+// (less than dx behind its line) stands for dx of wall surface; it passes
+// the stress on that length to the fluid around it in proportion to
+// V_i (-F_ij), normalised by the sum Z_j of dx^2 (-F) over the lattice points
+// fluid fills around it at rest, so that a fully covered wall passes all of
+// tau dx and a wall particle at the edge of the fluid only the covered part.
+template <class Kernel>
+void computeWallShares(const Kernel& kernel, const Case& c, const ParticleSet& ps,
+                       WallTable& walls) {
+  const double dx = c.numerics.dx;
+  const double support = kernel.support();
+  const long reach = static_cast<long>(std::ceil(support / dx));
+  for (std::size_t g = 0; g < ps.size(); ++g) {
+    if (ps.kind[g] != static_cast<std::uint8_t>(Kind::kWall)) continue;
+    const std::size_t t = static_cast<std::size_t>(ps.aux[g]);
+    if (walls.share[t] == 0.0) continue;  // not the first layer
+    const Vec w(ps.r[0][g], ps.r[kVertical][g]);
+    double z = 0.0;
+    for (long dk = -reach; dk <= reach; ++dk) {
+      for (long di = -reach; di <= reach; ++di) {
+        const Vec off(static_cast<double>(di) * dx, static_cast<double>(dk) * dx);
+        const double r = off.norm();
+        if (r >= support || r == 0.0) continue;
+        const Vec p = w + off;
+        bool in_box = true;
+        for (int d = 0; d < kDim; ++d) in_box = in_box && p[d] > c.domain.lo[d] && p[d] < c.domain.hi[d];
+        if (!in_box || behindTerrain(c, p)) continue;
+        z -= dx * dx * kernel.F(r);
+      }
+    }
+    walls.share[t] = z > 0.0 ? dx / z : 0.0;
+  }
+}
 
 // Wall particles on the fluid's lattice: every lattice point behind a
 // terrain line (on its right, seen along the line) and within `layers`
@@ -77,6 +125,7 @@ void addWallParticles(const Case& c, const Eos& eos0, ParticleSet& ps, WallTable
         ps.id[g] = next_id++;
         walls.normal.push_back(side.normal);
         walls.no_slip.push_back(no_slip);
+        walls.share.push_back(-side.signed_distance < dx ? 1.0 : 0.0);  // see computeWallShares
       }
     }
   }
@@ -106,15 +155,7 @@ void forLatticePointsIn(const Case& c, const std::vector<Vec>& polygon,
     for (long i = i0; i <= i1; ++i) {
       const Vec p = lat.point(i, k);
       if (!pointInPolygon(p, polygon)) continue;
-      // Not on or behind a terrain line near it: those points are wall
-      // particles (addWallParticles), further behind is ground.
-      bool ground = false;
-      for (const TerrainLine& line : c.terrain) {
-        const LineSide side = sideOfLine(p, line.points);
-        ground = ground || (side.within && side.signed_distance <= 0.0 &&
-                            -side.signed_distance < (line.layers + 1) * dx);
-      }
-      if (!ground) fn(i, k);
+      if (!behindTerrain(c, p)) fn(i, k);
     }
   }
 }
@@ -244,6 +285,10 @@ BuiltCase buildCase(const Case& c) {
   }
   out.fluid_count = ps.size();
   addWallParticles(c, out.eos[0], ps, out.walls, next_id);
+  withKernel(c.numerics.kernel, out.h, [&](const auto& kernel) {
+    computeWallShares(kernel, c, ps, out.walls);
+    return 0;
+  });
   // Body particles last.
   for (std::size_t b = 0; b < body_particles.size(); ++b) {
     const std::size_t k = ps.size();

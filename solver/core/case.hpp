@@ -1,6 +1,7 @@
 #pragma once
 // A plain C++ description of one run: what the scenario translation layer
 // produces and what the solver consumes. No protobuf, no I/O.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -40,10 +41,34 @@ struct Rheology {
   double cap() const { return max_viscosity > 0.0 ? max_viscosity : 1e3 * consistency; }
 };
 
+// The effective viscosity above at strain rate gamma > 0, for a Rheology
+// whose defaults are resolved (max_viscosity and regularisation set).
+inline double viscosityAt(const Rheology& r, double gamma) {
+  double yield = r.yield_stress / gamma;
+  if (r.kind == RheologyKind::kPapanastasiou) yield *= -std::expm1(-r.regularisation * gamma);
+  const double visc =
+      r.flow_index == 1.0 ? r.consistency : r.consistency * std::pow(gamma, r.flow_index - 1.0);
+  return std::min(r.max_viscosity, yield + visc);
+}
+
 // How a material meets terrain wall particles, overriding the terrain line's
 // own condition (the paper's Pontesei run: no slip for the slide, free slip
-// for the water).
-enum class TerrainContact { kAsTerrain, kFreeSlip, kNoSlip };
+// for the water). kControlledSlip: the paper's controlled slip (its section
+// 2): the wall is free slip for the SPH terms and instead exerts a tangential
+// stress given by a boundary-layer law (WallStress below).
+enum class TerrainContact { kAsTerrain, kFreeSlip, kNoSlip, kControlledSlip };
+
+// Controlled slip: the terrain's tangential stress on the material is that
+// of a basal layer of thickness delta sheared at gamma = u_s / delta, u_s the
+// material's slip velocity along the wall:
+//   tau_w = mu_w(gamma) gamma,   mu_w from `law` (a Rheology, as above),
+// by default the material's own rheology (its viscosity if Newtonian). A
+// yield stress in the law makes the material stick to the terrain while the
+// driving stress is below it (up to the creep the cap mu_max allows).
+struct WallStress {
+  double layer_thickness = 0.0;  // delta, m, > 0
+  Rheology law;                  // resolved: kind, tau_c, K, n, cap, regularisation
+};
 
 struct Material {
   std::string name = "water";
@@ -53,6 +78,7 @@ struct Material {
   double tait_gamma = 7.0;
   Rheology rheology;
   TerrainContact terrain = TerrainContact::kAsTerrain;
+  WallStress wall_stress;  // used with kControlledSlip
   // Pressure floor of eq. (9), Pa (gauge, like every pressure here). NaN =
   // the default: 0 for non-Newtonian materials, which have no tensile
   // strength (without the floor a slide stretched as it accelerates down

@@ -64,6 +64,15 @@ struct RateParams {
   std::vector<std::int8_t> terrain_no_slip;
   std::vector<Rheology> rheology;  // per material; max_viscosity, regularisation resolved
   bool non_newtonian = false;      // any material with a yield stress or n != 1
+  // Controlled slip (terrain_no_slip == 2; see addWallFriction).
+  struct WallLaw {
+    double inv_delta = 0.0;  // 1 / layer thickness; 0: the material has no controlled slip
+    Rheology law;            // resolved
+  };
+  std::vector<WallLaw> wall_law;        // per material
+  bool controlled_slip = false;         // any material with it
+  const double* wall_share = nullptr;   // WallTable::share, by wall table index (aux)
+  double dt = 0.0;                      // the step being taken, for the friction limit
 };
 
 // The velocity a fluid particle of terrain mode `mode` (see
@@ -71,7 +80,7 @@ struct RateParams {
 // wall particles carry the mirrored (free-slip) velocity in v and the
 // reversed (no-slip) velocity in a (see boundaries/wall_particles.hpp).
 inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
-  return mode > 0 || (mode < 0 && line_flag != 0);
+  return mode == 1 || (mode < 0 && line_flag != 0);
 }
 
 // The pairs found by the density pass, each once (from the particle whose
@@ -157,6 +166,7 @@ struct PairView {
   const std::uint8_t* __restrict kind;
   const std::uint8_t* __restrict mat;
   const std::uint8_t* __restrict flips;
+  const std::int32_t* __restrict aux;
   explicit PairView(const ParticleSet& ps)
       : x(ps.r[0].data()),
         z(ps.r[kVertical].data()),
@@ -170,11 +180,13 @@ struct PairView {
         wvz(ps.a[kVertical].data()),
         kind(ps.kind.data()),
         mat(ps.material.data()),
-        flips(ps.flips.data()) {}
+        flips(ps.flips.data()),
+        aux(ps.aux.data()) {}
 };
 
 inline constexpr std::uint8_t kFluidKindByte = static_cast<std::uint8_t>(Kind::kFluid);
 inline constexpr std::uint8_t kBodyKindByte = static_cast<std::uint8_t>(Kind::kBody);
+inline constexpr std::uint8_t kWallKindByte = static_cast<std::uint8_t>(Kind::kWall);
 
 // Density rate: continuity (8) and, if enabled, delta-SPH diffusion.
 template <class Kernel, bool kDiffusion, bool kHydrostatic>
@@ -311,6 +323,34 @@ inline void addPairAcceleration(const PairView& q, const double* __restrict vol,
   saz += scal * f * dz;
 }
 
+// Controlled slip (the paper's section 2: "assigning the value of local
+// tangential stress, computed via the boundary-layer approximation"): the
+// terrain wall particle j of the first layer stands for dx of wall and its
+// slip velocity u_s, the fluid velocity smoothed around it and projected on
+// the wall, (v_j - a_j) / 2 from its mirrored and reversed velocities
+// (boundaries/wall_particles.hpp). The wall's stress on fluid particle i of a
+// material with controlled slip is that of a basal layer of thickness delta,
+//   tau = mu_w(gamma) gamma,  gamma = |u_s| / delta        (law: core/case.hpp),
+// passed in proportion to V_i (-F_ij) (WallTable::share):
+//   a_i += F_ij share_j tau u_s / (rho_i |u_s|)            (F < 0: against u_s).
+// Added to (fx[i], fz[i]), which accelerationsImpl limits and adds to a_i.
+inline void addWallFriction(const PairView& q, const RateParams& prm, std::int32_t i,
+                            std::int32_t j, double f, double* fx, double* fz) {
+  if (q.kind[j] != kWallKindByte) return;
+  const RateParams::WallLaw& wl = prm.wall_law[q.mat[i]];
+  if (wl.inv_delta == 0.0) return;
+  const double share = prm.wall_share[q.aux[j]];
+  if (share == 0.0) return;
+  const double ux = 0.5 * (q.vx[j] - q.wvx[j]), uz = 0.5 * (q.vz[j] - q.wvz[j]);
+  const double speed = std::sqrt(ux * ux + uz * uz);
+  if (speed == 0.0) return;
+  const double gamma = speed * wl.inv_delta;
+  const double tau = viscosityAt(wl.law, gamma) * gamma;
+  const double c = f * share * tau / (q.rho[i] * speed);
+  fx[i] += c * ux;
+  fz[i] += c * uz;
+}
+
 // The pair term of (4) between two fluid particles i and j, with F(r_ij) = f,
 // added to both: to i as addPairAcceleration would with j as the neighbour
 // (into sax, saz), and to j as it would with i as the neighbour (into
@@ -376,6 +416,11 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
   pairs.computeVolumes(ps, true);  // densities changed since the density pass
   const double* __restrict vol = pairs.volume.data();
   const double* __restrict inv_rho = pairs.inv_rho.data();
+  // Controlled slip: the wall stress's accelerations, apart (see the end).
+  const bool slip = prm.controlled_slip;
+  if (slip) pairs.clearSums(n, 2);
+  double* fric_x = pairs.sum[0].data();
+  double* fric_z = pairs.sum[1].data();
 
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
@@ -408,6 +453,7 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
           } else {
             addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2,
                                                        sax, saz);
+            if (slip) addWallFriction(q, prm, i, j, fb[k], fric_x, fric_z);
           }
         }
         ax[i] += sax;
@@ -424,6 +470,7 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
                                                      sax, saz);
           ax[j] += sax;
           az[j] += saz;
+          if (slip) addWallFriction(q, prm, j, i, fb[k], fric_x, fric_z);
           if (body) {
             body_fx[i] -= q.m[j] * sax;
             body_fz[i] -= q.m[j] * saz;
@@ -439,6 +486,28 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
       ax[i] += gx;
       az[i] += gz;
     }
+  }
+  if (!slip) return;
+  // The wall stress may stop a particle within a step but not reverse it:
+  // over the step dt its acceleration changes the velocity by at most |v_i|.
+  // A stiff law (a thin layer, a yield stress at its cap) then holds the
+  // material in place instead of limiting dt.
+  const double dt = prm.dt;
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (q.kind[i] != kFluidKindByte) continue;
+    double fx = fric_x[i], fz = fric_z[i];
+    if (fx == 0.0 && fz == 0.0) continue;
+    if (dt > 0.0) {
+      const double fa = std::sqrt(fx * fx + fz * fz) * dt;
+      const double v = std::sqrt(q.vx[i] * q.vx[i] + q.vz[i] * q.vz[i]);
+      if (fa > v) {
+        fx *= v / fa;
+        fz *= v / fa;
+      }
+    }
+    ax[i] += fx;
+    az[i] += fz;
   }
 }
 
@@ -529,16 +598,7 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, const Cel
         std::sqrt(2.0 * lxx[i] * lxx[i] + 2.0 * lzz[i] * lzz[i] + shear * shear);
     // max_viscosity and regularisation come resolved (defaults applied) from
     // Simulation's set-up, not per particle and step.
-    const double cap = r.max_viscosity;
-    double m = cap;
-    if (gamma > 0.0) {
-      double yield = r.yield_stress / gamma;
-      if (r.kind == RheologyKind::kPapanastasiou) yield *= -std::expm1(-r.regularisation * gamma);
-      const double visc =
-          r.flow_index == 1.0 ? r.consistency : r.consistency * std::pow(gamma, r.flow_index - 1.0);
-      m = std::min(cap, yield + visc);
-    }
-    mu[i] = m;
+    mu[i] = gamma > 0.0 ? viscosityAt(r, gamma) : r.max_viscosity;
   }
 }
 

@@ -78,9 +78,22 @@ Simulation::Simulation(const Case& c) : case_(c) {
     rho_floor_.push_back(std::isfinite(e.p_min) ? e.density(e.p_min) : 0.0);
   }
   for (const Material& m : c.materials) {
-    prm_.terrain_no_slip.push_back(m.terrain == TerrainContact::kNoSlip     ? 1
-                                   : m.terrain == TerrainContact::kFreeSlip ? 0
-                                                                            : -1);
+    prm_.terrain_no_slip.push_back(m.terrain == TerrainContact::kNoSlip           ? 1
+                                   : m.terrain == TerrainContact::kFreeSlip       ? 0
+                                   : m.terrain == TerrainContact::kControlledSlip ? 2
+                                                                                  : -1);
+    RateParams::WallLaw wl;
+    if (m.terrain == TerrainContact::kControlledSlip) {
+      if (!(m.wall_stress.layer_thickness > 0.0))
+        throw std::invalid_argument("Simulation: controlled slip needs a layer thickness > 0");
+      wl.inv_delta = 1.0 / m.wall_stress.layer_thickness;
+      wl.law = m.wall_stress.law;
+      wl.law.max_viscosity = wl.law.cap();
+      if (wl.law.regularisation <= 0.0 && wl.law.yield_stress > 0.0)
+        wl.law.regularisation = wl.law.max_viscosity / wl.law.yield_stress;
+      prm_.controlled_slip = true;
+    }
+    prm_.wall_law.push_back(wl);
     // Defaults resolved once here, not per particle and step.
     Rheology r = m.rheology;
     r.max_viscosity = r.cap();
@@ -142,6 +155,8 @@ void Simulation::updateWalls() {
 }
 
 void Simulation::computeForces() {
+  prm_.dt = dt_;
+  prm_.wall_share = walls_.share.data();
   updatePressure();
   box_.refreshGhosts(ps_, eos_);
   updateWalls();

@@ -307,5 +307,47 @@ TEST(Site, RheologyIsValidated) {
   EXPECT_TRUE(hasError(fromJson(j), "materials[1].rheology.consistency", "(0,"));
 }
 
+// Controlled slip: the layer law defaults to the material's rheology, its
+// fields are range-checked by name, and it is refused where it cannot act.
+TEST(Scenario, ControlledSlipTakesTheMaterialsLawAndNamesBadFields) {
+  auto material = [](const std::string& extra) {
+    return std::string(R"({
+  "domain": {"lower": {"x": 0, "z": 0}, "upper": {"x": 1, "z": 1}},
+  "materials": [{"name": "mud", "density": 1800,
+                 "rheology": {"model": "RHEOLOGY_HERSCHEL_BULKLEY", "yield_stress": 200,
+                              "consistency": 20}, )") +
+           extra + R"(}],
+  "fluids": [{"rectangle": {"lower": {"x": 0, "z": 0}, "upper": {"x": 0.5, "z": 0.5}}}],
+  "numerics": {"dx": 0.02, "duration": 1}
+})";
+  };
+  const Translation ok = fromJson(material(
+      R"("terrain_condition": "WALL_CONTROLLED_SLIP", "wall_stress": {"layer_thickness": 0.01, "yield_stress": 50})"));
+  ASSERT_TRUE(ok.errors.empty()) << ok.errors.front().field << ": " << ok.errors.front().message;
+  const Material& m = ok.spec.materials[0];
+  EXPECT_EQ(m.terrain, TerrainContact::kControlledSlip);
+  EXPECT_DOUBLE_EQ(m.wall_stress.layer_thickness, 0.01);
+  EXPECT_DOUBLE_EQ(m.wall_stress.law.yield_stress, 50.0);
+  EXPECT_DOUBLE_EQ(m.wall_stress.law.consistency, 20.0);  // the material's
+  EXPECT_DOUBLE_EQ(m.wall_stress.law.flow_index, 1.0);
+
+  EXPECT_TRUE(hasError(fromJson(material(R"("terrain_condition": "WALL_CONTROLLED_SLIP")")),
+                       "materials[0].wall_stress.layer_thickness", "required"));
+  EXPECT_TRUE(hasError(
+      fromJson(material(
+          R"("terrain_condition": "WALL_CONTROLLED_SLIP", "wall_stress": {"layer_thickness": -1})")),
+      "materials[0].wall_stress.layer_thickness", "(0,"));
+  EXPECT_TRUE(hasError(
+      fromJson(material(
+          R"("terrain_condition": "WALL_CONTROLLED_SLIP", "wall_stress": {"layer_thickness": 0.01, "flow_index": 5})")),
+      "materials[0].wall_stress.flow_index", "[0.1, 2]"));
+  EXPECT_TRUE(hasError(fromJson(material(R"("wall_stress": {"layer_thickness": 0.01})")),
+                       "materials[0].wall_stress", "WALL_CONTROLLED_SLIP"));
+  std::string side = kValid;
+  side.replace(side.find(R"("upper": {"x": 1, "z": 1}})"), 26,
+               R"("upper": {"x": 1, "z": 1}, "left": "WALL_CONTROLLED_SLIP"})");
+  EXPECT_TRUE(hasError(fromJson(side), "domain.left", "terrain only"));
+}
+
 }  // namespace
 }  // namespace slidewave::scenario

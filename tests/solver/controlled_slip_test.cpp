@@ -1,0 +1,161 @@
+// Controlled slip (the paper's section 2; core/case.hpp WallStress,
+// physics/rates.hpp addWallFriction): a block of Bingham material driven
+// along a flat terrain floor by a body force, with the terrain's tangential
+// stress given by a basal layer law tau_w = tau_y + K_w u_s / delta.
+//
+// At steady sliding the floor carries the whole driving force, so the slip
+// velocity the law sees follows from a force balance alone:
+//   rho F H = tau_y + K_w u_s / delta   =>   u_s = (rho F H - tau_y) delta / K_w,
+// and below the yield stress (rho F H < tau_y) the block holds, up to the
+// creep of the law's regularisation cap mu_c: u_s = rho F H delta / mu_c.
+// No gravity: the law does not depend on the normal stress, and the block
+// keeps its shape (a capped Bingham block would slump under gravity).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "time/simulation.hpp"
+
+namespace slidewave {
+namespace {
+
+constexpr double kRho = 1000.0, kH = 0.1, kDx = 0.01, kFloor = 0.05;
+constexpr double kDelta = 0.01, kKw = 10.0, kTauY = 50.0;
+
+struct Outcome {
+  double slip = 0.0;       // mean u_s of the floor's first-layer wall particles under the block
+  double block_u = 0.0;    // mean velocity of the block
+  long long steps = 0;
+};
+
+// u_s and the block's mean velocity of one state.
+Outcome measure(const ParticleSet& ps) {
+  Outcome o;
+  double xmin = 1e9, xmax = -1e9, su = 0.0;
+  int nf = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
+    xmin = std::min(xmin, ps.r[0][i]);
+    xmax = std::max(xmax, ps.r[0][i]);
+    su += ps.v[0][i];
+    ++nf;
+  }
+  o.block_u = su / nf;
+  // Wall particles of the first layer (at dx/2 below the line) under the
+  // middle 60 % of the block, away from its ends.
+  const double a = xmin + 0.2 * (xmax - xmin), b = xmax - 0.2 * (xmax - xmin);
+  double ss = 0.0;
+  int nw = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kWall)) continue;
+    if (std::abs(ps.r[kVertical][i] - (kFloor - 0.5 * kDx)) > 1e-9) continue;
+    if (ps.r[0][i] < a || ps.r[0][i] > b) continue;
+    ss += 0.5 * (ps.v[0][i] - ps.a[0][i]);  // (mirrored - reversed) / 2
+    ++nw;
+  }
+  EXPECT_GT(nw, 40);
+  o.slip = ss / nw;
+  return o;
+}
+
+Outcome slideBlock(double F, double tau_y) {
+  Case c;
+  c.name = "controlled-slip";
+  c.domain.lo = Vec(0.0, 0.0);
+  c.domain.hi = Vec(2.0, 0.3);
+  c.domain.walls = {WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kOpen};
+  Material m;
+  m.name = "slide";
+  m.rho0 = kRho;
+  // The bulk: a plug that never yields (tau_c far above the driving stress),
+  // capped at 100 Pa s.
+  m.rheology.kind = RheologyKind::kHerschelBulkley;
+  m.rheology.yield_stress = 5000.0;
+  m.rheology.consistency = 0.1;
+  m.rheology.max_viscosity = 100.0;
+  m.terrain = TerrainContact::kControlledSlip;
+  m.wall_stress.layer_thickness = kDelta;
+  m.wall_stress.law.kind = RheologyKind::kHerschelBulkley;
+  m.wall_stress.law.yield_stress = tau_y;
+  m.wall_stress.law.consistency = kKw;  // cap: the default 1e3 K_w
+  c.materials = {m};
+  const double x0 = 0.5, x1 = 1.5;
+  c.regions.push_back({{Vec(x0, kFloor), Vec(x1, kFloor), Vec(x1, kFloor + kH), Vec(x0, kFloor + kH)},
+                       0,
+                       Vec::Zero()});
+  TerrainLine floor;
+  floor.points = {Vec(0.0, kFloor), Vec(2.0, kFloor)};  // walls below it
+  c.terrain.push_back(floor);
+  c.numerics.dx = kDx;
+  c.numerics.gravity = Vec::Zero();
+  c.numerics.body_force = Vec(F, 0.0);
+  c.numerics.sound_speed = 20.0;
+  // The block takes about 1 s to settle into steady sliding (measured; the
+  // law's own time rho H delta / K_w is 0.01 s, the block's shear 0.1 s, and
+  // stress waves cross it at 20 m/s): u_s is averaged over t = 1-2 s.
+  c.numerics.t_end = 2.0;
+  Simulation sim(c);
+  struct : Observer {
+  } quiet;
+  Outcome o;
+  int samples = 0;
+  while (true) {
+    const RunSummary sum = sim.run(quiet, 200);
+    if (sum.status != RunStatus::kPaused && sum.status != RunStatus::kCompleted) {
+      ADD_FAILURE() << sum.message;
+      return o;
+    }
+    o.steps = sim.steps();
+    if (sim.time() >= 1.0) {
+      const Outcome now = measure(sim.particles());
+      o.slip += now.slip;
+      o.block_u += now.block_u;
+      ++samples;
+    }
+    if (sum.status == RunStatus::kCompleted) break;
+  }
+  EXPECT_GE(samples, 20);
+  o.slip /= samples;
+  o.block_u /= samples;
+  return o;
+}
+
+// 3 %: the steady state is reached to e^-5; what is left is the free-slip
+// wall term's small drag on the sheared bottom rows and the share's lattice
+// error at the block's ends (measured below). A wall length off by one
+// layer, a missing share normalisation or a law with delta / K_w swapped
+// misses by a factor.
+TEST(ControlledSlip, BlockSlidesAtTheSpeedTheBasalLawGives) {
+  const double F = 1.0, drive = kRho * F * kH;  // 100 Pa
+  const double expect = (drive - kTauY) * kDelta / kKw;  // 0.05 m/s
+  const Outcome o = slideBlock(F, kTauY);
+  std::printf("controlled slip, Bingham layer: u_s %.5f m/s (force balance %.5f), block %.5f m/s, %lld steps\n",
+              o.slip, expect, o.block_u, o.steps);
+  EXPECT_NEAR(o.slip, expect, 0.03 * expect);
+  // Without the wall stress the block would be at F t = 0.5 m/s.
+  EXPECT_LT(o.block_u, 0.2);
+}
+
+TEST(ControlledSlip, NewtonianLayerSlipIsStressTimesDeltaOverK) {
+  const double F = 1.0, drive = kRho * F * kH;
+  const double expect = drive * kDelta / kKw;  // 0.1 m/s
+  const Outcome o = slideBlock(F, 0.0);
+  std::printf("controlled slip, Newtonian layer: u_s %.5f m/s (force balance %.5f), block %.5f m/s\n",
+              o.slip, expect, o.block_u);
+  EXPECT_NEAR(o.slip, expect, 0.03 * expect);
+}
+
+// Below the layer's yield stress the block holds: it creeps at the cap's
+// rho F H delta / (1e3 K_w) = 3e-5 m/s. Bound 1e-3 m/s, 150 times below the
+// 0.15 m/s it would reach unresisted, and 50 times below the sliding case.
+TEST(ControlledSlip, BlockHoldsBelowTheYieldStress) {
+  const double F = 0.3;  // drive 30 Pa < 50 Pa
+  const Outcome o = slideBlock(F, kTauY);
+  std::printf("controlled slip, below yield: u_s %.3g m/s, block %.3g m/s (creep %.3g)\n", o.slip,
+              o.block_u, kRho * F * kH * kDelta / (1e3 * kKw));
+  EXPECT_LT(std::abs(o.slip), 1e-3);
+}
+
+}  // namespace
+}  // namespace slidewave
