@@ -2,6 +2,7 @@
 // machine kind (see docs/performance.md). Not a test: it measures.
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -19,13 +20,18 @@ using slidewave::Vec;
 
 const char* kUsage =
     "usage: slidewave-bench [--spacings 0.014,0.007,0.0035] [--threads 1,2] [--steps N]\n"
+    "                       [--repeat N]\n"
     "\n"
     "Water column 1 m x 2 m at the left of a 4 m tank (free-slip walls left, right\n"
     "and bottom, open top), Wendland C2, h = 1.414 dx, c = 20 sqrt(2 g), CFL 0.2,\n"
     "artificial viscosity 0.02, density diffusion 0.1. 0.5 s of physical time at\n"
     "dx = 0.014 m, a fixed 2,000 steps (or --steps) at finer spacings.\n"
     "Prints particles, steps, wall seconds, wall seconds per simulated second,\n"
-    "particle-steps per second and the parallel efficiency against 1 thread.\n";
+    "particle-steps per second and the parallel efficiency against the first\n"
+    "thread count. With --repeat N > 1 the thread counts run in turn N times\n"
+    "(1, 2, 1, 2, ...) so that a drift of the machine's speed hits both alike,\n"
+    "and a `median` line per thread count gives the median wall time and the\n"
+    "efficiency of the medians.\n";
 
 Case benchCase(double dx) {
   Case c;
@@ -94,6 +100,7 @@ int main(int argc, char** argv) {
   std::vector<double> spacings = {0.014, 0.007, 0.0035};
   std::vector<double> threads = {1, 2};
   long long steps = 2000;
+  int repeat = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -111,6 +118,16 @@ int main(int argc, char** argv) {
       threads = parseList(v);
     } else if (a == "--steps") {
       steps = std::atoll(v.c_str());
+      if (steps < 1) {
+        std::fprintf(stderr, "slidewave-bench: --steps must be a positive integer\n");
+        return 2;
+      }
+    } else if (a == "--repeat") {
+      repeat = std::atoi(v.c_str());
+      if (repeat < 1 || repeat > 100) {
+        std::fprintf(stderr, "slidewave-bench: --repeat must be in [1, 100]\n");
+        return 2;
+      }
     } else {
       std::fprintf(stderr, "slidewave-bench: unknown option %s\n%s", a.c_str(), kUsage);
       return 2;
@@ -122,21 +139,53 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  for (double t : threads) {
+    if (!(t >= 1.0) || t != std::floor(t)) {
+      std::fprintf(stderr, "slidewave-bench: --threads must be positive integers\n");
+      return 2;
+    }
+  }
+  if (spacings.empty() || threads.empty()) {
+    std::fprintf(stderr, "slidewave-bench: --spacings and --threads need at least one value\n");
+    return 2;
+  }
   std::printf("%-8s %-7s %9s %7s %9s %11s %14s %10s %9s\n", "dx_m", "threads", "particles", "steps",
               "wall_s", "wall_s/sim_s", "particle_steps/s", "efficiency", "front_m");
+  auto print = [](const char* label, double dx, int t, const Result& r, double wall,
+                  double base) {
+    const double rate = static_cast<double>(r.particles) * r.steps / wall;
+    std::printf("%-8.4f %-7d %9zu %7lld %9.2f %11.1f %14.3e %9.0f%% %9.4f%s\n", dx, t,
+                r.particles, r.steps, wall, wall / r.simulated, rate,
+                100.0 * rate / (base * t), r.front, label);
+    std::fflush(stdout);
+  };
   for (double dx : spacings) {
     // 0.5 s of physical time at the coarsest spacing, fixed steps below it.
     const long long fixed = dx < 0.0139 ? steps : 0;
-    double base = 0.0;
-    for (double t : threads) {
-      const Result r = runOnce(dx, static_cast<int>(t), fixed);
-      const double rate = static_cast<double>(r.particles) * r.steps / r.wall;
-      if (t == threads.front()) base = rate / t;
-      std::printf("%-8.4f %-7d %9zu %7lld %9.2f %11.1f %14.3e %9.0f%% %9.4f\n", dx,
-                  static_cast<int>(t), r.particles, r.steps, r.wall, r.wall / r.simulated, rate,
-                  100.0 * rate / (base * t), r.front);
-      std::fflush(stdout);
+    std::vector<std::vector<double>> walls(threads.size());
+    std::vector<Result> last(threads.size());
+    for (int round = 0; round < repeat; ++round) {
+      for (std::size_t k = 0; k < threads.size(); ++k) {
+        const int t = static_cast<int>(threads[k]);
+        const Result r = runOnce(dx, t, fixed);
+        walls[k].push_back(r.wall);
+        last[k] = r;
+        // Efficiency against the first thread count's run of this round.
+        const double base0 = static_cast<double>(last[0].particles) * last[0].steps /
+                             walls[0].back() / threads[0];
+        print("", dx, t, r, r.wall, base0);
+      }
     }
+    if (repeat == 1) continue;
+    auto median = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      const std::size_t m = v.size() / 2;
+      return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+    };
+    const double base = static_cast<double>(last[0].particles) * last[0].steps /
+                        median(walls[0]) / threads[0];
+    for (std::size_t k = 0; k < threads.size(); ++k)
+      print("  median", dx, static_cast<int>(threads[k]), last[k], median(walls[k]), base);
   }
   return 0;
 }

@@ -99,6 +99,7 @@ struct PairList {
   std::vector<double> inv_rho;      // 1 / rho_j of each slot, acceleration pass
   // Per-slot sums the passes accumulate from both sides of a pair.
   std::array<std::vector<double>, 4> sum;
+  std::vector<std::uint8_t> flag;  // per slot, a pass's own use
   void prepare(std::size_t n) {
     count.resize(n);
     index.resize(n * static_cast<std::size_t>(stride));
@@ -534,6 +535,13 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, const Cel
   double* __restrict lxz = pairs.sum[1].data();
   double* __restrict lzx = pairs.sum[2].data();
   double* __restrict lzz = pairs.sum[3].data();
+  // Only the fluid particles of non-Newtonian materials need L: the pairs
+  // between others (water with water, water with walls) are skipped.
+  pairs.flag.resize(n);
+  std::uint8_t* __restrict need = pairs.flag.data();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i)
+    need[i] = q.kind[i] == kFluidKindByte && rh[q.mat[i]].kind != RheologyKind::kNewtonian;
   // The velocity fluid particle `f` sees at neighbour `o` (a boundary's
   // no-slip velocity where f's material and o's line say so).
   auto seen = [&](std::int32_t f, std::int32_t o, double& ux, double& uz) {
@@ -549,12 +557,13 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, const Cel
       const std::int32_t* __restrict nb = pairs.partners(i);
       const double* __restrict fb = pairs.factors(i);
       const int cnt = pairs.count[i];
-      const bool fi = q.kind[i] == kFluidKindByte;
+      const bool fi = need[i] != 0;
       const double xi = q.x[i], zi = q.z[i];
       double sxx = 0.0, sxz = 0.0, szx = 0.0, szz = 0.0;
       for (int k = 0; k < cnt; ++k) {
         const std::int32_t j = nb[k];
-        const bool fj = q.kind[j] == kFluidKindByte;
+        const bool fj = need[j] != 0;
+        if (!fi && !fj) continue;
         // grad_i W_ij = F (r_i - r_j)
         const double dx = xi - q.x[j], dz = zi - q.z[j];
         if (fi) {
