@@ -44,6 +44,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <omp.h>
+
 #include "core/case.hpp"
 #include "core/particles.hpp"
 #include "neighbours/cell_grid.hpp"
@@ -138,15 +140,39 @@ struct PairList {
 // Runs fn(begin, end) over the slots of every row of cells, the even rows in
 // parallel, then the odd ones (see the top of this file). `flag` is OR-ed
 // over all calls' return values.
+//
+// Each thread takes a contiguous band of the phase's rows holding about
+// 1/T of their slots (a row goes to the thread where its middle slot
+// falls). The bands depend only on the cell table, so a thread works on the
+// same rows in the density, viscosity and acceleration passes of a step and
+// nearly the same ones from step to step: the particles, sums and pair lists
+// it touches stay in its own core's cache. Handing out single rows on demand
+// (schedule(dynamic, 1)) balanced as well but moved each row's data between
+// the cores pass after pass: 12-17 % slower on 2 threads (docs/performance.md);
+// a plain static split of the rows, blind to how many particles each holds,
+// was 40-70 % slower.
 template <class Fn>
 bool forEachRowInTwoPhases(const CellGrid& grid, Fn&& fn) {
   const int rows = grid.cellsZ();
   bool flag = false;
 #pragma omp parallel reduction(|| : flag)
-  for (int phase = 0; phase < 2; ++phase) {
-#pragma omp for schedule(dynamic, 1)
-    for (int r = phase; r < rows; r += 2) {
-      if (fn(grid.rowBegin(r), grid.rowBegin(r + 1))) flag = true;
+  {
+    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
+    for (int phase = 0; phase < 2; ++phase) {
+      // Contiguous rows of this parity with about equal slot counts per
+      // thread: the same rows for the same thread in every pass of a step.
+      std::int64_t total = 0;
+      for (int r = phase; r < rows; r += 2) total += grid.rowBegin(r + 1) - grid.rowBegin(r);
+      const std::int64_t lo = total * t / nt, hi = total * (t + 1) / nt;
+      std::int64_t before = 0;
+      for (int r = phase; r < rows; r += 2) {
+        const std::int64_t size = grid.rowBegin(r + 1) - grid.rowBegin(r);
+        const std::int64_t mid = before + size / 2;  // a row goes where its middle falls
+        before += size;
+        if (size == 0 || mid < lo || mid >= hi) continue;
+        if (fn(grid.rowBegin(r), grid.rowBegin(r + 1))) flag = true;
+      }
+#pragma omp barrier
     }
   }
   return flag;
