@@ -20,50 +20,66 @@ void Box::configure(const Domain& domain, double support, const Vec& acceleratio
 void Box::enforce(ParticleSet& ps, BoxCounters& counters) const {
   constexpr auto kDropped = static_cast<std::uint8_t>(Kind::kDropped);
   const std::size_t n = ps.size();
+  // In parallel: drop last step's ghosts, put back what crossed a mirror
+  // wall, wrap what crossed a periodic side, and mark what leaves. The
+  // accounting of what left (per crest volumes, summed in slot order so that
+  // the bits do not depend on the threads) runs after, and only if any did.
+  leaving_.resize(n);
+  std::uint8_t* __restrict leaving = leaving_.data();
+  std::int64_t reflected = 0;
+  bool any_leaving = false;
+#pragma omp parallel for schedule(static) reduction(+ : reflected) reduction(|| : any_leaving)
   for (std::size_t i = 0; i < n; ++i) {
+    leaving[i] = 0;
     if (isGhostKind(ps.kind[i])) {
       ps.kind[i] = kDropped;
       continue;
     }
+    if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
     bool keep = true;
-    if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kFluid)) {
-      for (int d = 0; d < kDim && keep; ++d) {
-        double& x = ps.r[d][i];
-        const double lo = domain_.lo[d], hi = domain_.hi[d];
-        // Crossing a side: wrap (periodic), reflect (mirror wall) or remove.
-        auto cross = [&](WallKind w, double plane, double period) {
-          if (w == WallKind::kPeriodic) {
-            x += period;
-          } else if (isMirror(w)) {
-            x = 2.0 * plane - x;
-            ps.v[d][i] = -ps.v[d][i];
-            ++counters.reflected;
-          } else {
-            return false;
-          }
-          return true;
-        };
-        if (x < lo) {
-          keep = cross(domain_.walls[2 * d], lo, hi - lo);
-        } else if (x >= hi) {
-          keep = cross(domain_.walls[2 * d + 1], hi, lo - hi);
+    for (int d = 0; d < kDim && keep; ++d) {
+      double& x = ps.r[d][i];
+      const double lo = domain_.lo[d], hi = domain_.hi[d];
+      // Crossing a side: wrap (periodic), reflect (mirror wall) or remove.
+      auto cross = [&](WallKind w, double plane, double period) {
+        if (w == WallKind::kPeriodic) {
+          x += period;
+        } else if (isMirror(w)) {
+          x = 2.0 * plane - x;
+          ps.v[d][i] = -ps.v[d][i];
+          ++reflected;
+        } else {
+          return false;
         }
-        // A particle that jumped more than a box width is beyond repair.
-        if (keep && !(x >= lo && x <= hi)) keep = false;
+        return true;
+      };
+      if (x < lo) {
+        keep = cross(domain_.walls[2 * d], lo, hi - lo);
+      } else if (x >= hi) {
+        keep = cross(domain_.walls[2 * d + 1], hi, lo - hi);
       }
+      // A particle that jumped more than a box width is beyond repair.
+      if (keep && !(x >= lo && x <= hi)) keep = false;
     }
     if (!keep) {
-      ++counters.removed;
-      counters.removed_beyond.resize(crests_.size(), 0.0);
-      for (std::size_t c = 0; c < crests_.size(); ++c) {
-        const Crest& cr = crests_[c];
-        const double x = ps.r[0][i];
-        if ((cr.material < 0 || cr.material == ps.material[i]) &&
-            (cr.downstream_positive ? x > cr.x : x < cr.x))
-          counters.removed_beyond[c] += ps.m[i] / ps.rho[i];
-      }
-      ps.kind[i] = kDropped;
+      leaving[i] = 1;
+      any_leaving = true;
     }
+  }
+  counters.reflected += reflected;
+  if (!any_leaving) return;
+  counters.removed_beyond.resize(crests_.size(), 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!leaving[i]) continue;
+    ++counters.removed;
+    for (std::size_t c = 0; c < crests_.size(); ++c) {
+      const Crest& cr = crests_[c];
+      const double x = ps.r[0][i];
+      if ((cr.material < 0 || cr.material == ps.material[i]) &&
+          (cr.downstream_positive ? x > cr.x : x < cr.x))
+        counters.removed_beyond[c] += ps.m[i] / ps.rho[i];
+    }
+    ps.kind[i] = kDropped;
   }
 }
 
@@ -179,6 +195,7 @@ void Box::addGhosts(ParticleSet& ps, const std::vector<Eos>& eos) {
 
 void Box::remapGhostSources(ParticleSet& ps, const std::vector<std::int32_t>& old_to_new) const {
   const std::size_t n = ps.size();
+#pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (isGhostKind(ps.kind[i])) ps.aux[i] = old_to_new[ps.aux[i]];
   }

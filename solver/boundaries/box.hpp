@@ -84,6 +84,7 @@ class Box {
   Vec accel_ = Vec::Zero();
   std::vector<std::int32_t> first_ghost_;  // prefix sum of ghosts per particle
   bool boundary_images_ = false;
+  mutable std::vector<std::uint8_t> leaving_;  // enforce()'s per-slot marks, kept to not allocate
 };
 
 }  // namespace slidewave

@@ -1,5 +1,7 @@
 #include "neighbours/cell_grid.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -38,27 +40,48 @@ void CellGrid::sort(ParticleSet& ps, ParticleSet& scratch) {
   const double* z = ps.r[kVertical].data();
   const std::uint8_t* kind = ps.kind.data();
   const int dropped = static_cast<int>(cellCount());  // the extra last bucket
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i)
-    key_[i] = kind[i] == static_cast<std::uint8_t>(Kind::kDropped) ? dropped : cellIndex(x[i], z[i]);
 
   // Stable counting sort: equal cells keep their previous relative order, so
-  // the summation order (and so the bits) depends only on the state.
-  std::fill(start_.begin(), start_.end(), 0);
-  for (std::size_t i = 0; i < n; ++i) ++start_[key_[i] + 1];
-  for (std::size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
-  // start_[c] is now the first slot of cell c; use it as a moving cursor.
-  for (std::size_t i = 0; i < n; ++i) {
-    const int c = key_[i];
-    order_[start_[c]++] = static_cast<std::int32_t>(i);
+  // the summation order (and so the bits) depends only on the state. In
+  // parallel: each thread counts the keys of its chunk of slots, one thread
+  // turns the counts into each (cell, thread)'s first slot, and each thread
+  // places its chunk: the order is the serial sort's whatever the threads.
+  const std::size_t buckets = static_cast<std::size_t>(dropped) + 1;
+  hist_.resize(static_cast<std::size_t>(omp_get_max_threads()) * buckets);
+#pragma omp parallel
+  {
+    const std::size_t nt = static_cast<std::size_t>(omp_get_num_threads());
+    const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t b = n * t / nt, e = n * (t + 1) / nt;
+    std::int32_t* h = hist_.data() + t * buckets;
+    std::fill(h, h + buckets, 0);
+    for (std::size_t i = b; i < e; ++i) {
+      const int key = kind[i] == static_cast<std::uint8_t>(Kind::kDropped) ? dropped
+                                                                          : cellIndex(x[i], z[i]);
+      key_[i] = key;
+      ++h[key];
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      std::int32_t run = 0;
+      for (std::size_t c = 0; c < buckets; ++c) {
+        start_[c] = run;
+        for (std::size_t u = 0; u < nt; ++u) {
+          std::int32_t& slot = hist_[u * buckets + c];
+          const std::int32_t count = slot;
+          slot = run;
+          run += count;
+        }
+      }
+      start_[buckets] = run;
+    }
+    for (std::size_t i = b; i < e; ++i) order_[h[key_[i]]++] = static_cast<std::int32_t>(i);
   }
-  // The cursors now sit at the end of each cell, i.e. at the next cell's
-  // start: shift back by one cell.
-  for (std::size_t c = start_.size() - 1; c > 0; --c) start_[c] = start_[c - 1];
-  start_[0] = 0;
   const std::size_t kept = static_cast<std::size_t>(start_[dropped]);
   order_.resize(kept);
   cell_of_.resize(kept);
+#pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < kept; ++k) cell_of_[k] = key_[order_[k]];
   ps.permute(order_, scratch);
 }

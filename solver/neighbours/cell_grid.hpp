@@ -73,6 +73,7 @@ class CellGrid {
   std::vector<std::int32_t> cell_of_;  // cell of each slot after sort
   std::vector<std::int32_t> order_;
   std::vector<std::int32_t> key_;
+  std::vector<std::int32_t> hist_;  // per thread and bucket, during sort()
 };
 
 }  // namespace slidewave

@@ -140,8 +140,9 @@ void Simulation::rebuildNeighbourhood() {
   old_to_new_.resize(ps_.size());
   grid_.sort(ps_, scratch_);  // also drops what enforce() marked
   const std::vector<std::int32_t>& order = grid_.order();
-  for (std::size_t k = 0; k < order.size(); ++k)
-    old_to_new_[order[k]] = static_cast<std::int32_t>(k);
+  const std::size_t kept = order.size();
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < kept; ++k) old_to_new_[order[k]] = static_cast<std::int32_t>(k);
   box_.remapGhostSources(ps_, old_to_new_);
 }
 
