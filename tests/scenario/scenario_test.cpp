@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "build/case_builder.hpp"
 #include "solver/test_cases.hpp"
 
@@ -32,13 +34,16 @@ const char* kValid = R"({
   "numerics": {"dx": 0.02, "duration": 1}
 })";
 
+// Every case file in cases/, so that a new one cannot be added broken.
 TEST(Scenario, RepositoryCasesAreValid) {
-  for (const char* f : {"cases/dambreak.json", "cases/hydrostatic.json", "cases/pontesei.json",
-                        "cases/pontesei-800.json", "cases/cylinder-tank.json",
-                        "cases/block-two-layer.json"}) {
-    const Translation t = loadCaseFile(testing::sourcePath(f));
-    EXPECT_TRUE(t.ok()) << f << ":\n" << formatErrors(t.errors);
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(testing::sourcePath("cases"))) {
+    if (e.path().extension() != ".json") continue;
+    const Translation t = loadCaseFile(e.path().string());
+    EXPECT_TRUE(t.ok()) << e.path() << ":\n" << formatErrors(t.errors);
+    ++files;
   }
+  EXPECT_GE(files, 7);
 }
 
 TEST(Scenario, DefaultsAreFilledIn) {
