@@ -240,6 +240,8 @@ void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t&
   lattice_lo_ = c.domain.lo;
   info_.clear();
   state_.clear();
+  geom_.clear();
+  outer_.clear();
   const double dx = dx_;
   const int auto_layers = static_cast<int>(std::ceil(2.0 * h / dx - 1e-9));
   for (const RigidBody& b : c.bodies) {
@@ -303,6 +305,26 @@ void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t&
       ps.id[g] = next_id++;
       motion_.no_slip.push_back(b.no_slip);
     }
+    // The shapes in the body frame (angle 0, about the centre of mass), for
+    // body-body contacts.
+    std::vector<ShapeGeom> geom;
+    for (const BodyShape& sh : b.shapes) {
+      ShapeGeom g;
+      g.circle = sh.kind == ShapeKind::kCircle;
+      g.center = sh.center - com;
+      g.radius = sh.radius;
+      if (!g.circle)
+        for (const Vec& v : shapeVertices(sh)) g.vertices.push_back(v - com);
+      geom.push_back(std::move(g));
+    }
+    geom_.push_back(std::move(geom));
+    std::vector<std::size_t> outer;
+    for (std::size_t k = 0; k < pos.size(); ++k) {
+      double d = std::numeric_limits<double>::infinity();
+      for (const BodyShape& sh : b.shapes) d = std::min(d, shapeSignedDistance(sh, pos[k]));
+      if (d > -dx) outer.push_back(inf.first + k);
+    }
+    outer_.push_back(std::move(outer));
     BodyState st;
     st.x = com;
     st.v = b.velocity;
@@ -524,6 +546,168 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
         change = std::max(change, std::abs(dt));
       }
       if (change <= 1e-14 * inf.mass) break;
+    }
+  }
+  if (info_.size() > 1) resolveBodyContacts();
+}
+
+double RigidBodies::distanceToBody(std::size_t b, const Vec& p, Vec& normal) const {
+  if (particleSurface(b)) {
+    double best = std::numeric_limits<double>::infinity();
+    Vec e_best = Vec::Unit(kVertical);
+    for (std::size_t t : outer_[b]) {
+      const Vec e = p - (state_[b].x + worldOffset(b, t));
+      const double d2 = e.squaredNorm();
+      if (d2 < best) {
+        best = d2;
+        e_best = e;
+      }
+    }
+    const double d = std::sqrt(best);
+    normal = d > 0.0 ? Vec(e_best / d) : Vec(Vec::Unit(kVertical));
+    return d - 0.5 * dx_;
+  }
+  // Into the body frame: q = R(-angle) (p - x).
+  const auto [c, sn] = rotation_[b];
+  const Vec d = p - state_[b].x;
+  const Vec q(c * d[0] + sn * d[1], -sn * d[0] + c * d[1]);
+  double best = std::numeric_limits<double>::infinity();
+  Vec best_n = Vec::Unit(kVertical);
+  for (const ShapeGeom& g : geom_[b]) {
+    double dist;
+    Vec n;
+    if (g.circle) {
+      const Vec e = q - g.center;
+      const double r = e.norm();
+      n = r > 0.0 ? Vec(e / r) : Vec(Vec::Unit(kVertical));
+      dist = r - g.radius;
+    } else {
+      const std::vector<Vec>& v = g.vertices;
+      double d2 = std::numeric_limits<double>::infinity();
+      Vec nearest = v.front();
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        const Vec a = v[i], ab = v[(i + 1) % v.size()] - a;
+        const double t = std::clamp((q - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+        const Vec at = a + t * ab;
+        const double e2 = (q - at).squaredNorm();
+        if (e2 < d2) {
+          d2 = e2;
+          nearest = at;
+        }
+      }
+      const bool inside = pointInPolygon(q, v);
+      const double e = std::sqrt(d2);
+      n = e > 0.0 ? Vec((inside ? nearest - q : q - nearest) / e) : Vec(Vec::Unit(kVertical));
+      dist = inside ? -e : e;
+    }
+    if (dist < best) {
+      best = dist;
+      best_n = n;
+    }
+  }
+  normal = turn(b, best_n);
+  return best;
+}
+
+void RigidBodies::resolveBodyContacts() {
+  const double radius = 0.5 * dx_;  // a body particle's half spacing: its surface
+  const double tol = 0.05 * dx_;
+  for (std::size_t a = 0; a < info_.size(); ++a) {
+    for (std::size_t b = a + 1; b < info_.size(); ++b) {
+      const BodyInfo &ia = info_[a], &ib = info_[b];
+      BodyState &sa = state_[a], &sb = state_[b];
+      if ((sa.x - sb.x).norm() > ia.reach + ib.reach + dx_) continue;  // bounding circles apart
+      auto gather = [&] {
+        pair_contacts_.clear();
+        Vec n;
+        for (std::size_t t : outer_[a]) {
+          const Vec p = sa.x + worldOffset(a, t);
+          const double d = distanceToBody(b, p, n) - radius;
+          if (d < tol) pair_contacts_.push_back({p - sa.x, p - sb.x, n, d});
+        }
+        // The other way round only against a boundary body's exact shape:
+        // between two particle surfaces the pairs above are all the pairs.
+        if (!particleSurface(a) || !particleSurface(b)) {
+          for (std::size_t t : outer_[b]) {
+            const Vec p = sb.x + worldOffset(b, t);
+            const double d = distanceToBody(a, p, n) - radius;
+            if (d < tol) pair_contacts_.push_back({p - sa.x, p - sb.x, -n, d});
+          }
+        }
+      };
+      // Positions: push apart along the deepest contact's normal, each body
+      // by the other's share of the mass.
+      const double wa = ib.mass / (ia.mass + ib.mass), wb = ia.mass / (ia.mass + ib.mass);
+      for (int pass = 0; pass < 4; ++pass) {
+        gather();
+        const PairContact* deepest = nullptr;
+        for (const PairContact& ct : pair_contacts_)
+          if (ct.gap < 0.0 && (!deepest || ct.gap < deepest->gap)) deepest = &ct;
+        if (!deepest) break;
+        const Vec shift = -deepest->gap * deepest->n;
+        sa.x += constrained(a, shift * wa);
+        sb.x -= constrained(b, shift * wb);
+      }
+      gather();  // lever arms from the positions the impulses act at
+      if (pair_contacts_.empty()) continue;
+      // Velocities: inelastic normal impulses that only push apart, Coulomb
+      // friction with the smaller of the two coefficients, equal and opposite
+      // on the two bodies (sequential impulses).
+      const double mu = std::min(spec_[a].friction, spec_[b].friction);
+      lambda_.assign(pair_contacts_.size(), 0.0);
+      tangent_.assign(pair_contacts_.size(), 0.0);
+      auto keff = [&](std::size_t k, const Vec& r, const Vec& dir) {
+        const BodyInfo& in = info_[k];
+        const double rn = cross(r, dir);
+        return constrained(k, dir).dot(dir) / in.mass + (in.fix_rotation ? 0.0 : rn * rn / in.inertia);
+      };
+      auto push = [&](std::size_t k, const Vec& r, const Vec& dir, double dl) {
+        BodyState& st = state_[k];
+        const BodyInfo& in = info_[k];
+        const Vec pj = constrained(k, dir) * dl;
+        st.v += pj / in.mass;
+        st.contact_impulse += pj;
+        if (!in.fix_rotation) st.omega += cross(r, dir) * dl / in.inertia;
+      };
+      auto relative = [&](const PairContact& ct) {
+        return Vec(sa.v + perp(sa.omega, ct.ra) - sb.v - perp(sb.omega, ct.rb));
+      };
+      // The sweeps alternate in direction: a face against a face has many
+      // impulse distributions that stop the approach, and one-way sweeps
+      // settle on a lopsided one that spins two boxes meeting head on.
+      const std::size_t nc = pair_contacts_.size();
+      for (int it = 0; it < 30; ++it) {
+        double change = 0.0;
+        for (std::size_t m = 0; m < nc; ++m) {
+          const std::size_t k = it % 2 == 0 ? m : nc - 1 - m;
+          const PairContact& ct = pair_contacts_[k];
+          const double kn = keff(a, ct.ra, ct.n) + keff(b, ct.rb, ct.n);
+          if (kn <= 0.0) continue;
+          const double next = std::max(0.0, lambda_[k] - relative(ct).dot(ct.n) / kn);
+          const double dl = next - lambda_[k];
+          lambda_[k] = next;
+          if (dl != 0.0) {
+            push(a, ct.ra, ct.n, dl);
+            push(b, ct.rb, ct.n, -dl);
+          }
+          change = std::max(change, std::abs(dl));
+          if (mu <= 0.0) continue;
+          Vec t;
+          t << -ct.n[1], ct.n[0];
+          const double kt = keff(a, ct.ra, t) + keff(b, ct.rb, t);
+          if (kt <= 0.0) continue;
+          const double bound = mu * lambda_[k];
+          const double nt = std::clamp(tangent_[k] - relative(ct).dot(t) / kt, -bound, bound);
+          const double dt = nt - tangent_[k];
+          tangent_[k] = nt;
+          if (dt != 0.0) {
+            push(a, ct.ra, t, dt);
+            push(b, ct.rb, t, -dt);
+          }
+          change = std::max(change, std::abs(dt));
+        }
+        if (change <= 1e-14 * std::min(ia.mass, ib.mass)) break;
+      }
     }
   }
 }

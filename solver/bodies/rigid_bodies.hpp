@@ -84,7 +84,8 @@ class RigidBodies {
   void kick(double half_dt);
   void drift(double dt);
   // After the drift: pushes each body out of the box's mirror walls and the
-  // terrain lines and removes its approaching normal velocity at the contacts.
+  // terrain lines and removes its approaching normal velocity at the contacts;
+  // then the same between bodies that touch (resolveBodyContacts).
   void resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain);
   // Puts the body particles at their bodies' positions and fills motion().
   void place(ParticleSet& ps);
@@ -127,6 +128,32 @@ class RigidBodies {
     Vec n;  // into the fluid side
     double gap;
   };
+  // Body-body contacts: each particle of one body against the exact shapes
+  // of the other (and the other way round), with the same projection and
+  // sequential impulses as at walls, the impulses equal and opposite.
+  void resolveBodyContacts();
+  // Signed distance (negative inside) from world point p to body b's
+  // surface, and its outward normal (world frame) there. The surface of a
+  // boundary body is its exact shape; that of a particle body the extent of
+  // its particles (each dx/2 around its centre), as at the walls.
+  double distanceToBody(std::size_t b, const Vec& p, Vec& normal) const;
+  struct ShapeGeom {
+    bool circle = false;
+    Vec center = Vec::Zero();  // circle, about the body's initial centre of mass
+    double radius = 0.0;
+    std::vector<Vec> vertices;  // polygon, counter-clockwise or clockwise, same frame
+  };
+  std::vector<std::vector<ShapeGeom>> geom_;  // per body, in the body frame
+  // Per body, its particles within dx of its surface (table indices): the
+  // only ones that can touch another body.
+  std::vector<std::vector<std::size_t>> outer_;
+  bool particleSurface(std::size_t b) const { return spec_[b].model == BodyModel::kParticles; }
+  struct PairContact {
+    Vec ra, rb;  // from each centre of mass
+    Vec n;       // from body b towards body a
+    double gap;
+  };
+  std::vector<PairContact> pair_contacts_;
   std::vector<Contact> contacts_;
   std::vector<double> lambda_, tangent_;  // accumulated normal and friction impulses per contact
   std::vector<std::size_t> near_lines_;   // terrain lines a body can touch this step

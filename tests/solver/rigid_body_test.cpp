@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 
 #include "solver/body_cases.hpp"
 #include "time/simulation.hpp"
@@ -189,6 +190,74 @@ TEST(RigidBody, TheFloorSupportsTheWeightOfARestingBody) {
   EXPECT_LE(std::abs(s.v[1]), 0.5 * 9.81 * sim.dt() * 1.5);
   EXPECT_NEAR(s.v[0], 0.0, 1e-12);
   EXPECT_NEAR(s.x[1], 0.05, 1e-9);
+}
+
+// Two equal boxes meet head on, no fluid, no gravity: the contact impulses
+// are equal and opposite, so the total momentum stays zero to round-off
+// (1e-12 of M v); the normal impulses only remove the approach (inelastic),
+// so the collision takes the kinetic energy (bound 1 %; measured 3.3e-5 to
+// 3.6e-5: the sequential impulses over a face of contacts leave a small
+// spin, 0.024-0.031 rad/s, and a rebound of 0.4 % of the impact speed); and
+// the projection keeps the surfaces from overlapping by more than 0.1 dx.
+// Both strategies, and one of each. Without body contacts the boxes pass
+// through each other and every check but the momentum fails.
+TEST(RigidBody, BodiesCollideWithoutPassingThroughEachOther) {
+  for (auto [ma, mb] : {std::pair{BodyModel::kBoundary, BodyModel::kBoundary},
+                        std::pair{BodyModel::kParticles, BodyModel::kParticles},
+                        std::pair{BodyModel::kBoundary, BodyModel::kParticles}}) {
+    Case c = emptyBox(10.0, {kOpen, kOpen, kOpen, kOpen}, 0.02, 1.2, 30.0);
+    c.numerics.gravity = Vec::Zero();
+    RigidBody a, b;
+    a.model = ma;
+    b.model = mb;
+    a.density = b.density = 1500.0;
+    a.shapes = {rectangle(Vec(4.001, 5.001), 0.4, 0.4)};
+    b.shapes = {rectangle(Vec(6.001, 5.001), 0.4, 0.4)};
+    a.velocity = Vec(1.0, 0.0);
+    b.velocity = Vec(-1.0, 0.0);
+    c.bodies = {a, b};
+    Simulation sim(c);
+    const double ke0 = sim.bodies().kineticEnergy(0) + sim.bodies().kineticEnergy(1);
+    Observer none;
+    ASSERT_EQ(sim.run(none).status, RunStatus::kCompleted);
+    const auto& st = sim.bodies().states();
+    const auto& in = sim.bodies().info();
+    const double scale = in[0].mass * 1.0;
+    const Vec p = in[0].mass * st[0].v + in[1].mass * st[1].v;
+    EXPECT_NEAR(p[0], 0.0, 1e-12 * scale);
+    EXPECT_NEAR(p[1], 0.0, 1e-12 * scale);
+    const double ke1 = sim.bodies().kineticEnergy(0) + sim.bodies().kineticEnergy(1);
+    EXPECT_LT(ke1, 0.01 * ke0);
+    const double gap = (st[1].x[0] - 0.2) - (st[0].x[0] + 0.2);
+    std::printf("head-on (%zu, %zu particles): kinetic energy left %.2e of the impact's, gap %.2e m, spin %.3f rad/s\n",
+                in[0].count, in[1].count, ke1 / ke0, gap, st[0].omega);
+    EXPECT_GT(gap, -0.1 * 0.02) << "the boxes overlap";
+    EXPECT_LT(gap, 0.01) << "the boxes did not meet";
+  }
+}
+
+// A box dropped on another that rests on the floor comes to rest on it: at
+// the height of the two boxes (within 0.1 dx) and still (below the speed one
+// step of gravity gives). Bodies passed through each other before contacts
+// between them existed.
+TEST(RigidBody, ABoxDroppedOnAnotherRestsOnIt) {
+  Case c = emptyBox(1.0, {kSlip, kSlip, kSlip, kOpen}, 0.02, 1.0, 20.0);
+  RigidBody lower, upper;
+  lower.model = BodyModel::kBoundary;
+  upper.model = BodyModel::kParticles;
+  lower.density = upper.density = 800.0;
+  lower.shapes = {rectangle(Vec(0.5, 0.05), 0.4, 0.1)};
+  upper.shapes = {rectangle(Vec(0.51, 0.31), 0.2, 0.1)};  // 0.15 m above the lower box
+  c.bodies = {lower, upper};
+  Simulation sim(c);
+  Observer none;
+  ASSERT_EQ(sim.run(none).status, RunStatus::kCompleted);
+  const auto& st = sim.bodies().states();
+  EXPECT_NEAR(st[0].x[1], 0.05, 0.1 * 0.02);
+  EXPECT_NEAR(st[1].x[1], 0.15, 0.1 * 0.02);
+  const double still = 9.81 * sim.dt() * 1.5;
+  EXPECT_LT(st[0].v.norm(), still);
+  EXPECT_LT(st[1].v.norm(), still);
 }
 
 }  // namespace
