@@ -202,14 +202,18 @@ std::vector<Vec> shapeOutline(const BodyShape& s, int circle_points) {
 
 double shapeArea(const BodyShape& s) { return shapeMassProps(s).area; }
 
-double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal) {
-  if (s.kind == ShapeKind::kCircle) {
-    const Vec d = p - s.center;
-    const double r = d.norm();
-    if (normal) *normal = r > 0.0 ? Vec(d / r) : Vec(Vec::Unit(kVertical));
-    return r - s.radius;
-  }
-  const std::vector<Vec> v = shapeVertices(s);
+namespace {
+
+// Signed distance from p to a circle or a polygon (negative inside) and the
+// outward normal of the nearest surface point.
+double circleSignedDistance(const Vec& centre, double radius, const Vec& p, Vec& normal) {
+  const Vec d = p - centre;
+  const double r = d.norm();
+  normal = r > 0.0 ? Vec(d / r) : Vec(Vec::Unit(kVertical));
+  return r - radius;
+}
+
+double polygonSignedDistance(const std::vector<Vec>& v, const Vec& p, Vec& normal) {
   double best = std::numeric_limits<double>::infinity();
   Vec nearest = v.front();
   for (std::size_t i = 0; i < v.size(); ++i) {
@@ -224,14 +228,27 @@ double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal) {
   }
   const bool inside = pointInPolygon(p, v);
   const double dist = std::sqrt(best);
-  if (normal) {
-    if (dist > 0.0) {
-      *normal = (inside ? nearest - p : p - nearest) / dist;
-    } else {
-      *normal = Vec::Unit(kVertical);
-    }
-  }
+  normal = dist > 0.0 ? Vec((inside ? nearest - p : p - nearest) / dist) : Vec(Vec::Unit(kVertical));
   return inside ? -dist : dist;
+}
+
+// The contact of negative gap deepest into the other side, or null.
+template <class C>
+const C* deepestOf(const std::vector<C>& contacts) {
+  const C* deepest = nullptr;
+  for (const C& ct : contacts)
+    if (ct.gap < 0.0 && (!deepest || ct.gap < deepest->gap)) deepest = &ct;
+  return deepest;
+}
+
+}  // namespace
+
+double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal) {
+  Vec n;
+  const double d = s.kind == ShapeKind::kCircle ? circleSignedDistance(s.center, s.radius, p, n)
+                                                : polygonSignedDistance(shapeVertices(s), p, n);
+  if (normal) *normal = n;
+  return d;
 }
 
 void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t& next_id) {
@@ -489,9 +506,7 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
     // for corners.
     for (int pass = 0; pass < 4; ++pass) {
       gather();
-      const Contact* deepest = nullptr;
-      for (const Contact& ct : contacts_)
-        if (ct.gap < 0.0 && (!deepest || ct.gap < deepest->gap)) deepest = &ct;
+      const Contact* deepest = deepestOf(contacts_);
       if (!deepest) break;
       Vec shift = -deepest->gap * deepest->n;
       if (inf.axis.squaredNorm() > 0.0) {
@@ -574,32 +589,9 @@ double RigidBodies::distanceToBody(std::size_t b, const Vec& p, Vec& normal) con
   double best = std::numeric_limits<double>::infinity();
   Vec best_n = Vec::Unit(kVertical);
   for (const ShapeGeom& g : geom_[b]) {
-    double dist;
     Vec n;
-    if (g.circle) {
-      const Vec e = q - g.center;
-      const double r = e.norm();
-      n = r > 0.0 ? Vec(e / r) : Vec(Vec::Unit(kVertical));
-      dist = r - g.radius;
-    } else {
-      const std::vector<Vec>& v = g.vertices;
-      double d2 = std::numeric_limits<double>::infinity();
-      Vec nearest = v.front();
-      for (std::size_t i = 0; i < v.size(); ++i) {
-        const Vec a = v[i], ab = v[(i + 1) % v.size()] - a;
-        const double t = std::clamp((q - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
-        const Vec at = a + t * ab;
-        const double e2 = (q - at).squaredNorm();
-        if (e2 < d2) {
-          d2 = e2;
-          nearest = at;
-        }
-      }
-      const bool inside = pointInPolygon(q, v);
-      const double e = std::sqrt(d2);
-      n = e > 0.0 ? Vec((inside ? nearest - q : q - nearest) / e) : Vec(Vec::Unit(kVertical));
-      dist = inside ? -e : e;
-    }
+    const double dist = g.circle ? circleSignedDistance(g.center, g.radius, q, n)
+                                 : polygonSignedDistance(g.vertices, q, n);
     if (dist < best) {
       best = dist;
       best_n = n;
@@ -640,9 +632,7 @@ void RigidBodies::resolveBodyContacts() {
       const double wa = ib.mass / (ia.mass + ib.mass), wb = ia.mass / (ia.mass + ib.mass);
       for (int pass = 0; pass < 4; ++pass) {
         gather();
-        const PairContact* deepest = nullptr;
-        for (const PairContact& ct : pair_contacts_)
-          if (ct.gap < 0.0 && (!deepest || ct.gap < deepest->gap)) deepest = &ct;
+        const PairContact* deepest = deepestOf(pair_contacts_);
         if (!deepest) break;
         const Vec shift = -deepest->gap * deepest->n;
         sa.x += constrained(a, shift * wa);
