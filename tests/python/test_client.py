@@ -166,6 +166,14 @@ def test_errors_keep_the_code_and_the_field(server, run_binary, tmp_path):
     assert e.value.field == "scenario.numerics.dx"
     v = c.validate(bad)
     assert not v.valid and v.violations[0][0] == "scenario.numerics.dx"
+    # Controlled slip needs its basal layer; the field is named through the stack.
+    slip = copy.deepcopy(SMALL_DAMBREAK)
+    slip["materials"][0]["terrain_condition"] = "WALL_CONTROLLED_SLIP"
+    v = c.validate(slip)
+    assert not v.valid
+    assert v.violations[0][0] == "scenario.materials[0].wall_stress.layer_thickness"
+    slip["materials"][0]["wall_stress"] = {"layer_thickness": 0.01}
+    assert c.validate(slip).valid
     case = tmp_path / "bad.json"
     case.write_text(json.dumps(bad))
     p = cli(server, "submit", str(case))
