@@ -121,11 +121,12 @@ Outcome slideBlock(double F, double tau_y) {
   return o;
 }
 
-// 3 %: the steady state is reached to e^-5; what is left is the free-slip
-// wall term's small drag on the sheared bottom rows and the share's lattice
-// error at the block's ends (measured below). A wall length off by one
-// layer, a missing share normalisation or a law with delta / K_w swapped
-// misses by a factor.
+// 3 %: averaged over t = 1-2 s the slip is steady to about 1 % (it still
+// swings by 1-2 % with the stress waves in the block); what is left is a
+// small drag of the free-slip wall term on the sheared bottom rows and the
+// share's lattice error at the block's ends (measured: -2.2 % and -1.2 %).
+// A wall length off by one layer, a missing share normalisation or a law
+// with delta / K_w swapped misses by a factor.
 TEST(ControlledSlip, BlockSlidesAtTheSpeedTheBasalLawGives) {
   const double F = 1.0, drive = kRho * F * kH;  // 100 Pa
   const double expect = (drive - kTauY) * kDelta / kKw;  // 0.05 m/s
