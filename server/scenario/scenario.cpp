@@ -980,6 +980,15 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
                                probeMaterial(s, cr.material(), material_index, chk,
                                              at("probes.crests", i) + ".material")});
   }
+  // Controlled slip acts only through terrain wall particles: without any
+  // terrain it would silently do nothing.
+  if (c.terrain.empty()) {
+    for (std::size_t i = 0; i < c.materials.size(); ++i)
+      if (c.materials[i].terrain == TerrainContact::kControlledSlip)
+        chk.fail(at("materials", i) + ".terrain_condition",
+                 "WALL_CONTROLLED_SLIP acts on terrain, and the case has none (terrain or "
+                 "site.ground)");
+  }
   return t;
 }
 

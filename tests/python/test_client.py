@@ -173,7 +173,8 @@ def test_errors_keep_the_code_and_the_field(server, run_binary, tmp_path):
     assert not v.valid
     assert v.violations[0][0] == "scenario.materials[0].wall_stress.layer_thickness"
     slip["materials"][0]["wall_stress"] = {"layer_thickness": 0.01}
-    assert c.validate(slip).valid
+    v = c.validate(slip)  # and it needs terrain to act on
+    assert not v.valid and v.violations[0][0] == "scenario.materials[0].terrain_condition"
     case = tmp_path / "bad.json"
     case.write_text(json.dumps(bad))
     p = cli(server, "submit", str(case))

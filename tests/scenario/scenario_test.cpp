@@ -322,7 +322,8 @@ TEST(Scenario, ControlledSlipTakesTheMaterialsLawAndNamesBadFields) {
                  "rheology": {"model": "RHEOLOGY_HERSCHEL_BULKLEY", "yield_stress": 200,
                               "consistency": 20}, )") +
            extra + R"(}],
-  "fluids": [{"rectangle": {"lower": {"x": 0, "z": 0}, "upper": {"x": 0.5, "z": 0.5}}}],
+  "fluids": [{"rectangle": {"lower": {"x": 0, "z": 0.1}, "upper": {"x": 0.5, "z": 0.5}}}],
+  "terrain": [{"points": [{"x": 0.1, "z": 0.1}, {"x": 0.9, "z": 0.1}]}],
   "numerics": {"dx": 0.02, "duration": 1}
 })";
   };
@@ -348,6 +349,12 @@ TEST(Scenario, ControlledSlipTakesTheMaterialsLawAndNamesBadFields) {
       "materials[0].wall_stress.flow_index", "[0.1, 2]"));
   EXPECT_TRUE(hasError(fromJson(material(R"("wall_stress": {"layer_thickness": 0.01})")),
                        "materials[0].wall_stress", "WALL_CONTROLLED_SLIP"));
+  // Without terrain it would do nothing: refused.
+  std::string bare = kValid;
+  bare.replace(bare.find(R"("density": 1000})"), 16,
+               R"("density": 1000, "terrain_condition": "WALL_CONTROLLED_SLIP",
+                  "wall_stress": {"layer_thickness": 0.01}})");
+  EXPECT_TRUE(hasError(fromJson(bare), "materials[0].terrain_condition", "has none"));
   std::string side = kValid;
   side.replace(side.find(R"("upper": {"x": 1, "z": 1}})"), 26,
                R"("upper": {"x": 1, "z": 1}, "left": "WALL_CONTROLLED_SLIP"})");

@@ -85,7 +85,9 @@ Outcome slideBlock(double F, double tau_y) {
                        0,
                        Vec::Zero()});
   TerrainLine floor;
-  floor.points = {Vec(0.0, kFloor), Vec(2.0, kFloor)};  // walls below it
+  // Walls below it; its ends 2h away from the box's mirror walls (the
+  // scenario layer asks that: terrain wall particles have no images).
+  floor.points = {Vec(0.1, kFloor), Vec(1.9, kFloor)};
   c.terrain.push_back(floor);
   c.numerics.dx = kDx;
   c.numerics.gravity = Vec::Zero();
