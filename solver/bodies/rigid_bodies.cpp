@@ -525,45 +525,50 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
     std::vector<double>& tangent = tangent_;
     lambda.assign(contacts_.size(), 0.0);  // no allocation once grown
     tangent.assign(contacts_.size(), 0.0);
-    auto apply = [&](const Contact& ct, const Vec& dir, double dl) {
-      const Vec pj = constrained(b, dir) * dl;
-      s.v += pj / inf.mass;
-      s.contact_impulse += pj;
-      if (!inf.fix_rotation) s.omega += cross(ct.r, dir) * dl / inf.inertia;
-    };
-    auto keff = [&](const Contact& ct, const Vec& dir) {
-      const double rn = cross(ct.r, dir);
-      return constrained(b, dir).dot(dir) / inf.mass + (inf.fix_rotation ? 0.0 : rn * rn / inf.inertia);
-    };
     for (int it = 0; it < 30; ++it) {
       double change = 0.0;
       for (std::size_t k = 0; k < contacts_.size(); ++k) {
         const Contact& ct = contacts_[k];
-        const double kn = keff(ct, ct.n);
+        const double kn = contactInverseMass(b, ct.r, ct.n);
         if (kn <= 0.0) continue;
         const double un = (s.v + perp(s.omega, ct.r)).dot(ct.n);
         const double next = std::max(0.0, lambda[k] - un / kn);
         const double dl = next - lambda[k];
         lambda[k] = next;
-        if (dl != 0.0) apply(ct, ct.n, dl);
+        if (dl != 0.0) applyContactImpulse(b, ct.r, ct.n, dl);
         change = std::max(change, std::abs(dl));
         if (mu <= 0.0) continue;
         Vec t;
         t << -ct.n[1], ct.n[0];
-        const double kt = keff(ct, t);
+        const double kt = contactInverseMass(b, ct.r, t);
         if (kt <= 0.0) continue;
         const double ut = (s.v + perp(s.omega, ct.r)).dot(t);
         const double bound = mu * lambda[k];
         const double nt = std::clamp(tangent[k] - ut / kt, -bound, bound);
         const double dt = nt - tangent[k];
         tangent[k] = nt;
-        if (dt != 0.0) apply(ct, t, dt);
+        if (dt != 0.0) applyContactImpulse(b, ct.r, t, dt);
         change = std::max(change, std::abs(dt));
       }
       if (change <= 1e-14 * inf.mass) break;
     }
   }
   if (info_.size() > 1) resolveBodyContacts();
+}
+
+double RigidBodies::contactInverseMass(std::size_t b, const Vec& r, const Vec& dir) const {
+  const BodyInfo& in = info_[b];
+  const double rn = cross(r, dir);
+  return constrained(b, dir).dot(dir) / in.mass + (in.fix_rotation ? 0.0 : rn * rn / in.inertia);
+}
+
+void RigidBodies::applyContactImpulse(std::size_t b, const Vec& r, const Vec& dir, double dl) {
+  BodyState& st = state_[b];
+  const BodyInfo& in = info_[b];
+  const Vec pj = constrained(b, dir) * dl;
+  st.v += pj / in.mass;
+  st.contact_impulse += pj;
+  if (!in.fix_rotation) st.omega += cross(r, dir) * dl / in.inertia;
 }
 
 double RigidBodies::distanceToBody(std::size_t b, const Vec& p, Vec& normal) const {
@@ -646,19 +651,6 @@ void RigidBodies::resolveBodyContacts() {
       const double mu = std::min(spec_[a].friction, spec_[b].friction);
       lambda_.assign(pair_contacts_.size(), 0.0);
       tangent_.assign(pair_contacts_.size(), 0.0);
-      auto keff = [&](std::size_t k, const Vec& r, const Vec& dir) {
-        const BodyInfo& in = info_[k];
-        const double rn = cross(r, dir);
-        return constrained(k, dir).dot(dir) / in.mass + (in.fix_rotation ? 0.0 : rn * rn / in.inertia);
-      };
-      auto push = [&](std::size_t k, const Vec& r, const Vec& dir, double dl) {
-        BodyState& st = state_[k];
-        const BodyInfo& in = info_[k];
-        const Vec pj = constrained(k, dir) * dl;
-        st.v += pj / in.mass;
-        st.contact_impulse += pj;
-        if (!in.fix_rotation) st.omega += cross(r, dir) * dl / in.inertia;
-      };
       auto relative = [&](const PairContact& ct) {
         return Vec(sa.v + perp(sa.omega, ct.ra) - sb.v - perp(sb.omega, ct.rb));
       };
@@ -671,28 +663,28 @@ void RigidBodies::resolveBodyContacts() {
         for (std::size_t m = 0; m < nc; ++m) {
           const std::size_t k = it % 2 == 0 ? m : nc - 1 - m;
           const PairContact& ct = pair_contacts_[k];
-          const double kn = keff(a, ct.ra, ct.n) + keff(b, ct.rb, ct.n);
+          const double kn = contactInverseMass(a, ct.ra, ct.n) + contactInverseMass(b, ct.rb, ct.n);
           if (kn <= 0.0) continue;
           const double next = std::max(0.0, lambda_[k] - relative(ct).dot(ct.n) / kn);
           const double dl = next - lambda_[k];
           lambda_[k] = next;
           if (dl != 0.0) {
-            push(a, ct.ra, ct.n, dl);
-            push(b, ct.rb, ct.n, -dl);
+            applyContactImpulse(a, ct.ra, ct.n, dl);
+            applyContactImpulse(b, ct.rb, ct.n, -dl);
           }
           change = std::max(change, std::abs(dl));
           if (mu <= 0.0) continue;
           Vec t;
           t << -ct.n[1], ct.n[0];
-          const double kt = keff(a, ct.ra, t) + keff(b, ct.rb, t);
+          const double kt = contactInverseMass(a, ct.ra, t) + contactInverseMass(b, ct.rb, t);
           if (kt <= 0.0) continue;
           const double bound = mu * lambda_[k];
           const double nt = std::clamp(tangent_[k] - relative(ct).dot(t) / kt, -bound, bound);
           const double dt = nt - tangent_[k];
           tangent_[k] = nt;
           if (dt != 0.0) {
-            push(a, ct.ra, t, dt);
-            push(b, ct.rb, t, -dt);
+            applyContactImpulse(a, ct.ra, t, dt);
+            applyContactImpulse(b, ct.rb, t, -dt);
           }
           change = std::max(change, std::abs(dt));
         }

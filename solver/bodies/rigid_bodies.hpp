@@ -132,6 +132,10 @@ class RigidBodies {
   // of the other (and the other way round), with the same projection and
   // sequential impulses as at walls, the impulses equal and opposite.
   void resolveBodyContacts();
+  // Contact impulse dl along dir at r (from the centre of mass) on body b,
+  // constraints applied, and the inverse effective mass it meets there.
+  double contactInverseMass(std::size_t b, const Vec& r, const Vec& dir) const;
+  void applyContactImpulse(std::size_t b, const Vec& r, const Vec& dir, double dl);
   // Signed distance (negative inside) from world point p to body b's
   // surface, and its outward normal (world frame) there. The surface of a
   // boundary body is its exact shape; that of a particle body the extent of

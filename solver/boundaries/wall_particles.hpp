@@ -26,7 +26,8 @@ struct WallTable {
   std::vector<std::uint8_t> no_slip;  // 1 = no slip, 0 = free slip
   // Controlled slip: L_j / Z_j, the wall length dx a first-layer particle
   // stands for over its kernel sum at rest (build/case_builder.cpp,
-  // computeWallShares); 0 for the deeper layers.
+  // computeWallShares, with controlled slip only; else 1 marks the first
+  // layer); 0 for the deeper layers.
   std::vector<double> share;
   // Volume of one wall particle (dx^2, its lattice cell). The mass follows
   // the density so that the volume m/rho stays dx^2 whatever material is

@@ -285,10 +285,17 @@ BuiltCase buildCase(const Case& c) {
   }
   out.fluid_count = ps.size();
   addWallParticles(c, out.eos[0], ps, out.walls, next_id);
-  withKernel(c.numerics.kernel, out.h, [&](const auto& kernel) {
-    computeWallShares(kernel, c, ps, out.walls);
-    return 0;
+  // The shares only matter to controlled slip; their lattice scan is skipped
+  // otherwise (walls.share then only marks the first layer).
+  const bool controlled = std::any_of(c.materials.begin(), c.materials.end(), [](const Material& m) {
+    return m.terrain == TerrainContact::kControlledSlip;
   });
+  if (controlled) {
+    withKernel(c.numerics.kernel, out.h, [&](const auto& kernel) {
+      computeWallShares(kernel, c, ps, out.walls);
+      return 0;
+    });
+  }
   // Body particles last.
   for (std::size_t b = 0; b < body_particles.size(); ++b) {
     const std::size_t k = ps.size();

@@ -41,8 +41,17 @@ struct Rheology {
   double cap() const { return max_viscosity > 0.0 ? max_viscosity : 1e3 * consistency; }
 };
 
+// `r` with its defaults filled in: the cap (1e3 K unless set) and, with a
+// yield stress, the Papanastasiou exponent (cap / tau_c unless set).
+inline Rheology resolved(Rheology r) {
+  r.max_viscosity = r.cap();
+  if (r.regularisation <= 0.0 && r.yield_stress > 0.0)
+    r.regularisation = r.max_viscosity / r.yield_stress;
+  return r;
+}
+
 // The effective viscosity above at strain rate gamma > 0, for a Rheology
-// whose defaults are resolved (max_viscosity and regularisation set).
+// whose defaults are resolved (resolved() above).
 inline double viscosityAt(const Rheology& r, double gamma) {
   double yield = r.yield_stress / gamma;
   if (r.kind == RheologyKind::kPapanastasiou) yield *= -std::expm1(-r.regularisation * gamma);

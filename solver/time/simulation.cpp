@@ -87,21 +87,16 @@ Simulation::Simulation(const Case& c) : case_(c) {
       if (!(m.wall_stress.layer_thickness > 0.0))
         throw std::invalid_argument("Simulation: controlled slip needs a layer thickness > 0");
       wl.inv_delta = 1.0 / m.wall_stress.layer_thickness;
-      wl.law = m.wall_stress.law;
-      wl.law.max_viscosity = wl.law.cap();
-      if (wl.law.regularisation <= 0.0 && wl.law.yield_stress > 0.0)
-        wl.law.regularisation = wl.law.max_viscosity / wl.law.yield_stress;
+      wl.law = resolved(m.wall_stress.law);
       prm_.controlled_slip = true;
     }
     prm_.wall_law.push_back(wl);
     // Defaults resolved once here, not per particle and step.
-    Rheology r = m.rheology;
-    r.max_viscosity = r.cap();
-    if (r.regularisation <= 0.0 && r.yield_stress > 0.0)
-      r.regularisation = r.max_viscosity / r.yield_stress;
-    prm_.rheology.push_back(r);
+    prm_.rheology.push_back(resolved(m.rheology));
     if (m.rheology.kind != RheologyKind::kNewtonian) prm_.non_newtonian = true;
   }
+
+  prm_.wall_share = walls_.share.data();  // walls_ does not change size after the build
 
   // Neighbours within 2h on a lattice of step dx, with room for compression.
   const double reach = 2.0 * c.numerics.h_over_dx;
@@ -157,7 +152,6 @@ void Simulation::updateWalls() {
 
 void Simulation::computeForces() {
   prm_.dt = dt_;
-  prm_.wall_share = walls_.share.data();
   updatePressure();
   box_.refreshGhosts(ps_, eos_);
   updateWalls();
