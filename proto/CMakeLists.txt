@@ -24,8 +24,13 @@ add_custom_command(
           -I ${SLIDEWAVE_PROTO_DIR} ${_service}
   DEPENDS ${_service} ${_scenario}
   COMMENT "protoc: service.proto")
-add_library(slidewave_grpc ${_gen}/service.pb.cc ${_gen}/service.grpc.pb.cc)
-target_link_libraries(slidewave_grpc PUBLIC slidewave_proto gRPC::grpc++)
+# The service's messages alone (job events, summaries: protobuf only), for the
+# runner's --events file; slidewave_grpc adds the stubs.
+add_library(slidewave_messages ${_gen}/service.pb.cc)
+target_link_libraries(slidewave_messages PUBLIC slidewave_proto)
+target_compile_options(slidewave_messages PRIVATE -w)
+add_library(slidewave_grpc ${_gen}/service.grpc.pb.cc)
+target_link_libraries(slidewave_grpc PUBLIC slidewave_messages gRPC::grpc++)
 target_compile_options(slidewave_grpc PRIVATE -w)
 
 # Client stubs of the standard health and reflection services, for tests and tools.

@@ -22,6 +22,7 @@
 #include <thread>
 
 #include "api/service.hpp"
+#include "jobs/slurm.hpp"
 
 namespace {
 
@@ -34,7 +35,8 @@ const char* kUsage =
     "Runs the slidewave simulation service (gRPC slidewave.v1.SimulationService, with\n"
     "grpc.health.v1.Health and server reflection). Jobs and their events are kept in\n"
     "DATA/jobs.db (SQLite, WAL) and results in DATA/jobs/<id>/result.h5; after a crash or\n"
-    "restart queued jobs stay queued and running jobs resume from their last checkpoint.\n"
+    "restart queued jobs stay queued and running jobs resume from their last checkpoint\n"
+    "(under --executor slurm, the server follows their batch jobs again).\n"
     "SIGTERM or SIGINT drains: health NOT_SERVING, running jobs checkpoint and are\n"
     "re-queued, then the server exits.\n"
     "\n"
@@ -57,6 +59,17 @@ const char* kUsage =
     "                           the fluid at rest; default 100000000)\n"
     "  --max-result-mb N        largest estimated result file, MB (default 10000)\n"
     "  --max-queued N           queued jobs per client (default 100)\n"
+    "  --executor KIND          where jobs run: 'local' (default, in this process) or\n"
+    "                           'slurm' (each job a Slurm batch job running slidewave-run;\n"
+    "                           --slots batch jobs at once; DATA must be on a file system\n"
+    "                           the nodes share; see docs/service.md)\n"
+    "  --slurm-runner PATH      slidewave-run as the nodes see it (default: the one beside\n"
+    "                           this slidewave-server)\n"
+    "  --slurm-partition P      sbatch --partition (default: the cluster's default)\n"
+    "  --slurm-cpus N           sbatch --cpus-per-task and the runner's threads (default:\n"
+    "                           Slurm's default; the runner uses the cores it sees)\n"
+    "  --slurm-time T           sbatch --time, e.g. 2:00:00 (default: the partition's)\n"
+    "  --slurm-commands DIR     take sbatch, squeue and scancel from DIR (default: PATH)\n"
     "  -h, --help               this text\n";
 
 // An exclusive flock on DATA/server.lock for the life of the server; the
@@ -101,6 +114,7 @@ int main(int argc, char** argv) {
   std::string metrics_addr = "127.0.0.1:9464";
   slidewave::server::ServiceLimits limits;
   slidewave::server::SchedulerOptions sched;
+  std::string slurm_commands;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -148,6 +162,23 @@ int main(int argc, char** argv) {
       limits.max_result_bytes = number(1, 1e9) * 1e6;
     } else if (a == "--max-queued") {
       limits.max_queued_per_principal = static_cast<int>(number(1, 1e6));
+    } else if (a == "--executor") {
+      if (v != "local" && v != "slurm") {
+        std::fprintf(stderr, "slidewave-server: --executor is '%s', must be local or slurm\n",
+                     v.c_str());
+        return 2;
+      }
+      sched.slurm.enabled = v == "slurm";
+    } else if (a == "--slurm-runner") {
+      sched.slurm.runner = v;
+    } else if (a == "--slurm-partition") {
+      sched.slurm.partition = v;
+    } else if (a == "--slurm-cpus") {
+      sched.slurm.cpus_per_task = static_cast<int>(number(1, 1024));
+    } else if (a == "--slurm-time") {
+      sched.slurm.time_limit = v;
+    } else if (a == "--slurm-commands") {
+      slurm_commands = v;
     } else {
       std::fprintf(stderr, "slidewave-server: unknown option %s\n%s", a.c_str(), kUsage);
       return 2;
@@ -162,6 +193,31 @@ int main(int argc, char** argv) {
                    "'%s' is not a loopback address\n",
                    listen.c_str());
       return 2;
+    }
+    if (sched.slurm.enabled) {
+      auto& sl = sched.slurm;
+      if (!slurm_commands.empty()) {
+        sl.sbatch = slurm_commands + "/sbatch";
+        sl.squeue = slurm_commands + "/squeue";
+        sl.scancel = slurm_commands + "/scancel";
+      }
+      if (sl.runner.empty())
+        sl.runner =
+            (std::filesystem::read_symlink("/proc/self/exe").parent_path() / "slidewave-run")
+                .string();
+      if (::access(sl.runner.c_str(), X_OK) != 0) {
+        std::fprintf(stderr, "slidewave-server: --slurm-runner: %s is not an executable file\n",
+                     sl.runner.c_str());
+        return 2;
+      }
+      std::string out;
+      if (slidewave::server::runCommand({sl.sbatch, "--version"}, out) != 0) {
+        std::fprintf(stderr, "slidewave-server: --executor slurm: '%s --version' failed: %s\n",
+                     sl.sbatch.c_str(), out.c_str());
+        return 2;
+      }
+      // The nodes see the same paths: the job directories must be absolute.
+      data = std::filesystem::absolute(data).lexically_normal().string();
     }
     std::filesystem::create_directories(data + "/jobs");
     // One server per data directory: a second one would run the same queued

@@ -45,9 +45,11 @@ slidewave_test_suite(solver_validation_tests validation 1800
 
 # Integration tests against a real slidewave-server on 127.0.0.1: label "server".
 slidewave_test_suite(server_integration_tests server 600 server/server_test.cpp
-  server/store_test.cpp)
+  server/store_test.cpp server/slurm_test.cpp)
 target_link_libraries(server_integration_tests PRIVATE slidewave_grpc slidewave_std_clients
   slidewave_service)
 target_compile_definitions(server_integration_tests PRIVATE
-  SLIDEWAVE_SERVER_BIN="$<TARGET_FILE:slidewave-server>")
-add_dependencies(server_integration_tests slidewave-server)
+  SLIDEWAVE_SERVER_BIN="$<TARGET_FILE:slidewave-server>"
+  SLIDEWAVE_RUN_BIN="$<TARGET_FILE:slidewave-run>"
+  SLIDEWAVE_FAKE_SLURM="${CMAKE_CURRENT_SOURCE_DIR}/server/fake-slurm")
+add_dependencies(server_integration_tests slidewave-server slidewave-run)

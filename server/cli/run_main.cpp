@@ -15,6 +15,7 @@
 #include "build/case_builder.hpp"
 #include "cli/terminal_progress.hpp"
 #include "io/result_file.hpp"
+#include "jobs/job_events.hpp"
 #include "kernels/kernels.hpp"
 #include "scenario/scenario.hpp"
 #include "time/simulation.hpp"
@@ -26,6 +27,7 @@ void onSignal(int) { g_interrupted = true; }
 
 const char* kUsage =
     "usage: slidewave-run CASE.json [--out FILE] [--threads N] [--resume] [--validate] [--quiet]\n"
+    "                     [--events FILE]\n"
     "\n"
     "Runs the scenario in CASE.json (the proto3 JSON form of slidewave.v1.Scenario) and\n"
     "writes one HDF5 result with snapshots, probe series and a checkpoint, plus an XDMF\n"
@@ -37,6 +39,10 @@ const char* kUsage =
     "  --validate     check the case, print the particle count and the fewest steps\n"
     "                 it can take (eq. (10) with the fluid at rest), then exit\n"
     "  --quiet        no progress line\n"
+    "  --events FILE  append every progress, sample and snapshot event to FILE, one\n"
+    "                 slidewave.v1.JobEvent in proto3 JSON per line, ending with a\n"
+    "                 summary line and a state line (SUCCEEDED, FAILED, CANCELLED);\n"
+    "                 what the server's Slurm executor follows\n"
     "  -h, --help     this text\n"
     "\n"
     "A case is refused (exit 2, the field named) beyond 5e6 particles, 1e5 s simulated\n"
@@ -90,7 +96,7 @@ int main(int argc, char** argv) {
   // The user's own settings win; this must run before the first OpenMP call.
   setenv("OMP_WAIT_POLICY", "active", 0);
   setenv("OMP_PROC_BIND", "true", 0);
-  std::string case_path, out;
+  std::string case_path, out, events_path;
   int threads = 0;
   bool resume = false, validate = false, quiet = false;
   for (int i = 1; i < argc; ++i) {
@@ -123,6 +129,8 @@ int main(int argc, char** argv) {
       validate = true;
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--events") {
+      events_path = value("--events");
     } else if (!a.empty() && a[0] == '-') {
       std::fprintf(stderr, "slidewave-run: unknown option '%s'\n%s", a.c_str(), kUsage);
       return 2;
@@ -141,13 +149,25 @@ int main(int argc, char** argv) {
   if (threads > 0) omp_set_num_threads(threads);
   if (out.empty()) out = defaultOut(case_path);
 
+  std::unique_ptr<slidewave::server::EventFileWriter> events;
+  if (!events_path.empty() && !validate) {
+    try {
+      events = std::make_unique<slidewave::server::EventFileWriter>(events_path, 0.0);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "slidewave-run: --events: %s\n", e.what());
+      return 2;
+    }
+  }
   std::string json;
   auto tr = slidewave::scenario::loadCaseFile(case_path, &json);
   if (!tr.ok()) {
+    const std::string errors = slidewave::scenario::formatErrors(tr.errors);
     std::fprintf(stderr, "slidewave-run: %s is not a valid case:\n%s", case_path.c_str(),
-                 slidewave::scenario::formatErrors(tr.errors).c_str());
+                 errors.c_str());
+    if (events) events->fail("invalid scenario: " + errors);
     return 2;
   }
+  if (events) events->setDuration(tr.spec.numerics.t_end);
   try {
     slidewave::Simulation sim(tr.spec);
     if (validate) {
@@ -163,6 +183,7 @@ int main(int argc, char** argv) {
                      "slidewave-run: --resume: %s has no complete checkpoint (run without "
                      "--resume to start again)\n",
                      out.c_str());
+        if (events) events->fail("--resume: the result file has no complete checkpoint");
         return 2;
       }
       sim.restore(slidewave::ResultFile::readCheckpoint(out));
@@ -177,11 +198,15 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, onSignal);
     slidewave::cli::TerminalProgress progress(stderr, quiet, &g_interrupted);
     slidewave::ObserverList observers;
+    // The events first: a checkpoint syncs them before the file writes it.
+    if (events) observers.add(events.get());
     observers.add(file.get());
     observers.add(&progress);
     const slidewave::RunSummary sum = sim.run(observers);
     progress.finishLine();
     file->finish(sum);
+    file.reset();  // closed before the state line: a reader of that line may open it
+    if (events) events->finish(sum);
     printSummary(sim, sum, out);
     if (sum.status == slidewave::RunStatus::kCancelled) {
       std::fprintf(stderr, "interrupted: checkpoint written; continue with --resume\n");
@@ -190,6 +215,7 @@ int main(int argc, char** argv) {
     return sum.status == slidewave::RunStatus::kCompleted ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "slidewave-run: %s\n", e.what());
+    if (events) events->fail(std::string("the run could not continue: ") + e.what());
     return 1;
   }
 }

@@ -10,6 +10,8 @@
 #include <thread>
 
 #include "io/result_file.hpp"
+#include "jobs/job_events.hpp"
+#include "jobs/slurm.hpp"
 #include "scenario/scenario.hpp"
 #include "time/simulation.hpp"
 
@@ -27,51 +29,9 @@ class JobObserver : public Observer {
         duration_(duration),
         threads_(std::move(threads)) {}
 
-  void onProgress(const Progress& p) override {
-    v1::JobEvent ev;
-    auto* pe = ev.mutable_progress();
-    pe->set_step(p.step);
-    pe->set_simulated_time(p.time);
-    pe->set_duration(duration_);
-    pe->set_dt(p.dt);
-    pe->set_wall_seconds(p.wall_seconds);
-    pe->set_eta_seconds(p.eta_seconds);
-    pe->set_threads(p.threads);
-    append(ev);
-  }
-  void onSample(const ProbeSample& s) override {
-    v1::JobEvent ev;
-    auto* se = ev.mutable_sample();
-    se->set_time(s.time);
-    se->set_step(s.step);
-    se->set_front(s.front);
-    for (double g : s.gauges) se->add_gauges(g);
-    for (double k : s.kinetic_energy) se->add_kinetic_energy(k);
-    for (double r : s.runup) se->add_runup(r);
-    for (double o : s.overtopping) se->add_overtopping(o);
-    for (std::size_t b = 0; b < s.bodies.size(); ++b) {
-      const BodyState& st = s.bodies[b];
-      v1::BodySample* bs = se->add_bodies();
-      bs->set_x(st.x[0]);
-      bs->set_z(st.x[kVertical]);
-      bs->set_angle(st.angle);
-      bs->set_vx(st.v[0]);
-      bs->set_vz(st.v[kVertical]);
-      bs->set_omega(st.omega);
-      bs->set_force_x(st.force[0]);
-      bs->set_force_z(st.force[kVertical]);
-      bs->set_torque(st.torque);
-      if (b < s.body_kinetic_energy.size()) bs->set_kinetic_energy(s.body_kinetic_energy[b]);
-    }
-    append(ev);
-  }
-  void onSnapshot(const Snapshot& s) override {
-    v1::JobEvent ev;
-    ev.mutable_snapshot()->set_index(s.index);
-    ev.mutable_snapshot()->set_time(s.time);
-    ev.mutable_snapshot()->set_particles(static_cast<std::int64_t>(s.count));
-    append(ev);
-  }
+  void onProgress(const Progress& p) override { append(progressEvent(p, duration_)); }
+  void onSample(const ProbeSample& s) override { append(sampleEvent(s)); }
+  void onSnapshot(const Snapshot& s) override { append(snapshotEvent(s)); }
   // A checkpoint is the point a restarted job resumes from: every event
   // before it must be on disk first (this observer comes before the file's).
   void onCheckpoint(const Checkpoint&) override { store_.flushEvents(id_); }
@@ -166,6 +126,7 @@ void Scheduler::stopWorkers() {
   {
     std::lock_guard<std::mutex> lock(mu_);
     stopping_ = true;
+    stopping_now_ = true;
     for (auto& [id, flag] : running_) flag->store(true);
   }
   cv_.notify_all();
@@ -180,7 +141,10 @@ std::string Scheduler::resultPath(const std::string& id) const {
 
 void Scheduler::start() {
   for (const std::string& id : store_.jobsInState(v1::RUNNING)) {
-    store_.transition(id, v1::QUEUED, "server restarted; the job resumes from its last checkpoint");
+    store_.transition(id, v1::QUEUED,
+                      opts_.slurm.enabled
+                          ? "server restarted; its batch job is followed again (or resumed)"
+                          : "server restarted; the job resumes from its last checkpoint");
   }
   for (int s = 0; s < opts_.slots; ++s) workers_.emplace_back(&Scheduler::worker, this, s);
 }
@@ -280,6 +244,10 @@ void Scheduler::runJob(const JobRecord& rec) {
     return;
   }
   Case spec = tr.spec;
+  if (opts_.slurm.enabled) {
+    runOnSlurm(rec, spec.numerics.t_end, *cancel);
+    return;
+  }
   // Server jobs checkpoint 20 times per run unless the scenario says
   // otherwise, so that a restarted server loses little work.
   if (spec.output.checkpoint_interval <= 0.0)
@@ -310,16 +278,7 @@ void Scheduler::runJob(const JobRecord& rec) {
     store_.flushEvents(rec.id);  // the samples below are read back from the store
     v1::JobSummary js = rec.summary;
     summarizeSamples(store_, rec.id, js);
-    js.set_steps(sum.steps);
-    js.set_simulated_time(sum.time);
-    js.set_wall_seconds(js.wall_seconds() + sum.wall_seconds);
-    js.set_fluid_particles(static_cast<std::int64_t>(sum.fluid_particles));
-    js.set_removed_particles(sum.removed);
-    js.set_snapshots(sum.snapshots);
-    js.set_particle_steps_per_second(sum.wall_seconds > 0
-                                         ? sum.fluid_particles * static_cast<double>(sum.steps) /
-                                               sum.wall_seconds
-                                         : 0.0);
+    setRunFields(sum, js);
     if (opts_.metrics)
       opts_.metrics->jobEnded(
           sum.wall_seconds,
@@ -349,6 +308,49 @@ void Scheduler::runJob(const JobRecord& rec) {
     return;
   }
   recordEnd(rec.id, end, reason, &summary);
+}
+
+void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::atomic<bool>& cancel) {
+  v1::Scenario sc = rec.scenario;
+  // As in-process jobs: 20 checkpoints per run unless the scenario says otherwise.
+  if (sc.output().checkpoint_interval() <= 0.0)
+    sc.mutable_output()->set_checkpoint_interval(duration / 20);
+  SlurmOutcome out;
+  try {
+    SlurmJob job(opts_.slurm, store_, opts_.jobs_dir + "/" + rec.id, rec.id);
+    out = job.run(sc, cancel, [this] { return stopping_now_.load(); });
+  } catch (const std::exception& e) {
+    recordEnd(rec.id, v1::FAILED, std::string("the Slurm job could not be followed: ") + e.what());
+    return;
+  }
+  // The server is stopping: the batch job runs on, the job stays RUNNING in
+  // the store and the next server re-attaches to it (start()).
+  if (out.detached) return;
+  v1::JobSummary js = rec.summary;
+  try {
+    store_.flushEvents(rec.id);
+    summarizeSamples(store_, rec.id, js);
+    const v1::JobSummary& run = out.run;
+    js.set_steps(run.steps());
+    js.set_simulated_time(run.simulated_time());
+    js.set_wall_seconds(js.wall_seconds() + run.wall_seconds());
+    js.set_fluid_particles(run.fluid_particles());
+    js.set_removed_particles(run.removed_particles());
+    js.set_snapshots(run.snapshots());
+    js.set_particle_steps_per_second(run.particle_steps_per_second());
+    if (opts_.metrics && run.steps() > 0)
+      opts_.metrics->jobEnded(run.wall_seconds(),
+                              static_cast<double>(run.fluid_particles()) * run.steps(),
+                              run.wall_seconds());
+    if (run.steps() > 0) {
+      v1::JobEvent ev;  // the final summary, just before the state it ends in
+      *ev.mutable_summary() = js;
+      store_.appendEvent(rec.id, ev);
+    }
+  } catch (const std::exception& e) {
+    storeTrouble(e.what());
+  }
+  recordEnd(rec.id, out.state, out.reason, &js);
 }
 
 }  // namespace slidewave::server

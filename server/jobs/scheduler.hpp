@@ -1,5 +1,5 @@
 #pragma once
-// Runs queued jobs in-process: a fixed number of slots, FIFO within
+// Runs queued jobs in-process (or as Slurm batch jobs): a fixed number of slots, FIFO within
 // priority, one solver per slot with its own OpenMP thread count (by default
 // the cores divided among the running jobs, adjusted between steps). Every
 // event of a job goes to the store first and then wakes the watchers.
@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "jobs/slurm.hpp"
 #include "jobs/store.hpp"
 #include "metrics/metrics.hpp"
 
@@ -41,6 +42,9 @@ struct SchedulerOptions {
   // re-divided as jobs start and end (a lone job gets every core).
   int threads_per_job = 0;
   Metrics* metrics = nullptr;  // optional
+  // enabled: jobs run as Slurm batch jobs (jobs/slurm.hpp), `slots` of them
+  // at once; else in this process.
+  SlurmOptions slurm;
 };
 
 class Scheduler {
@@ -66,6 +70,7 @@ class Scheduler {
   void stopWorkers();  // asks running jobs to stop, joins the workers
   void worker(int slot);
   void runJob(const JobRecord& rec);
+  void runOnSlurm(const JobRecord& rec, double duration, const std::atomic<bool>& cancel);
   void recordEnd(const std::string& id, v1::JobState state, const std::string& reason,
                  const v1::JobSummary* summary = nullptr);
   static void storeTrouble(const std::string& what);  // logs a failed store write
@@ -77,6 +82,7 @@ class Scheduler {
   std::condition_variable cv_;
   bool stopping_ = false;
   std::atomic<bool> draining_{false};
+  std::atomic<bool> stopping_now_{false};  // stopping_, read without the lock
   std::map<std::string, std::shared_ptr<std::atomic<bool>>> running_;
   std::atomic<int> running_count_{0};  // running_.size(), read without the lock
   int cores_ = 1;

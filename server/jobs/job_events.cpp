@@ -1,0 +1,144 @@
+#include "jobs/job_events.hpp"
+
+#include <google/protobuf/util/json_util.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <stdexcept>
+
+namespace slidewave::server {
+namespace {
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+v1::JobEvent progressEvent(const Progress& p, double duration) {
+  v1::JobEvent ev;
+  auto* pe = ev.mutable_progress();
+  pe->set_step(p.step);
+  pe->set_simulated_time(p.time);
+  pe->set_duration(duration);
+  pe->set_dt(p.dt);
+  pe->set_wall_seconds(p.wall_seconds);
+  pe->set_eta_seconds(p.eta_seconds);
+  pe->set_threads(p.threads);
+  return ev;
+}
+
+v1::JobEvent sampleEvent(const ProbeSample& s) {
+  v1::JobEvent ev;
+  auto* se = ev.mutable_sample();
+  se->set_time(s.time);
+  se->set_step(s.step);
+  se->set_front(s.front);
+  for (double g : s.gauges) se->add_gauges(g);
+  for (double k : s.kinetic_energy) se->add_kinetic_energy(k);
+  for (double r : s.runup) se->add_runup(r);
+  for (double o : s.overtopping) se->add_overtopping(o);
+  for (std::size_t b = 0; b < s.bodies.size(); ++b) {
+    const BodyState& st = s.bodies[b];
+    v1::BodySample* bs = se->add_bodies();
+    bs->set_x(st.x[0]);
+    bs->set_z(st.x[kVertical]);
+    bs->set_angle(st.angle);
+    bs->set_vx(st.v[0]);
+    bs->set_vz(st.v[kVertical]);
+    bs->set_omega(st.omega);
+    bs->set_force_x(st.force[0]);
+    bs->set_force_z(st.force[kVertical]);
+    bs->set_torque(st.torque);
+    if (b < s.body_kinetic_energy.size()) bs->set_kinetic_energy(s.body_kinetic_energy[b]);
+  }
+  return ev;
+}
+
+v1::JobEvent snapshotEvent(const Snapshot& s) {
+  v1::JobEvent ev;
+  ev.mutable_snapshot()->set_index(s.index);
+  ev.mutable_snapshot()->set_time(s.time);
+  ev.mutable_snapshot()->set_particles(static_cast<std::int64_t>(s.count));
+  return ev;
+}
+
+void setRunFields(const RunSummary& sum, v1::JobSummary& js) {
+  js.set_steps(sum.steps);
+  js.set_simulated_time(sum.time);
+  js.set_wall_seconds(js.wall_seconds() + sum.wall_seconds);
+  js.set_fluid_particles(static_cast<std::int64_t>(sum.fluid_particles));
+  js.set_removed_particles(sum.removed);
+  js.set_snapshots(sum.snapshots);
+  js.set_particle_steps_per_second(sum.wall_seconds > 0
+                                       ? static_cast<double>(sum.fluid_particles) *
+                                             static_cast<double>(sum.steps) / sum.wall_seconds
+                                       : 0.0);
+}
+
+EventFileWriter::EventFileWriter(const std::string& path, double duration) : duration_(duration) {
+  f_ = std::fopen(path.c_str(), "ae");
+  if (!f_) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
+}
+
+EventFileWriter::~EventFileWriter() {
+  if (f_) std::fclose(f_);
+}
+
+void EventFileWriter::write(const v1::JobEvent& in) {
+  v1::JobEvent ev = in;
+  if (ev.time() == 0.0) ev.set_time(now());
+  std::string line;
+  if (!google::protobuf::util::MessageToJsonString(ev, &line).ok()) return;
+  line += '\n';
+  // A failed write (a full disk) loses the line, not the run: the result
+  // file holds every sample too, and a run whose state line is missing is
+  // taken by the server as one that ended abnormally (resumed from its
+  // checkpoint, jobs/slurm.cpp).
+  if (std::fwrite(line.data(), 1, line.size(), f_) == line.size()) std::fflush(f_);
+}
+
+void EventFileWriter::sync() {
+  std::fflush(f_);
+  ::fsync(::fileno(f_));
+}
+
+void EventFileWriter::end(v1::JobState state, const std::string& reason) {
+  v1::JobEvent ev;
+  ev.mutable_state()->set_state(state);
+  ev.mutable_state()->set_reason(reason);
+  write(ev);
+  sync();
+}
+
+void EventFileWriter::finish(const RunSummary& sum) {
+  v1::JobEvent ev;
+  setRunFields(sum, *ev.mutable_summary());
+  write(ev);
+  switch (sum.status) {
+    case RunStatus::kCompleted:
+      end(v1::SUCCEEDED, "");
+      break;
+    case RunStatus::kFailed:
+      end(v1::FAILED, sum.message);
+      break;
+    default:
+      end(v1::CANCELLED, "cancelled; partial results kept");
+  }
+}
+
+void EventFileWriter::fail(const std::string& reason) { end(v1::FAILED, reason); }
+
+bool parseEventLine(const std::string& line, v1::JobEvent& ev, std::string* why) {
+  ev.Clear();
+  const auto st = google::protobuf::util::JsonStringToMessage(line, &ev);
+  if (!st.ok()) {
+    if (why) *why = std::string(st.message());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace slidewave::server

@@ -1,0 +1,56 @@
+#pragma once
+// The solver's notifications as job events (slidewave.v1.JobEvent), one
+// conversion for both ways a job runs: in the server's process (the
+// scheduler's observer) and as `slidewave-run --events FILE` on a Slurm node,
+// whose lines the server reads back (jobs/slurm.hpp).
+#include <cstdio>
+#include <string>
+
+#include "core/observer.hpp"
+#include "slidewave/v1/service.pb.h"
+#include "time/simulation.hpp"
+
+namespace slidewave::server {
+
+v1::JobEvent progressEvent(const Progress& p, double duration);
+v1::JobEvent sampleEvent(const ProbeSample& s);
+v1::JobEvent snapshotEvent(const Snapshot& s);
+// The run's own part of a job summary (steps, times, particles, speed); the
+// maxima come from the job's sample events.
+void setRunFields(const RunSummary& sum, v1::JobSummary& js);
+
+// One event per line, proto3 JSON, appended to a file: what `slidewave-run
+// --events FILE` writes. Each line is flushed as written and the file is
+// synced at every checkpoint, so that the events before a checkpoint are on
+// disk before the checkpoint is. The run ends with a summary line and a state
+// line (SUCCEEDED, FAILED or CANCELLED and the reason).
+class EventFileWriter : public Observer {
+ public:
+  // Throws std::runtime_error when the file cannot be opened.
+  EventFileWriter(const std::string& path, double duration);
+  ~EventFileWriter() override;
+  EventFileWriter(const EventFileWriter&) = delete;
+  EventFileWriter& operator=(const EventFileWriter&) = delete;
+
+  void onProgress(const Progress& p) override { write(progressEvent(p, duration_)); }
+  void onSample(const ProbeSample& s) override { write(sampleEvent(s)); }
+  void onSnapshot(const Snapshot& s) override { write(snapshotEvent(s)); }
+  void onCheckpoint(const Checkpoint&) override { sync(); }
+  void setDuration(double d) { duration_ = d; }
+  // The last two lines of a run.
+  void finish(const RunSummary& sum);
+  void fail(const std::string& reason);  // a run that could not start or continue
+
+  void write(const v1::JobEvent& ev);
+  void sync();
+
+ private:
+  void end(v1::JobState state, const std::string& reason);
+  std::FILE* f_ = nullptr;
+  double duration_ = 0.0;
+};
+
+// Parses one line of such a file; false (and why) when it is not a JobEvent.
+bool parseEventLine(const std::string& line, v1::JobEvent& ev, std::string* why = nullptr);
+
+}  // namespace slidewave::server

@@ -1,0 +1,327 @@
+#include "jobs/slurm.hpp"
+
+#include <fcntl.h>
+#include <google/protobuf/util/json_util.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "io/result_file.hpp"
+#include "jobs/job_events.hpp"
+
+extern char** environ;
+
+namespace slidewave::server {
+namespace {
+
+std::string quoted(const std::string& s) { return "'" + s + "'"; }  // no ' in s (checked)
+
+void log(const std::string& what) {
+  std::fprintf(stderr, "slidewave-server: slurm: %s\n", what.c_str());
+}
+
+bool writeFile(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) return false;
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  return !ec;
+}
+
+}  // namespace
+
+int runCommand(const std::vector<std::string>& argv, std::string& out) {
+  out.clear();
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) return -1;
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, fds[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&fa, fds[1], STDERR_FILENO);
+  std::vector<char*> args;
+  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawnp(&pid, args[0], &fa, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  ::close(fds[1]);
+  if (rc != 0) {
+    ::close(fds[0]);
+    out = std::string("cannot run ") + argv[0] + ": " + std::strerror(rc);
+    return -1;
+  }
+  char buf[4096];
+  for (;;) {
+    const ssize_t got = ::read(fds[0], buf, sizeof buf);
+    if (got > 0) {
+      if (out.size() < (1 << 20)) out.append(buf, static_cast<std::size_t>(got));
+    } else if (got == 0 || errno != EINTR) {
+      break;
+    }
+  }
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status)
+                           : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+}
+
+SlurmJob::SlurmJob(const SlurmOptions& opts, Store& store, std::string dir, std::string id)
+    : opts_(opts), store_(store), dir_(std::move(dir)), id_(std::move(id)) {}
+
+void SlurmJob::lastKeys() {
+  store_.forEachEvent(id_, [&](const v1::JobEvent& ev) {
+    if (ev.has_progress())
+      last_progress_ = std::max<long long>(last_progress_, ev.progress().step());
+    if (ev.has_sample()) last_sample_ = std::max<long long>(last_sample_, ev.sample().step());
+    if (ev.has_snapshot())
+      last_snapshot_ = std::max<long long>(last_snapshot_, ev.snapshot().index());
+  });
+}
+
+std::string SlurmJob::tail(const std::string& file) const {
+  std::ifstream in(dir_ + "/" + file);
+  std::string line, last;
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  return last.empty() ? "(empty)" : last;
+}
+
+bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
+  if (dir_.find('\'') != std::string::npos || opts_.runner.find('\'') != std::string::npos) {
+    why = "the data directory and --slurm-runner may not contain a single quote";
+    return false;
+  }
+  std::string json;
+  if (!google::protobuf::util::MessageToJsonString(scenario, &json).ok() ||
+      !writeFile(dir_ + "/scenario.json", json)) {
+    why = "cannot write " + dir_ + "/scenario.json";
+    return false;
+  }
+  const std::string events = dir_ + "/events.jsonl";
+  std::error_code ec;
+  offset_ = std::filesystem::exists(events, ec)
+                ? static_cast<long long>(std::filesystem::file_size(events, ec))
+                : 0;
+  const bool resume = ResultFile::hasCheckpoint(dir_ + "/result.h5");
+  std::string cmd = "exec " + quoted(opts_.runner) + " " + quoted(dir_ + "/scenario.json") +
+                    " --out " + quoted(dir_ + "/result.h5") + " --events " + quoted(events) +
+                    " --quiet";
+  if (resume) cmd += " --resume";
+  if (opts_.cpus_per_task > 0) cmd += " --threads " + std::to_string(opts_.cpus_per_task);
+  std::vector<std::string> argv = {opts_.sbatch,
+                                   "--parsable",
+                                   "--job-name=slidewave-" + id_,
+                                   "--output=" + dir_ + "/slurm.out",
+                                   "--open-mode=append",
+                                   "--chdir=" + dir_};
+  if (!opts_.partition.empty()) argv.push_back("--partition=" + opts_.partition);
+  if (opts_.cpus_per_task > 0)
+    argv.push_back("--cpus-per-task=" + std::to_string(opts_.cpus_per_task));
+  if (!opts_.time_limit.empty()) argv.push_back("--time=" + opts_.time_limit);
+  argv.push_back("--wrap=" + cmd);
+  std::string out;
+  const int rc = runCommand(argv, out);
+  // --parsable prints "jobid" or "jobid;cluster".
+  std::string first = out.substr(0, out.find_first_of(";\n"));
+  if (rc != 0 || first.empty() || first.find_first_not_of("0123456789") != std::string::npos) {
+    why = "sbatch failed (exit " + std::to_string(rc) + "): " + out.substr(0, 300);
+    return false;
+  }
+  batch_ = first;
+  ++attempts_;
+  if (!writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n"))
+    log("cannot write " + dir_ + "/slurm.job (a restarted server would not find batch job " +
+        batch_ + ")");
+  log("job " + id_ + " is batch job " + batch_ + (resume ? " (resuming from its checkpoint)" : ""));
+  return true;
+}
+
+SlurmJob::Alive SlurmJob::alive() {
+  std::string out;
+  const int rc = runCommand({opts_.squeue, "-h", "-j", batch_, "-o", "%T"}, out);
+  if (rc == 0) {
+    std::istringstream in(out);
+    std::string state;
+    in >> state;
+    if (state.empty()) return Alive::kNo;  // left the queue
+    static const char* kEnded[] = {"COMPLETED",     "FAILED",    "CANCELLED",
+                                   "TIMEOUT",       "NODE_FAIL", "PREEMPTED",
+                                   "OUT_OF_MEMORY", "BOOT_FAIL", "DEADLINE"};
+    for (const char* e : kEnded)
+      if (state == e) return Alive::kNo;
+    return Alive::kYes;  // PENDING, RUNNING, COMPLETING, SUSPENDED, ...
+  }
+  // A job no longer known to the controller; anything else (the controller
+  // down) is no answer: the job is not given up for it.
+  if (out.find("Invalid job id") != std::string::npos) return Alive::kNo;
+  return Alive::kUnknown;
+}
+
+bool SlurmJob::readEvents(SlurmOutcome& out) {
+  std::ifstream in(dir_ + "/events.jsonl", std::ios::binary);
+  if (!in) return false;
+  in.seekg(offset_);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t complete = text.rfind('\n');
+  if (complete == std::string::npos) return false;
+  bool ended = false;
+  std::size_t pos = 0;
+  while (pos <= complete) {
+    const std::size_t eol = text.find('\n', pos);
+    const std::string line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    v1::JobEvent ev;
+    std::string why;
+    if (line.empty()) continue;
+    if (!parseEventLine(line, ev, &why)) {
+      log("job " + id_ + ": skipped a line of events.jsonl: " + why);
+      continue;
+    }
+    ev.set_seq(0);
+    if (ev.has_state()) {
+      out.state = ev.state().state();
+      out.reason = ev.state().reason();
+      ended = true;
+    } else if (ev.has_summary()) {
+      out.run = ev.summary();
+    } else if (ev.has_progress()) {
+      if (ev.progress().step() <= last_progress_) continue;
+      last_progress_ = ev.progress().step();
+      store_.enqueueEvent(id_, ev);
+    } else if (ev.has_sample()) {
+      if (ev.sample().step() <= last_sample_) continue;
+      last_sample_ = ev.sample().step();
+      store_.enqueueEvent(id_, ev);
+    } else if (ev.has_snapshot()) {
+      if (ev.snapshot().index() <= last_snapshot_) continue;
+      last_snapshot_ = ev.snapshot().index();
+      store_.enqueueEvent(id_, ev);
+    }
+  }
+  offset_ += static_cast<long long>(complete + 1);
+  return ended;
+}
+
+SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>& cancel,
+                           const std::function<bool()>& detach) {
+  SlurmOutcome out;
+  std::error_code ec;
+  std::filesystem::create_directories(dir_, ec);
+  lastKeys();
+  // A batch job of an earlier server: follow it from where its lines began.
+  {
+    std::ifstream in(dir_ + "/slurm.job");
+    std::string b;
+    long long off = 0;
+    if (in >> b >> off) {
+      batch_ = b;
+      offset_ = off;
+      attempts_ = 1;
+      log("job " + id_ + ": re-attached to batch job " + batch_);
+    }
+  }
+  bool cancelled = false;
+  if (batch_.empty()) {
+    if (cancel.load()) {
+      out.state = v1::CANCELLED;
+      out.reason = "cancelled before it was submitted";
+      return out;
+    }
+    std::string why;
+    if (!submit(scenario, why)) {
+      out.reason = why;
+      return out;
+    }
+  }
+  using Clock = std::chrono::steady_clock;
+  auto next_check = Clock::now();
+  bool warned = false;
+  // The batch job ended (its state line read, or gone from the queue). A
+  // batch job stopped by Slurm rather than by a cancel of ours (time limit,
+  // preemption: SIGTERM, so the runner checkpoints and says CANCELLED) or
+  // that ended without a state line (node failure, SIGKILL) is submitted
+  // again and resumes from its checkpoint. Returns true when the job is done.
+  auto ended = [&](bool with_state) {
+    store_.flushEvents(id_);
+    if (cancelled) {
+      if (!with_state) {  // scancel'd before it started, or killed before its last line
+        out.state = v1::CANCELLED;
+        out.reason = "cancelled; partial results kept";
+      }
+      return true;
+    }
+    if (with_state && out.state != v1::CANCELLED) return true;
+    const std::string last = tail("slurm.out");
+    if (attempts_ >= opts_.max_attempts) {
+      out.state = v1::FAILED;
+      out.reason = "batch job " + batch_ + " ended without finishing, " +
+                   std::to_string(attempts_) + " attempts (slurm.out: " + last + ")";
+      return true;
+    }
+    log("job " + id_ + ": batch job " + batch_ + " ended without finishing (" + last +
+        "); submitting it again");
+    std::string why;
+    if (!submit(scenario, why)) {
+      out.state = v1::FAILED;
+      out.reason = why;
+      return true;
+    }
+    next_check = Clock::now() + std::chrono::seconds(2);
+    return false;
+  };
+  bool stopped_by_slurm = false;  // its CANCELLED came before any cancel of ours
+  for (;;) {
+    if (readEvents(out)) {
+      if (cancelled || out.state != v1::CANCELLED) {
+        store_.flushEvents(id_);
+        return out;
+      }
+      // Submitted again only once it has left the queue (and the result file).
+      stopped_by_slurm = true;
+    }
+    if (detach()) {
+      store_.flushEvents(id_);
+      out.detached = true;
+      return out;
+    }
+    if (cancel.load() && !cancelled) {
+      std::string msg;
+      const int rc = runCommand({opts_.scancel, batch_}, msg);
+      if (rc != 0) log("scancel " + batch_ + " failed: " + msg);
+      cancelled = true;
+    }
+    if (Clock::now() >= next_check) {
+      next_check = Clock::now() + std::chrono::seconds(2);
+      const Alive a = alive();
+      if (a == Alive::kUnknown && !warned) {
+        log("job " + id_ + ": squeue gives no answer on batch job " + batch_ + "; still waiting");
+        warned = true;
+      }
+      if (a == Alive::kNo) {
+        // Its last lines may have been written just before it ended.
+        const bool with_state = readEvents(out) || stopped_by_slurm;
+        if (ended(with_state)) return out;
+        stopped_by_slurm = false;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(opts_.poll_seconds));
+  }
+}
+
+}  // namespace slidewave::server

@@ -1,0 +1,73 @@
+#pragma once
+// The Slurm executor (DESIGN.md's scale-out): a job runs as `slidewave-run
+// scenario.json --out result.h5 --events events.jsonl` in a Slurm batch job,
+// submitted with sbatch; the server follows the events file (a shared file
+// system between the server and the nodes is assumed, as on most clusters)
+// and puts its lines into the job's event log.
+//
+// Durable like the in-process executor: the Slurm job id is kept in the
+// job's directory (slurm.job), so a server that restarts re-attaches to a
+// batch job that is still running instead of starting another; a batch job
+// that ended without its final state line (node failure, time limit, kill)
+// is submitted again and resumes from its checkpoint (up to max_attempts).
+// Events are told apart by their step (samples, progress) and index
+// (snapshots): lines already in the log are not added twice.
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "jobs/store.hpp"
+
+namespace slidewave::server {
+
+struct SlurmOptions {
+  bool enabled = false;
+  std::string sbatch = "sbatch", squeue = "squeue", scancel = "scancel";
+  std::string runner;      // slidewave-run, as the nodes see it
+  std::string partition;   // empty: the cluster's default
+  int cpus_per_task = 0;   // 0: Slurm's default, the runner uses every core it sees
+  std::string time_limit;  // sbatch --time; empty: the partition's default
+  double poll_seconds = 1.0;
+  int max_attempts = 3;  // batch jobs per server job that end without a state
+};
+
+struct SlurmOutcome {
+  bool detached = false;  // the server is stopping: the batch job runs on
+  v1::JobState state = v1::FAILED;
+  std::string reason;
+  v1::JobSummary run;  // the runner's summary line (steps, times, particles)
+};
+
+// Runs argv (argv[0] looked up on PATH), no shell; returns the exit status
+// (-1: could not start) with stdout and stderr in `out`.
+int runCommand(const std::vector<std::string>& argv, std::string& out);
+
+class SlurmJob {
+ public:
+  SlurmJob(const SlurmOptions& opts, Store& store, std::string dir, std::string id);
+  // Submits the job, or re-attaches to the batch job of an earlier server,
+  // and follows it to its end. `cancel` set: scancel, then follow to the
+  // end. `detach()` true: return at once, leaving the batch job running.
+  SlurmOutcome run(const v1::Scenario& scenario, const std::atomic<bool>& cancel,
+                   const std::function<bool()>& detach);
+
+ private:
+  enum class Alive { kYes, kNo, kUnknown };
+  bool submit(const v1::Scenario& scenario, std::string& why);
+  Alive alive();
+  // Reads the complete lines added since offset_; true once the state line came.
+  bool readEvents(SlurmOutcome& out);
+  void lastKeys();  // the newest step / index already in the log
+  std::string tail(const std::string& file) const;
+
+  const SlurmOptions& opts_;
+  Store& store_;
+  std::string dir_, id_;
+  std::string batch_;  // Slurm job id
+  long long offset_ = 0;
+  int attempts_ = 0;
+  long long last_progress_ = -1, last_sample_ = -1, last_snapshot_ = -1;
+};
+
+}  // namespace slidewave::server

@@ -1,0 +1,316 @@
+// The Slurm executor (server/jobs/slurm.*): a real slidewave-server on
+// 127.0.0.1 whose jobs run as batch jobs of the stand-in sbatch, squeue and
+// scancel in tests/server/fake-slurm (each batch job a real slidewave-run
+// in a session of its own, as on a node). The same executor against a real
+// single-node Slurm is checked by scripts/slurm-check (docs/service.md).
+#include <google/protobuf/util/json_util.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "io/h5.hpp"
+#include "io/result_file.hpp"
+#include "server/server_process.hpp"
+#include "solver/test_cases.hpp"
+
+namespace slidewave {
+namespace {
+
+using testing::ServerProcess;
+
+v1::Scenario smallCase(double duration) {
+  v1::Scenario s;
+  const std::string json = R"({
+    "name": "small",
+    "domain": {"lower": {"x": 0, "z": 0}, "upper": {"x": 0.4, "z": 0.3}},
+    "materials": [{"name": "water", "density": 1000}],
+    "fluids": [{"rectangle": {"lower": {"x": 0, "z": 0}, "upper": {"x": 0.1, "z": 0.2}}}],
+    "numerics": {"dx": 0.01, "duration": 0.3},
+    "output": {"probe_interval": 0.01},
+    "probes": {"gauges": [{"x": 0.05}],
+               "runup": [{"name": "far wall", "line": [{"x": 0.4, "z": 0}, {"x": 0.4, "z": 0.3}]}]}
+  })";
+  EXPECT_TRUE(google::protobuf::util::JsonStringToMessage(json, &s).ok());
+  s.mutable_numerics()->set_duration(duration);
+  return s;
+}
+
+// A data directory and a stand-in Slurm state directory; every batch job
+// still running at the end is killed (a test that fails must not leave
+// solvers running).
+struct SlurmDirs {
+  std::string data, slurm;
+  explicit SlurmDirs(const std::string& name)
+      : data(testing::tempPath("slurm-" + name)), slurm(testing::tempPath("slurm-" + name + "-q")) {
+    std::filesystem::remove_all(data);
+    std::filesystem::remove_all(slurm);
+    std::filesystem::create_directories(slurm);
+  }
+  ~SlurmDirs() {
+    for (int id = 101; id <= batchJobs() + 100; ++id) {
+      const pid_t pid = batchPid(id);
+      if (pid > 0) kill(-pid, SIGKILL);
+    }
+  }
+  std::vector<std::string> args(std::vector<std::string> more = {}) const {
+    std::vector<std::string> a = {
+        "--executor",     "slurm",           "--slurm-commands", SLIDEWAVE_FAKE_SLURM,
+        "--slurm-runner", SLIDEWAVE_RUN_BIN, "--slurm-cpus",     "1"};
+    a.insert(a.end(), more.begin(), more.end());
+    return a;
+  }
+  std::vector<std::string> env() const { return {"FAKE_SLURM_DIR=" + slurm}; }
+  int batchJobs() const {
+    std::ifstream in(slurm + "/next");
+    int n = 100;
+    in >> n;
+    return n - 100;
+  }
+  pid_t batchPid(int id) const {
+    std::ifstream in(slurm + "/" + std::to_string(id) + ".pid");
+    pid_t p = -1;
+    in >> p;
+    return p;
+  }
+  std::string batchArgs(int id) const {
+    std::ifstream in(slurm + "/" + std::to_string(id) + ".args");
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+};
+
+v1::Job submit(ServerProcess& srv, const v1::Scenario& sc, const std::string& request_id) {
+  grpc::ClientContext ctx;
+  v1::SubmitJobRequest req;
+  *req.mutable_scenario() = sc;
+  req.set_request_id(request_id);
+  v1::Job job;
+  const grpc::Status st = srv.stub().SubmitJob(&ctx, req, &job);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  return job;
+}
+
+std::vector<v1::JobEvent> watch(ServerProcess& srv, const std::string& id) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  v1::WatchJobRequest req;
+  req.set_job_id(id);
+  auto reader = srv.stub().WatchJob(&ctx, req);
+  std::vector<v1::JobEvent> out;
+  v1::JobEvent ev;
+  while (reader->Read(&ev)) out.push_back(ev);
+  EXPECT_TRUE(reader->Finish().ok());
+  return out;
+}
+
+v1::Job get(ServerProcess& srv, const std::string& id) {
+  grpc::ClientContext ctx;
+  v1::GetJobRequest req;
+  req.set_job_id(id);
+  v1::Job job;
+  EXPECT_TRUE(srv.stub().GetJob(&ctx, req, &job).ok());
+  return job;
+}
+
+// Waits until the job has logged at least `n` samples; false after `s` seconds.
+bool waitSamples(ServerProcess& srv, const std::string& id, int n, double s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(s);
+  while (std::chrono::steady_clock::now() < end) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    v1::WatchJobRequest req;
+    req.set_job_id(id);
+    auto reader = srv.stub().WatchJob(&ctx, req);
+    int got = 0;
+    v1::JobEvent ev;
+    while (got < n && reader->Read(&ev)) got += ev.has_sample();
+    ctx.TryCancel();
+    reader->Finish();
+    if (got >= n) return true;
+  }
+  return false;
+}
+
+// Every event once and in order: consecutive numbers, samples and
+// snapshots strictly increasing (a batch job's lines read twice would repeat).
+void expectOnceAndInOrder(const std::vector<v1::JobEvent>& evs) {
+  std::int64_t last_step = -1, last_snap = -1;
+  for (std::size_t k = 0; k < evs.size(); ++k) {
+    ASSERT_EQ(evs[k].seq(), static_cast<std::int64_t>(k) + 1) << "gap or duplicate at " << k;
+    if (evs[k].has_sample()) {
+      ASSERT_GT(evs[k].sample().step(), last_step) << "sample repeated at event " << k;
+      last_step = evs[k].sample().step();
+    }
+    if (evs[k].has_snapshot()) {
+      ASSERT_GT(evs[k].snapshot().index(), last_snap) << "snapshot repeated at event " << k;
+      last_snap = evs[k].snapshot().index();
+    }
+  }
+}
+
+// The job's result as an in-process server gets it: the reference the
+// Slurm runs must equal to the bit (results do not depend on the thread
+// count or on a restart from a checkpoint).
+v1::JobSummary localReference(const v1::Scenario& sc) {
+  static std::map<double, v1::JobSummary> cache;
+  auto it = cache.find(sc.numerics().duration());
+  if (it != cache.end()) return it->second;
+  const std::string dir = testing::tempPath("slurm-local-reference");
+  std::filesystem::remove_all(dir);
+  ServerProcess srv(dir, {"--slots", "1"});
+  const v1::Job job = submit(srv, sc, "reference");
+  watch(srv, job.id());
+  const v1::Job done = get(srv, job.id());
+  EXPECT_EQ(done.state(), v1::SUCCEEDED);
+  return cache[sc.numerics().duration()] = done.summary();
+}
+
+void expectSameResult(const v1::JobSummary& got, const v1::JobSummary& ref) {
+  EXPECT_EQ(got.steps(), ref.steps());
+  EXPECT_EQ(got.simulated_time(), ref.simulated_time());
+  EXPECT_EQ(got.max_front(), ref.max_front());
+  ASSERT_EQ(got.max_runup_size(), ref.max_runup_size());
+  for (int k = 0; k < ref.max_runup_size(); ++k) EXPECT_EQ(got.max_runup(k), ref.max_runup(k));
+  ASSERT_EQ(got.max_gauge_size(), ref.max_gauge_size());
+  for (int k = 0; k < ref.max_gauge_size(); ++k) EXPECT_EQ(got.max_gauge(k), ref.max_gauge(k));
+  EXPECT_EQ(got.snapshots(), ref.snapshots());
+  EXPECT_EQ(got.fluid_particles(), ref.fluid_particles());
+}
+
+TEST(Slurm, RunsAJobAsABatchJobWithTheSameResultAndEvents) {
+  SlurmDirs d("run");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Scenario sc = smallCase(0.3);
+  const v1::Job job = submit(srv, sc, "batch");
+  const auto evs = watch(srv, job.id());
+  expectOnceAndInOrder(evs);
+  const v1::Job done = get(srv, job.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_EQ(d.batchJobs(), 1);
+  const std::string args = d.batchArgs(101);
+  EXPECT_NE(args.find("--cpus-per-task=1"), std::string::npos) << args;
+  EXPECT_NE(args.find("--job-name=slidewave-" + job.id()), std::string::npos) << args;
+  EXPECT_NE(args.find(SLIDEWAVE_RUN_BIN), std::string::npos) << args;
+  expectSameResult(done.summary(), localReference(sc));
+  // The log's samples are the result file's series, and the file is complete.
+  std::vector<double> times;
+  int progress = 0, snapshots = 0;
+  for (const auto& ev : evs) {
+    if (ev.has_sample()) times.push_back(ev.sample().time());
+    progress += ev.has_progress();
+    snapshots += ev.has_snapshot();
+  }
+  EXPECT_GT(progress, 0);
+  EXPECT_EQ(snapshots, done.summary().snapshots());
+  const std::string path = d.data + "/jobs/" + job.id() + "/result.h5";
+  h5::Handle f = h5::openFile(path, false);
+  h5::Handle series = h5::openGroup(f.get(), "series");
+  EXPECT_EQ(h5::read<double>(series.get(), "time"), times);
+  EXPECT_EQ(evs.back().state().state(), v1::SUCCEEDED);
+}
+
+TEST(Slurm, CancelsABatchJobWhichKeepsItsPartialResults) {
+  SlurmDirs d("cancel");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Job job = submit(srv, smallCase(30.0), "cancelled");
+  ASSERT_TRUE(waitSamples(srv, job.id(), 5, 30));
+  grpc::ClientContext ctx;
+  v1::CancelJobRequest req;
+  req.set_job_id(job.id());
+  v1::Job out;
+  ASSERT_TRUE(srv.stub().CancelJob(&ctx, req, &out).ok());
+  const auto asked = std::chrono::steady_clock::now();
+  watch(srv, job.id());
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - asked).count();
+  const v1::Job done = get(srv, job.id());
+  EXPECT_EQ(done.state(), v1::CANCELLED) << done.failure_reason();
+  EXPECT_LT(took, 10.0);  // scancel's SIGTERM, a checkpoint, the next poll
+  EXPECT_TRUE(ResultFile::hasCheckpoint(d.data + "/jobs/" + job.id() + "/result.h5"));
+  // The batch job ends right after its last line (gone, or a zombie).
+  auto running = [&] {
+    std::ifstream in("/proc/" + std::to_string(d.batchPid(101)) + "/stat");
+    std::string pid, comm, state;
+    return static_cast<bool>(in >> pid >> comm >> state) && state != "Z";
+  };
+  for (int k = 0; k < 100 && running(); ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_FALSE(running());
+}
+
+// kill -9 of the server does not touch its batch jobs: the next server
+// follows the same batch job (no second one) from where its log stopped.
+TEST(Slurm, ARestartedServerFollowsTheBatchJobItHadStarted) {
+  SlurmDirs d("reattach");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Scenario sc = smallCase(3.0);
+  const v1::Job job = submit(srv, sc, "reattached");
+  ASSERT_TRUE(waitSamples(srv, job.id(), 20, 30));
+  srv.restart();  // kill -9, then the same data directory
+  const auto evs = watch(srv, job.id());
+  expectOnceAndInOrder(evs);
+  const v1::Job done = get(srv, job.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_EQ(d.batchJobs(), 1);
+  expectSameResult(done.summary(), localReference(sc));
+}
+
+// A batch job that dies without its last lines (a node lost, SIGKILL) is
+// submitted again and resumes from its checkpoint, to the same result.
+TEST(Slurm, ABatchJobThatDiesIsSubmittedAgainAndResumes) {
+  SlurmDirs d("resubmit");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Scenario sc = smallCase(3.0);
+  const v1::Job job = submit(srv, sc, "resubmitted");
+  // Past its first checkpoint (every duration / 20 = 0.15 s simulated).
+  ASSERT_TRUE(waitSamples(srv, job.id(), 60, 40));
+  ASSERT_EQ(kill(-d.batchPid(101), SIGKILL), 0);
+  // (HDF5 locks a file being written: it is read once its writer is gone.)
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_TRUE(ResultFile::hasCheckpoint(d.data + "/jobs/" + job.id() + "/result.h5"));
+  const auto evs = watch(srv, job.id());
+  expectOnceAndInOrder(evs);
+  const v1::Job done = get(srv, job.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  ASSERT_EQ(d.batchJobs(), 2);
+  EXPECT_EQ(d.batchArgs(101).find("--resume"), std::string::npos);
+  EXPECT_NE(d.batchArgs(102).find("--resume"), std::string::npos) << d.batchArgs(102);
+  expectSameResult(done.summary(), localReference(sc));
+}
+
+TEST(Slurm, ASubmissionSlurmRefusesFailsTheJobAndTheServerLivesOn) {
+  SlurmDirs d("refused");
+  std::ofstream(d.slurm + "/refuse") << "Invalid partition name specified";
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Job job = submit(srv, smallCase(0.3), "refused");
+  watch(srv, job.id());
+  const v1::Job done = get(srv, job.id());
+  EXPECT_EQ(done.state(), v1::FAILED);
+  EXPECT_NE(done.failure_reason().find("Invalid partition name"), std::string::npos)
+      << done.failure_reason();
+  std::filesystem::remove(d.slurm + "/refuse");
+  const v1::Job next = submit(srv, smallCase(0.3), "accepted");
+  watch(srv, next.id());
+  EXPECT_EQ(get(srv, next.id()).state(), v1::SUCCEEDED);
+}
+
+TEST(Slurm, AServerWithoutSbatchRefusesToStart) {
+  SlurmDirs d("no-sbatch");
+  const std::string cmd = std::string(SLIDEWAVE_SERVER_BIN) + " --data " + d.data +
+                          " --listen 127.0.0.1:0 --metrics off --executor slurm" +
+                          " --slurm-commands /nonexistent 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[256];
+  while (fgets(buf, sizeof buf, p)) out += buf;
+  const int status = pclose(p);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << status;
+  EXPECT_NE(out.find("/nonexistent/sbatch --version"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace slidewave
