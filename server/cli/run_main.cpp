@@ -27,7 +27,7 @@ void onSignal(int) { g_interrupted = true; }
 
 const char* kUsage =
     "usage: slidewave-run CASE.json [--out FILE] [--threads N] [--resume] [--validate] [--quiet]\n"
-    "                     [--events FILE]\n"
+    "                     [--events FILE] [--no-limits]\n"
     "\n"
     "Runs the scenario in CASE.json (the proto3 JSON form of slidewave.v1.Scenario) and\n"
     "writes one HDF5 result with snapshots, probe series and a checkpoint, plus an XDMF\n"
@@ -43,6 +43,8 @@ const char* kUsage =
     "                 slidewave.v1.JobEvent in proto3 JSON per line, ending with a\n"
     "                 summary line and a state line (SUCCEEDED, FAILED, CANCELLED);\n"
     "                 what the server's Slurm executor follows\n"
+    "  --no-limits    skip the resource limits below (the server's Slurm executor\n"
+    "                 passes it: a job it accepted was checked against its own limits)\n"
     "  -h, --help     this text\n"
     "\n"
     "A case is refused (exit 2, the field named) beyond 5e6 particles, 1e5 s simulated\n"
@@ -98,7 +100,7 @@ int main(int argc, char** argv) {
   setenv("OMP_PROC_BIND", "true", 0);
   std::string case_path, out, events_path;
   int threads = 0;
-  bool resume = false, validate = false, quiet = false;
+  bool resume = false, validate = false, quiet = false, no_limits = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* flag) -> std::string {
@@ -129,6 +131,8 @@ int main(int argc, char** argv) {
       validate = true;
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--no-limits") {
+      no_limits = true;
     } else if (a == "--events") {
       events_path = value("--events");
     } else if (!a.empty() && a[0] == '-') {
@@ -159,7 +163,9 @@ int main(int argc, char** argv) {
     }
   }
   std::string json;
-  auto tr = slidewave::scenario::loadCaseFile(case_path, &json);
+  auto tr = slidewave::scenario::loadCaseFile(
+      case_path, &json,
+      no_limits ? slidewave::scenario::Limits::unlimited() : slidewave::scenario::Limits{});
   if (!tr.ok()) {
     const std::string errors = slidewave::scenario::formatErrors(tr.errors);
     std::fprintf(stderr, "slidewave-run: %s is not a valid case:\n%s", case_path.c_str(),

@@ -121,7 +121,7 @@ bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
   const bool resume = ResultFile::hasCheckpoint(dir_ + "/result.h5");
   std::string cmd = "exec " + quoted(opts_.runner) + " " + quoted(dir_ + "/scenario.json") +
                     " --out " + quoted(dir_ + "/result.h5") + " --events " + quoted(events) +
-                    " --quiet";
+                    " --quiet --no-limits";
   if (resume) cmd += " --resume";
   if (opts_.cpus_per_task > 0) cmd += " --threads " + std::to_string(opts_.cpus_per_task);
   std::vector<std::string> argv = {opts_.sbatch,

@@ -281,6 +281,26 @@ TEST(Slurm, ABatchJobThatDiesIsSubmittedAgainAndResumes) {
   expectSameResult(done.summary(), localReference(sc));
 }
 
+// The runner on the node must not re-check the default limits: a job the
+// server accepted under higher ones runs (the in-process executor's rule).
+TEST(Slurm, RunsAJobAcceptedAboveTheDefaultLimits) {
+  SlurmDirs d("limits");
+  ServerProcess srv(d.data, d.args({"--max-duration", "2e5", "--max-steps", "1e10"}), nullptr,
+                    d.env());
+  v1::Scenario sc = smallCase(1.5e5);  // over the default 1e5 s and 1e8 steps
+  sc.mutable_output()->set_probe_interval(100.0);
+  const v1::Job job = submit(srv, sc, "long-limits");
+  ASSERT_TRUE(waitSamples(srv, job.id(), 1, 30)) << get(srv, job.id()).failure_reason();
+  EXPECT_EQ(get(srv, job.id()).state(), v1::RUNNING) << get(srv, job.id()).failure_reason();
+  grpc::ClientContext ctx;
+  v1::CancelJobRequest req;
+  req.set_job_id(job.id());
+  v1::Job out;
+  ASSERT_TRUE(srv.stub().CancelJob(&ctx, req, &out).ok());
+  watch(srv, job.id());
+  EXPECT_EQ(get(srv, job.id()).state(), v1::CANCELLED);
+}
+
 TEST(Slurm, ASubmissionSlurmRefusesFailsTheJobAndTheServerLivesOn) {
   SlurmDirs d("refused");
   std::ofstream(d.slurm + "/refuse") << "Invalid partition name specified";
