@@ -232,6 +232,19 @@ int main(int argc, char** argv) {
       metrics = std::make_unique<slidewave::server::Metrics>(metrics_addr);
       sched.metrics = metrics.get();
     }
+    // A job left running on Slurm by an earlier server must not run here too
+    // (two runs into one result file): its batch job may still be running.
+    if (!sched.slurm.enabled) {
+      for (const auto state : {slidewave::v1::RUNNING, slidewave::v1::QUEUED})
+        for (const std::string& id : store.jobsInState(state))
+          if (std::filesystem::exists(sched.jobs_dir + "/" + id + "/slurm.job")) {
+            std::fprintf(stderr,
+                         "slidewave-server: job %s of %s was started on Slurm (%s/%s/slurm.job) "
+                         "and has not ended; start the server with --executor slurm\n",
+                         id.c_str(), data.c_str(), sched.jobs_dir.c_str(), id.c_str());
+            return 2;
+          }
+    }
     slidewave::server::Scheduler scheduler(store, hub, sched);
     slidewave::server::SimulationServiceImpl service(store, scheduler, hub, tokens, limits);
 

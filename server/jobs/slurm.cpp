@@ -300,7 +300,9 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
       out.detached = true;
       return out;
     }
-    if (cancel.load() && !cancelled) {
+    // (A stopping server also sets the cancel flag, after detach's: checked
+    // again so that a drain never cancels the batch job.)
+    if (cancel.load() && !cancelled && !detach()) {
       std::string msg;
       const int rc = runCommand({opts_.scancel, batch_}, msg);
       if (rc != 0) log("scancel " + batch_ + " failed: " + msg);

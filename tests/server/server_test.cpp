@@ -17,31 +17,20 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "io/h5.hpp"
+#include "server/job_client.hpp"
 #include "server/server_process.hpp"
 #include "solver/test_cases.hpp"
 
 namespace slidewave {
 namespace {
 
+using testing::cancelJob;
+using testing::get;
 using testing::ServerProcess;
-
-// A dam break that takes about a second of wall time per 0.3 s simulated.
-v1::Scenario smallCase(double duration = 0.3) {
-  v1::Scenario s;
-  const std::string json = R"({
-    "name": "small",
-    "domain": {"lower": {"x": 0, "z": 0}, "upper": {"x": 0.4, "z": 0.3}},
-    "materials": [{"name": "water", "density": 1000}],
-    "fluids": [{"rectangle": {"lower": {"x": 0, "z": 0}, "upper": {"x": 0.1, "z": 0.2}}}],
-    "numerics": {"dx": 0.01, "duration": 0.3},
-    "output": {"probe_interval": 0.01},
-    "probes": {"gauges": [{"x": 0.05}],
-               "runup": [{"name": "far wall", "line": [{"x": 0.4, "z": 0}, {"x": 0.4, "z": 0.3}]}]}
-  })";
-  EXPECT_TRUE(google::protobuf::util::JsonStringToMessage(json, &s).ok());
-  s.mutable_numerics()->set_duration(duration);
-  return s;
-}
+using testing::smallCase;
+using testing::submit;
+using testing::waitState;
+using testing::watch;
 
 std::string dataDir(const std::string& name) {
   const std::string d = slidewave::testing::tempPath("server-" + name);
@@ -49,68 +38,9 @@ std::string dataDir(const std::string& name) {
   return d;
 }
 
-v1::Job submit(ServerProcess& srv, const v1::Scenario& sc, const std::string& request_id,
-               grpc::Status* status = nullptr, int priority = 0) {
-  grpc::ClientContext ctx;
-  v1::SubmitJobRequest req;
-  *req.mutable_scenario() = sc;
-  req.set_request_id(request_id);
-  req.set_priority(priority);
-  v1::Job job;
-  const grpc::Status st = srv.stub().SubmitJob(&ctx, req, &job);
-  if (status)
-    *status = st;
-  else
-    EXPECT_TRUE(st.ok()) << st.error_message();
-  return job;
-}
-
-std::vector<v1::JobEvent> watch(ServerProcess& srv, const std::string& id, std::int64_t from = 0) {
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
-  v1::WatchJobRequest req;
-  req.set_job_id(id);
-  req.set_from_seq(from);
-  auto reader = srv.stub().WatchJob(&ctx, req);
-  std::vector<v1::JobEvent> out;
-  v1::JobEvent ev;
-  while (reader->Read(&ev)) out.push_back(ev);
-  const grpc::Status st = reader->Finish();
-  EXPECT_TRUE(st.ok()) << st.error_message();
-  return out;
-}
-
-v1::Job get(ServerProcess& srv, const std::string& id) {
-  grpc::ClientContext ctx;
-  v1::GetJobRequest req;
-  req.set_job_id(id);
-  v1::Job job;
-  EXPECT_TRUE(srv.stub().GetJob(&ctx, req, &job).ok());
-  return job;
-}
-
-bool cancelJob(ServerProcess& srv, const std::string& id) {
-  grpc::ClientContext ctx;
-  v1::CancelJobRequest req;
-  req.set_job_id(id);
-  v1::Job out;
-  return srv.stub().CancelJob(&ctx, req, &out).ok();
-}
-
 void expectConsecutive(const std::vector<v1::JobEvent>& evs, std::int64_t first) {
   for (std::size_t k = 0; k < evs.size(); ++k)
     ASSERT_EQ(evs[k].seq(), first + static_cast<std::int64_t>(k)) << "gap or duplicate at " << k;
-}
-
-v1::JobState waitState(ServerProcess& srv, const std::string& id, v1::JobState want, double s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(s);
-  v1::JobState st = v1::JOB_STATE_UNSPECIFIED;
-  while (std::chrono::steady_clock::now() < end) {
-    st = get(srv, id).state();
-    if (st == want) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return st;
 }
 
 TEST(Server, RunsAJobAndStreamsItsWholeHistory) {

@@ -14,30 +14,19 @@
 
 #include "io/h5.hpp"
 #include "io/result_file.hpp"
+#include "server/job_client.hpp"
 #include "server/server_process.hpp"
 #include "solver/test_cases.hpp"
 
 namespace slidewave {
 namespace {
 
+using testing::cancelJob;
+using testing::get;
 using testing::ServerProcess;
-
-v1::Scenario smallCase(double duration) {
-  v1::Scenario s;
-  const std::string json = R"({
-    "name": "small",
-    "domain": {"lower": {"x": 0, "z": 0}, "upper": {"x": 0.4, "z": 0.3}},
-    "materials": [{"name": "water", "density": 1000}],
-    "fluids": [{"rectangle": {"lower": {"x": 0, "z": 0}, "upper": {"x": 0.1, "z": 0.2}}}],
-    "numerics": {"dx": 0.01, "duration": 0.3},
-    "output": {"probe_interval": 0.01},
-    "probes": {"gauges": [{"x": 0.05}],
-               "runup": [{"name": "far wall", "line": [{"x": 0.4, "z": 0}, {"x": 0.4, "z": 0.3}]}]}
-  })";
-  EXPECT_TRUE(google::protobuf::util::JsonStringToMessage(json, &s).ok());
-  s.mutable_numerics()->set_duration(duration);
-  return s;
-}
+using testing::smallCase;
+using testing::submit;
+using testing::watch;
 
 // A data directory and a stand-in Slurm state directory; every batch job
 // still running at the end is killed (a test that fails must not leave
@@ -81,39 +70,6 @@ struct SlurmDirs {
     return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
 };
-
-v1::Job submit(ServerProcess& srv, const v1::Scenario& sc, const std::string& request_id) {
-  grpc::ClientContext ctx;
-  v1::SubmitJobRequest req;
-  *req.mutable_scenario() = sc;
-  req.set_request_id(request_id);
-  v1::Job job;
-  const grpc::Status st = srv.stub().SubmitJob(&ctx, req, &job);
-  EXPECT_TRUE(st.ok()) << st.error_message();
-  return job;
-}
-
-std::vector<v1::JobEvent> watch(ServerProcess& srv, const std::string& id) {
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
-  v1::WatchJobRequest req;
-  req.set_job_id(id);
-  auto reader = srv.stub().WatchJob(&ctx, req);
-  std::vector<v1::JobEvent> out;
-  v1::JobEvent ev;
-  while (reader->Read(&ev)) out.push_back(ev);
-  EXPECT_TRUE(reader->Finish().ok());
-  return out;
-}
-
-v1::Job get(ServerProcess& srv, const std::string& id) {
-  grpc::ClientContext ctx;
-  v1::GetJobRequest req;
-  req.set_job_id(id);
-  v1::Job job;
-  EXPECT_TRUE(srv.stub().GetJob(&ctx, req, &job).ok());
-  return job;
-}
 
 // Waits until the job has logged at least `n` samples; false after `s` seconds.
 bool waitSamples(ServerProcess& srv, const std::string& id, int n, double s) {
@@ -160,7 +116,7 @@ v1::JobSummary localReference(const v1::Scenario& sc) {
   if (it != cache.end()) return it->second;
   const std::string dir = testing::tempPath("slurm-local-reference");
   std::filesystem::remove_all(dir);
-  ServerProcess srv(dir, {"--slots", "1"});
+  ServerProcess srv(dir, {"--slots", "1", "--threads-per-job", "1"});
   const v1::Job job = submit(srv, sc, "reference");
   watch(srv, job.id());
   const v1::Job done = get(srv, job.id());
@@ -217,11 +173,7 @@ TEST(Slurm, CancelsABatchJobWhichKeepsItsPartialResults) {
   ServerProcess srv(d.data, d.args(), nullptr, d.env());
   const v1::Job job = submit(srv, smallCase(30.0), "cancelled");
   ASSERT_TRUE(waitSamples(srv, job.id(), 5, 30));
-  grpc::ClientContext ctx;
-  v1::CancelJobRequest req;
-  req.set_job_id(job.id());
-  v1::Job out;
-  ASSERT_TRUE(srv.stub().CancelJob(&ctx, req, &out).ok());
+  ASSERT_TRUE(cancelJob(srv, job.id()));
   const auto asked = std::chrono::steady_clock::now();
   watch(srv, job.id());
   const double took =
@@ -246,7 +198,7 @@ TEST(Slurm, CancelsABatchJobWhichKeepsItsPartialResults) {
 TEST(Slurm, ARestartedServerFollowsTheBatchJobItHadStarted) {
   SlurmDirs d("reattach");
   ServerProcess srv(d.data, d.args(), nullptr, d.env());
-  const v1::Scenario sc = smallCase(3.0);
+  const v1::Scenario sc = smallCase(6.0);  // seconds on one core: still running when disrupted
   const v1::Job job = submit(srv, sc, "reattached");
   ASSERT_TRUE(waitSamples(srv, job.id(), 20, 30));
   srv.restart();  // kill -9, then the same data directory
@@ -258,15 +210,59 @@ TEST(Slurm, ARestartedServerFollowsTheBatchJobItHadStarted) {
   expectSameResult(done.summary(), localReference(sc));
 }
 
+// SIGTERM drains the server without stopping its batch jobs (they are the
+// cluster's); a server without --executor slurm will not take such a job
+// (it would run it a second time into the same result file); the next Slurm
+// server follows the batch job to its end.
+TEST(Slurm, ADrainedServerLeavesItsBatchJobsRunningForTheNext) {
+  SlurmDirs d("drain");
+  // About 10 s on one core: still running after the drain (which takes up to
+  // the 5 s grpc::Server::Shutdown gives open calls).
+  const v1::Scenario sc = smallCase(15.0);
+  v1::Job job;
+  {
+    ServerProcess srv(d.data, d.args(), nullptr, d.env());
+    job = submit(srv, sc, "drained");
+    ASSERT_TRUE(waitSamples(srv, job.id(), 20, 30));
+    const auto asked = std::chrono::steady_clock::now();
+    const int status = srv.stop(SIGTERM);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+    // It does not wait for the batch job.
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - asked).count(), 8.0);
+  }
+  std::ifstream stat("/proc/" + std::to_string(d.batchPid(101)) + "/stat");
+  std::string pid, comm, state;
+  ASSERT_TRUE(static_cast<bool>(stat >> pid >> comm >> state));
+  EXPECT_NE(state, "Z");  // still running
+  const std::string cmd = std::string(SLIDEWAVE_SERVER_BIN) + " --data " + d.data +
+                          " --listen 127.0.0.1:0 --metrics off 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[256];
+  while (fgets(buf, sizeof buf, p)) out += buf;
+  const int local = pclose(p);
+  EXPECT_TRUE(WIFEXITED(local) && WEXITSTATUS(local) == 2) << local;
+  EXPECT_NE(out.find("start the server with --executor slurm"), std::string::npos) << out;
+  ServerProcess again(d.data, d.args(), nullptr, d.env());
+  const auto evs = watch(again, job.id());
+  expectOnceAndInOrder(evs);
+  const v1::Job done = get(again, job.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_EQ(d.batchJobs(), 1);
+  expectSameResult(done.summary(), localReference(sc));
+}
+
 // A batch job that dies without its last lines (a node lost, SIGKILL) is
 // submitted again and resumes from its checkpoint, to the same result.
 TEST(Slurm, ABatchJobThatDiesIsSubmittedAgainAndResumes) {
   SlurmDirs d("resubmit");
   ServerProcess srv(d.data, d.args(), nullptr, d.env());
-  const v1::Scenario sc = smallCase(3.0);
+  const v1::Scenario sc = smallCase(6.0);  // seconds on one core: still running when disrupted
   const v1::Job job = submit(srv, sc, "resubmitted");
-  // Past its first checkpoint (every duration / 20 = 0.15 s simulated).
-  ASSERT_TRUE(waitSamples(srv, job.id(), 60, 40));
+  // Past its first checkpoint (every duration / 20 = 0.3 s simulated; a
+  // sample every 0.01 s).
+  ASSERT_TRUE(waitSamples(srv, job.id(), 45, 40));
   ASSERT_EQ(kill(-d.batchPid(101), SIGKILL), 0);
   // (HDF5 locks a file being written: it is read once its writer is gone.)
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -292,11 +288,7 @@ TEST(Slurm, RunsAJobAcceptedAboveTheDefaultLimits) {
   const v1::Job job = submit(srv, sc, "long-limits");
   ASSERT_TRUE(waitSamples(srv, job.id(), 1, 30)) << get(srv, job.id()).failure_reason();
   EXPECT_EQ(get(srv, job.id()).state(), v1::RUNNING) << get(srv, job.id()).failure_reason();
-  grpc::ClientContext ctx;
-  v1::CancelJobRequest req;
-  req.set_job_id(job.id());
-  v1::Job out;
-  ASSERT_TRUE(srv.stub().CancelJob(&ctx, req, &out).ok());
+  ASSERT_TRUE(cancelJob(srv, job.id()));
   watch(srv, job.id());
   EXPECT_EQ(get(srv, job.id()).state(), v1::CANCELLED);
 }
