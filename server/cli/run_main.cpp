@@ -34,7 +34,8 @@ const char* kUsage =
     "file beside it for ParaView.\n"
     "\n"
     "  --out FILE     result file (default: CASE stem + .h5 in the current directory)\n"
-    "  --threads N    OpenMP threads (default: OMP_NUM_THREADS or all cores)\n"
+    "  --threads N    OpenMP threads (default: OMP_NUM_THREADS, or all cores but at\n"
+    "                 most one per 600 particles: fewer gain nothing)\n"
     "  --resume       continue from the checkpoint stored in the result file\n"
     "  --validate     check the case, print the particle count and the fewest steps\n"
     "                 it can take (eq. (10) with the fluid at rest), then exit\n"
@@ -151,6 +152,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (threads > 0) omp_set_num_threads(threads);
+  // Neither --threads nor OMP_NUM_THREADS: all cores, as many as the case gains from.
+  const bool threads_chosen = threads > 0 || std::getenv("OMP_NUM_THREADS") != nullptr;
   if (out.empty()) out = defaultOut(case_path);
 
   std::unique_ptr<slidewave::server::EventFileWriter> events;
@@ -176,6 +179,9 @@ int main(int argc, char** argv) {
   if (events) events->setDuration(tr.spec.numerics.t_end);
   try {
     slidewave::Simulation sim(tr.spec);
+    if (!threads_chosen)
+      omp_set_num_threads(
+          slidewave::threadsWorthUsing(sim.particles().size(), omp_get_num_procs()));
     if (validate) {
       std::printf("%s: valid; %zu fluid particles, h %.4g m, c %.4g m/s, at least %lld steps\n",
                   case_path.c_str(), sim.initialFluidCount(), sim.h(), sim.soundSpeed(),

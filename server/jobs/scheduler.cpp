@@ -268,8 +268,13 @@ void Scheduler::runJob(const JobRecord& rec) {
       file = std::make_unique<ResultFile>(path, sim,
                                           std::map<std::string, std::string>{{"job_id", rec.id}});
     }
+    // By default a job takes its share of the cores, but no more threads than
+    // its particles gain from (a 200-particle job runs 1.7 times faster on one
+    // thread than on two).
+    const int worth = opts_.threads_per_job > 0 ? opts_.threads_per_job
+                                                : threadsWorthUsing(sim.particles().size(), cores_);
     JobObserver obs(store_, rec.id, *cancel, spec.numerics.t_end,
-                    [this] { return threadsPerJob(); });
+                    [this, worth] { return std::min(threadsPerJob(), worth); });
     ObserverList list;
     list.add(&obs);  // first: its onCheckpoint flushes the events before the file writes it
     list.add(file.get());

@@ -2,6 +2,7 @@
 // The time loop: explicit staggered kick-drift-kick (velocity Verlet), the
 // paper's "explicit staggered scheme", with one evaluation of the rates per
 // step. Time step from eq. (10) plus Monaghan's force condition.
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -47,6 +48,18 @@ struct FluidMaxima {
   void include(const ParticleSet& ps, std::size_t i);  // fluid particle i
   void add(const FluidMaxima& o);
 };
+
+// Threads a run of `particles` (fluid, wall and body particles) gains from,
+// out of `available`: below about kParticlesPerThread per thread a thread
+// costs more in the fork, join and barriers of a step's parallel regions
+// than it saves (dam break, 2 cores: 200 particles 1.59 s on 1 thread, 2.68 s
+// on 2; 756: 1.80 / 1.89 s; 1,561: 7.74 / 5.35 s; docs/performance.md).
+constexpr std::size_t kParticlesPerThread = 600;
+inline int threadsWorthUsing(std::size_t particles, int available) {
+  const std::size_t useful = std::max<std::size_t>(1, particles / kParticlesPerThread);
+  return static_cast<int>(
+      std::min<std::size_t>(useful, static_cast<std::size_t>(std::max(1, available))));
+}
 
 class Simulation {
  public:

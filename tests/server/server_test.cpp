@@ -452,14 +452,17 @@ std::vector<int> threadsSeen(ServerProcess& srv, const std::string& id, std::int
 TEST(Server, RunningJobsShareTheCoresAndALoneJobTakesThemAll) {
   const int cores = std::max(1, omp_get_num_procs());
   ServerProcess srv(dataDir("share"), {"--slots", "2"});
-  const v1::Job a = submit(srv, smallCase(60.0), "a");
+  // 3,200 particles: enough for every core of a small machine (600 per thread).
+  v1::Scenario big = smallCase(60.0);
+  big.mutable_numerics()->set_dx(0.0025);
+  const v1::Job a = submit(srv, big, "a");
   ASSERT_EQ(waitState(srv, a.id(), v1::RUNNING, 20), v1::RUNNING);
   std::int64_t seq = 0;
   std::vector<int> t = threadsSeen(srv, a.id(), 0, 2.5, &seq);
   ASSERT_FALSE(t.empty());
   EXPECT_EQ(t.back(), cores);
 
-  const v1::Job b = submit(srv, smallCase(60.0), "b");
+  const v1::Job b = submit(srv, big, "b");
   ASSERT_EQ(waitState(srv, b.id(), v1::RUNNING, 20), v1::RUNNING);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // a's next poll
   t = threadsSeen(srv, a.id(), seq + 1, 2.5, &seq);
@@ -475,6 +478,29 @@ TEST(Server, RunningJobsShareTheCoresAndALoneJobTakesThemAll) {
   t = threadsSeen(srv, a.id(), seq + 1, 2.5);
   ASSERT_FALSE(t.empty());
   EXPECT_EQ(t.back(), cores);
+}
+
+// A job too small to gain from a second thread gets one, even alone (its
+// fork/join costs would exceed the work: 200 particles run 1.7 times faster
+// on one thread than on two); --threads-per-job still has the last word.
+TEST(Server, ASmallJobRunsOnOneThreadUnlessTold) {
+  {
+    ServerProcess srv(dataDir("small-threads"), {"--slots", "1"});
+    const v1::Job a = submit(srv, smallCase(60.0), "small");
+    ASSERT_EQ(waitState(srv, a.id(), v1::RUNNING, 20), v1::RUNNING);
+    const std::vector<int> t = threadsSeen(srv, a.id(), 0, 2.5);
+    ASSERT_FALSE(t.empty());
+    EXPECT_EQ(t.back(), 1);
+    ASSERT_TRUE(cancelJob(srv, a.id()));
+    ASSERT_EQ(waitState(srv, a.id(), v1::CANCELLED, 5), v1::CANCELLED);
+  }
+  ServerProcess told(dataDir("small-threads-told"), {"--slots", "1", "--threads-per-job", "2"});
+  const v1::Job b = submit(told, smallCase(60.0), "told");
+  ASSERT_EQ(waitState(told, b.id(), v1::RUNNING, 20), v1::RUNNING);
+  const std::vector<int> t = threadsSeen(told, b.id(), 0, 2.5);
+  ASSERT_FALSE(t.empty());
+  EXPECT_EQ(t.back(), 2);
+  ASSERT_TRUE(cancelJob(told, b.id()));
 }
 
 TEST(Server, ADivergingJobFailsAndTheServerLivesOn) {
