@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -243,6 +244,12 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim, Resume)
 }
 
 bool ResultFile::hasCheckpoint(const std::string& path) {
+  // Not even an open attempt on a missing file: a failed H5Fopen leaves
+  // error-stack entries behind that HDF5 cannot free at exit when the caller
+  // was another thread ("HDF5: infinite loop closing library", measured in
+  // the server).
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return false;
   try {
     h5::Handle f = h5::openFile(path, false);
     return newestCheckpoint(f.get()) >= 0;
