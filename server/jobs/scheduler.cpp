@@ -163,6 +163,9 @@ v1::JobState Scheduler::cancel(const std::string& id) {
   if (rec->state == v1::RUNNING) {
     auto it = running_.find(id);
     if (it != running_.end()) it->second->store(true);
+    // A batch job outlives this process: the request is kept with the job,
+    // so that a server restarted before the scancel still makes it.
+    if (opts_.slurm.enabled) markCancelRequested(opts_.jobs_dir + "/" + id);
   }
   return rec->state;
 }

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -43,6 +44,11 @@ bool writeFile(const std::string& path, const std::string& text) {
 }
 
 }  // namespace
+
+void markCancelRequested(const std::string& dir) {
+  if (!writeFile(dir + "/cancel.requested", "cancel\n"))
+    log("cannot write " + dir + "/cancel.requested");
+}
 
 int runCommand(const std::vector<std::string>& argv, std::string& out) {
   out.clear();
@@ -135,6 +141,12 @@ bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
     argv.push_back("--cpus-per-task=" + std::to_string(opts_.cpus_per_task));
   if (!opts_.time_limit.empty()) argv.push_back("--time=" + opts_.time_limit);
   argv.push_back("--wrap=" + cmd);
+  // Until slurm.job names the batch job, this marker says one may exist
+  // (a crash right after sbatch): the next server looks it up by its name.
+  if (!writeFile(dir_ + "/slurm.submitting", std::to_string(offset_) + "\n")) {
+    why = "cannot write " + dir_ + "/slurm.submitting";
+    return false;
+  }
   std::string out;
   const int rc = runCommand(argv, out);
   // --parsable prints "jobid" or "jobid;cluster".
@@ -145,9 +157,15 @@ bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
   }
   batch_ = first;
   ++attempts_;
-  if (!writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n"))
-    log("cannot write " + dir_ + "/slurm.job (a restarted server would not find batch job " +
-        batch_ + ")");
+  // Test hook: SLIDEWAVE_FAILPOINT=sbatch ends the server (exit 86) between
+  // the submission and its record, as a crash there would.
+  if (const char* fp = std::getenv("SLIDEWAVE_FAILPOINT"); fp && std::string(fp) == "sbatch")
+    std::_Exit(86);
+  if (writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n"))
+    std::filesystem::remove(dir_ + "/slurm.submitting", ec);
+  else
+    log("cannot write " + dir_ + "/slurm.job (a restarted server would look batch job " + batch_ +
+        " up by its name)");
   log("job " + id_ + " is batch job " + batch_ + (resume ? " (resuming from its checkpoint)" : ""));
   return true;
 }
@@ -236,9 +254,34 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
       log("job " + id_ + ": re-attached to batch job " + batch_);
     }
   }
+  // An earlier server crashed between sbatch and slurm.job: its batch job,
+  // if any, goes by the job's name (also when it has ended meanwhile).
+  if (batch_.empty() && std::filesystem::exists(dir_ + "/slurm.submitting", ec)) {
+    std::ifstream in(dir_ + "/slurm.submitting");
+    long long off = 0;
+    in >> off;
+    std::string listed;
+    if (runCommand({opts_.squeue, "-h", "-t", "all", "--name=slidewave-" + id_, "-o", "%i"},
+                   listed) == 0) {
+      std::istringstream ids(listed);
+      std::string b;
+      if (ids >> b && b.find_first_not_of("0123456789") == std::string::npos) {
+        batch_ = b;
+        offset_ = off;
+        attempts_ = 1;
+        writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n");
+        std::filesystem::remove(dir_ + "/slurm.submitting", ec);
+        log("job " + id_ + ": found its batch job " + batch_ + " by name");
+      }
+    }
+  }
   bool cancelled = false;
+  auto cancelAsked = [&] {
+    std::error_code e;
+    return cancel.load() || std::filesystem::exists(dir_ + "/cancel.requested", e);
+  };
   if (batch_.empty()) {
-    if (cancel.load()) {
+    if (cancelAsked()) {
       out.state = v1::CANCELLED;
       out.reason = "cancelled before it was submitted";
       return out;
@@ -302,7 +345,7 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
     }
     // (A stopping server also sets the cancel flag, after detach's: checked
     // again so that a drain never cancels the batch job.)
-    if (cancel.load() && !cancelled && !detach()) {
+    if (!cancelled && cancelAsked() && !detach()) {
       std::string msg;
       const int rc = runCommand({opts_.scancel, batch_}, msg);
       if (rc != 0) log("scancel " + batch_ + " failed: " + msg);

@@ -39,6 +39,10 @@ struct SlurmOutcome {
   v1::JobSummary run;  // the runner's summary line (steps, times, particles)
 };
 
+// Records in a job's directory that its cancel was asked for (read by the
+// SlurmJob following it, also in a later server).
+void markCancelRequested(const std::string& dir);
+
 // Runs argv (argv[0] looked up on PATH), no shell; returns the exit status
 // (-1: could not start) with stdout and stderr in `out`.
 int runCommand(const std::vector<std::string>& argv, std::string& out);

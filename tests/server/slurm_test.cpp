@@ -193,6 +193,46 @@ TEST(Slurm, CancelsABatchJobWhichKeepsItsPartialResults) {
   EXPECT_FALSE(running());
 }
 
+// A cancel is kept with the job: a server killed right after accepting it
+// (before its scancel) leaves it to the next server, which cancels the batch
+// job instead of following it to the end.
+TEST(Slurm, ACancelSurvivesARestartOfTheServer) {
+  SlurmDirs d("cancel-restart");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Job job = submit(srv, smallCase(15.0), "cancel-then-crash");
+  ASSERT_TRUE(waitSamples(srv, job.id(), 5, 30));
+  ASSERT_TRUE(cancelJob(srv, job.id()));
+  srv.restart();  // kill -9 at once: the poll that would scancel has not come
+  watch(srv, job.id());
+  const v1::Job done = get(srv, job.id());
+  EXPECT_EQ(done.state(), v1::CANCELLED) << done.failure_reason();
+  EXPECT_EQ(d.batchJobs(), 1);
+  EXPECT_LT(done.summary().simulated_time(), 15.0);
+}
+
+// A server that dies between sbatch and writing down the batch job's id
+// (the test hook ends it there): the next one finds the batch job by its
+// name and follows it; no second batch job runs into the same result file.
+TEST(Slurm, AServerThatDiesJustAfterSbatchLeavesNoUntrackedBatchJob) {
+  SlurmDirs d("after-sbatch");
+  std::vector<std::string> env = d.env();
+  env.push_back("SLIDEWAVE_FAILPOINT=sbatch");
+  ServerProcess srv(d.data, d.args(), nullptr, env);
+  const v1::Scenario sc = smallCase(6.0);
+  const v1::Job job = submit(srv, sc, "untracked");
+  const int status = srv.waitExit(30);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 86) << "status " << status;
+  EXPECT_EQ(d.batchJobs(), 1);
+  srv.setEnv(d.env());
+  srv.start();
+  const auto evs = watch(srv, job.id());
+  expectOnceAndInOrder(evs);
+  const v1::Job done = get(srv, job.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_EQ(d.batchJobs(), 1);
+  expectSameResult(done.summary(), localReference(sc));
+}
+
 // kill -9 of the server does not touch its batch jobs: the next server
 // follows the same batch job (no second one) from where its log stopped.
 TEST(Slurm, ARestartedServerFollowsTheBatchJobItHadStarted) {
