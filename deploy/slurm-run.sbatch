@@ -9,6 +9,5 @@
 set -euo pipefail
 case_file=${1:?usage: sbatch slurm-run.sbatch CASE.json OUT.h5}
 out=${2:?usage: sbatch slurm-run.sbatch CASE.json OUT.h5}
-resume=()
-[ -f "$out" ] && resume=(--resume)   # a requeued job continues from its checkpoint
-exec slidewave-run "$case_file" --out "$out" --threads "${SLURM_CPUS_PER_TASK:-1}" "${resume[@]}"
+# A requeued job continues from its checkpoint (if the result file holds one).
+exec slidewave-run "$case_file" --out "$out" --threads "${SLURM_CPUS_PER_TASK:-1}" --resume-if-any

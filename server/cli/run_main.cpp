@@ -27,7 +27,7 @@ void onSignal(int) { g_interrupted = true; }
 
 const char* kUsage =
     "usage: slidewave-run CASE.json [--out FILE] [--threads N] [--resume] [--validate] [--quiet]\n"
-    "                     [--events FILE] [--no-limits]\n"
+    "                     [--resume-if-any] [--events FILE] [--no-limits]\n"
     "\n"
     "Runs the scenario in CASE.json (the proto3 JSON form of slidewave.v1.Scenario) and\n"
     "writes one HDF5 result with snapshots, probe series and a checkpoint, plus an XDMF\n"
@@ -37,6 +37,9 @@ const char* kUsage =
     "  --threads N    OpenMP threads (default: OMP_NUM_THREADS, or all cores but at\n"
     "                 most one per 600 particles: fewer gain nothing)\n"
     "  --resume       continue from the checkpoint stored in the result file\n"
+    "  --resume-if-any  continue from it if the result file has a complete\n"
+    "                 checkpoint, else start afresh (for batch jobs that a scheduler\n"
+    "                 may requeue or start again)\n"
     "  --validate     check the case, print the particle count and the fewest steps\n"
     "                 it can take (eq. (10) with the fluid at rest), then exit\n"
     "  --quiet        no progress line\n"
@@ -77,9 +80,9 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
       "  steps       %lld, dt %.3e .. %.3e s (last %.3e s); %lld set by the viscous limit\n",
       static_cast<long long>(sum.steps), sum.dt_min, sum.dt_max, sum.dt_last,
       static_cast<long long>(sum.viscous_limited_steps));
-  const double ps = sum.wall_seconds > 0.0
-                        ? static_cast<double>(sum.fluid_particles) * sum.steps / sum.wall_seconds
-                        : 0.0;
+  const double ps = sum.wall_seconds > 0.0 ? static_cast<double>(sum.fluid_particles) *
+                                                 sum.steps_run / sum.wall_seconds
+                                           : 0.0;
   std::printf("  time        %.4g s simulated in %.2f s wall (%.3g particle-steps/s, %d threads)\n",
               sum.time, sum.wall_seconds, ps, omp_get_max_threads());
   const auto& bodies = sim.bodies();
@@ -101,7 +104,7 @@ int main(int argc, char** argv) {
   setenv("OMP_PROC_BIND", "true", 0);
   std::string case_path, out, events_path;
   int threads = 0;
-  bool resume = false, validate = false, quiet = false, no_limits = false;
+  bool resume = false, resume_if_any = false, validate = false, quiet = false, no_limits = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* flag) -> std::string {
@@ -128,6 +131,8 @@ int main(int argc, char** argv) {
       threads = static_cast<int>(n);
     } else if (a == "--resume") {
       resume = true;
+    } else if (a == "--resume-if-any") {
+      resume_if_any = true;
     } else if (a == "--validate") {
       validate = true;
     } else if (a == "--quiet") {
@@ -189,6 +194,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     std::unique_ptr<slidewave::ResultFile> file;
+    if (resume_if_any && slidewave::ResultFile::hasCheckpoint(out)) resume = true;
     if (resume) {
       if (!slidewave::ResultFile::hasCheckpoint(out)) {
         std::fprintf(stderr,

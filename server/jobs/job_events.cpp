@@ -74,7 +74,7 @@ void setRunFields(const RunSummary& sum, v1::JobSummary& js) {
   js.set_snapshots(sum.snapshots);
   js.set_particle_steps_per_second(sum.wall_seconds > 0
                                        ? static_cast<double>(sum.fluid_particles) *
-                                             static_cast<double>(sum.steps) / sum.wall_seconds
+                                             static_cast<double>(sum.steps_run) / sum.wall_seconds
                                        : 0.0);
 }
 

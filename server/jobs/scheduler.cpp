@@ -290,7 +290,7 @@ void Scheduler::runJob(const JobRecord& rec) {
     if (opts_.metrics)
       opts_.metrics->jobEnded(
           sum.wall_seconds,
-          static_cast<double>(sum.fluid_particles) * static_cast<double>(sum.steps),
+          static_cast<double>(sum.fluid_particles) * static_cast<double>(sum.steps_run),
           sum.wall_seconds);
     {
       v1::JobEvent ev;  // the final summary, just before the state it ends in
@@ -347,8 +347,8 @@ void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::ato
     js.set_snapshots(run.snapshots());
     js.set_particle_steps_per_second(run.particle_steps_per_second());
     if (opts_.metrics && run.steps() > 0)
-      opts_.metrics->jobEnded(run.wall_seconds(),
-                              static_cast<double>(run.fluid_particles()) * run.steps(),
+      opts_.metrics->jobEnded(run.wall_seconds(),  // this batch job's particle-steps:
+                              run.particle_steps_per_second() * run.wall_seconds(),
                               run.wall_seconds());
     if (run.steps() > 0) {
       v1::JobEvent ev;  // the final summary, just before the state it ends in

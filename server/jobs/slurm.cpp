@@ -16,7 +16,6 @@
 #include <sstream>
 #include <thread>
 
-#include "io/result_file.hpp"
 #include "jobs/job_events.hpp"
 
 extern char** environ;
@@ -124,11 +123,9 @@ bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
   offset_ = std::filesystem::exists(events, ec)
                 ? static_cast<long long>(std::filesystem::file_size(events, ec))
                 : 0;
-  const bool resume = ResultFile::hasCheckpoint(dir_ + "/result.h5");
   std::string cmd = "exec " + quoted(opts_.runner) + " " + quoted(dir_ + "/scenario.json") +
                     " --out " + quoted(dir_ + "/result.h5") + " --events " + quoted(events) +
-                    " --quiet --no-limits";
-  if (resume) cmd += " --resume";
+                    " --quiet --no-limits --resume-if-any";
   if (opts_.cpus_per_task > 0) cmd += " --threads " + std::to_string(opts_.cpus_per_task);
   std::vector<std::string> argv = {opts_.sbatch,
                                    "--parsable",
@@ -166,7 +163,7 @@ bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
   else
     log("cannot write " + dir_ + "/slurm.job (a restarted server would look batch job " + batch_ +
         " up by its name)");
-  log("job " + id_ + " is batch job " + batch_ + (resume ? " (resuming from its checkpoint)" : ""));
+  log("job " + id_ + " is batch job " + batch_);
   return true;
 }
 

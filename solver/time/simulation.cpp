@@ -539,6 +539,7 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
     obs.onCheckpoint(checkpoint());
   }
   sum.steps = step_;
+  sum.steps_run = steps_this_call;
   sum.time = time_;
   sum.wall_seconds = wallSeconds();
   sum.dt_min = dt_min_;

@@ -26,7 +26,8 @@ struct RunSummary {
   std::string message;  // why a run failed or stopped
   std::int64_t steps = 0;
   double time = 0.0;
-  double wall_seconds = 0.0;  // of this invocation of run()
+  double wall_seconds = 0.0;   // of this invocation of run()
+  std::int64_t steps_run = 0;  // steps of this invocation (steps counts from the start)
   double dt_min = 0.0, dt_max = 0.0, dt_last = 0.0;
   // Steps whose dt was set by the viscous limit of eq. (10) rather than the
   // Courant or force condition: how much a stiff (e.g. resting viscoplastic)

@@ -312,8 +312,10 @@ TEST(Slurm, ABatchJobThatDiesIsSubmittedAgainAndResumes) {
   const v1::Job done = get(srv, job.id());
   ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
   ASSERT_EQ(d.batchJobs(), 2);
-  EXPECT_EQ(d.batchArgs(101).find("--resume"), std::string::npos);
-  EXPECT_NE(d.batchArgs(102).find("--resume"), std::string::npos) << d.batchArgs(102);
+  // The second batch job continued from the checkpoint (the runner says so).
+  std::ifstream log(d.data + "/jobs/" + job.id() + "/slurm.out");
+  const std::string out((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(out.find("resuming"), std::string::npos) << out;
   expectSameResult(done.summary(), localReference(sc));
 }
 

@@ -62,7 +62,11 @@ void expectBitForBitRestart(const Case& c, const std::string& tag) {
     ResultFile file(path, second, ResultFile::Resume{});
     ObserverList obs;
     obs.add(&file);
-    ASSERT_EQ(second.run(obs, n / 2).status, RunStatus::kPaused);
+    const RunSummary s = second.run(obs, n / 2);
+    ASSERT_EQ(s.status, RunStatus::kPaused);
+    // Steps count from the start; the speed of a resumed run is its own steps'.
+    EXPECT_EQ(s.steps, n);
+    EXPECT_EQ(s.steps_run, n / 2);
   }
   ASSERT_EQ(second.steps(), whole.steps());
   EXPECT_EQ(second.time(), whole.time());
