@@ -136,6 +136,18 @@ void expectSameResult(const v1::JobSummary& got, const v1::JobSummary& ref) {
   EXPECT_EQ(got.fluid_particles(), ref.fluid_particles());
 }
 
+// Follows the job to its end: every event once and in order, SUCCEEDED
+// after `batch_jobs` batch jobs, with a local job's result.
+void expectItEndsLikeALocalJob(ServerProcess& srv, const SlurmDirs& d, const v1::Job& job,
+                               const v1::Scenario& sc, int batch_jobs) {
+  const auto evs = watch(srv, job.id());
+  expectOnceAndInOrder(evs);
+  const v1::Job done = get(srv, job.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_EQ(d.batchJobs(), batch_jobs);
+  expectSameResult(done.summary(), localReference(sc));
+}
+
 TEST(Slurm, RunsAJobAsABatchJobWithTheSameResultAndEvents) {
   SlurmDirs d("run");
   ServerProcess srv(d.data, d.args(), nullptr, d.env());
@@ -225,12 +237,7 @@ TEST(Slurm, AServerThatDiesJustAfterSbatchLeavesNoUntrackedBatchJob) {
   EXPECT_EQ(d.batchJobs(), 1);
   srv.setEnv(d.env());
   srv.start();
-  const auto evs = watch(srv, job.id());
-  expectOnceAndInOrder(evs);
-  const v1::Job done = get(srv, job.id());
-  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
-  EXPECT_EQ(d.batchJobs(), 1);
-  expectSameResult(done.summary(), localReference(sc));
+  expectItEndsLikeALocalJob(srv, d, job, sc, 1);
 }
 
 // kill -9 of the server does not touch its batch jobs: the next server
@@ -242,12 +249,7 @@ TEST(Slurm, ARestartedServerFollowsTheBatchJobItHadStarted) {
   const v1::Job job = submit(srv, sc, "reattached");
   ASSERT_TRUE(waitSamples(srv, job.id(), 20, 30));
   srv.restart();  // kill -9, then the same data directory
-  const auto evs = watch(srv, job.id());
-  expectOnceAndInOrder(evs);
-  const v1::Job done = get(srv, job.id());
-  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
-  EXPECT_EQ(d.batchJobs(), 1);
-  expectSameResult(done.summary(), localReference(sc));
+  expectItEndsLikeALocalJob(srv, d, job, sc, 1);
 }
 
 // SIGTERM drains the server without stopping its batch jobs (they are the
@@ -285,12 +287,7 @@ TEST(Slurm, ADrainedServerLeavesItsBatchJobsRunningForTheNext) {
   EXPECT_TRUE(WIFEXITED(local) && WEXITSTATUS(local) == 2) << local;
   EXPECT_NE(out.find("start the server with --executor slurm"), std::string::npos) << out;
   ServerProcess again(d.data, d.args(), nullptr, d.env());
-  const auto evs = watch(again, job.id());
-  expectOnceAndInOrder(evs);
-  const v1::Job done = get(again, job.id());
-  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
-  EXPECT_EQ(d.batchJobs(), 1);
-  expectSameResult(done.summary(), localReference(sc));
+  expectItEndsLikeALocalJob(again, d, job, sc, 1);
 }
 
 // A batch job that dies without its last lines (a node lost, SIGKILL) is
@@ -307,16 +304,11 @@ TEST(Slurm, ABatchJobThatDiesIsSubmittedAgainAndResumes) {
   // (HDF5 locks a file being written: it is read once its writer is gone.)
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   ASSERT_TRUE(ResultFile::hasCheckpoint(d.data + "/jobs/" + job.id() + "/result.h5"));
-  const auto evs = watch(srv, job.id());
-  expectOnceAndInOrder(evs);
-  const v1::Job done = get(srv, job.id());
-  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
-  ASSERT_EQ(d.batchJobs(), 2);
+  expectItEndsLikeALocalJob(srv, d, job, sc, 2);
   // The second batch job continued from the checkpoint (the runner says so).
   std::ifstream log(d.data + "/jobs/" + job.id() + "/slurm.out");
   const std::string out((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   EXPECT_NE(out.find("resuming"), std::string::npos) << out;
-  expectSameResult(done.summary(), localReference(sc));
 }
 
 // The runner on the node must not re-check the default limits: a job the
