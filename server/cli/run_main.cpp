@@ -35,7 +35,7 @@ const char* kUsage =
     "\n"
     "  --out FILE     result file (default: CASE stem + .h5 in the current directory)\n"
     "  --threads N    OpenMP threads (default: OMP_NUM_THREADS, or all cores but at\n"
-    "                 most one per 600 particles: fewer gain nothing)\n"
+    "                 most one per 600 particles: more do not pay)\n"
     "  --resume       continue from the checkpoint stored in the result file\n"
     "  --resume-if-any  continue from it if the result file has a complete\n"
     "                 checkpoint, else start afresh (for batch jobs that a scheduler\n"
