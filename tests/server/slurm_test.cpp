@@ -327,6 +327,24 @@ TEST(Slurm, RunsAJobAcceptedAboveTheDefaultLimits) {
   EXPECT_EQ(get(srv, job.id()).state(), v1::CANCELLED);
 }
 
+// A runner that ends at once without a word (here /bin/false; on a cluster,
+// a node without slidewave-run at that path) is tried three times, then the
+// job fails naming the attempts and the batch job's last output.
+TEST(Slurm, ABatchJobThatNeverRunsFailsAfterThreeAttempts) {
+  SlurmDirs d("never-runs");
+  std::vector<std::string> args = d.args();
+  for (std::size_t k = 0; k + 1 < args.size(); ++k)
+    if (args[k] == "--slurm-runner") args[k + 1] = "/bin/false";
+  ServerProcess srv(d.data, args, nullptr, d.env());
+  const v1::Job job = submit(srv, smallCase(0.3), "never");
+  watch(srv, job.id());
+  const v1::Job done = get(srv, job.id());
+  EXPECT_EQ(done.state(), v1::FAILED);
+  EXPECT_NE(done.failure_reason().find("ended without finishing, 3 attempts"), std::string::npos)
+      << done.failure_reason();
+  EXPECT_EQ(d.batchJobs(), 3);
+}
+
 TEST(Slurm, ASubmissionSlurmRefusesFailsTheJobAndTheServerLivesOn) {
   SlurmDirs d("refused");
   std::ofstream(d.slurm + "/refuse") << "Invalid partition name specified";
