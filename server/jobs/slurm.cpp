@@ -104,7 +104,7 @@ std::string SlurmJob::tail(const std::string& file) const {
   std::string line, last;
   while (std::getline(in, line))
     if (!line.empty()) last = line;
-  return last.empty() ? "(empty)" : last;
+  return last.empty() ? "nothing written" : last;
 }
 
 bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
@@ -314,7 +314,7 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
                    std::to_string(attempts_) + " attempts (slurm.out: " + last + ")";
       return true;
     }
-    log("job " + id_ + ": batch job " + batch_ + " ended without finishing (" + last +
+    log("job " + id_ + ": batch job " + batch_ + " ended without finishing (slurm.out: " + last +
         "); submitting it again");
     std::string why;
     if (!submit(scenario, why)) {
