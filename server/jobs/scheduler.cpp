@@ -126,7 +126,6 @@ void Scheduler::stopWorkers() {
   {
     std::lock_guard<std::mutex> lock(mu_);
     stopping_ = true;
-    stopping_now_ = true;
     for (auto& [id, flag] : running_) flag->store(true);
   }
   cv_.notify_all();
@@ -230,7 +229,7 @@ void Scheduler::recordEnd(const std::string& id, v1::JobState state, const std::
       storeTrouble(std::string(e.what()) + " (recording the end of job " + id + ")");
     }
     std::unique_lock<std::mutex> lock(mu_);
-    if (cv_.wait_for(lock, std::chrono::seconds(2), [&] { return stopping_; })) return;
+    if (cv_.wait_for(lock, std::chrono::seconds(2), [&] { return stopping_.load(); })) return;
   }
 }
 
@@ -326,7 +325,7 @@ void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::ato
   SlurmOutcome out;
   try {
     SlurmJob job(opts_.slurm, store_, opts_.jobs_dir + "/" + rec.id, rec.id);
-    out = job.run(sc, cancel, [this] { return stopping_now_.load(); });
+    out = job.run(sc, cancel, [this] { return stopping_.load(); });
   } catch (const std::exception& e) {
     recordEnd(rec.id, v1::FAILED, std::string("the Slurm job could not be followed: ") + e.what());
     return;

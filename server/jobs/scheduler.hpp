@@ -80,9 +80,8 @@ class Scheduler {
   SchedulerOptions opts_;
   std::mutex mu_;
   std::condition_variable cv_;
-  bool stopping_ = false;
+  std::atomic<bool> stopping_{false};  // set under mu_; the Slurm follower reads it without
   std::atomic<bool> draining_{false};
-  std::atomic<bool> stopping_now_{false};  // stopping_, read without the lock
   std::map<std::string, std::shared_ptr<std::atomic<bool>>> running_;
   std::atomic<int> running_count_{0};  // running_.size(), read without the lock
   int cores_ = 1;
