@@ -65,10 +65,11 @@ v1::JobEvent snapshotEvent(const Snapshot& s) {
   return ev;
 }
 
-void setRunFields(const RunSummary& sum, v1::JobSummary& js) {
+v1::JobSummary runFields(const RunSummary& sum) {
+  v1::JobSummary js;
   js.set_steps(sum.steps);
   js.set_simulated_time(sum.time);
-  js.set_wall_seconds(js.wall_seconds() + sum.wall_seconds);
+  js.set_wall_seconds(sum.wall_seconds);
   js.set_fluid_particles(static_cast<std::int64_t>(sum.fluid_particles));
   js.set_removed_particles(sum.removed);
   js.set_snapshots(sum.snapshots);
@@ -76,6 +77,17 @@ void setRunFields(const RunSummary& sum, v1::JobSummary& js) {
                                        ? static_cast<double>(sum.fluid_particles) *
                                              static_cast<double>(sum.steps_run) / sum.wall_seconds
                                        : 0.0);
+  return js;
+}
+
+void addRunFields(const v1::JobSummary& run, v1::JobSummary& js) {
+  js.set_steps(run.steps());
+  js.set_simulated_time(run.simulated_time());
+  js.set_wall_seconds(js.wall_seconds() + run.wall_seconds());
+  js.set_fluid_particles(run.fluid_particles());
+  js.set_removed_particles(run.removed_particles());
+  js.set_snapshots(run.snapshots());
+  js.set_particle_steps_per_second(run.particle_steps_per_second());
 }
 
 EventFileWriter::EventFileWriter(const std::string& path, double duration) : duration_(duration) {
@@ -115,7 +127,7 @@ void EventFileWriter::end(v1::JobState state, const std::string& reason) {
 
 void EventFileWriter::finish(const RunSummary& sum) {
   v1::JobEvent ev;
-  setRunFields(sum, *ev.mutable_summary());
+  *ev.mutable_summary() = runFields(sum);
   write(ev);
   switch (sum.status) {
     case RunStatus::kCompleted:

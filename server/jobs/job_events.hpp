@@ -15,9 +15,13 @@ namespace slidewave::server {
 v1::JobEvent progressEvent(const Progress& p, double duration);
 v1::JobEvent sampleEvent(const ProbeSample& s);
 v1::JobEvent snapshotEvent(const Snapshot& s);
-// The run's own part of a job summary (steps, times, particles, speed); the
-// maxima come from the job's sample events.
-void setRunFields(const RunSummary& sum, v1::JobSummary& js);
+// The run's own part of a job summary (steps, times, particles, speed; the
+// wall time of this run alone): the summary line of --events. The maxima come
+// from the job's sample events.
+v1::JobSummary runFields(const RunSummary& sum);
+// Puts a run's own part (runFields, or a batch job's summary line) into the
+// job's summary, adding its wall time to the runs before.
+void addRunFields(const v1::JobSummary& run, v1::JobSummary& js);
 
 // One event per line, proto3 JSON, appended to a file: what `slidewave-run
 // --events FILE` writes. Each line is flushed as written and the file is

@@ -285,7 +285,7 @@ void Scheduler::runJob(const JobRecord& rec) {
     store_.flushEvents(rec.id);  // the samples below are read back from the store
     v1::JobSummary js = rec.summary;
     summarizeSamples(store_, rec.id, js);
-    setRunFields(sum, js);
+    addRunFields(runFields(sum), js);
     if (opts_.metrics)
       opts_.metrics->jobEnded(
           sum.wall_seconds,
@@ -338,13 +338,7 @@ void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::ato
     store_.flushEvents(rec.id);
     summarizeSamples(store_, rec.id, js);
     const v1::JobSummary& run = out.run;
-    js.set_steps(run.steps());
-    js.set_simulated_time(run.simulated_time());
-    js.set_wall_seconds(js.wall_seconds() + run.wall_seconds());
-    js.set_fluid_particles(run.fluid_particles());
-    js.set_removed_particles(run.removed_particles());
-    js.set_snapshots(run.snapshots());
-    js.set_particle_steps_per_second(run.particle_steps_per_second());
+    addRunFields(run, js);
     if (opts_.metrics && run.steps() > 0)
       opts_.metrics->jobEnded(run.wall_seconds(),  // this batch job's particle-steps:
                               run.particle_steps_per_second() * run.wall_seconds(),

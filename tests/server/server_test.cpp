@@ -484,23 +484,19 @@ TEST(Server, RunningJobsShareTheCoresAndALoneJobTakesThemAll) {
 // fork/join costs would exceed the work: 200 particles run 1.7 times faster
 // on one thread than on two); --threads-per-job still has the last word.
 TEST(Server, ASmallJobRunsOnOneThreadUnlessTold) {
-  {
-    ServerProcess srv(dataDir("small-threads"), {"--slots", "1"});
-    const v1::Job a = submit(srv, smallCase(60.0), "small");
-    ASSERT_EQ(waitState(srv, a.id(), v1::RUNNING, 20), v1::RUNNING);
-    const std::vector<int> t = threadsSeen(srv, a.id(), 0, 2.5);
-    ASSERT_FALSE(t.empty());
-    EXPECT_EQ(t.back(), 1);
-    ASSERT_TRUE(cancelJob(srv, a.id()));
-    ASSERT_EQ(waitState(srv, a.id(), v1::CANCELLED, 5), v1::CANCELLED);
-  }
-  ServerProcess told(dataDir("small-threads-told"), {"--slots", "1", "--threads-per-job", "2"});
-  const v1::Job b = submit(told, smallCase(60.0), "told");
-  ASSERT_EQ(waitState(told, b.id(), v1::RUNNING, 20), v1::RUNNING);
-  const std::vector<int> t = threadsSeen(told, b.id(), 0, 2.5);
-  ASSERT_FALSE(t.empty());
-  EXPECT_EQ(t.back(), 2);
-  ASSERT_TRUE(cancelJob(told, b.id()));
+  // The threads a lone 200-particle job runs on, on a server started with `args`.
+  auto threadsOfALoneSmallJob = [](const std::string& name, std::vector<std::string> args) {
+    ServerProcess srv(dataDir(name), std::move(args));
+    const v1::Job job = submit(srv, smallCase(60.0), name);
+    EXPECT_EQ(waitState(srv, job.id(), v1::RUNNING, 20), v1::RUNNING);
+    const std::vector<int> t = threadsSeen(srv, job.id(), 0, 2.5);
+    EXPECT_TRUE(cancelJob(srv, job.id()));
+    EXPECT_EQ(waitState(srv, job.id(), v1::CANCELLED, 5), v1::CANCELLED);
+    return t.empty() ? 0 : t.back();
+  };
+  EXPECT_EQ(threadsOfALoneSmallJob("small-threads", {"--slots", "1"}), 1);
+  EXPECT_EQ(
+      threadsOfALoneSmallJob("small-threads-told", {"--slots", "1", "--threads-per-job", "2"}), 2);
 }
 
 TEST(Server, ADivergingJobFailsAndTheServerLivesOn) {
