@@ -32,18 +32,23 @@
 // Each pair is visited once (CellGrid's half stencil) and its term added to
 // both particles with the signs and the partner's values that the full sum
 // over j of each would use. Rows of cells are processed in two phases, the
-// even rows, then the odd ones: a row's pairs touch only that row and the one
-// above, so no two threads write the same particle, with no atomics; each row
-// is one thread's, in slot order, so every particle's sums are added in the
-// same order whatever the thread count or the schedule (bit-identical
-// results on 1 and 2 threads). Half the pair work of visiting every pair from
-// both sides (measured in docs/performance.md).
+// even rows, then the odd ones, an odd row only once the even rows below and
+// above it are done: a row's pairs touch only that row and the one above, so
+// no two threads write the same particle, with no atomics in the pair loops
+// (one flag per row says that its first phase is done); each row is one
+// thread's, in slot order, so every particle's sums are added in the same
+// order whatever the thread count or the schedule (bit-identical results on
+// 1 and 2 threads). Half the pair work of visiting every pair from both
+// sides (measured in docs/performance.md).
 #include <omp.h>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <memory>
+#include <thread>
 #include <vector>
 
 #include "core/case.hpp"
@@ -89,79 +94,93 @@ inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
 // slot counts per thread are not equal times: a slot's cost depends on its
 // neighbours, and on this machine kind one core runs the pair loops 25-30 %
 // slower than the other (the same binary pinned to each, docs/performance.md),
-// so with equal shares the faster thread waited at the phase barrier for up
-// to a fifth of the pass. Each call measures every thread's busy time and
-// slots; the next call gives each thread a share of slots proportional to
-// its measured rate (slots per second), averaged with the old share so that
+// so with equal shares the faster thread waited at the end of the pass for up
+// to a fifth of it. Each call measures every thread's busy time and slots;
+// the next call gives each thread a share of slots proportional to its
+// measured rate (slots per second), averaged with the old share so that
 // noise in one step does not swing the split. Which thread takes a row does
 // not change any result (each row is one thread's, in slot order); it only
-// changes how long the other waits.
+// changes how long the others wait.
+//
+// It also holds the pass's row flags (forEachRowInTwoPhases): row r's flag
+// equals the call's epoch once its first-phase work is done.
 class RowBalance {
  public:
-  static constexpr int kPhases = 2;
-  // Before the parallel region: sizes the tables for nt threads (allocates
-  // only when the thread count changes) and clears the last measurements.
-  void begin(int nt) {
+  RowBalance() = default;
+  // Copies start afresh (the flags are atomics; the shares are re-learnt).
+  RowBalance(const RowBalance&) {}
+  RowBalance& operator=(const RowBalance&) { return *this; }
+
+  // Before the parallel region: sizes the tables for nt threads and `rows`
+  // rows of cells (allocates only when either changes), clears the last
+  // measurements and starts a new epoch of the row flags.
+  void begin(int nt, int rows = 0) {
     if (threads_ != nt) {
       threads_ = nt;
-      for (Phase& p : phase_) {
-        p.share.assign(nt, 1.0 / nt);
-        p.edge.resize(nt + 1);
-        for (int t = 0; t <= nt; ++t) p.edge[t] = static_cast<double>(t) / nt;
-        p.rate.assign(nt, 0.0);
-      }
+      share_.assign(nt, 1.0 / nt);
+      edge_.resize(nt + 1);
+      for (int t = 0; t <= nt; ++t) edge_[t] = static_cast<double>(t) / nt;
+      rate_.assign(nt, 0.0);
     }
-    for (Phase& p : phase_) std::fill(p.rate.begin(), p.rate.end(), 0.0);
+    std::fill(rate_.begin(), rate_.end(), 0.0);
+    if (rows > rows_) {
+      flags_.reset(new std::atomic<std::uint64_t>[rows]);
+      for (int r = 0; r < rows; ++r) flags_[r].store(0, std::memory_order_relaxed);
+      rows_ = rows;
+    }
+    ++epoch_;
   }
-  // First slot (counted over the phase's rows) of thread t's band.
-  std::int64_t bound(int phase, int t, int nt, std::int64_t total) const {
+  // First slot (counted over all rows) of thread t's band.
+  std::int64_t bound(int t, int nt, std::int64_t total) const {
     if (t >= nt) return total;
     if (nt != threads_) return total * t / nt;  // a team of another size: equal shares
-    return static_cast<std::int64_t>(phase_[phase].edge[t] * static_cast<double>(total));
+    return static_cast<std::int64_t>(edge_[t] * static_cast<double>(total));
   }
   // Inside the region, each thread its own entry: slots taken, busy seconds.
-  void record(int phase, int t, int nt, std::int64_t slots, double seconds) {
+  void record(int t, int nt, std::int64_t slots, double seconds) {
     if (nt == threads_ && slots > 0 && seconds > 0.0)
-      phase_[phase].rate[t] = static_cast<double>(slots) / seconds;
+      rate_[t] = static_cast<double>(slots) / seconds;
   }
   // After the region: each measured thread's share moves halfway to its
   // rate's fraction of the measured threads' rates.
   void update() {
     if (threads_ < 2) return;
-    for (Phase& p : phase_) p.update(threads_);
+    double rates = 0.0, shares = 0.0;
+    for (int t = 0; t < threads_; ++t)
+      if (rate_[t] > 0.0) {
+        rates += rate_[t];
+        shares += share_[t];
+      }
+    if (rates <= 0.0) return;
+    double sum = 0.0;
+    for (int t = 0; t < threads_; ++t) {
+      if (rate_[t] > 0.0) share_[t] = 0.5 * share_[t] + 0.5 * shares * rate_[t] / rates;
+      share_[t] = std::max(share_[t], kMinShare / threads_);
+      sum += share_[t];
+    }
+    edge_[0] = 0.0;
+    for (int t = 0; t < threads_; ++t) {
+      share_[t] /= sum;
+      edge_[t + 1] = edge_[t] + share_[t];
+    }
+    edge_[threads_] = 1.0;
   }
-  const std::vector<double>& shares(int phase) const { return phase_[phase].share; }
+  const std::vector<double>& shares() const { return share_; }
+
+  // Row flags, inside the region (release / acquire: the row's writes are
+  // seen by the thread that waited for it).
+  void markDone(int row) { flags_[row].store(epoch_, std::memory_order_release); }
+  bool isDone(int row) const { return flags_[row].load(std::memory_order_acquire) == epoch_; }
 
  private:
   static constexpr double kMinShare = 0.2;  // of an equal share: a starved thread is not measured
-  struct Phase {
-    std::vector<double> share;  // fraction of the phase's slots per thread, sums to 1
-    std::vector<double> edge;   // cumulative shares: edge[0] = 0, edge[nt] = 1
-    std::vector<double> rate;   // slots per busy second in the last call; 0: not measured
-    void update(int nt) {
-      double rates = 0.0, shares = 0.0;
-      for (int t = 0; t < nt; ++t)
-        if (rate[t] > 0.0) {
-          rates += rate[t];
-          shares += share[t];
-        }
-      if (rates <= 0.0) return;
-      double sum = 0.0;
-      for (int t = 0; t < nt; ++t) {
-        if (rate[t] > 0.0) share[t] = 0.5 * share[t] + 0.5 * shares * rate[t] / rates;
-        share[t] = std::max(share[t], kMinShare / nt);
-        sum += share[t];
-      }
-      edge[0] = 0.0;
-      for (int t = 0; t < nt; ++t) {
-        share[t] /= sum;
-        edge[t + 1] = edge[t] + share[t];
-      }
-      edge[nt] = 1.0;
-    }
-  };
   int threads_ = 0;
-  std::array<Phase, kPhases> phase_;
+  std::vector<double> share_;  // fraction of the slots per thread, sums to 1
+  std::vector<double> edge_;   // cumulative shares: edge[0] = 0, edge[nt] = 1
+  std::vector<double> rate_;   // slots per busy second in the last call; 0: not measured
+  std::unique_ptr<std::atomic<std::uint64_t>[]> flags_;
+  int rows_ = 0;
+  std::uint64_t epoch_ = 0;
 };
 
 // The pairs found by the density pass, each once (from the particle whose
@@ -219,49 +238,83 @@ struct PairList {
   }
 };
 
-// Runs fn(begin, end) over the slots of every row of cells, the even rows in
-// parallel, then the odd ones (see the top of this file). `flag` is OR-ed
+// Runs fn(begin, end) over the slots of every row of cells: each even row
+// before the odd rows next to it (see the top of this file). `flag` is OR-ed
 // over all calls' return values.
 //
-// Each thread takes a contiguous band of the phase's rows holding its share
-// of their slots (a row goes to the thread where its middle slot falls). The
-// bands follow the cell table, so a thread works on nearly the same rows in
-// the density, viscosity and acceleration passes of a step and from step to
-// step: the particles, sums and pair lists it touches stay in its own core's
-// cache. Handing out single rows on demand (schedule(dynamic, 1)) balanced
-// as well but moved each row's data between the cores pass after pass: 12-17 %
-// slower on 2 threads (docs/performance.md); a plain static split of the
-// rows, blind to how many particles each holds, was 40-70 % slower.
+// Each thread takes a contiguous band of rows holding its share of the slots
+// (a row goes to the thread where its middle slot falls). The bands follow
+// the cell table, so a thread works on nearly the same rows in the density,
+// viscosity and acceleration passes of a step and from step to step: the
+// particles, sums and pair lists it touches stay in its own core's cache.
+// Handing out single rows on demand (schedule(dynamic, 1)) balanced as well
+// but moved each row's data between the cores pass after pass: 12-17 % slower
+// on 2 threads (docs/performance.md); a plain static split of the rows, blind
+// to how many particles each holds, was 40-70 % slower.
 //
-// The shares come from `balance`, which measures each thread's time in the
-// pass and moves slots from the slower to the faster (RowBalance above).
+// No barrier between the phases: an odd row writes its own row and the one
+// above, as do the even rows below and above it, so it waits only for those
+// two (their flags in `balance`); inside a band they are the thread's own,
+// done in its first phase, so only a band's edge rows can wait. Each thread
+// does its even rows upwards, then its odd rows downwards: the odd row at the
+// top of its band needs the first even row of the band above (done first
+// there), the one at the bottom needs the last even row of the band below
+// (done halfway through that band's work) and comes last. With a barrier
+// between the phases each thread also waited there for the other's share of
+// the first phase's imbalance: the waits in the passes were 0.87-0.95 s of a
+// 23-24 s benchmark run on 2 threads, 0.56-0.76 s without (docs/
+// performance.md). Every particle still gets the pair terms of the
+// row below it and of its own row in the same order as with a barrier (each
+// is one thread's, in slot order): the results are those of one thread.
+//
+// The shares come from `balance`, which measures each thread's busy time in
+// the pass and moves slots from the slower to the faster (RowBalance above).
 template <class Fn>
 bool forEachRowInTwoPhases(const CellGrid& grid, RowBalance& balance, Fn&& fn) {
   const int rows = grid.cellsZ();
+  const std::int64_t base = grid.rowBegin(0);
+  const std::int64_t total = grid.rowBegin(rows) - base;
   bool flag = false;
-  balance.begin(omp_get_max_threads());
+  balance.begin(omp_get_max_threads(), rows);
 #pragma omp parallel reduction(|| : flag)
   {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
-    for (int phase = 0; phase < RowBalance::kPhases; ++phase) {
-      const double start = omp_get_wtime();
-      std::int64_t taken = 0;
-      std::int64_t total = 0;
-      for (int r = phase; r < rows; r += 2) total += grid.rowBegin(r + 1) - grid.rowBegin(r);
-      const std::int64_t lo = balance.bound(phase, t, nt, total),
-                         hi = balance.bound(phase, t + 1, nt, total);
-      std::int64_t before = 0;
-      for (int r = phase; r < rows; r += 2) {
-        const std::int64_t size = grid.rowBegin(r + 1) - grid.rowBegin(r);
-        const std::int64_t mid = before + size / 2;  // a row goes where its middle falls
-        before += size;
-        if (size == 0 || mid < lo || mid >= hi) continue;
-        taken += size;
-        if (fn(grid.rowBegin(r), grid.rowBegin(r + 1))) flag = true;
-      }
-      balance.record(phase, t, nt, taken, omp_get_wtime() - start);
-#pragma omp barrier
+    const double start = omp_get_wtime();
+    double waited = 0.0;
+    // The band: the rows whose middle slot lies in [lo, hi) (the last thread
+    // also takes the empty rows at the top). Middle slots never decrease
+    // with the row, so the bands are contiguous and in thread order.
+    const std::int64_t lo = balance.bound(t, nt, total), hi = balance.bound(t + 1, nt, total);
+    auto middle = [&](int r) {
+      return grid.rowBegin(r) - base + (grid.rowBegin(r + 1) - grid.rowBegin(r)) / 2;
+    };
+    int r0 = 0;
+    while (r0 < rows && middle(r0) < lo) ++r0;
+    int r1 = r0;
+    if (t + 1 == nt)
+      r1 = rows;
+    else
+      while (r1 < rows && middle(r1) < hi) ++r1;
+    const std::int64_t taken = grid.rowBegin(r1) - grid.rowBegin(r0);
+    for (int r = r0 + (r0 & 1); r < r1; r += 2) {
+      if (grid.rowBegin(r + 1) > grid.rowBegin(r) && fn(grid.rowBegin(r), grid.rowBegin(r + 1)))
+        flag = true;
+      balance.markDone(r);
     }
+    auto ready = [&](int r) {  // the even rows beside odd row r are done
+      return balance.isDone(r - 1) && (r + 1 >= rows || balance.isDone(r + 1));
+    };
+    for (int r = (r1 - 1) - ((r1 - 1) & 1 ? 0 : 1); r >= r0; r -= 2) {
+      if (!ready(r)) {
+        const double w0 = omp_get_wtime();
+        for (int spins = 0; !ready(r); ++spins)
+          if (spins > 1000) std::this_thread::yield();
+        waited += omp_get_wtime() - w0;
+      }
+      if (grid.rowBegin(r + 1) > grid.rowBegin(r) && fn(grid.rowBegin(r), grid.rowBegin(r + 1)))
+        flag = true;
+    }
+    balance.record(t, nt, taken, omp_get_wtime() - start - waited);
   }
   balance.update();
   return flag;

@@ -4,7 +4,10 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include "physics/rates.hpp"
@@ -13,21 +16,19 @@ namespace slidewave {
 namespace {
 
 // Feeds `balance` calls in which thread t processes slots at rate[t] per
-// second and returns the shares of phase 0 after `calls` calls.
+// second and returns the shares after `calls` calls.
 std::vector<double> sharesAfter(RowBalance& balance, const std::vector<double>& rate, int calls) {
   const int nt = static_cast<int>(rate.size());
   for (int c = 0; c < calls; ++c) {
     balance.begin(nt);
     const std::int64_t total = 10000;
-    for (int phase = 0; phase < RowBalance::kPhases; ++phase)
-      for (int t = 0; t < nt; ++t) {
-        const std::int64_t slots =
-            balance.bound(phase, t + 1, nt, total) - balance.bound(phase, t, nt, total);
-        balance.record(phase, t, nt, slots, static_cast<double>(slots) / rate[t]);
-      }
+    for (int t = 0; t < nt; ++t) {
+      const std::int64_t slots = balance.bound(t + 1, nt, total) - balance.bound(t, nt, total);
+      balance.record(t, nt, slots, static_cast<double>(slots) / rate[t]);
+    }
     balance.update();
   }
-  return balance.shares(0);
+  return balance.shares();
 }
 
 TEST(RowBalance, GivesEachThreadSlotsInProportionToItsSpeed) {
@@ -45,9 +46,9 @@ TEST(RowBalance, GivesEachThreadSlotsInProportionToItsSpeed) {
 TEST(RowBalance, StartsEvenAndNeverStarvesAThread) {
   RowBalance balance;
   balance.begin(4);
-  for (int t = 0; t < 4; ++t) EXPECT_DOUBLE_EQ(balance.shares(0)[t], 0.25);
-  EXPECT_EQ(balance.bound(0, 0, 4, 1000), 0);
-  EXPECT_EQ(balance.bound(0, 4, 4, 1000), 1000);
+  for (int t = 0; t < 4; ++t) EXPECT_DOUBLE_EQ(balance.shares()[t], 0.25);
+  EXPECT_EQ(balance.bound(0, 4, 1000), 0);
+  EXPECT_EQ(balance.bound(4, 4, 1000), 1000);
   // A thread 1000 times slower keeps a fifth of an equal share, so that it
   // is measured again and can win its slots back (about: the shares are
   // renormalised after the floor).
@@ -57,11 +58,13 @@ TEST(RowBalance, StartsEvenAndNeverStarvesAThread) {
   for (double x : s) sum += x;
   EXPECT_NEAR(sum, 1.0, 1e-12);
   // A team of another size than the tables: equal shares, no reads past them.
-  EXPECT_EQ(balance.bound(0, 1, 2, 1000), 500);
+  EXPECT_EQ(balance.bound(1, 2, 1000), 500);
 }
 
-TEST(RowBalance, EverySlotIsVisitedOnceWhateverTheShares) {
-  ParticleSet ps, scratch;
+// 5,000 particles in a 1 x 0.6 m box, denser near the bottom, sorted into
+// cells of 0.04 m (15 rows).
+void randomGrid(ParticleSet& ps, CellGrid& grid) {
+  ParticleSet scratch;
   const std::size_t n = 5000;
   ps.resize(n);
   std::mt19937 rng(7);
@@ -71,9 +74,15 @@ TEST(RowBalance, EverySlotIsVisitedOnceWhateverTheShares) {
     ps.r[kVertical][i] = uz(rng) * uz(rng) / 0.6;  // denser near the bottom
     ps.id[i] = i;
   }
-  CellGrid grid;
   grid.configure(Vec(0.0, 0.0), Vec(1.0, 0.6), 0.04, 0.0);
   grid.sort(ps, scratch);
+}
+
+TEST(RowBalance, EverySlotIsVisitedOnceWhateverTheShares) {
+  ParticleSet ps;
+  CellGrid grid;
+  randomGrid(ps, grid);
+  const std::size_t n = ps.size();
   const int saved = omp_get_max_threads();
   omp_set_num_threads(std::max(2, saved));
   RowBalance balance;
@@ -81,7 +90,7 @@ TEST(RowBalance, EverySlotIsVisitedOnceWhateverTheShares) {
   std::vector<double> rate(omp_get_max_threads(), 1e6);
   rate[0] = 0.25e6;
   sharesAfter(balance, rate, 20);
-  ASSERT_LT(balance.shares(0)[0], 0.5 / omp_get_max_threads());
+  ASSERT_LT(balance.shares()[0], 0.5 / omp_get_max_threads());
   std::vector<int> visits(n, 0);
   forEachRowInTwoPhases(grid, balance, [&](std::int32_t b, std::int32_t e) {
     for (std::int32_t i = b; i < e; ++i) ++visits[i];  // a row is one thread's
@@ -89,6 +98,48 @@ TEST(RowBalance, EverySlotIsVisitedOnceWhateverTheShares) {
   });
   omp_set_num_threads(saved);
   for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(visits[i], 1) << "slot " << i;
+}
+
+// The pair passes rely on this order: an odd row's pairs write its row and
+// the one above, as do the even rows below and above it, so it must start
+// only after both have ended. Four threads (more band edges than two), the
+// even rows slowed, and with them any odd row that did not wait would start
+// too early.
+TEST(RowBalance, AnOddRowStartsOnlyAfterTheEvenRowsBesideItHaveEnded) {
+  ParticleSet ps;
+  CellGrid grid;
+  randomGrid(ps, grid);
+  const int rows = grid.cellsZ();
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(4);
+  RowBalance balance;
+  std::atomic<int> clock{0};
+  std::vector<int> started(rows, -1), ended(rows, -1);
+  auto rowOf = [&](std::int32_t slot) { return grid.cellOfSlot(slot) / grid.cellsX(); };
+  for (int call = 0; call < 3; ++call) {
+    std::fill(started.begin(), started.end(), -1);
+    std::fill(ended.begin(), ended.end(), -1);
+    forEachRowInTwoPhases(grid, balance, [&](std::int32_t b, std::int32_t) {
+      const int r = rowOf(b);
+      started[r] = clock++;
+      if (r % 2 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      ended[r] = clock++;
+      return false;
+    });
+    for (int r = 1; r < rows; r += 2) {
+      if (started[r] < 0) continue;  // an empty row
+      if (ended[r - 1] >= 0) {
+        EXPECT_GT(started[r], ended[r - 1]) << "row " << r << ", call " << call;
+      }
+      if (r + 1 < rows && ended[r + 1] >= 0) {
+        EXPECT_GT(started[r], ended[r + 1]) << "row " << r << ", call " << call;
+      }
+    }
+  }
+  omp_set_num_threads(saved);
+  int visited = 0;
+  for (int r = 0; r < rows; ++r) visited += started[r] >= 0;
+  EXPECT_GE(visited, rows - 4);  // the rows of the margin are empty
 }
 
 }  // namespace
