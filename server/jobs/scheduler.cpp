@@ -106,7 +106,7 @@ std::uint64_t EventHub::generation() {
 }
 
 Scheduler::Scheduler(Store& store, EventHub& hub, SchedulerOptions opts)
-    : store_(store), hub_(hub), opts_(std::move(opts)) {
+    : store_(store), hub_(hub), opts_(std::move(opts)), slurm_queue_(opts_.slurm.squeue) {
   if (opts_.slots < 1) opts_.slots = 1;
   cores_ = std::max(1, omp_get_num_procs());
   store_.setCommitListener([this] { hub_.notify(); });
@@ -324,7 +324,7 @@ void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::ato
     sc.mutable_output()->set_checkpoint_interval(duration / 20);
   SlurmOutcome out;
   try {
-    SlurmJob job(opts_.slurm, store_, opts_.jobs_dir + "/" + rec.id, rec.id);
+    SlurmJob job(opts_.slurm, slurm_queue_, store_, opts_.jobs_dir + "/" + rec.id, rec.id);
     out = job.run(sc, cancel, [this] { return stopping_.load(); });
   } catch (const std::exception& e) {
     recordEnd(rec.id, v1::FAILED, std::string("the Slurm job could not be followed: ") + e.what());

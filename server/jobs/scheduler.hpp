@@ -78,6 +78,7 @@ class Scheduler {
   Store& store_;
   EventHub& hub_;
   SchedulerOptions opts_;
+  SlurmQueue slurm_queue_;  // one squeue for all the batch jobs followed
   std::mutex mu_;
   std::condition_variable cv_;
   std::atomic<bool> stopping_{false};  // set under mu_; the Slurm follower reads it without

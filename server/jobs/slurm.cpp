@@ -86,8 +86,9 @@ int runCommand(const std::vector<std::string>& argv, std::string& out) {
                            : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
 }
 
-SlurmJob::SlurmJob(const SlurmOptions& opts, Store& store, std::string dir, std::string id)
-    : opts_(opts), store_(store), dir_(std::move(dir)), id_(std::move(id)) {}
+SlurmJob::SlurmJob(const SlurmOptions& opts, SlurmQueue& queue, Store& store, std::string dir,
+                   std::string id)
+    : opts_(opts), queue_(queue), store_(store), dir_(std::move(dir)), id_(std::move(id)) {}
 
 void SlurmJob::lastKeys() {
   store_.forEachEvent(id_, [&](const v1::JobEvent& ev) {
@@ -167,26 +168,77 @@ bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
   return true;
 }
 
-SlurmJob::Alive SlurmJob::alive() {
+SlurmQueue::SlurmQueue(std::string squeue, double max_age)
+    : squeue_(std::move(squeue)),
+      max_age_(
+          std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(max_age))) {}
+
+long long SlurmQueue::calls() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return calls_;
+}
+
+SlurmQueue::Alive SlurmQueue::state(const std::string& batch) {
+  std::unique_lock<std::mutex> lock(mu_);
+  const Clock::time_point asked = Clock::now();
+  asked_[batch] = asked;
+  for (;;) {
+    // An answer from a call that began at most max_age before this question
+    // (also one still running when it was asked).
+    const auto it = answer_.find(batch);
+    if (it != answer_.end() && answered_ + max_age_ >= asked) return it->second;
+    if (!running_) break;
+    done_.wait(lock);  // another thread's call: its answer may hold this id
+  }
+  // This thread asks for every batch job asked about lately.
+  running_ = true;
+  const Clock::time_point began = Clock::now();
+  std::string list;
+  for (auto it = asked_.begin(); it != asked_.end();) {
+    if (began - it->second > std::chrono::minutes(1)) {
+      it = asked_.erase(it);
+      continue;
+    }
+    list += (list.empty() ? "" : ",") + it->first;
+    ++it;
+  }
+  std::map<std::string, Alive> answer;
+  for (const auto& [id, when] : asked_) answer[id] = Alive::kNo;  // not listed: left the queue
+  ++calls_;
+  lock.unlock();
   std::string out;
-  const int rc = runCommand({opts_.squeue, "-h", "-j", batch_, "-o", "%T"}, out);
+  const int rc = runCommand({squeue_, "-h", "-j", list, "-o", "%i %T"}, out);
   if (rc == 0) {
-    std::istringstream in(out);
-    std::string state;
-    in >> state;
-    if (state.empty()) return Alive::kNo;  // left the queue
     static const char* kEnded[] = {"COMPLETED",     "FAILED",    "CANCELLED",
                                    "TIMEOUT",       "NODE_FAIL", "PREEMPTED",
                                    "OUT_OF_MEMORY", "BOOT_FAIL", "DEADLINE"};
-    for (const char* e : kEnded)
-      if (state == e) return Alive::kNo;
-    return Alive::kYes;  // PENDING, RUNNING, COMPLETING, SUSPENDED, ...
+    std::istringstream in(out);
+    std::string line;
+    while (std::getline(in, line)) {
+      std::istringstream fields(line);
+      std::string id, state;
+      if (!(fields >> id >> state)) continue;
+      const auto a = answer.find(id);
+      if (a == answer.end()) continue;
+      a->second = Alive::kYes;  // PENDING, RUNNING, COMPLETING, SUSPENDED, ...
+      for (const char* e : kEnded)
+        if (state == e) a->second = Alive::kNo;
+    }
+  } else if (out.find("Invalid job id") == std::string::npos) {
+    // The controller down, or any other failure: no answer, and no job is
+    // given up for it. ("Invalid job id": none of them is known any more.)
+    for (auto& [id, a] : answer) a = Alive::kUnknown;
   }
-  // A job no longer known to the controller; anything else (the controller
-  // down) is no answer: the job is not given up for it.
-  if (out.find("Invalid job id") != std::string::npos) return Alive::kNo;
-  return Alive::kUnknown;
+  lock.lock();
+  answer_ = std::move(answer);
+  answered_ = began;
+  running_ = false;
+  done_.notify_all();
+  const auto it = answer_.find(batch);
+  return it == answer_.end() ? Alive::kUnknown : it->second;
 }
+
+SlurmJob::Alive SlurmJob::alive() { return queue_.state(batch_); }
 
 bool SlurmJob::readEvents(SlurmOutcome& out) {
   std::ifstream in(dir_ + "/events.jsonl", std::ios::binary);

@@ -13,7 +13,11 @@
 // Events are told apart by their step (samples, progress) and index
 // (snapshots): lines already in the log are not added twice.
 #include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <functional>
+#include <map>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -47,9 +51,36 @@ void markCancelRequested(const std::string& dir);
 // (-1: could not start) with stdout and stderr in `out`.
 int runCommand(const std::vector<std::string>& argv, std::string& out);
 
+// The states of the batch jobs a server follows, from one `squeue -j
+// ID,ID,...` for all of them: a caller gets the answer of a call that began
+// at most `max_age` seconds ago, or runs one for every batch job asked about
+// in the last minute (and waits while another thread's call runs). So the
+// controller sees one squeue per poll interval however many jobs the server
+// follows, where each job's own call made it one per job.
+class SlurmQueue {
+ public:
+  enum class Alive { kYes, kNo, kUnknown };
+  explicit SlurmQueue(std::string squeue, double max_age = 1.5);
+  Alive state(const std::string& batch);
+  long long calls() const;  // squeue runs so far
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  const std::string squeue_;
+  const Clock::duration max_age_;
+  mutable std::mutex mu_;
+  std::condition_variable done_;
+  bool running_ = false;
+  long long calls_ = 0;
+  std::map<std::string, Clock::time_point> asked_;  // batch id: last asked
+  std::map<std::string, Alive> answer_;             // of the last call, for the ids it asked
+  Clock::time_point answered_{};                    // when the last call began
+};
+
 class SlurmJob {
  public:
-  SlurmJob(const SlurmOptions& opts, Store& store, std::string dir, std::string id);
+  SlurmJob(const SlurmOptions& opts, SlurmQueue& queue, Store& store, std::string dir,
+           std::string id);
   // Submits the job, or re-attaches to the batch job of an earlier server,
   // and follows it to its end. `cancel` set: scancel, then follow to the
   // end. `detach()` true: return at once, leaving the batch job running.
@@ -57,7 +88,7 @@ class SlurmJob {
                    const std::function<bool()>& detach);
 
  private:
-  enum class Alive { kYes, kNo, kUnknown };
+  using Alive = SlurmQueue::Alive;
   bool submit(const v1::Scenario& scenario, std::string& why);
   Alive alive();
   // Reads the complete lines added since offset_; true once the state line came.
@@ -66,6 +97,7 @@ class SlurmJob {
   std::string tail(const std::string& file) const;
 
   const SlurmOptions& opts_;
+  SlurmQueue& queue_;
   Store& store_;
   std::string dir_, id_;
   std::string batch_;  // Slurm job id

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -178,6 +179,34 @@ TEST(Slurm, RunsAJobAsABatchJobWithTheSameResultAndEvents) {
   h5::Handle series = h5::openGroup(f.get(), "series");
   EXPECT_EQ(h5::read<double>(series.get(), "time"), times);
   EXPECT_EQ(evs.back().state().state(), v1::SUCCEEDED);
+}
+
+// The controller is asked once per poll for every batch job the server
+// follows, not once per job: four jobs side by side, and the squeue calls
+// that list them all.
+TEST(Slurm, OneSqueueCallAnswersForEveryBatchJobFollowed) {
+  SlurmDirs d("queue");
+  ServerProcess srv(d.data, d.args({"--slots", "4"}), nullptr, d.env());
+  const v1::Scenario sc = smallCase(7.0);  // about 14 s for the four on 2 cores
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<v1::Job> jobs;
+  for (int k = 0; k < 4; ++k) jobs.push_back(submit(srv, sc, "queue-" + std::to_string(k)));
+  for (const v1::Job& job : jobs) {
+    watch(srv, job.id());
+    const v1::Job done = get(srv, job.id());
+    ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::ifstream in(d.slurm + "/squeue.calls");
+  int listing_all = 0;  // the calls once all four were submitted
+  for (std::string line; std::getline(in, line);)
+    listing_all +=
+        line.find("-j ") != std::string::npos && std::count(line.begin(), line.end(), ',') == 3;
+  // One call per 2 s poll for all four; a call per job and poll would be
+  // four times as many (10 in 8 s, measured with no answer shared).
+  EXPECT_LE(listing_all, seconds / 2.0 + 2) << seconds << " s";
+  EXPECT_GT(listing_all, 0) << "no squeue call asked for all four batch jobs";
 }
 
 TEST(Slurm, CancelsABatchJobWhichKeepsItsPartialResults) {
