@@ -1,13 +1,16 @@
 // slidewave-run: runs one scenario file to an HDF5 result, without a server.
 #include <omp.h>
+#include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
@@ -160,7 +163,6 @@ int main(int argc, char** argv) {
   // Neither --threads nor OMP_NUM_THREADS: all cores, as many as the case gains from.
   const bool threads_chosen = threads > 0 || std::getenv("OMP_NUM_THREADS") != nullptr;
   if (out.empty()) out = defaultOut(case_path);
-
   std::unique_ptr<slidewave::server::EventFileWriter> events;
   if (!events_path.empty() && !validate) {
     try {
@@ -170,6 +172,25 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (!validate) {
+    // Said before anything runs, not as HDF5's "create" failure after the set-up.
+    std::error_code ec;
+    const std::filesystem::path parent = std::filesystem::path(out).parent_path();
+    const std::string dir = parent.empty() ? std::string(".") : parent.string();
+    std::string why;
+    if (std::filesystem::is_directory(out, ec))
+      why = "'" + out + "' is a directory";
+    else if (!std::filesystem::is_directory(dir, ec))
+      why = "directory '" + dir + "' does not exist";
+    else if (::access(dir.c_str(), W_OK) != 0)
+      why = "cannot write in '" + dir + "': " + std::strerror(errno);
+    if (!why.empty()) {
+      std::fprintf(stderr, "slidewave-run: --out: %s\n", why.c_str());
+      if (events) events->fail("--out: " + why);
+      return 2;
+    }
+  }
+
   std::string json;
   auto tr = slidewave::scenario::loadCaseFile(
       case_path, &json,

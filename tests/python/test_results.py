@@ -95,6 +95,16 @@ def test_bad_case_names_the_field(run_binary, tmp_path):
     assert not (tmp_path / "x.h5").exists()
 
 
+def test_an_unwritable_result_path_is_refused_before_the_run(run_binary, tmp_path):
+    case = write_case(tmp_path, SMALL_DAMBREAK)
+    for out, says in [(tmp_path / "missing" / "x.h5", "does not exist"),
+                      (tmp_path, "is a directory")]:
+        p = subprocess.run([run_binary, case, "--out", out, "--quiet"],
+                           capture_output=True, text=True)
+        assert p.returncode == 2, p.stderr
+        assert p.stderr.startswith("slidewave-run: --out:") and says in p.stderr, p.stderr
+
+
 def test_interrupt_then_resume_reaches_the_same_end(run_binary, tmp_path):
     # Long enough (several seconds of wall time) that the interrupt lands mid-run.
     long_case = json.loads(json.dumps(SMALL_DAMBREAK))
