@@ -45,7 +45,7 @@ slidewave_test_suite(solver_validation_tests validation 1800
 
 # Integration tests against a real slidewave-server on 127.0.0.1: label "server".
 slidewave_test_suite(server_integration_tests server 600 server/server_test.cpp
-  server/store_test.cpp server/slurm_test.cpp)
+  server/store_test.cpp server/slurm_test.cpp server/slurm_job_test.cpp)
 target_link_libraries(server_integration_tests PRIVATE slidewave_grpc slidewave_std_clients
   slidewave_service)
 target_compile_definitions(server_integration_tests PRIVATE

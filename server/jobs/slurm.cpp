@@ -159,9 +159,10 @@ bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
   // the submission and its record, as a crash there would.
   if (const char* fp = std::getenv("SLIDEWAVE_FAILPOINT"); fp && std::string(fp) == "sbatch")
     std::_Exit(86);
-  if (writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n"))
+  if (writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n")) {
     std::filesystem::remove(dir_ + "/slurm.submitting", ec);
-  else
+    saved_offset_ = offset_;
+  } else
     log("cannot write " + dir_ + "/slurm.job (a restarted server would look batch job " + batch_ +
         " up by its name)");
   log("job " + id_ + " is batch job " + batch_);
@@ -244,15 +245,13 @@ bool SlurmJob::readEvents(SlurmOutcome& out) {
   std::ifstream in(dir_ + "/events.jsonl", std::ios::binary);
   if (!in) return false;
   in.seekg(offset_);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const std::size_t complete = text.rfind('\n');
-  if (complete == std::string::npos) return false;
+  // Line by line through the stream's buffer: a server re-attaching to a
+  // long batch job does not hold the rest of its file at once.
   bool ended = false;
-  std::size_t pos = 0;
-  while (pos <= complete) {
-    const std::size_t eol = text.find('\n', pos);
-    const std::string line = text.substr(pos, eol - pos);
-    pos = eol + 1;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (in.eof()) break;  // a last line without its newline: still being written
+    offset_ += static_cast<long long>(line.size()) + 1;
     v1::JobEvent ev;
     std::string why;
     if (line.empty()) continue;
@@ -281,8 +280,14 @@ bool SlurmJob::readEvents(SlurmOutcome& out) {
       store_.enqueueEvent(id_, ev);
     }
   }
-  offset_ += static_cast<long long>(complete + 1);
   return ended;
+}
+
+void SlurmJob::saveReadOffset() {
+  if (offset_ == saved_offset_) return;
+  store_.flushEvents(id_);  // the lines before offset_ are in the log: a re-attach starts there
+  if (writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n"))
+    saved_offset_ = offset_;
 }
 
 SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>& cancel,
@@ -291,14 +296,15 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);
   lastKeys();
-  // A batch job of an earlier server: follow it from where its lines began.
+  // A batch job of an earlier server: follow it from where its lines began,
+  // or from the last line that server had in the log (saveReadOffset).
   {
     std::ifstream in(dir_ + "/slurm.job");
     std::string b;
     long long off = 0;
     if (in >> b >> off) {
       batch_ = b;
-      offset_ = off;
+      offset_ = saved_offset_ = off;
       attempts_ = 1;
       log("job " + id_ + ": re-attached to batch job " + batch_);
     }
@@ -318,7 +324,8 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
         batch_ = b;
         offset_ = off;
         attempts_ = 1;
-        writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n");
+        if (writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n"))
+          saved_offset_ = offset_;
         std::filesystem::remove(dir_ + "/slurm.submitting", ec);
         log("job " + id_ + ": found its batch job " + batch_ + " by name");
       }
@@ -378,7 +385,13 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
     return false;
   };
   bool stopped_by_slurm = false;  // its CANCELLED came before any cancel of ours
+  auto next_save = Clock::now();
   for (;;) {
+    if (Clock::now() >= next_save) {
+      saveReadOffset();
+      next_save = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                     std::chrono::duration<double>(opts_.offset_save_seconds));
+    }
     if (readEvents(out)) {
       if (cancelled || out.state != v1::CANCELLED) {
         store_.flushEvents(id_);

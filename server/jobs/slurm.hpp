@@ -11,7 +11,9 @@
 // that ended without its final state line (node failure, time limit, kill)
 // is submitted again and resumes from its checkpoint (up to max_attempts).
 // Events are told apart by their step (samples, progress) and index
-// (snapshots): lines already in the log are not added twice.
+// (snapshots): lines already in the log are not added twice. slurm.job also
+// keeps, every 30 s, how far the events file is in the log, so a server that
+// re-attaches reads on from there rather than from the batch job's start.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -34,6 +36,9 @@ struct SlurmOptions {
   std::string time_limit;  // sbatch --time; empty: the partition's default
   double poll_seconds = 1.0;
   int max_attempts = 3;  // batch jobs per server job that end without a state
+  // How often the position of the last line in the log is kept in slurm.job,
+  // where a re-attaching server starts reading.
+  double offset_save_seconds = 30.0;
 };
 
 struct SlurmOutcome {
@@ -93,6 +98,8 @@ class SlurmJob {
   Alive alive();
   // Reads the complete lines added since offset_; true once the state line came.
   bool readEvents(SlurmOutcome& out);
+  // Commits the events read so far and records offset_ in slurm.job.
+  void saveReadOffset();
   void lastKeys();  // the newest step / index already in the log
   std::string tail(const std::string& file) const;
 
@@ -100,8 +107,9 @@ class SlurmJob {
   SlurmQueue& queue_;
   Store& store_;
   std::string dir_, id_;
-  std::string batch_;  // Slurm job id
-  long long offset_ = 0;
+  std::string batch_;            // Slurm job id
+  long long offset_ = 0;         // of the next line to read in events.jsonl
+  long long saved_offset_ = -1;  // the offset in slurm.job
   int attempts_ = 0;
   long long last_progress_ = -1, last_sample_ = -1, last_snapshot_ = -1;
 };
