@@ -23,6 +23,7 @@ slidewave_test_suite(solver_unit_tests unit 300
   solver/kernels_test.cpp
   solver/cell_grid_test.cpp
   solver/row_balance_test.cpp
+  solver/wall_particles_test.cpp
   solver/conservation_test.cpp
   solver/hdf5_test.cpp
   solver/restart_test.cpp

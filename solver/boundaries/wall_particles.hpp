@@ -43,21 +43,55 @@ struct WallTable {
 // the free-slip velocity mirrors the fluid's velocity relative to v_w, the
 // no-slip one is 2 v_w - v_f. `bodies` (a BodyParticleMotion,
 // bodies/rigid_bodies.hpp) may be null when there are none.
+//
+// A step updates the boundary particles twice at the same positions: for the
+// density pass, and again with the fluid pressures of the new density for
+// the acceleration pass. The first update (kSearch) keeps each boundary
+// particle's fluid neighbours and kernel values in `list`; the second
+// (kReuse) sums over them instead of searching the 3 x 3 cells again (no
+// distance tests, square roots or kernel evaluations). The sums run over
+// the same neighbours in the same order: the results are those of a search.
+
+// The fluid neighbours of each boundary particle, by the ordinal of the
+// boundary slot among the boundary slots.
+struct BoundaryNeighbours {
+  int stride = 0;                     // entries per boundary slot
+  std::vector<std::int32_t> ordinal;  // per slot: its row in the tables, -1 not a boundary
+  std::vector<std::int32_t> count;    // per row; -1: more than stride (searched again)
+  std::vector<std::int32_t> index;    // row * stride + k
+  std::vector<double> w;              // W of the same pair
+};
+
+enum class BoundaryUpdate { kSearch, kReuse };
 
 template <class Kernel, class BodyMotion>
 void updateBoundaryParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& grid,
                              const WallTable& walls, const BodyMotion* bodies,
-                             const std::vector<Eos>& eos, const Vec& accel) {
+                             const std::vector<Eos>& eos, const Vec& accel,
+                             BoundaryNeighbours& list, BoundaryUpdate mode) {
   const double s2 = kernel.support() * kernel.support();
   const std::size_t n = ps.size();
   const double* x = ps.r[0].data();
   const double* z = ps.r[kVertical].data();
   const std::uint8_t wall_kind = static_cast<std::uint8_t>(Kind::kWall);
+  const std::uint8_t body_kind = static_cast<std::uint8_t>(Kind::kBody);
+  const bool reuse = mode == BoundaryUpdate::kReuse && list.ordinal.size() == n;
+  if (!reuse) {
+    // Rows for the boundary slots of this sort (a few microseconds at 10^4 slots).
+    list.ordinal.resize(n);
+    std::int32_t rows = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      list.ordinal[i] = ps.kind[i] == wall_kind || ps.kind[i] == body_kind ? rows++ : -1;
+    list.count.resize(rows);
+    list.index.resize(static_cast<std::size_t>(rows) * list.stride);
+    list.w.resize(static_cast<std::size_t>(rows) * list.stride);
+  }
+  const int stride = list.stride;
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t ki = ps.kind[i];
     // Wall and body particles; their images (kBoundaryImage) copy them.
-    if (ki != wall_kind && ki != static_cast<std::uint8_t>(Kind::kBody)) continue;
+    if (ki != wall_kind && ki != body_kind) continue;
     const std::size_t t = static_cast<std::size_t>(ps.aux[i]);
     Vec normal, vw = Vec::Zero(), aw = Vec::Zero();
     if (ki == wall_kind) {
@@ -72,19 +106,39 @@ void updateBoundaryParticles(const Kernel& kernel, ParticleSet& ps, const CellGr
     const Vec ga = accel - aw;
     double sw = 0.0, sp = 0.0, srho0 = 0.0;
     Vec sv = Vec::Zero();
-    grid.forNeighbourRuns(grid.cellOfSlot(i), [&](std::int32_t b, std::int32_t e) {
-      for (std::int32_t j = b; j < e; ++j) {
-        if (isBoundaryKind(ps.kind[j])) continue;
-        const double dx = x[i] - x[j], dz = z[i] - z[j];
-        const double r2 = dx * dx + dz * dz;
-        if (r2 >= s2) continue;
-        const double w = kernel.W(std::sqrt(r2));
-        sw += w;
-        sp += (ps.p[j] + ps.rho[j] * (ga[0] * dx + ga[kVertical] * dz)) * w;
-        srho0 += eos[ps.material[j]].rho0 * w;
-        for (int d = 0; d < kDim; ++d) sv[d] += ps.v[d][j] * w;
+    auto add = [&](std::int32_t j, double dx, double dz, double w) {
+      sw += w;
+      sp += (ps.p[j] + ps.rho[j] * (ga[0] * dx + ga[kVertical] * dz)) * w;
+      srho0 += eos[ps.material[j]].rho0 * w;
+      for (int d = 0; d < kDim; ++d) sv[d] += ps.v[d][j] * w;
+    };
+    const std::size_t row = static_cast<std::size_t>(list.ordinal[i]);
+    std::int32_t* nb = list.index.data() + row * stride;
+    double* wb = list.w.data() + row * stride;
+    if (reuse && list.count[row] >= 0) {
+      for (std::int32_t k = 0; k < list.count[row]; ++k) {
+        const std::int32_t j = nb[k];
+        add(j, x[i] - x[j], z[i] - z[j], wb[k]);
       }
-    });
+    } else {
+      int found = 0;
+      grid.forNeighbourRuns(grid.cellOfSlot(i), [&](std::int32_t b, std::int32_t e) {
+        for (std::int32_t j = b; j < e; ++j) {
+          if (isBoundaryKind(ps.kind[j])) continue;
+          const double dx = x[i] - x[j], dz = z[i] - z[j];
+          const double r2 = dx * dx + dz * dz;
+          if (r2 >= s2) continue;
+          const double w = kernel.W(std::sqrt(r2));
+          if (found < stride) {
+            nb[found] = j;
+            wb[found] = w;
+          }
+          ++found;
+          add(j, dx, dz, w);
+        }
+      });
+      if (!reuse) list.count[row] = found <= stride ? found : -1;
+    }
     const Eos& e0 = eos[ps.material[i]];
     if (sw <= 0.0) {
       ps.p[i] = 0.0;

@@ -101,10 +101,12 @@ Simulation::Simulation(const Case& c) : case_(c) {
   // Neighbours within 2h on a lattice of step dx, with room for compression.
   const double reach = 2.0 * c.numerics.h_over_dx;
   pairs_.stride = static_cast<int>(std::ceil(M_PI * reach * reach * 1.5)) + 8;
+  wall_list_.stride = pairs_.stride;  // the whole disk; boundaries see about half of it
   // Room for images and periodic copies so that steps do not allocate.
   const std::size_t cap = 2 * ps_.size() + 1024;
   ps_.reserve(cap);
   scratch_.reserve(cap);
+  wall_list_.ordinal.reserve(cap);
 
   const OutputSettings& o = c.output;
   probe_interval_ = o.probe_interval > 0.0 ? o.probe_interval : c.numerics.t_end / 200.0;
@@ -133,21 +135,26 @@ void Simulation::rebuildNeighbourhood() {
   box_.enforce(ps_, counters_);
   box_.addGhosts(ps_, eos_);
   grid_.sort(ps_, scratch_);  // also drops what enforce() marked, remaps the ghosts' sources
+  wall_list_valid_ = false;
 }
 
-void Simulation::updateWalls() {
+void Simulation::updateWalls(bool same_positions) {
   if (walls_.size() == 0 && bodies_.empty()) return;
+  const BoundaryUpdate mode =
+      same_positions && wall_list_valid_ ? BoundaryUpdate::kReuse : BoundaryUpdate::kSearch;
   withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
     updateBoundaryParticles(kernel, ps_, grid_, walls_,
-                            bodies_.empty() ? nullptr : &bodies_.motion(), eos_, accel_);
+                            bodies_.empty() ? nullptr : &bodies_.motion(), eos_, accel_, wall_list_,
+                            mode);
     return 0;
   });
+  wall_list_valid_ = true;
 }
 
 void Simulation::computeForces() {
   prm_.dt = dt_;
   box_.refreshGhosts(ps_, eos_);
-  updateWalls();
+  updateWalls(/*same_positions=*/true);  // the positions of this step's first update
   if (prm_.non_newtonian) {
     effectiveViscosity(prm_, ps_, grid_, pairs_);
     box_.refreshGhostViscosity(ps_);

@@ -99,7 +99,9 @@ class Simulation {
  private:
   void prepare();               // everything the first step needs from the initial state
   void rebuildNeighbourhood();  // box conditions, ghosts, cell sort
-  void updateWalls();           // wall-particle pressure and velocities from the fluid
+  // Wall-particle pressure and velocities from the fluid; same_positions:
+  // nothing has moved since the last call (its neighbour list is reused).
+  void updateWalls(bool same_positions = false);
   // Ghosts, walls, then accelerations, from the pressure of the density
   // just updated (updatePressure, or the step's density update).
   void computeForces();
@@ -124,6 +126,8 @@ class Simulation {
   Box box_;
   RateParams prm_;
   PairList pairs_;
+  BoundaryNeighbours wall_list_;  // the boundary particles' neighbours, from updateWalls
+  bool wall_list_valid_ = false;  // no sort since wall_list_ was filled
   Vec accel_ = Vec::Zero();
   std::size_t initial_fluid_ = 0;
 
