@@ -1,5 +1,5 @@
 add_executable(slidewave-bench slidewave_bench.cpp)
-target_link_libraries(slidewave-bench PRIVATE slidewave_solver)
+target_link_libraries(slidewave-bench PRIVATE slidewave_scenario)
 
 add_executable(slidewave-server-bench server_bench.cpp)
 target_link_libraries(slidewave-server-bench PRIVATE slidewave_grpc)

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "scenario/scenario.hpp"
 #include "time/simulation.hpp"
 
 namespace {
@@ -20,7 +21,7 @@ using slidewave::Vec;
 
 const char* kUsage =
     "usage: slidewave-bench [--spacings 0.014,0.007,0.0035] [--threads 1,2] [--steps N]\n"
-    "                       [--repeat N] [--interleave K]\n"
+    "                       [--repeat N] [--interleave K] [--case FILE [--duration S]]\n"
     "\n"
     "Water column 1 m x 2 m at the left of a 4 m tank (free-slip walls left, right\n"
     "and bottom, open top), Wendland C2, h = 1.414 dx, c = 20 sqrt(2 g), CFL 0.2,\n"
@@ -35,7 +36,11 @@ const char* kUsage =
     "count runs side by side, each advanced K steps in turn, and each line sums\n"
     "its own turns: the thread counts share the same minutes of the machine\n"
     "(the fairest comparison on a machine whose speed drifts; an `interleaved`\n"
-    "line per thread count).\n";
+    "line per thread count).\n"
+    "With --case FILE the same measurements run a case file instead of the dam\n"
+    "break (e.g. cases/pontesei.json, the product's own size of case), over its\n"
+    "duration or --duration S of it; --spacings and --steps do not apply and\n"
+    "`particles` counts its fluid particles at the start.\n";
 
 Case benchCase(double dx) {
   Case c;
@@ -80,14 +85,12 @@ struct FrontProbe : slidewave::Observer {
 // One simulation per thread count, advanced `turn` steps each in turn (0:
 // each to its end at once) until all are done; each one's wall time is the
 // sum of its own turns.
-std::vector<Result> runInterleaved(double dx, const std::vector<double>& threads,
-                                   long long fixed_steps, long long turn) {
+std::vector<Result> runInterleaved(const Case& c, const std::vector<double>& threads,
+                                   long long turn) {
   std::vector<std::unique_ptr<slidewave::Simulation>> sims;
   std::vector<Result> out(threads.size());
   std::vector<FrontProbe> probes(threads.size());
   std::vector<bool> done(threads.size(), false);
-  Case c = benchCase(dx);
-  if (fixed_steps > 0) c.numerics.max_steps = fixed_steps;
   for (std::size_t k = 0; k < threads.size(); ++k) {
     omp_set_num_threads(static_cast<int>(threads[k]));
     sims.push_back(std::make_unique<slidewave::Simulation>(c));
@@ -114,8 +117,8 @@ std::vector<Result> runInterleaved(double dx, const std::vector<double>& threads
   return out;
 }
 
-Result runOnce(double dx, int threads, long long fixed_steps) {
-  return runInterleaved(dx, {static_cast<double>(threads)}, fixed_steps, 0).front();
+Result runOnce(const Case& c, int threads) {
+  return runInterleaved(c, {static_cast<double>(threads)}, 0).front();
 }
 
 }  // namespace
@@ -131,6 +134,8 @@ int main(int argc, char** argv) {
   long long steps = 2000;
   int repeat = 1;
   long long interleave = 0;
+  std::string case_file;
+  double duration = 0.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -156,6 +161,14 @@ int main(int argc, char** argv) {
       repeat = std::atoi(v.c_str());
       if (repeat < 1 || repeat > 100) {
         std::fprintf(stderr, "slidewave-bench: --repeat must be in [1, 100]\n");
+        return 2;
+      }
+    } else if (a == "--case") {
+      case_file = v;
+    } else if (a == "--duration") {
+      duration = std::atof(v.c_str());
+      if (!(duration > 0.0)) {
+        std::fprintf(stderr, "slidewave-bench: --duration must be a positive number of seconds\n");
         return 2;
       }
     } else if (a == "--interleave") {
@@ -185,6 +198,28 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "slidewave-bench: --spacings and --threads need at least one value\n");
     return 2;
   }
+  if (duration > 0.0 && case_file.empty()) {
+    std::fprintf(stderr, "slidewave-bench: --duration needs --case\n");
+    return 2;
+  }
+  // The runs: the dam break at each spacing, or the case file.
+  std::vector<Case> cases;
+  if (!case_file.empty()) {
+    const slidewave::scenario::Translation tr = slidewave::scenario::loadCaseFile(case_file);
+    if (!tr.ok()) {
+      std::fprintf(stderr, "slidewave-bench: %s is not a valid case:\n%s", case_file.c_str(),
+                   slidewave::scenario::formatErrors(tr.errors).c_str());
+      return 2;
+    }
+    cases.push_back(tr.spec);
+    if (duration > 0.0) cases.back().numerics.t_end = std::min(duration, tr.spec.numerics.t_end);
+  } else {
+    for (double dx : spacings) {
+      cases.push_back(benchCase(dx));
+      // 0.5 s of physical time at the coarsest spacing, fixed steps below it.
+      if (dx < 0.0139) cases.back().numerics.max_steps = steps;
+    }
+  }
   if (interleave > 0 && repeat > 1) {
     std::fprintf(stderr, "slidewave-bench: --interleave and --repeat exclude each other\n");
     return 2;
@@ -197,11 +232,10 @@ int main(int argc, char** argv) {
                 r.steps, wall, wall / r.simulated, rate, 100.0 * rate / (base * t), r.front, label);
     std::fflush(stdout);
   };
-  for (double dx : spacings) {
-    // 0.5 s of physical time at the coarsest spacing, fixed steps below it.
-    const long long fixed = dx < 0.0139 ? steps : 0;
+  for (const Case& c : cases) {
+    const double dx = c.numerics.dx;
     if (interleave > 0) {
-      const std::vector<Result> rs = runInterleaved(dx, threads, fixed, interleave);
+      const std::vector<Result> rs = runInterleaved(c, threads, interleave);
       const double base0 =
           static_cast<double>(rs[0].particles) * rs[0].steps / rs[0].wall / threads[0];
       for (std::size_t k = 0; k < threads.size(); ++k)
@@ -213,7 +247,7 @@ int main(int argc, char** argv) {
     for (int round = 0; round < repeat; ++round) {
       for (std::size_t k = 0; k < threads.size(); ++k) {
         const int t = static_cast<int>(threads[k]);
-        const Result r = runOnce(dx, t, fixed);
+        const Result r = runOnce(c, t);
         walls[k].push_back(r.wall);
         last[k] = r;
         // Efficiency against the first thread count's run of this round.
