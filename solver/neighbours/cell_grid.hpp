@@ -59,6 +59,8 @@ class CellGrid {
   }
   // Slots of row r of cells (all cells with that z index), r in [0, cellsZ()].
   std::int32_t rowBegin(int r) const { return start_[static_cast<std::size_t>(r) * n_[0]]; }
+  // First slot of cell c (row-major, c in [0, cellCount()]).
+  std::int32_t cellBegin(std::int64_t c) const { return start_[static_cast<std::size_t>(c)]; }
   int cellOfSlot(std::size_t slot) const { return cell_of_[slot]; }
 
  private:

@@ -102,8 +102,8 @@ inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
 // not change any result (each row is one thread's, in slot order); it only
 // changes how long the others wait.
 //
-// It also holds the pass's row flags (forEachRowInTwoPhases): row r's flag
-// equals the call's epoch once its first-phase work is done.
+// It also holds the pass's row counters (forEachRowInTwoPhases): how many
+// of row r's pieces are done in the current call (its epoch).
 class RowBalance {
  public:
   RowBalance() = default;
@@ -167,10 +167,16 @@ class RowBalance {
   }
   const std::vector<double>& shares() const { return share_; }
 
-  // Row flags, inside the region (release / acquire: the row's writes are
-  // seen by the thread that waited for it).
-  void markDone(int row) { flags_[row].store(epoch_, std::memory_order_release); }
-  bool isDone(int row) const { return flags_[row].load(std::memory_order_acquire) == epoch_; }
+  // Row counters, inside the region: how many pieces of row r are done in
+  // this call (release / acquire: a piece's writes are seen by the thread
+  // that waited for it).
+  void markPieces(int row, int done) {
+    flags_[row].store(epoch_ << 20 | static_cast<std::uint64_t>(done), std::memory_order_release);
+  }
+  int piecesDone(int row) const {
+    const std::uint64_t v = flags_[row].load(std::memory_order_acquire);
+    return (v >> 20) == epoch_ ? static_cast<int>(v & 0xfffff) : 0;
+  }
 
  private:
   static constexpr double kMinShare = 0.2;  // of an equal share: a starved thread is not measured
@@ -238,42 +244,50 @@ struct PairList {
   }
 };
 
-// Runs fn(begin, end) over the slots of every row of cells: each even row
+// Runs fn(begin, end) over the slots of every row of cells, each even row
 // before the odd rows next to it (see the top of this file). `flag` is OR-ed
 // over all calls' return values.
 //
-// Each thread takes a contiguous band of rows holding its share of the slots
-// (a row goes to the thread where its middle slot falls). The bands follow
-// the cell table, so a thread works on nearly the same rows in the density,
-// viscosity and acceleration passes of a step and from step to step: the
-// particles, sums and pair lists it touches stay in its own core's cache.
-// Handing out single rows on demand (schedule(dynamic, 1)) balanced as well
-// but moved each row's data between the cores pass after pass: 12-17 % slower
-// on 2 threads (docs/performance.md); a plain static split of the rows, blind
-// to how many particles each holds, was 40-70 % slower.
+// Each thread takes a contiguous band of cells holding its share of the
+// slots (a cell goes to the thread where its middle slot falls), so a band
+// may begin and end inside a row: such a row is cut into pieces, done left
+// to right (each piece waits for the one before it: their stencils overlap,
+// and each particle's sums keep the order of one thread). The bands follow
+// the cell table, so a thread works on nearly the same particles in the
+// density, viscosity and acceleration passes of a step and from step to step:
+// they stay in its own core's cache. Handing out single rows on demand
+// (schedule(dynamic, 1)) balanced as well but moved each row's data between
+// the cores pass after pass: 12-17 % slower on 2 threads (docs/
+// performance.md); a plain static split of the rows, blind to how many
+// particles each holds, was 40-70 % slower. Whole rows as the unit (before
+// 2026-12-16) left each pass's end off by half a row on average: 3-7 % of a
+// pass at the sizes of the benchmark and of Pontesei (measured).
 //
 // No barrier between the phases: an odd row writes its own row and the one
 // above, as do the even rows below and above it, so it waits only for those
-// two (their flags in `balance`); inside a band they are the thread's own,
-// done in its first phase, so only a band's edge rows can wait. Each thread
-// does its even rows upwards, then its odd rows downwards: the odd row at the
-// top of its band needs the first even row of the band above (done first
-// there), the one at the bottom needs the last even row of the band below
-// (done halfway through that band's work) and comes last. With a barrier
-// between the phases each thread also waited there for the other's share of
-// the first phase's imbalance: the waits in the passes were 0.87-0.95 s of a
-// 23-24 s benchmark run on 2 threads, 0.56-0.76 s without (docs/
-// performance.md). Every particle still gets the pair terms of the
-// row below it and of its own row in the same order as with a barrier (each
-// is one thread's, in slot order): the results are those of one thread.
+// two (a counter of done pieces per row, in `balance`); inside a band they
+// are the thread's own, done in its first phase, so only a band's edges can
+// wait. The order within a phase puts first what other threads need and
+// last what needs them: the piece at the top of the band (the band above
+// continues the row), then the lowest and the highest whole even rows (the
+// neighbours' odd rows need them), the other rows, and the piece at the
+// bottom of the band last; odd rows upwards, so that the one below the band
+// above comes when that band's first phase has long ended. Every particle
+// still gets the pair terms of the row below it and of its own row in the
+// same order as on one thread: the results do not depend on the thread
+// count or the shares.
 //
 // The shares come from `balance`, which measures each thread's busy time in
 // the pass and moves slots from the slower to the faster (RowBalance above).
+inline constexpr int kMaxThreads = 1024;  // slidewave-run --threads' limit
+
 template <class Fn>
 bool forEachRowInTwoPhases(const CellGrid& grid, RowBalance& balance, Fn&& fn) {
   const int rows = grid.cellsZ();
-  const std::int64_t base = grid.rowBegin(0);
-  const std::int64_t total = grid.rowBegin(rows) - base;
+  const std::int64_t nx = grid.cellsX();
+  const std::int64_t cells = grid.cellCount();
+  const std::int64_t base = grid.cellBegin(0);
+  const std::int64_t total = grid.cellBegin(cells) - base;
   bool flag = false;
   balance.begin(omp_get_max_threads(), rows);
 #pragma omp parallel reduction(|| : flag)
@@ -281,40 +295,91 @@ bool forEachRowInTwoPhases(const CellGrid& grid, RowBalance& balance, Fn&& fn) {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
     const double start = omp_get_wtime();
     double waited = 0.0;
-    // The band: the rows whose middle slot lies in [lo, hi) (the last thread
-    // also takes the empty rows at the top). Middle slots never decrease
-    // with the row, so the bands are contiguous and in thread order.
-    const std::int64_t lo = balance.bound(t, nt, total), hi = balance.bound(t + 1, nt, total);
-    auto middle = [&](int r) {
-      return grid.rowBegin(r) - base + (grid.rowBegin(r + 1) - grid.rowBegin(r)) / 2;
-    };
-    int r0 = 0;
-    while (r0 < rows && middle(r0) < lo) ++r0;
-    int r1 = r0;
-    if (t + 1 == nt)
-      r1 = rows;
-    else
-      while (r1 < rows && middle(r1) < hi) ++r1;
-    const std::int64_t taken = grid.rowBegin(r1) - grid.rowBegin(r0);
-    for (int r = r0 + (r0 & 1); r < r1; r += 2) {
-      if (grid.rowBegin(r + 1) > grid.rowBegin(r) && fn(grid.rowBegin(r), grid.rowBegin(r + 1)))
-        flag = true;
-      balance.markDone(r);
+    // Where each band begins: the first cell whose middle slot lies at or
+    // past the band's first slot (middle slots never decrease with the cell).
+    // Every thread finds all of them, into its own table on the stack.
+    std::array<std::int64_t, kMaxThreads + 1> cuts;
+    const int bands = std::min(nt, kMaxThreads);
+    for (int u = 0; u <= bands; ++u) {
+      if (u == 0 || u == bands) {
+        cuts[u] = u == 0 ? 0 : cells;
+        continue;
+      }
+      const std::int64_t b = balance.bound(u, bands, total);
+      std::int64_t lo = 0, hi = cells;
+      while (lo < hi) {
+        const std::int64_t c = (lo + hi) / 2;
+        const std::int64_t mid =
+            grid.cellBegin(c) - base + (grid.cellBegin(c + 1) - grid.cellBegin(c)) / 2;
+        if (mid < b)
+          lo = c + 1;
+        else
+          hi = c;
+      }
+      cuts[u] = lo;
     }
-    auto ready = [&](int r) {  // the even rows beside odd row r are done
-      return balance.isDone(r - 1) && (r + 1 >= rows || balance.isDone(r + 1));
+    // The cuts inside (a, b]: where a row's pieces begin (a band may be empty).
+    auto cutsIn = [&](std::int64_t a, std::int64_t b) {
+      int n = 0;
+      for (int u = 1; u < bands; ++u)
+        if (cuts[u] > a && cuts[u] <= b && cuts[u] != cuts[u - 1]) ++n;
+      return n;
     };
-    for (int r = (r1 - 1) - ((r1 - 1) & 1 ? 0 : 1); r >= r0; r -= 2) {
-      if (!ready(r)) {
+    auto pieces = [&](int r) { return 1 + cutsIn(r * nx, (r + 1) * nx - 1); };
+    // Threads past kMaxThreads (more than any machine here) take no band.
+    const std::int64_t A = t < bands ? cuts[t] : cells, B = t < bands ? cuts[t + 1] : cells;
+    // Row r's piece [c0, c1) of this band: waits for the pieces of the row
+    // before it and, in an odd row, for the even rows beside it.
+    auto run = [&](int r, std::int64_t c0, std::int64_t c1) {
+      const int k = c0 > r * nx ? cutsIn(r * nx, c0) : 0;
+      auto ready = [&] {
+        if (balance.piecesDone(r) < k) return false;
+        if (r % 2 == 0) return true;
+        return balance.piecesDone(r - 1) >= pieces(r - 1) &&
+               (r + 1 >= rows || balance.piecesDone(r + 1) >= pieces(r + 1));
+      };
+      if (!ready()) {
         const double w0 = omp_get_wtime();
-        for (int spins = 0; !ready(r); ++spins)
+        for (int spins = 0; !ready(); ++spins)
           if (spins > 1000) std::this_thread::yield();
         waited += omp_get_wtime() - w0;
       }
-      if (grid.rowBegin(r + 1) > grid.rowBegin(r) && fn(grid.rowBegin(r), grid.rowBegin(r + 1)))
-        flag = true;
+      const std::int32_t b = grid.cellBegin(c0), e = grid.cellBegin(c1);
+      if (e > b && fn(b, e)) flag = true;
+      balance.markPieces(r, k + 1);
+    };
+    if (A < B) {
+      const int ra = static_cast<int>(A / nx), rb = static_cast<int>((B - 1) / nx);
+      const bool bottom_piece = A > ra * nx;      // the band begins inside row ra
+      const bool top_piece = B < (rb + 1) * nx;   // and ends inside row rb
+      const int wa = bottom_piece ? ra + 1 : ra;  // its whole rows: [wa, wb]
+      const int wb = top_piece ? rb - 1 : rb;
+      auto piece = [&](int r) {  // the band's part of row r
+        run(r, std::max<std::int64_t>(A, r * nx), std::min<std::int64_t>(B, (r + 1) * nx));
+      };
+      const bool single = ra == rb && (bottom_piece || top_piece);  // one piece, one row
+      for (int parity = 0; parity < 2; ++parity) {
+        if (single) {
+          if (ra % 2 == parity) piece(ra);
+          continue;
+        }
+        if (top_piece && rb % 2 == parity) piece(rb);
+        const int first = wa + ((wa & 1) != parity), last = wb - ((wb & 1) != parity);
+        if (first <= last) {
+          if (parity == 0) {
+            piece(first);
+            if (last > first) piece(last);
+            for (int r = first + 2; r < last; r += 2) piece(r);
+          } else {
+            for (int r = first; r <= last; r += 2) piece(r);
+          }
+        }
+        if (bottom_piece && ra % 2 == parity) piece(ra);
+      }
     }
-    balance.record(t, nt, taken, omp_get_wtime() - start - waited);
+    if (t < bands)
+      balance.record(t, bands, grid.cellBegin(B) - grid.cellBegin(A),
+                     omp_get_wtime() - start - waited);
   }
   balance.update();
   return flag;

@@ -102,9 +102,10 @@ TEST(RowBalance, EverySlotIsVisitedOnceWhateverTheShares) {
 
 // The pair passes rely on this order: an odd row's pairs write its row and
 // the one above, as do the even rows below and above it, so it must start
-// only after both have ended. Four threads (more band edges than two), the
-// even rows slowed, and with them any odd row that did not wait would start
-// too early.
+// only after both have ended; and the pieces of a row cut between two
+// bands run left to right, one after the other. Four threads (more band
+// edges than two) with uneven shares, the even rows slowed, and with them
+// any piece that did not wait would start too early.
 TEST(RowBalance, AnOddRowStartsOnlyAfterTheEvenRowsBesideItHaveEnded) {
   ParticleSet ps;
   CellGrid grid;
@@ -113,33 +114,48 @@ TEST(RowBalance, AnOddRowStartsOnlyAfterTheEvenRowsBesideItHaveEnded) {
   const int saved = omp_get_max_threads();
   omp_set_num_threads(4);
   RowBalance balance;
-  std::atomic<int> clock{0};
-  std::vector<int> started(rows, -1), ended(rows, -1);
+  sharesAfter(balance, {1.0e6, 0.6e6, 1.3e6, 0.9e6}, 20);
+  struct Piece {
+    int row;
+    std::int32_t begin, end;
+    int started, ended;
+  };
+  std::atomic<int> clock{0}, count{0};
+  std::vector<Piece> log(4 * rows + 8);
   auto rowOf = [&](std::int32_t slot) { return grid.cellOfSlot(slot) / grid.cellsX(); };
+  int cut_rows = 0;
   for (int call = 0; call < 3; ++call) {
-    std::fill(started.begin(), started.end(), -1);
-    std::fill(ended.begin(), ended.end(), -1);
-    forEachRowInTwoPhases(grid, balance, [&](std::int32_t b, std::int32_t) {
-      const int r = rowOf(b);
-      started[r] = clock++;
-      if (r % 2 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-      ended[r] = clock++;
+    count = 0;
+    std::vector<int> visits(ps.size(), 0);
+    forEachRowInTwoPhases(grid, balance, [&](std::int32_t b, std::int32_t e) {
+      Piece p{rowOf(b), b, e, clock++, 0};
+      for (std::int32_t i = b; i < e; ++i) ++visits[i];
+      if (p.row % 2 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      p.ended = clock++;
+      log[count++] = p;
       return false;
     });
-    for (int r = 1; r < rows; r += 2) {
-      if (started[r] < 0) continue;  // an empty row
-      if (ended[r - 1] >= 0) {
-        EXPECT_GT(started[r], ended[r - 1]) << "row " << r << ", call " << call;
+    for (std::size_t i = 0; i < ps.size(); ++i) ASSERT_EQ(visits[i], 1) << "slot " << i;
+    const int n = count.load();
+    for (int a = 0; a < n; ++a) {
+      const Piece& p = log[a];
+      for (int b = 0; b < n; ++b) {
+        const Piece& q = log[b];
+        if (p.row % 2 == 1 && (q.row == p.row - 1 || q.row == p.row + 1)) {
+          EXPECT_GT(p.started, q.ended)
+              << "odd row " << p.row << " before row " << q.row << ", call " << call;
+        }
+        if (q.row == p.row && q.begin < p.begin) {
+          EXPECT_GT(p.started, q.ended) << "row " << p.row << ": a piece before the one on its "
+                                        << "left ended, call " << call;
+        }
       }
-      if (r + 1 < rows && ended[r + 1] >= 0) {
-        EXPECT_GT(started[r], ended[r + 1]) << "row " << r << ", call " << call;
-      }
+      for (int b = 0; b < n; ++b)
+        cut_rows += a != b && log[b].row == p.row && log[b].begin < p.begin;
     }
   }
   omp_set_num_threads(saved);
-  int visited = 0;
-  for (int r = 0; r < rows; ++r) visited += started[r] >= 0;
-  EXPECT_GE(visited, rows - 4);  // the rows of the margin are empty
+  EXPECT_GT(cut_rows, 0) << "no row was cut between two bands: the test saw no pieces";
 }
 
 }  // namespace
