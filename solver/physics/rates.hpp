@@ -35,11 +35,11 @@
 // even rows, then the odd ones, an odd row only once the even rows below and
 // above it are done: a row's pairs touch only that row and the one above, so
 // no two threads write the same particle, with no atomics in the pair loops
-// (one flag per row says that its first phase is done); each row is one
-// thread's, in slot order, so every particle's sums are added in the same
-// order whatever the thread count or the schedule (bit-identical results on
-// 1 and 2 threads). Half the pair work of visiting every pair from both
-// sides (measured in docs/performance.md).
+// (a counter per row says how many of its pieces are done); a row is done in
+// slot order, by one thread or in pieces one after the other, so every
+// particle's sums are added in the same order whatever the thread count or
+// the schedule (bit-identical results on 1 and 2 threads). Half the pair work of visiting every
+// pair from both sides (measured in docs/performance.md).
 #include <omp.h>
 
 #include <algorithm>
@@ -98,9 +98,9 @@ inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
 // to a fifth of it. Each call measures every thread's busy time and slots;
 // the next call gives each thread a share of slots proportional to its
 // measured rate (slots per second), averaged with the old share so that
-// noise in one step does not swing the split. Which thread takes a row does
-// not change any result (each row is one thread's, in slot order); it only
-// changes how long the others wait.
+// noise in one step does not swing the split. Which thread takes which
+// cells does not change any result (forEachRowInTwoPhases keeps the order of
+// one thread); it only changes how long the others wait.
 //
 // It also holds the pass's row counters (forEachRowInTwoPhases): how many
 // of row r's pieces are done in the current call (its epoch).
