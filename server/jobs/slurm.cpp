@@ -174,11 +174,6 @@ SlurmQueue::SlurmQueue(std::string squeue, double max_age)
       max_age_(
           std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(max_age))) {}
 
-long long SlurmQueue::calls() const {
-  std::lock_guard<std::mutex> lock(mu_);
-  return calls_;
-}
-
 SlurmQueue::Alive SlurmQueue::state(const std::string& batch) {
   std::unique_lock<std::mutex> lock(mu_);
   const Clock::time_point asked = Clock::now();
@@ -205,7 +200,6 @@ SlurmQueue::Alive SlurmQueue::state(const std::string& batch) {
   }
   std::map<std::string, Alive> answer;
   for (const auto& [id, when] : asked_) answer[id] = Alive::kNo;  // not listed: left the queue
-  ++calls_;
   lock.unlock();
   std::string out;
   const int rc = runCommand({squeue_, "-h", "-j", list, "-o", "%i %T"}, out);

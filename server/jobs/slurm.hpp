@@ -67,16 +67,14 @@ class SlurmQueue {
   enum class Alive { kYes, kNo, kUnknown };
   explicit SlurmQueue(std::string squeue, double max_age = 1.5);
   Alive state(const std::string& batch);
-  long long calls() const;  // squeue runs so far
 
  private:
   using Clock = std::chrono::steady_clock;
   const std::string squeue_;
   const Clock::duration max_age_;
-  mutable std::mutex mu_;
+  std::mutex mu_;
   std::condition_variable done_;
   bool running_ = false;
-  long long calls_ = 0;
   std::map<std::string, Clock::time_point> asked_;  // batch id: last asked
   std::map<std::string, Alive> answer_;             // of the last call, for the ids it asked
   Clock::time_point answered_{};                    // when the last call began
