@@ -107,13 +107,13 @@ inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
 class RowBalance {
  public:
   RowBalance() = default;
-  // Copies start afresh (the flags are atomics; the shares are re-learnt).
+  // Copies start afresh (the row counters are atomics; the shares are re-learnt).
   RowBalance(const RowBalance&) {}
   RowBalance& operator=(const RowBalance&) { return *this; }
 
   // Before the parallel region: sizes the tables for nt threads and `rows`
   // rows of cells (allocates only when either changes), clears the last
-  // measurements and starts a new epoch of the row flags.
+  // measurements and starts a new epoch of the row counters.
   void begin(int nt, int rows = 0) {
     if (threads_ != nt) {
       threads_ = nt;
