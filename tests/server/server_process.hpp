@@ -135,4 +135,20 @@ class ServerProcess {
   std::unique_ptr<v1::SimulationService::Stub> stub_;
 };
 
+// Runs slidewave-server on `data_dir` with the options in `args` (one
+// string, as a shell reads it) to its end, as a server that refuses to start
+// ends: its stdout and stderr in `out`; returns its exit status (-1: it did
+// not run or was ended by a signal).
+inline int runServerToExit(const std::string& data_dir, const std::string& args, std::string& out) {
+  const std::string cmd = std::string(SLIDEWAVE_SERVER_BIN) + " --data " + data_dir +
+                          " --listen 127.0.0.1:0 --metrics off " + args + " 2>&1";
+  out.clear();
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return -1;
+  char buf[256];
+  while (std::fgets(buf, sizeof buf, p)) out += buf;
+  const int status = pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 }  // namespace slidewave::testing

@@ -645,15 +645,8 @@ TEST(Server, AFullDiskStopsNoServerAndLosesNoJob) {
 TEST(Server, RefusesASecondServerOnTheSameDataDirectory) {
   const std::string dir = dataDir("locked");
   ServerProcess first(dir);
-  const std::string cmd = std::string(SLIDEWAVE_SERVER_BIN) + " --data " + dir +
-                          " --listen 127.0.0.1:0 --metrics off 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
   std::string out;
-  char buf[256];
-  while (std::fgets(buf, sizeof buf, p)) out += buf;
-  const int status = pclose(p);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << status << ": " << out;
+  EXPECT_EQ(testing::runServerToExit(dir, "", out), 1) << out;
   EXPECT_NE(out.find("is in use by another slidewave-server"), std::string::npos) << out;
   submit(first, smallCase(), "still-serving");  // the first one is untouched
   first.restart();                              // kill -9, then a new server: the lock is free

@@ -305,15 +305,8 @@ TEST(Slurm, ADrainedServerLeavesItsBatchJobsRunningForTheNext) {
   std::string pid, comm, state;
   ASSERT_TRUE(static_cast<bool>(stat >> pid >> comm >> state));
   EXPECT_NE(state, "Z");  // still running
-  const std::string cmd = std::string(SLIDEWAVE_SERVER_BIN) + " --data " + d.data +
-                          " --listen 127.0.0.1:0 --metrics off 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
   std::string out;
-  char buf[256];
-  while (fgets(buf, sizeof buf, p)) out += buf;
-  const int local = pclose(p);
-  EXPECT_TRUE(WIFEXITED(local) && WEXITSTATUS(local) == 2) << local;
+  EXPECT_EQ(testing::runServerToExit(d.data, "", out), 2) << out;
   EXPECT_NE(out.find("start the server with --executor slurm"), std::string::npos) << out;
   ServerProcess again(d.data, d.args(), nullptr, d.env());
   expectItEndsLikeALocalJob(again, d, job, sc, 1);
@@ -392,16 +385,10 @@ TEST(Slurm, ASubmissionSlurmRefusesFailsTheJobAndTheServerLivesOn) {
 
 TEST(Slurm, AServerWithoutSbatchRefusesToStart) {
   SlurmDirs d("no-sbatch");
-  const std::string cmd = std::string(SLIDEWAVE_SERVER_BIN) + " --data " + d.data +
-                          " --listen 127.0.0.1:0 --metrics off --executor slurm" +
-                          " --slurm-commands /nonexistent 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
   std::string out;
-  char buf[256];
-  while (fgets(buf, sizeof buf, p)) out += buf;
-  const int status = pclose(p);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << status;
+  EXPECT_EQ(testing::runServerToExit(d.data, "--executor slurm --slurm-commands /nonexistent", out),
+            2)
+      << out;
   EXPECT_NE(out.find("/nonexistent/sbatch --version"), std::string::npos) << out;
 }
 
