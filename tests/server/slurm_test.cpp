@@ -66,6 +66,12 @@ struct SlurmDirs {
     in >> p;
     return p;
   }
+  // The batch job's process lives (not gone, not a zombie).
+  bool batchRunning(int id) const {
+    std::ifstream in("/proc/" + std::to_string(batchPid(id)) + "/stat");
+    std::string pid, comm, state;
+    return static_cast<bool>(in >> pid >> comm >> state) && state != "Z";
+  }
   std::string batchArgs(int id) const {
     std::ifstream in(slurm + "/" + std::to_string(id) + ".args");
     return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
@@ -224,14 +230,9 @@ TEST(Slurm, CancelsABatchJobWhichKeepsItsPartialResults) {
   EXPECT_LT(took, 10.0);  // scancel's SIGTERM, a checkpoint, the next poll
   EXPECT_TRUE(ResultFile::hasCheckpoint(d.data + "/jobs/" + job.id() + "/result.h5"));
   // The batch job ends right after its last line (gone, or a zombie).
-  auto running = [&] {
-    std::ifstream in("/proc/" + std::to_string(d.batchPid(101)) + "/stat");
-    std::string pid, comm, state;
-    return static_cast<bool>(in >> pid >> comm >> state) && state != "Z";
-  };
-  for (int k = 0; k < 100 && running(); ++k)
+  for (int k = 0; k < 100 && d.batchRunning(101); ++k)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  EXPECT_FALSE(running());
+  EXPECT_FALSE(d.batchRunning(101));
 }
 
 // A cancel is kept with the job: a server killed right after accepting it
@@ -301,10 +302,7 @@ TEST(Slurm, ADrainedServerLeavesItsBatchJobsRunningForTheNext) {
     // It does not wait for the batch job.
     EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - asked).count(), 8.0);
   }
-  std::ifstream stat("/proc/" + std::to_string(d.batchPid(101)) + "/stat");
-  std::string pid, comm, state;
-  ASSERT_TRUE(static_cast<bool>(stat >> pid >> comm >> state));
-  EXPECT_NE(state, "Z");  // still running
+  EXPECT_TRUE(d.batchRunning(101));  // still running
   std::string out;
   EXPECT_EQ(testing::runServerToExit(d.data, "", out), 2) << out;
   EXPECT_NE(out.find("start the server with --executor slurm"), std::string::npos) << out;
