@@ -195,12 +195,14 @@ void Box::addGhosts(ParticleSet& ps, const std::vector<Eos>& eos) {
           ps.rho[g] = offset == 0.0 ? ps.rho[i] : eos[ps.material[i]].density(p);
           ps.kind[g] = static_cast<std::uint8_t>(Kind::kGhost);
         } else {
-          // An image of a boundary particle: its source's values of this
-          // moment (set by last step's boundary update), the free-slip velocity
-          // (v) mirrored like a fluid velocity, the no-slip one (a) like a
-          // viscous one; the source's volume (rho, m) and no-slip flag.
+          // An image of a boundary particle: the free-slip velocity (v)
+          // mirrored like a fluid velocity, the no-slip one (a) like a viscous
+          // one; the source's volume (rho, m) and no-slip flag (bit 0), its
+          // flips above it. These are the source's values of last step's
+          // boundary update; refreshBoundaryImages() copies this step's.
           for (int k = 0; k < kDim; ++k) ps.a[k][g] = (visc >> k) & 1u ? -ps.a[k][i] : ps.a[k][i];
-          ps.flips[g] = ps.flips[i];
+          ps.flips[g] = static_cast<std::uint8_t>((ps.flips[i] & 1u) | kin << 1 |
+                                                  visc << (1 + kDim));
           ps.rho[g] = ps.rho[i];
           ps.kind[g] = static_cast<std::uint8_t>(Kind::kBoundaryImage);
         }
@@ -223,6 +225,27 @@ void Box::refreshGhosts(ParticleSet& ps, const std::vector<Eos>& eos) const {
     ps.rho[i] = off == 0.0 ? ps.rho[s] : eos[ps.material[s]].density(ps.p[i]);
     const unsigned visc = ps.flips[i] >> kDim;
     for (int k = 0; k < kDim; ++k) ps.v[k][i] = (visc >> k) & 1u ? -ps.v[k][s] : ps.v[k][s];
+  }
+}
+
+void Box::refreshBoundaryImages(ParticleSet& ps) const {
+  if (!boundary_images_) return;
+  const std::size_t n = ps.size();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kBoundaryImage)) continue;
+    const std::size_t s = static_cast<std::size_t>(ps.aux[i]);
+    const unsigned kin = (ps.flips[i] >> 1) & ((1u << kDim) - 1u);
+    const unsigned visc = ps.flips[i] >> (1 + kDim);
+    ps.p[i] = ps.p[s] + ps.rho[s] * ps.offset[i];
+    ps.rho[i] = ps.rho[s];
+    ps.m[i] = ps.m[s];
+    ps.mu[i] = ps.mu[s];
+    ps.flips[i] = static_cast<std::uint8_t>((ps.flips[i] & ~1u) | (ps.flips[s] & 1u));
+    for (int k = 0; k < kDim; ++k) {
+      ps.v[k][i] = (kin >> k) & 1u ? -ps.v[k][s] : ps.v[k][s];
+      ps.a[k][i] = (visc >> k) & 1u ? -ps.a[k][s] : ps.a[k][s];
+    }
   }
 }
 

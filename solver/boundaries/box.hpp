@@ -49,6 +49,13 @@ class Box {
   // (Adami, Hu & Adams 2012 do the same for wall particles).
   void refreshGhosts(ParticleSet& ps, const std::vector<Eos>& eos) const;
 
+  // Gives the boundary images their sources' values of the boundary update
+  // just made (pressure extrapolated by the offset as for a ghost, volume,
+  // no-slip flag, both velocities mirrored): without it they would keep
+  // those of the last step's update for the whole step. Nothing to do unless
+  // setBoundaryImages(true).
+  void refreshBoundaryImages(ParticleSet& ps) const;
+
   // Copies the effective viscosity of non-Newtonian sources to their ghosts.
   void refreshGhostViscosity(ParticleSet& ps) const;
 

@@ -45,13 +45,15 @@ struct ParticleSet {
   std::vector<double> p;                    // pressure, Pa, from eq. (9)
   std::vector<double> m;                    // mass, kg per metre of width in 2D
   std::vector<double> mu;                   // dynamic viscosity used by eq. (5), Pa s
-  // kGhost only: accel.(r_ghost - r_source) over its mirror moves, so that its
+  // kGhost, kBoundaryImage: accel.(r_ghost - r_source) over its mirror moves, so that its
   // pressure is p_source + rho_source * offset (hydrostatic extrapolation).
   std::vector<double> offset;
-  // kGhost only: per-axis sign flips taking the source velocity to the
+  // kGhost: per-axis sign flips taking the source velocity to the
   // ghost's; bits 0..kDim-1 for the kinematic velocity (continuity, a
   // free-slip mirror), bits kDim..2kDim-1 for the viscous one (no-slip walls
-  // reverse the tangential part too).
+  // reverse the tangential part too). kWall, kBody: 1 = no slip.
+  // kBoundaryImage: bit 0 its source's no-slip flag, the flips above it
+  // (kinematic from bit 1, viscous from bit 1 + kDim).
   std::vector<std::uint8_t> flips;
   std::vector<std::uint8_t> kind;
   std::vector<std::uint8_t> material;

@@ -86,8 +86,10 @@ struct RateParams {
 // RateParams::terrain_no_slip) sees at wall particle j in the viscous term:
 // wall particles carry the mirrored (free-slip) velocity in v and the
 // reversed (no-slip) velocity in a (see boundaries/wall_particles.hpp).
+// The flag is bit 0 of the `flips` byte (a boundary image keeps its own
+// flips above it, boundaries/box.cpp).
 inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
-  return mode == 1 || (mode < 0 && line_flag != 0);
+  return mode == 1 || (mode < 0 && (line_flag & 1u) != 0);
 }
 
 // How a pass over the rows of cells splits them among the threads. Equal

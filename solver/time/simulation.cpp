@@ -148,6 +148,7 @@ void Simulation::updateWalls(bool same_positions) {
                             mode);
     return 0;
   });
+  box_.refreshBoundaryImages(ps_);
   wall_list_valid_ = true;
 }
 

@@ -116,6 +116,50 @@ TEST(RigidBody, FluidPlusBodyMomentumChangesByTheGravityImpulse) {
   }
 }
 
+// A body in water beside a free-slip wall has images beyond it (kind
+// kBoundaryImage). A boundary particle's values change with every boundary
+// update (twice a step), and its image must carry those of the update the
+// pair passes use: after a step, the image's pressure is its source's plus
+// rho g over the mirror move, its mass and viscosity are its source's and
+// both its velocities are the source's mirrored in x, exactly (the same
+// arithmetic on the same values). Images that kept the values of the step's
+// start, as they did until 2026-12-17, differ by the step's pressure change.
+TEST(RigidBody, ImagesOfABodyAtAWallCarryItsValuesOfThisStep) {
+  for (BodyModel model : {BodyModel::kBoundary, BodyModel::kParticles}) {
+    Case c = testing::tank(1.0, 0.6, 1.0, 0.02, 1.0);
+    RigidBody b;
+    b.model = model;
+    b.density = 1500.0;
+    // 0.03 m from the left wall (water between), well below the surface and above the bottom.
+    b.shapes = {rectangle(Vec(0.13, 0.3), 0.2, 0.2)};
+    c.bodies = {b};
+    Simulation sim(c);
+    Observer none;
+    for (int round = 0; round < 3; ++round) {
+      ASSERT_EQ(sim.run(none, 20).status, RunStatus::kPaused);
+      const ParticleSet& ps = sim.particles();
+      std::size_t images = 0, moving = 0;
+      for (std::size_t i = 0; i < ps.size(); ++i) {
+        if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kBoundaryImage)) continue;
+        const std::size_t s = static_cast<std::size_t>(ps.aux[i]);
+        if (ps.kind[s] != static_cast<std::uint8_t>(Kind::kBody)) continue;
+        ++images;
+        ASSERT_DOUBLE_EQ(ps.r[0][i], -ps.r[0][s]) << "an image through the left wall only";
+        EXPECT_EQ(ps.p[i], ps.p[s] + ps.rho[s] * ps.offset[i]) << "slot " << i;
+        EXPECT_EQ(ps.rho[i], ps.rho[s]);
+        EXPECT_EQ(ps.m[i], ps.m[s]);
+        EXPECT_EQ(ps.v[0][i], -ps.v[0][s]);
+        EXPECT_EQ(ps.v[1][i], ps.v[1][s]);
+        EXPECT_EQ(ps.a[0][i], -ps.a[0][s]);
+        EXPECT_EQ(ps.a[1][i], ps.a[1][s]);
+        moving += ps.p[s] > 0.0;
+      }
+      EXPECT_GE(images, 8u);
+      EXPECT_GE(2 * moving, images) << images << " images; the body's wall-side particles feel the water";
+    }
+  }
+}
+
 // Contact with a terrain line and a wall, no fluid: a box dropped onto a
 // 1:4 slope (terrain line rising to the right, no fluid). With friction
 // 0.5 > tan(14 deg) = 0.25 it must come to rest on the slope; without
