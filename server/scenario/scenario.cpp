@@ -741,6 +741,17 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   if (chk.range("numerics.artificial_viscosity", n.artificial_viscosity(), 0.0, 1.0))
     nu.artificial_viscosity = n.artificial_viscosity();
   if (n.has_laminar_viscosity()) nu.laminar_viscosity = n.laminar_viscosity();
+  if (n.implicit_viscosity()) {
+    if (!nu.laminar_viscosity)
+      chk.fail("numerics.implicit_viscosity",
+               "needs numerics.laminar_viscosity (there is no viscous term to solve)");
+    else if (s.bodies_size() > 0)
+      chk.fail("numerics.implicit_viscosity",
+               "is not available with bodies (their reaction would have to come from the "
+               "solve); leave it out");
+    else
+      nu.implicit_viscosity = true;
+  }
   if (n.duration() > limits.max_duration_s && std::isfinite(n.duration())) {
     chk.overLimit("numerics.duration", "is " + num(n.duration()) + " s, the server's limit is " +
                                            num(limits.max_duration_s) + " s");

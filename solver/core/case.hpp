@@ -180,6 +180,9 @@ struct Numerics {
   double delta = 0.1;                 // delta-SPH coefficient
   double artificial_viscosity = 0.0;  // Monaghan alpha; 0 = off
   bool laminar_viscosity = true;      // Newtonian term (5), Morris et al. 1997 form
+  // The laminar term by backward Euler (physics/implicit_viscosity.hpp): eq. (10)'s
+  // viscous limit no longer sets dt. Not with rigid bodies.
+  bool implicit_viscosity = false;
   double t_end = 1.0;
   std::int64_t max_steps = 0;  // 0 = no limit
   Vec gravity = Vec::Unit(kVertical) * -9.81;

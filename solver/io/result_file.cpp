@@ -469,6 +469,7 @@ void ResultFile::finish(const RunSummary& sum) {
   h5::setAttr(g.get(), "dt_max", sum.dt_max);
   h5::setAttr(g.get(), "viscous_limited_steps",
               static_cast<std::int64_t>(sum.viscous_limited_steps));
+  h5::setAttr(g.get(), "viscous_iterations", static_cast<std::int64_t>(sum.viscous_iterations));
   h5::setAttr(g.get(), "fluid_particles", static_cast<std::int64_t>(sum.fluid_particles));
   h5::setAttr(g.get(), "wall_particles", static_cast<std::int64_t>(sum.wall_particles));
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(sum.removed));

@@ -209,7 +209,7 @@ struct PairList {
   std::array<std::vector<double>, 4> sum;
   std::vector<std::uint8_t> flag;  // per slot, a pass's own use
   // How each pass splits the rows among the threads (kept from step to step).
-  enum Pass { kDensityPass, kViscosityPass, kAccelerationPass, kPasses };
+  enum Pass { kDensityPass, kViscosityPass, kAccelerationPass, kViscousSolvePass, kPasses };
   std::array<RowBalance, kPasses> balance;
   void prepare(std::size_t n) {
     count.resize(n);
@@ -423,6 +423,7 @@ struct PairView {
 inline constexpr std::uint8_t kFluidKindByte = static_cast<std::uint8_t>(Kind::kFluid);
 inline constexpr std::uint8_t kBodyKindByte = static_cast<std::uint8_t>(Kind::kBody);
 inline constexpr std::uint8_t kWallKindByte = static_cast<std::uint8_t>(Kind::kWall);
+inline constexpr std::uint8_t kGhostKindByte = static_cast<std::uint8_t>(Kind::kGhost);
 
 // Density rate: continuity (8) and, if enabled, delta-SPH diffusion.
 template <class Kernel, bool kDiffusion, bool kHydrostatic>

@@ -71,7 +71,11 @@ Simulation::Simulation(const Case& c) : case_(c) {
   prm_.diffusion = c.numerics.diffusion;
   prm_.delta = c.numerics.delta;
   prm_.artificial_viscosity = c.numerics.artificial_viscosity;
-  prm_.laminar = c.numerics.laminar_viscosity;
+  // With the implicit update the acceleration pass leaves the laminar term
+  // out and step() solves for it.
+  if (c.numerics.implicit_viscosity && !c.bodies.empty())
+    throw std::invalid_argument("Simulation: implicit viscosity is not available with bodies");
+  prm_.laminar = c.numerics.laminar_viscosity && !c.numerics.implicit_viscosity;
   prm_.accel = accel_;
   for (const Eos& e : eos_) {
     prm_.rho0.push_back(e.rho0);
@@ -226,8 +230,9 @@ double Simulation::nextDt(bool& finite, bool* viscous_bound) {
   const Numerics& nu = case_.numerics;
   // eq. (10): Courant and viscous (Prandtl) limits with coefficient alpha.
   double dt = nu.alpha * h_ / (c_ + std::sqrt(v2max));
-  const double dt_visc =
-      numax > 0.0 ? nu.alpha * h_ * h_ / (2.0 * numax) : std::numeric_limits<double>::infinity();
+  const double dt_visc = numax > 0.0 && !implicitViscosity()
+                             ? nu.alpha * h_ * h_ / (2.0 * numax)
+                             : std::numeric_limits<double>::infinity();
   if (viscous_bound) *viscous_bound = dt_visc < dt;
   dt = std::min(dt, dt_visc);
   // Force condition (Monaghan 1992): a particle must not move more than a
@@ -268,7 +273,10 @@ void Simulation::step() {
     bodies_.drift(dt);
     bodies_.resolveContacts(case_.domain, case_.terrain);
     // A body particle outside the grid would corrupt the cell sort.
-    if (!bodies_.insideBox(case_.domain, &step_failure_)) return;
+    if (!bodies_.insideBox(case_.domain, &step_failure_)) {
+      step_failure_ += "; bodies may not leave through an open side";
+      return;
+    }
     bodies_.place(ps_);
   }
   rebuildNeighbourhood();
@@ -289,6 +297,10 @@ void Simulation::step() {
     ps_.p[i] = eos_[ps_.material[i]].pressure(ps_.rho[i]);  // eq. (9), as updatePressure()
   }
   computeForces();
+  if (implicitViscosity()) {
+    closeWithImplicitViscosity(half);
+    return;
+  }
   // The closing kick also gathers what the next dt needs (one pass, not two).
   FluidMaxima mx;
 #pragma omp parallel for schedule(static) reduction(maxima : mx)
@@ -301,6 +313,39 @@ void Simulation::step() {
   have_step_maxima_ = true;
   bodies_.kick(half);
   time_ += dt;
+  ++step_;
+}
+
+// The closing kick of step() with numerics.implicit_viscosity: the explicit
+// half kick (no laminar term in a), then the backward-Euler viscous update
+// over the whole step (physics/implicit_viscosity.hpp), then the next dt's
+// maxima from the velocities it gives.
+void Simulation::closeWithImplicitViscosity(double half) {
+  const std::size_t m = ps_.size();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < m; ++i) {
+    if (ps_.kind[i] != kFluidKind) continue;
+    for (int d = 0; d < kDim; ++d) ps_.v[d][i] += half * ps_.a[d][i];
+  }
+  const ImplicitViscosity::Result res = implicit_.solve(prm_, ps_, grid_, pairs_, dt_);
+  viscous_iterations_ += res.iterations;
+  viscous_iterations_max_ = std::max(viscous_iterations_max_, res.iterations);
+  if (!res.converged) {
+    std::ostringstream os;
+    os << "the implicit viscous update (numerics.implicit_viscosity) did not converge: relative "
+          "residual "
+       << res.residual << " after " << res.iterations
+       << " conjugate-gradient iterations; try a smaller numerics.alpha";
+    step_failure_ = os.str();
+  }
+  FluidMaxima mx;
+#pragma omp parallel for schedule(static) reduction(maxima : mx)
+  for (std::size_t i = 0; i < m; ++i) {
+    if (ps_.kind[i] == kFluidKind) mx.include(ps_, i);
+  }
+  step_maxima_ = mx;
+  have_step_maxima_ = true;
+  time_ += dt_;
   ++step_;
 }
 
@@ -442,6 +487,8 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
   RunSummary sum;
   sum.h = h_;
   sum.sound_speed = c_;
+  viscous_iterations_ = 0;
+  viscous_iterations_max_ = 0;
 
   bool finite = true;
   if (!started_) {
@@ -503,8 +550,8 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
     step();
     ++steps_this_call;
     if (!step_failure_.empty()) {
-      fail(step_failure_ + " at step " + std::to_string(step_) + ", t = " + std::to_string(time_) +
-           " s; bodies may not leave through an open side");
+      fail(step_failure_ + " (step " + std::to_string(step_) + ", t = " + std::to_string(time_) +
+           " s)");
       break;
     }
     bool viscous_bound = false;
@@ -554,6 +601,8 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
   sum.dt_max = dt_max_;
   sum.dt_last = dt_;
   sum.viscous_limited_steps = viscous_limited_;
+  sum.viscous_iterations = viscous_iterations_;
+  sum.viscous_iterations_max = viscous_iterations_max_;
   sum.fluid_particles = fluidCount();
   sum.wall_particles = walls_.size();
   sum.removed = counters_.removed;

@@ -14,6 +14,7 @@
 #include "core/case.hpp"
 #include "core/observer.hpp"
 #include "neighbours/cell_grid.hpp"
+#include "physics/implicit_viscosity.hpp"
 #include "physics/rates.hpp"
 
 namespace slidewave {
@@ -33,6 +34,10 @@ struct RunSummary {
   // Courant or force condition: how much a stiff (e.g. resting viscoplastic)
   // material slows the run.
   std::int64_t viscous_limited_steps = 0;
+  // numerics.implicit_viscosity: conjugate-gradient iterations of the viscous
+  // solve in this invocation, in all and in the step that took the most.
+  std::int64_t viscous_iterations = 0;
+  int viscous_iterations_max = 0;
   std::size_t fluid_particles = 0;  // at the end
   std::size_t wall_particles = 0;
   std::int64_t removed = 0;    // fluid particles that left the domain
@@ -107,6 +112,10 @@ class Simulation {
   void computeForces();
   void findPairs();       // density rates and this step's pair list
   void updatePressure();  // eq. (9) for the fluid
+  bool implicitViscosity() const {
+    return case_.numerics.implicit_viscosity && case_.numerics.laminar_viscosity;
+  }
+  void closeWithImplicitViscosity(double half);  // step()'s end with implicit viscosity
   FluidMaxima fluidMaxima() const;
   // dt of the next step; *viscous_bound tells whether the viscous limit of
   // eq. (10) set it. Uses the maxima the last step gathered with its closing
@@ -126,6 +135,9 @@ class Simulation {
   Box box_;
   RateParams prm_;
   PairList pairs_;
+  ImplicitViscosity implicit_;  // numerics.implicit_viscosity
+  std::int64_t viscous_iterations_ = 0;
+  int viscous_iterations_max_ = 0;
   BoundaryNeighbours wall_list_;  // the boundary particles' neighbours, from updateWalls
   bool wall_list_valid_ = false;  // no sort since wall_list_ was filled
   Vec accel_ = Vec::Zero();

@@ -242,6 +242,24 @@ std::string replaced(std::string j, const std::string& from, const std::string& 
 
 // A viscosity typed in mPa s as Pa s makes eq. (10)'s viscous limit hold dt
 // at 1e-10 s: the scenario is refused as over the step limit, naming the field.
+// The implicit viscous update needs a viscous term to solve, and is not
+// available with bodies: both refused naming numerics.implicit_viscosity.
+TEST(Scenario, ImplicitViscosityNamesWhatItCannotGoWith) {
+  const std::string on =
+      replaced(kValid, R"("duration": 1)", R"("duration": 1, "implicit_viscosity": true)");
+  EXPECT_TRUE(fromJson(on).ok());
+  EXPECT_TRUE(hasError(
+      fromJson(replaced(on, R"("duration": 1)", R"("duration": 1, "laminar_viscosity": false)")),
+      "numerics.implicit_viscosity", "needs numerics.laminar_viscosity"));
+  std::string j = on;
+  j.replace(
+      j.rfind('}'), 1,
+      R"(, "bodies": [{"shapes": [{"circle": {"center": {"x": 0.5, "z": 0.7}, "radius": 0.1}}],
+                "density": 1000}]})");
+  EXPECT_TRUE(hasError(fromJson(j), "numerics.implicit_viscosity", "not available with bodies"))
+      << formatErrors(fromJson(j).errors);
+}
+
 TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {
   // nu = 1e6 m2/s, h = 0.03 m: dt = 0.2 h^2 / (2 nu) = 9e-11 s, 1.1e10 steps for 1 s.
   const std::string sticky =
@@ -286,6 +304,13 @@ TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {
   EXPECT_TRUE(fromJson(replaced(slide, R"("consistency": 1e7})",
                                 R"("consistency": 1e7, "flow_index": 0.5})"))
                   .ok());
+
+  // With the implicit viscous update the viscous limit does not apply: accepted.
+  t = fromJson(
+      replaced(sticky, R"("duration": 1)", R"("duration": 1, "implicit_viscosity": true)"));
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  EXPECT_TRUE(t.spec.numerics.implicit_viscosity);
+  EXPECT_FALSE(stepBound(t.spec).viscous());
 
   // The Courant limit: dt = 0.2 h / c with c = 1e5 m/s gives 6e-8 s.
   t = fromJson(replaced(kValid, R"("duration": 1)", R"("duration": 10, "sound_speed": 1e5)"));

@@ -2,6 +2,7 @@
 // several materials, terrain wall particles. Reference data and formulas:
 // shared/validation/README.md.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -42,7 +43,7 @@ std::vector<Vec> rect(double x0, double z0, double x1, double z1) {
 // centreline), plug |y| < z0 = tau_c / (rho F), and outside it
 //   u(y) = (1/K) [rho F / 2 ((L/2)^2 - y^2) - tau_c (L/2 - |y|)],
 // so u_max = rho F (L/2 - z0)^2 / (2 K) and |du/dy| = (rho F |y| - tau_c) / K.
-TEST(BinghamPoiseuille, PlugWidthAndCentrelineVelocity) {
+void binghamPoiseuille(bool implicit) {
   const double L = 0.1, rho = 1000.0, F = 1.0, K = 1.0;
   const double half = 0.5 * L, z0 = 0.4 * half, tau_c = rho * F * z0;
   const double umax = rho * F * (half - z0) * (half - z0) / (2.0 * K);  // 0.45 m/s
@@ -64,13 +65,18 @@ TEST(BinghamPoiseuille, PlugWidthAndCentrelineVelocity) {
   c.numerics.sound_speed = 10.0 * umax;
   // About 3 spin-up times rho (L/2 - z0)^2 / K = 0.9 s.
   c.numerics.t_end = 3.0;
+  c.numerics.implicit_viscosity = implicit;
   Simulation sim(c);
   Last out;
   const RunSummary sum = sim.run(out);
   ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
-  std::printf("Bingham Poiseuille: %lld steps, %lld (%.0f %%) set by the viscous limit\n",
-              static_cast<long long>(sum.steps), static_cast<long long>(sum.viscous_limited_steps),
-              100.0 * sum.viscous_limited_steps / sum.steps);
+  std::printf(
+      "Bingham Poiseuille (%s viscosity): %lld steps, %lld (%.0f %%) set by the viscous limit, "
+      "%lld CG iterations (most %d in a step), %.2f s wall\n",
+      implicit ? "implicit" : "explicit", static_cast<long long>(sum.steps),
+      static_cast<long long>(sum.viscous_limited_steps),
+      100.0 * sum.viscous_limited_steps / sum.steps, static_cast<long long>(sum.viscous_iterations),
+      sum.viscous_iterations_max, sum.wall_seconds);
 
   // Profile by lattice row (rows stay rows in a parallel flow).
   std::map<long, std::pair<double, int>> rows;
@@ -119,10 +125,15 @@ TEST(BinghamPoiseuille, PlugWidthAndCentrelineVelocity) {
   EXPECT_NEAR(plug, z0, 0.1 * z0);
 }
 
+TEST(BinghamPoiseuille, PlugWidthAndCentrelineVelocity) { binghamPoiseuille(false); }
+TEST(BinghamPoiseuille, PlugWidthAndCentrelineVelocityImplicitViscosity) {
+  binghamPoiseuille(true);
+}
+
 // Slow Bingham slump against a back wall on a no-slip bed (Liu & Mei 1989):
 // at rest h(x) = sqrt(2 tau_c (x_f - x) / (rho g)), area (2/3) sqrt(2 tau_c /
 // (rho g)) x_f^(3/2). rho = 1000, tau_c = 100 Pa, A = 0.5 m2: x_f = 3.022 m.
-TEST(BinghamSlump, DepositMatchesTheYieldProfile) {
+void binghamSlump(bool implicit) {
   const double rho = 1000.0, tau_c = 100.0, g = 9.81, area = 0.5;
   const double a = std::sqrt(2.0 * tau_c / (rho * g));
   const double xf = std::pow(area / (2.0 / 3.0 * a), 2.0 / 3.0);
@@ -137,10 +148,18 @@ TEST(BinghamSlump, DepositMatchesTheYieldProfile) {
   c.regions.push_back({rect(0, 0, 1.25, 0.4), 0, Vec::Zero()});
   c.numerics.dx = dx;
   c.numerics.t_end = 8.0;
+  c.numerics.implicit_viscosity = implicit;
   Simulation sim(c);
   Last out;
   const RunSummary sum = sim.run(out);
   ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
+  std::printf(
+      "Bingham slump (%s viscosity): %lld steps, %lld set by the viscous limit, %lld CG "
+      "iterations (most %d in a step), %.2f s wall on %d threads\n",
+      implicit ? "implicit" : "explicit", static_cast<long long>(sum.steps),
+      static_cast<long long>(sum.viscous_limited_steps),
+      static_cast<long long>(sum.viscous_iterations), sum.viscous_iterations_max, sum.wall_seconds,
+      omp_get_max_threads());
   const Snapshot& s = out.last;
   // Surface by column: top particle + dx/2; run-out: the last column + dx/2.
   std::map<long, double> top;
@@ -171,6 +190,9 @@ TEST(BinghamSlump, DepositMatchesTheYieldProfile) {
   EXPECT_LT(rms, 0.1 * hmax);          // the 10 % of the maximum height
   EXPECT_LT(vmax, 0.05);               // at rest: the deposit has stopped
 }
+
+TEST(BinghamSlump, DepositMatchesTheYieldProfile) { binghamSlump(false); }
+TEST(BinghamSlump, DepositMatchesTheYieldProfileImplicitViscosity) { binghamSlump(true); }
 
 // Water over a dense layer at rest in an image-wall tank: the interface must
 // stay flat within dx/2 and spurious velocities below 1 % of sqrt(g H).

@@ -26,7 +26,7 @@ struct Snapshots : Observer {
   void onSnapshot(const Snapshot& s) override { list.push_back(s); }
 };
 
-TEST(PoiseuilleStartUp, ProfileMatchesTheSeriesSolution) {
+void poiseuilleStartUp(bool implicit) {
   // Morris et al.'s parameters: L = 1 mm, nu = 1e-6 m2/s, F = 2e-4 m/s2.
   const double L = 1e-3, nu = 1e-6, F = 2e-4, rho = 1000.0;
   const int across = 30;
@@ -46,16 +46,22 @@ TEST(PoiseuilleStartUp, ProfileMatchesTheSeriesSolution) {
   c.numerics.sound_speed = 2.5e-3;
   c.numerics.t_end = 0.225;
   c.output.snapshot_interval = 0.0225;
+  c.numerics.implicit_viscosity = implicit;
   Simulation sim(c);
   Snapshots snaps;
   const RunSummary sum = sim.run(snaps);
   ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
+  std::printf("Poiseuille (%s viscosity): %lld steps, %lld CG iterations (most %d in a step)\n",
+              implicit ? "implicit" : "explicit", static_cast<long long>(sum.steps),
+              static_cast<long long>(sum.viscous_iterations), sum.viscous_iterations_max);
 
   int compared = 0;
   for (const Snapshot& s : snaps.list) {
     const double t = s.time;
-    const bool wanted = std::abs(t - 0.0225) < 1e-3 || std::abs(t - 0.045) < 1e-3 ||
-                        std::abs(t - 0.1125) < 1e-3 || std::abs(t - 0.225) < 1e-3;
+    // Snapshots come at the first step past each interval (dt = 2.5e-4 s
+    // explicit, 4e-3 s implicit), compared at their own time.
+    const bool wanted = std::abs(t - 0.0225) < 5e-3 || std::abs(t - 0.045) < 5e-3 ||
+                        std::abs(t - 0.1125) < 5e-3 || std::abs(t - 0.225) < 5e-3;
     if (!wanted) continue;
     double num = 0.0, den = 0.0, vmax = 0.0;
     for (std::size_t i = 0; i < s.count; ++i) {
@@ -78,6 +84,11 @@ TEST(PoiseuilleStartUp, ProfileMatchesTheSeriesSolution) {
     ++compared;
   }
   EXPECT_EQ(compared, 4);
+}
+
+TEST(PoiseuilleStartUp, ProfileMatchesTheSeriesSolution) { poiseuilleStartUp(false); }
+TEST(PoiseuilleStartUp, ProfileMatchesTheSeriesSolutionImplicitViscosity) {
+  poiseuilleStartUp(true);
 }
 
 }  // namespace

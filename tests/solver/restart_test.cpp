@@ -177,13 +177,27 @@ TEST(Restart, ACheckpointCutShortFallsBackToTheOtherSlot) {
   std::remove((path.substr(0, path.size() - 3) + ".xdmf").c_str());
 }
 
+// A viscous dam break (1 Pa s, 1000 times water) with the implicit viscous
+// update: 3,200 particles, so that its sums run over several blocks.
+Case viscousImplicitDamBreak() {
+  Case c = testing::damBreak(0.1, 0.2, 0.25, 0.0025, 10.0);
+  c.materials[0].viscosity = 1.0;
+  c.numerics.implicit_viscosity = true;
+  return c;
+}
+
+TEST(Restart, ContinuesBitForBitWithImplicitViscosity) {
+  expectBitForBitRestart(viscousImplicitDamBreak(), "implicit viscosity");
+}
+
 TEST(Restart, ResultsDoNotDependOnTheThreadCount) {
   // With and without a rigid body (its reactions are summed per particle by
-  // one thread each, then serially in slot order).
+  // one thread each, then serially in slot order), and with the implicit
+  // viscous update (its dot products by fixed blocks of slots).
   Case plain = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
   Case with_body = plain;
   with_body.bodies = {thrownBox()};
-  for (const Case& c : {plain, with_body}) {
+  for (const Case& c : {plain, with_body, viscousImplicitDamBreak()}) {
     Observer none;
     const int saved = omp_get_max_threads();
     omp_set_num_threads(1);

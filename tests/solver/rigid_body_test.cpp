@@ -155,7 +155,8 @@ TEST(RigidBody, ImagesOfABodyAtAWallCarryItsValuesOfThisStep) {
         moving += ps.p[s] > 0.0;
       }
       EXPECT_GE(images, 8u);
-      EXPECT_GE(2 * moving, images) << images << " images; the body's wall-side particles feel the water";
+      EXPECT_GE(2 * moving, images)
+          << images << " images; the body's wall-side particles feel the water";
     }
   }
 }
@@ -273,8 +274,10 @@ TEST(RigidBody, BodiesCollideWithoutPassingThroughEachOther) {
     const double ke1 = sim.bodies().kineticEnergy(0) + sim.bodies().kineticEnergy(1);
     EXPECT_LT(ke1, 0.01 * ke0);
     const double gap = (st[1].x[0] - 0.2) - (st[0].x[0] + 0.2);
-    std::printf("head-on (%zu, %zu particles): kinetic energy left %.2e of the impact's, gap %.2e m, spin %.3f rad/s\n",
-                in[0].count, in[1].count, ke1 / ke0, gap, st[0].omega);
+    std::printf(
+        "head-on (%zu, %zu particles): kinetic energy left %.2e of the impact's, gap %.2e m, spin "
+        "%.3f rad/s\n",
+        in[0].count, in[1].count, ke1 / ke0, gap, st[0].omega);
     EXPECT_GT(gap, -0.1 * 0.02) << "the boxes overlap";
     EXPECT_LT(gap, 0.01) << "the boxes did not meet";
   }

@@ -1,0 +1,344 @@
+#pragma once
+// The laminar term of eq. (5) by backward Euler (numerics.implicit_viscosity),
+// so that eq. (10)'s viscous limit dt <= alpha h^2 / (2 nu) no longer sets the
+// step: a viscoplastic material at rest at its capped viscosity makes that
+// limit far shorter than the Courant one at lab scale (9 times in the
+// Bingham slump, docs/physics.md "The viscous time-step limit").
+//
+// The pair term of accelerationsImpl (rates.hpp), in momentum form,
+//   m_i a_i = -sum_j k_ij (v_i - v_j),   k_ij = -V_i V_j mu_ij F_ij r^2 / (r^2 + eta^2) >= 0,
+// is linear in the velocities once the effective viscosities (eq. 6) are
+// frozen for the step. The step takes the other forces explicitly, as
+// always, and then solves
+//   m_i v_i' + dt sum_j k_ij (v_i' - v_j') = m_i v_i                        (*)
+// for the new fluid velocities v' (Lie splitting: first order in time for the
+// viscous part, exact in its steady state: a steady flow has the explicit
+// scheme's velocity field). The neighbours j are
+//  - fluid particles: both ends unknown (a symmetric pair);
+//  - ghosts (images through a box wall, periodic copies): unknown through
+//    their source, v_g = S v_s with the viscous sign flips S of the box
+//    wall; with the source's volume in k, so that the pair (i, ghost of s)
+//    and the pair (s, ghost of i) give the same k and the matrix stays
+//    symmetric (the ghost's own volume differs by its hydrostatic density
+//    offset, about g 2h / c^2 = 1e-5 relative);
+//  - wall particles: their no-slip (or free-slip) velocity of this step's
+//    wall update, held fixed (on the right-hand side).
+// (*) is symmetric positive definite (m_i > 0, k >= 0) and is solved by
+// conjugate gradients with a Jacobi preconditioner, both components at once,
+// from v as the first guess, to a relative residual of kTolerance in the
+// norm sum r_i^2 / m_i (a velocity). Matrix products go over the step's pair
+// list in forEachRowInTwoPhases (no atomics; every particle's sums in the
+// same order whatever the threads), dot products over fixed blocks of slots
+// added in order: the result does not depend on the thread count.
+// Not for cases with rigid bodies (the scenario layer refuses that): their
+// reaction would have to come from the solve.
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "physics/rates.hpp"
+
+namespace slidewave {
+
+class ImplicitViscosity {
+ public:
+  static constexpr double kTolerance = 1e-6;
+  static constexpr int kMaxIterations = 1000;
+
+  struct Result {
+    int iterations = 0;
+    double residual = 0.0;  // relative, at the end
+    bool converged = false;
+  };
+
+  // Solves (*) for the fluid velocities of `ps` in place. Needs this step's
+  // pair list, volumes (the acceleration pass's), viscosities, ghost
+  // velocities (refreshGhosts) and wall update.
+  Result solve(const RateParams& prm, ParticleSet& ps, const CellGrid& grid, PairList& pairs,
+               double dt) {
+    const std::size_t n = ps.size();
+    setUp(prm, ps, grid, pairs, dt);
+    const std::size_t blocks = (n + kBlock - 1) / kBlock;
+    for (auto& p : partial_) p.resize(blocks);
+    const std::uint8_t* __restrict kind = ps.kind.data();
+    const double* __restrict dg = diag_.data();
+    const double* __restrict im = inv_m_.data();
+    double* __restrict xx = x_[0].data(), * __restrict xz = x_[kVertical].data();
+    double* __restrict rx = r_[0].data(), * __restrict rz = r_[kVertical].data();
+    double* __restrict px = p_[0].data(), * __restrict pz = p_[kVertical].data();
+    double* __restrict qx = q_[0].data(), * __restrict qz = q_[kVertical].data();
+    const double* __restrict bx = b_[0].data(), * __restrict bz = b_[kVertical].data();
+    const double* __restrict vx = ps.v[0].data(), * __restrict vz = ps.v[kVertical].data();
+    double* __restrict s0 = partial_[0].data(), * __restrict s1 = partial_[1].data();
+    // Every loop below runs over fixed blocks of slots and leaves one partial
+    // sum per block, added in block order (sum()): the same bits on any
+    // number of threads. x = v, q = 0 (apply() adds into q).
+#pragma omp parallel for schedule(static)
+    for (std::size_t blk = 0; blk < blocks; ++blk) {
+      double bb = 0.0;
+      for (std::size_t i = blk * kBlock, e = std::min(n, i + kBlock); i < e; ++i) {
+        const bool f = kind[i] == kFluidKindByte;
+        xx[i] = f ? vx[i] : 0.0;
+        xz[i] = f ? vz[i] : 0.0;
+        qx[i] = qz[i] = 0.0;
+        bb += (bx[i] * bx[i] + bz[i] * bz[i]) * im[i];
+      }
+      s0[blk] = bb;
+    }
+    const double bnorm = std::sqrt(sum(blocks, s0));
+    Result res;
+    if (!(bnorm > 0.0)) {
+      res.converged = true;
+      store(ps);
+      return res;
+    }
+    // r = b - A x, z = D^-1 r, p = z, q = 0
+    apply(ps, grid, pairs, x_, q_);
+#pragma omp parallel for schedule(static)
+    for (std::size_t blk = 0; blk < blocks; ++blk) {
+      double a = 0.0, c = 0.0;
+      for (std::size_t i = blk * kBlock, e = std::min(n, i + kBlock); i < e; ++i) {
+        rx[i] = bx[i] - qx[i];
+        rz[i] = bz[i] - qz[i];
+        px[i] = rx[i] / dg[i];
+        pz[i] = rz[i] / dg[i];
+        a += rx[i] * px[i] + rz[i] * pz[i];
+        c += (rx[i] * rx[i] + rz[i] * rz[i]) * im[i];
+        qx[i] = qz[i] = 0.0;
+      }
+      s0[blk] = a;
+      s1[blk] = c;
+    }
+    double rho = sum(blocks, s0);
+    double rnorm = std::sqrt(sum(blocks, s1));
+    int it = 0;
+    while (rnorm > kTolerance * bnorm && it < kMaxIterations) {
+      apply(ps, grid, pairs, p_, q_);  // q = A p
+#pragma omp parallel for schedule(static)
+      for (std::size_t blk = 0; blk < blocks; ++blk) {
+        double a = 0.0;
+        for (std::size_t i = blk * kBlock, e = std::min(n, i + kBlock); i < e; ++i)
+          a += px[i] * qx[i] + pz[i] * qz[i];
+        s0[blk] = a;
+      }
+      const double pq = sum(blocks, s0);
+      if (!(pq > 0.0)) break;  // not positive definite: a bug or a non-finite state
+      const double alpha = rho / pq;
+      // x += alpha p, r -= alpha q; with z = D^-1 r: r.z and r.r/m
+#pragma omp parallel for schedule(static)
+      for (std::size_t blk = 0; blk < blocks; ++blk) {
+        double a = 0.0, c = 0.0;
+        for (std::size_t i = blk * kBlock, e = std::min(n, i + kBlock); i < e; ++i) {
+          xx[i] += alpha * px[i];
+          xz[i] += alpha * pz[i];
+          rx[i] -= alpha * qx[i];
+          rz[i] -= alpha * qz[i];
+          a += (rx[i] * rx[i] + rz[i] * rz[i]) / dg[i];
+          c += (rx[i] * rx[i] + rz[i] * rz[i]) * im[i];
+        }
+        s0[blk] = a;
+        s1[blk] = c;
+      }
+      const double rho_new = sum(blocks, s0);
+      rnorm = std::sqrt(sum(blocks, s1));
+      ++it;
+      if (rnorm <= kTolerance * bnorm) break;
+      const double beta = rho_new / rho;
+      rho = rho_new;
+      // p = D^-1 r + beta p, q = 0
+#pragma omp parallel for schedule(static)
+      for (std::size_t blk = 0; blk < blocks; ++blk) {
+        for (std::size_t i = blk * kBlock, e = std::min(n, i + kBlock); i < e; ++i) {
+          px[i] = rx[i] / dg[i] + beta * px[i];
+          pz[i] = rz[i] / dg[i] + beta * pz[i];
+          qx[i] = qz[i] = 0.0;
+        }
+      }
+    }
+    res.iterations = it;
+    res.residual = rnorm / bnorm;
+    res.converged = rnorm <= kTolerance * bnorm;
+    store(ps);
+    return res;
+  }
+
+ private:
+  using Field = std::array<std::vector<double>, kDim>;
+  static constexpr std::size_t kBlock = 2048;  // slots per partial sum of a dot product
+
+  // k of every pair of the list (0 for pairs without a fluid particle or
+  // without a laminar term), the diagonal of (*) and its right-hand side.
+  void setUp(const RateParams& prm, ParticleSet& ps, const CellGrid& grid, PairList& pairs,
+             double dt) {
+    const std::size_t n = ps.size();
+    for (Field* f : {&b_, &x_, &r_, &p_, &q_})
+      for (auto& c : *f) c.resize(n);
+    diag_.resize(n);
+    inv_m_.resize(n);
+    k_.resize(pairs.factor.size());
+    const PairView q(ps);
+    const double eta2 = 0.01 * prm.h * prm.h;
+    const double* __restrict vol = pairs.volume.data();
+    const std::int8_t* __restrict slipmode = prm.terrain_no_slip.data();
+    const int stride = pairs.stride;
+    // Per slot: sum of k over its pairs (diagonal) and, for fluid slots,
+    // sum of k v_wall (right-hand side); accumulated from both ends.
+    double* __restrict dg = diag_.data();
+    double* __restrict bx = b_[0].data();
+    double* __restrict bz = b_[kVertical].data();
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) dg[i] = bx[i] = bz[i] = 0.0;
+    // The volume a ghost stands for: its source's (see the head comment).
+    auto volumeOf = [&](std::int32_t j) {
+      return q.kind[j] == kGhostKindByte ? vol[q.aux[j]] : vol[j];
+    };
+    RowBalance& split = pairs.balance[PairList::kViscousSolvePass];
+    forEachRowInTwoPhases(grid, split, [&](std::int32_t b, std::int32_t e) {
+      for (std::int32_t i = b; i < e; ++i) {
+        const std::int32_t* __restrict nb = pairs.partners(i);
+        const double* __restrict fb = pairs.factors(i);
+        double* __restrict kb = k_.data() + static_cast<std::size_t>(i) * stride;
+        const int cnt = pairs.count[i];
+        const bool fi = q.kind[i] == kFluidKindByte;
+        for (int k = 0; k < cnt; ++k) {
+          const std::int32_t j = nb[k];
+          const bool fj = q.kind[j] == kFluidKindByte;
+          kb[k] = 0.0;
+          if (!fi && !fj) continue;
+          // f: the fluid end, o: the other.
+          const std::int32_t f = fi ? i : j, o = fi ? j : i;
+          const double dx = q.x[i] - q.x[j], dz = q.z[i] - q.z[j];
+          const double r2 = dx * dx + dz * dz;
+          const bool wall = isBoundaryKind(q.kind[o]);
+          // A wall particle takes mu_j = mu_i, as in addPairAcceleration.
+          const double mui = q.mu[f], muo = wall ? mui : q.mu[o];
+          const double musum = mui + muo;
+          const double muij = musum > 0.0 ? 4.0 * mui * muo / musum : 0.0;
+          const double c = -vol[f] * volumeOf(o) * muij * fb[k] * r2 / (r2 + eta2);
+          if (wall) {
+            // Held at the wall's velocity: diagonal and right-hand side only.
+            const bool ns = wallIsNoSlip(slipmode[q.mat[f]], q.flips[o]);
+            dg[f] += c;
+            bx[f] += c * (ns ? q.wvx[o] : q.vx[o]);
+            bz[f] += c * (ns ? q.wvz[o] : q.vz[o]);
+            continue;
+          }
+          kb[k] = dt * c;
+          dg[f] += c;
+          if (fi && fj) dg[j] += c;
+        }
+      }
+      return false;
+    });
+    const double* __restrict m = ps.m.data();
+    const std::uint8_t* __restrict kind = ps.kind.data();
+    const double* __restrict vx = ps.v[0].data();
+    const double* __restrict vz = ps.v[kVertical].data();
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      inv_m_[i] = kind[i] == kFluidKindByte ? 1.0 / m[i] : 0.0;
+      if (kind[i] == kFluidKindByte) {
+        dg[i] = m[i] + dt * dg[i];
+        bx[i] = m[i] * vx[i] + dt * bx[i];
+        bz[i] = m[i] * vz[i] + dt * bz[i];
+      } else {
+        dg[i] = 1.0;  // rows of non-fluid slots: x = 0, never read
+        bx[i] = bz[i] = 0.0;
+      }
+    }
+  }
+
+  // y += A x over the fluid slots (y must be 0 on entry; 0 elsewhere). The
+  // pair coefficients k_ hold dt k.
+  void apply(const ParticleSet& ps, const CellGrid& grid, PairList& pairs, const Field& x,
+             Field& y) {
+    const std::uint8_t* __restrict kind = ps.kind.data();
+    const double* __restrict m = ps.m.data();
+    const std::uint8_t* __restrict flips = ps.flips.data();
+    const std::int32_t* __restrict aux = ps.aux.data();
+    const double* __restrict xx = x[0].data();
+    const double* __restrict xz = x[kVertical].data();
+    double* __restrict yx = y[0].data();
+    double* __restrict yz = y[kVertical].data();
+    const int stride = pairs.stride;
+    // The viscous velocity of ghost g from its source's unknowns.
+    auto ghost = [&](std::int32_t g, double& ux, double& uz) {
+      const std::int32_t s = aux[g];
+      const unsigned visc = flips[g] >> kDim;
+      ux = visc & 1u ? -xx[s] : xx[s];
+      uz = (visc >> kVertical) & 1u ? -xz[s] : xz[s];
+    };
+    RowBalance& split = pairs.balance[PairList::kViscousSolvePass];
+    forEachRowInTwoPhases(grid, split, [&](std::int32_t b, std::int32_t e) {
+      for (std::int32_t i = b; i < e; ++i) {
+        const std::int32_t* __restrict nb = pairs.partners(i);
+        const double* __restrict kb = k_.data() + static_cast<std::size_t>(i) * stride;
+        const int cnt = pairs.count[i];
+        if (kind[i] == kFluidKindByte) {
+          double sx = 0.0, sz = 0.0;
+          for (int k = 0; k < cnt; ++k) {
+            const double c = kb[k];
+            if (c == 0.0) continue;
+            const std::int32_t j = nb[k];
+            if (kind[j] == kFluidKindByte) {
+              const double tx = c * (xx[i] - xx[j]), tz = c * (xz[i] - xz[j]);
+              sx += tx;
+              sz += tz;
+              yx[j] -= tx;
+              yz[j] -= tz;
+            } else {
+              double ux, uz;
+              ghost(j, ux, uz);
+              sx += c * (xx[i] - ux);
+              sz += c * (xz[i] - uz);
+            }
+          }
+          yx[i] += m[i] * xx[i] + sx;
+          yz[i] += m[i] * xz[i] + sz;
+        } else if (cnt > 0 && kind[i] == kGhostKindByte) {
+          // A ghost: its fluid partners see its source's unknowns.
+          double ux, uz;
+          ghost(i, ux, uz);
+          for (int k = 0; k < cnt; ++k) {
+            const double c = kb[k];
+            if (c == 0.0) continue;
+            const std::int32_t j = nb[k];
+            yx[j] += c * (xx[j] - ux);
+            yz[j] += c * (xz[j] - uz);
+          }
+        }
+      }
+      return false;
+    });
+  }
+
+  static double sum(std::size_t blocks, const double* part) {
+    double s = 0.0;
+    for (std::size_t blk = 0; blk < blocks; ++blk) s += part[blk];
+    return s;
+  }
+
+  void store(ParticleSet& ps) const {
+    const std::size_t n = ps.size();
+    for (int d = 0; d < kDim; ++d) {
+      double* __restrict v = ps.v[d].data();
+      const double* __restrict x = x_[d].data();
+      const std::uint8_t* __restrict kind = ps.kind.data();
+#pragma omp parallel for schedule(static)
+      for (std::size_t i = 0; i < n; ++i)
+        if (kind[i] == kFluidKindByte) v[i] = x[i];
+    }
+  }
+
+  std::vector<double> k_;      // per pair, the layout of PairList::factor
+  std::vector<double> diag_;   // per slot
+  std::vector<double> inv_m_;  // per slot: 1 / m of the fluid, 0 elsewhere (the residual's norm)
+  Field b_, x_, r_, p_, q_;
+  std::array<std::vector<double>, 2> partial_;  // per block, two sums at a time
+};
+
+}  // namespace slidewave
