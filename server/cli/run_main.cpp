@@ -84,11 +84,11 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
       static_cast<long long>(sum.steps), sum.dt_min, sum.dt_max, sum.dt_last,
       static_cast<long long>(sum.viscous_limited_steps));
   if (sim.spec().numerics.implicit_viscosity)
-    std::printf("  viscosity   implicit: %lld conjugate-gradient iterations (%.1f a step, most %d)\n",
-                static_cast<long long>(sum.viscous_iterations),
-                sum.steps_run > 0 ? static_cast<double>(sum.viscous_iterations) / sum.steps_run
-                                  : 0.0,
-                sum.viscous_iterations_max);
+    std::printf(
+        "  viscosity   implicit: %lld conjugate-gradient iterations (%.1f a step, most %d)\n",
+        static_cast<long long>(sum.viscous_iterations),
+        sum.steps_run > 0 ? static_cast<double>(sum.viscous_iterations) / sum.steps_run : 0.0,
+        sum.viscous_iterations_max);
   const double ps = sum.wall_seconds > 0.0 ? static_cast<double>(sum.fluid_particles) *
                                                  sum.steps_run / sum.wall_seconds
                                            : 0.0;

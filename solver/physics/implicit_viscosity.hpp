@@ -23,13 +23,22 @@
 //    offset, about g 2h / c^2 = 1e-5 relative);
 //  - wall particles: their no-slip (or free-slip) velocity of this step's
 //    wall update, held fixed (on the right-hand side).
+// Only the pairs that need it are solved for (an implicit-explicit split): a
+// pair whose viscous rate mu_ij / (2 min(rho_i, rho_j)) exceeds
+// RateParams::implicit_nu = alpha h^2 / (2 dt), i.e. would break eq. (10)'s
+// limit at this step's dt, is left out of the acceleration pass and taken
+// here (implicitPair, rates.hpp); every other pair keeps its explicit
+// laminar term, which then satisfies the limit. Water next to a resting
+// slide stays explicit; the slide's own pairs are solved. Particles without
+// such a pair keep their velocity.
 // (*) is symmetric positive definite (m_i > 0, k >= 0) and is solved by
 // conjugate gradients with a Jacobi preconditioner, both components at once,
 // from v as the first guess, to a relative residual of kTolerance in the
-// norm sum r_i^2 / m_i (a velocity). Matrix products go over the step's pair
-// list in forEachRowInTwoPhases (no atomics; every particle's sums in the
-// same order whatever the threads), dot products over fixed blocks of slots
-// added in order: the result does not depend on the thread count.
+// norm sum r_i^2 / m_i (a velocity) over the particles with implicit pairs.
+// Matrix products go over compact per-particle lists of the implicit pairs
+// in forEachRowInTwoPhases (no atomics; every particle's sums in the same
+// order whatever the threads), dot products over fixed blocks of slots added
+// in order: the result does not depend on the thread count.
 // Not for cases with rigid bodies (the scenario layer refuses that): their
 // reaction would have to come from the solve.
 #include <omp.h>
@@ -46,6 +55,9 @@ namespace slidewave {
 
 class ImplicitViscosity {
  public:
+  // 1e-6 of the velocities: the slump and Poiseuille tests read the same to
+  // the digits they print as with 1e-8 (docs/physics.md), in a third fewer
+  // iterations.
   static constexpr double kTolerance = 1e-6;
   static constexpr int kMaxIterations = 1000;
 
@@ -53,20 +65,29 @@ class ImplicitViscosity {
     int iterations = 0;
     double residual = 0.0;  // relative, at the end
     bool converged = false;
+    std::size_t particles = 0;  // with implicit pairs
   };
 
   // Solves (*) for the fluid velocities of `ps` in place. Needs this step's
   // pair list, volumes (the acceleration pass's), viscosities, ghost
-  // velocities (refreshGhosts) and wall update.
+  // velocities (refreshGhosts) and wall update, and the implicit_nu the
+  // acceleration pass used.
   Result solve(const RateParams& prm, ParticleSet& ps, const CellGrid& grid, PairList& pairs,
                double dt) {
     const std::size_t n = ps.size();
-    setUp(prm, ps, grid, pairs, dt);
+    Result res;
+    if (!std::isfinite(prm.implicit_nu)) {
+      res.converged = true;
+      return res;
+    }
+    setUp(prm, ps, grid, pairs, dt);  // also q = dt K v (the pair part of A v)
     const std::size_t blocks = (n + kBlock - 1) / kBlock;
     for (auto& p : partial_) p.resize(blocks);
     const std::uint8_t* __restrict kind = ps.kind.data();
+    const std::uint8_t* __restrict inv = involved_.data();
+    const double* __restrict m = ps.m.data();
     const double* __restrict dg = diag_.data();
-    const double* __restrict im = inv_m_.data();
+    double* __restrict im = inv_m_.data();
     double* __restrict xx = x_[0].data(), * __restrict xz = x_[kVertical].data();
     double* __restrict rx = r_[0].data(), * __restrict rz = r_[kVertical].data();
     double* __restrict px = p_[0].data(), * __restrict pz = p_[kVertical].data();
@@ -74,47 +95,42 @@ class ImplicitViscosity {
     const double* __restrict bx = b_[0].data(), * __restrict bz = b_[kVertical].data();
     const double* __restrict vx = ps.v[0].data(), * __restrict vz = ps.v[kVertical].data();
     double* __restrict s0 = partial_[0].data(), * __restrict s1 = partial_[1].data();
-    // Every loop below runs over fixed blocks of slots and leaves one partial
-    // sum per block, added in block order (sum()): the same bits on any
-    // number of threads. x = v, q = 0 (apply() adds into q).
+    std::int64_t* __restrict cnt = count_.data();
+    // Every loop below runs over fixed blocks of slots and leaves its partial
+    // sums per block, added in block order (sum()): the same bits on any
+    // number of threads. x = v, r = b - A x, p = D^-1 r, q = 0.
 #pragma omp parallel for schedule(static)
     for (std::size_t blk = 0; blk < blocks; ++blk) {
-      double bb = 0.0;
+      double bb = 0.0, rr = 0.0, rp = 0.0;
+      std::int64_t c = 0;
       for (std::size_t i = blk * kBlock, e = std::min(n, i + kBlock); i < e; ++i) {
-        const bool f = kind[i] == kFluidKindByte;
+        const bool f = kind[i] == kFluidKindByte && inv[i];
+        im[i] = f ? 1.0 / m[i] : 0.0;
         xx[i] = f ? vx[i] : 0.0;
         xz[i] = f ? vz[i] : 0.0;
-        qx[i] = qz[i] = 0.0;
-        bb += (bx[i] * bx[i] + bz[i] * bz[i]) * im[i];
-      }
-      s0[blk] = bb;
-    }
-    const double bnorm = std::sqrt(sum(blocks, s0));
-    Result res;
-    if (!(bnorm > 0.0)) {
-      res.converged = true;
-      store(ps);
-      return res;
-    }
-    // r = b - A x, z = D^-1 r, p = z, q = 0
-    apply(ps, grid, pairs, x_, q_);
-#pragma omp parallel for schedule(static)
-    for (std::size_t blk = 0; blk < blocks; ++blk) {
-      double a = 0.0, c = 0.0;
-      for (std::size_t i = blk * kBlock, e = std::min(n, i + kBlock); i < e; ++i) {
-        rx[i] = bx[i] - qx[i];
-        rz[i] = bz[i] - qz[i];
+        rx[i] = f ? bx[i] - (m[i] * xx[i] + qx[i]) : 0.0;
+        rz[i] = f ? bz[i] - (m[i] * xz[i] + qz[i]) : 0.0;
         px[i] = rx[i] / dg[i];
         pz[i] = rz[i] / dg[i];
-        a += rx[i] * px[i] + rz[i] * pz[i];
-        c += (rx[i] * rx[i] + rz[i] * rz[i]) * im[i];
         qx[i] = qz[i] = 0.0;
+        bb += (bx[i] * bx[i] + bz[i] * bz[i]) * im[i];
+        rr += (rx[i] * rx[i] + rz[i] * rz[i]) * im[i];
+        rp += rx[i] * px[i] + rz[i] * pz[i];
+        c += f;
       }
-      s0[blk] = a;
-      s1[blk] = c;
+      s0[blk] = bb;
+      s1[blk] = rr;
+      partial_rp_[blk] = rp;
+      cnt[blk] = c;
     }
-    double rho = sum(blocks, s0);
+    for (std::size_t blk = 0; blk < blocks; ++blk) res.particles += cnt[blk];
+    const double bnorm = std::sqrt(sum(blocks, s0));
     double rnorm = std::sqrt(sum(blocks, s1));
+    double rho = sum(blocks, partial_rp_.data());
+    if (!(bnorm > 0.0)) {
+      res.converged = true;
+      return res;  // no implicit pair, or at rest: v stays
+    }
     int it = 0;
     while (rnorm > kTolerance * bnorm && it < kMaxIterations) {
       apply(ps, grid, pairs, p_, q_);  // q = A p
@@ -162,7 +178,14 @@ class ImplicitViscosity {
     res.iterations = it;
     res.residual = rnorm / bnorm;
     res.converged = rnorm <= kTolerance * bnorm;
-    store(ps);
+    // The new velocities of the particles with implicit pairs.
+    for (int d = 0; d < kDim; ++d) {
+      double* __restrict v = ps.v[d].data();
+      const double* __restrict x = x_[d].data();
+#pragma omp parallel for schedule(static)
+      for (std::size_t i = 0; i < n; ++i)
+        if (kind[i] == kFluidKindByte && inv[i]) v[i] = x[i];
+    }
     return res;
   }
 
@@ -170,8 +193,8 @@ class ImplicitViscosity {
   using Field = std::array<std::vector<double>, kDim>;
   static constexpr std::size_t kBlock = 2048;  // slots per partial sum of a dot product
 
-  // k of every pair of the list (0 for pairs without a fluid particle or
-  // without a laminar term), the diagonal of (*) and its right-hand side.
+  // The implicit pairs of every row, compact (partner, dt k), the diagonal
+  // of (*), its right-hand side, q = dt K v and which particles take part.
   void setUp(const RateParams& prm, ParticleSet& ps, const CellGrid& grid, PairList& pairs,
              double dt) {
     const std::size_t n = ps.size();
@@ -179,19 +202,32 @@ class ImplicitViscosity {
       for (auto& c : *f) c.resize(n);
     diag_.resize(n);
     inv_m_.resize(n);
+    involved_.resize(n);
+    rows_.resize(n);
     k_.resize(pairs.factor.size());
+    kj_.resize(pairs.index.size());
+    const std::size_t blocks = (n + kBlock - 1) / kBlock;
+    partial_rp_.resize(blocks);
+    count_.resize(blocks);
     const PairView q(ps);
     const double eta2 = 0.01 * prm.h * prm.h;
+    const double nu = prm.implicit_nu;
     const double* __restrict vol = pairs.volume.data();
     const std::int8_t* __restrict slipmode = prm.terrain_no_slip.data();
     const int stride = pairs.stride;
-    // Per slot: sum of k over its pairs (diagonal) and, for fluid slots,
-    // sum of k v_wall (right-hand side); accumulated from both ends.
+    // Per slot, accumulated from both ends of its pairs: the sum of k
+    // (diagonal), sum of k v_wall (right-hand side), dt K v (q).
     double* __restrict dg = diag_.data();
     double* __restrict bx = b_[0].data();
     double* __restrict bz = b_[kVertical].data();
+    double* __restrict qx = q_[0].data();
+    double* __restrict qz = q_[kVertical].data();
+    std::uint8_t* __restrict inv = involved_.data();
 #pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) dg[i] = bx[i] = bz[i] = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      dg[i] = bx[i] = bz[i] = qx[i] = qz[i] = 0.0;
+      inv[i] = 0;
+    }
     // The volume a ghost stands for: its source's (see the head comment).
     auto volumeOf = [&](std::int32_t j) {
       return q.kind[j] == kGhostKindByte ? vol[q.aux[j]] : vol[j];
@@ -202,88 +238,117 @@ class ImplicitViscosity {
         const std::int32_t* __restrict nb = pairs.partners(i);
         const double* __restrict fb = pairs.factors(i);
         double* __restrict kb = k_.data() + static_cast<std::size_t>(i) * stride;
+        std::int32_t* __restrict jb = kj_.data() + static_cast<std::size_t>(i) * stride;
         const int cnt = pairs.count[i];
         const bool fi = q.kind[i] == kFluidKindByte;
+        int t = 0;
         for (int k = 0; k < cnt; ++k) {
           const std::int32_t j = nb[k];
           const bool fj = q.kind[j] == kFluidKindByte;
-          kb[k] = 0.0;
           if (!fi && !fj) continue;
           // f: the fluid end, o: the other.
           const std::int32_t f = fi ? i : j, o = fi ? j : i;
+          const bool wall = isBoundaryKind(q.kind[o]);
+          // A wall particle takes mu_j = mu_i, as in addPairAcceleration;
+          // the same expression, so that implicitPair agrees with that pass.
+          const double muf = q.mu[f], muo = wall ? muf : q.mu[o];
+          const double musum = muf + muo;
+          const double muij = musum > 0.0 ? 4.0 * muf * muo / musum : 0.0;
+          if (!implicitPair(muij, q.rho[f], q.rho[o], nu)) continue;
           const double dx = q.x[i] - q.x[j], dz = q.z[i] - q.z[j];
           const double r2 = dx * dx + dz * dz;
-          const bool wall = isBoundaryKind(q.kind[o]);
-          // A wall particle takes mu_j = mu_i, as in addPairAcceleration.
-          const double mui = q.mu[f], muo = wall ? mui : q.mu[o];
-          const double musum = mui + muo;
-          const double muij = musum > 0.0 ? 4.0 * mui * muo / musum : 0.0;
           const double c = -vol[f] * volumeOf(o) * muij * fb[k] * r2 / (r2 + eta2);
+          inv[f] = 1;
+          inv[o] = 1;  // a ghost: see below; a wall: unused
+          dg[f] += c;
           if (wall) {
             // Held at the wall's velocity: diagonal and right-hand side only.
             const bool ns = wallIsNoSlip(slipmode[q.mat[f]], q.flips[o]);
-            dg[f] += c;
-            bx[f] += c * (ns ? q.wvx[o] : q.vx[o]);
-            bz[f] += c * (ns ? q.wvz[o] : q.vz[o]);
+            const double wx = ns ? q.wvx[o] : q.vx[o], wz = ns ? q.wvz[o] : q.vz[o];
+            bx[f] += c * wx;
+            bz[f] += c * wz;
+            qx[f] += dt * c * q.vx[f];
+            qz[f] += dt * c * q.vz[f];
             continue;
           }
-          kb[k] = dt * c;
-          dg[f] += c;
-          if (fi && fj) dg[j] += c;
+          const double cdt = dt * c;
+          jb[t] = j;
+          kb[t] = cdt;
+          ++t;
+          if (fi && fj) {
+            inv[j] = 1;
+            dg[j] += c;
+            const double tx = cdt * (q.vx[i] - q.vx[j]), tz = cdt * (q.vz[i] - q.vz[j]);
+            qx[i] += tx;
+            qz[i] += tz;
+            qx[j] -= tx;
+            qz[j] -= tz;
+          } else {
+            double ux, uz;
+            ghostVelocity(q, o, q.vx, q.vz, ux, uz);
+            qx[f] += cdt * (q.vx[f] - ux);
+            qz[f] += cdt * (q.vz[f] - uz);
+          }
         }
+        rows_[i] = t;
       }
       return false;
     });
+    // A ghost in an implicit pair stands for its source's unknowns: the
+    // source is solved for too (one thread: sources lie anywhere).
+    for (std::size_t g = 0; g < n; ++g)
+      if (inv[g] && q.kind[g] == kGhostKindByte) inv[q.aux[g]] = 1;
     const double* __restrict m = ps.m.data();
     const std::uint8_t* __restrict kind = ps.kind.data();
     const double* __restrict vx = ps.v[0].data();
     const double* __restrict vz = ps.v[kVertical].data();
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
-      inv_m_[i] = kind[i] == kFluidKindByte ? 1.0 / m[i] : 0.0;
-      if (kind[i] == kFluidKindByte) {
+      if (kind[i] == kFluidKindByte && inv[i]) {
         dg[i] = m[i] + dt * dg[i];
         bx[i] = m[i] * vx[i] + dt * bx[i];
         bz[i] = m[i] * vz[i] + dt * bz[i];
       } else {
-        dg[i] = 1.0;  // rows of non-fluid slots: x = 0, never read
+        dg[i] = 1.0;  // rows of the other slots: x = v (or 0), never changed
         bx[i] = bz[i] = 0.0;
       }
     }
   }
 
-  // y += A x over the fluid slots (y must be 0 on entry; 0 elsewhere). The
-  // pair coefficients k_ hold dt k.
+  // The viscous velocity of ghost g from its source's values in (ux_s, uz_s).
+  static void ghostVelocity(const PairView& q, std::int32_t g, const double* sx, const double* sz,
+                            double& ux, double& uz) {
+    const std::int32_t s = q.aux[g];
+    const unsigned visc = q.flips[g] >> kDim;
+    ux = visc & 1u ? -sx[s] : sx[s];
+    uz = (visc >> kVertical) & 1u ? -sz[s] : sz[s];
+  }
+
+  // y += A x over the fluid slots (y must be 0 on entry; 0 elsewhere), over
+  // the compact lists of setUp (which hold dt k).
   void apply(const ParticleSet& ps, const CellGrid& grid, PairList& pairs, const Field& x,
              Field& y) {
+    const PairView q(ps);
     const std::uint8_t* __restrict kind = ps.kind.data();
+    const std::uint8_t* __restrict inv = involved_.data();
     const double* __restrict m = ps.m.data();
-    const std::uint8_t* __restrict flips = ps.flips.data();
-    const std::int32_t* __restrict aux = ps.aux.data();
     const double* __restrict xx = x[0].data();
     const double* __restrict xz = x[kVertical].data();
     double* __restrict yx = y[0].data();
     double* __restrict yz = y[kVertical].data();
     const int stride = pairs.stride;
-    // The viscous velocity of ghost g from its source's unknowns.
-    auto ghost = [&](std::int32_t g, double& ux, double& uz) {
-      const std::int32_t s = aux[g];
-      const unsigned visc = flips[g] >> kDim;
-      ux = visc & 1u ? -xx[s] : xx[s];
-      uz = (visc >> kVertical) & 1u ? -xz[s] : xz[s];
-    };
     RowBalance& split = pairs.balance[PairList::kViscousSolvePass];
     forEachRowInTwoPhases(grid, split, [&](std::int32_t b, std::int32_t e) {
       for (std::int32_t i = b; i < e; ++i) {
-        const std::int32_t* __restrict nb = pairs.partners(i);
+        const int cnt = rows_[i];
+        const std::int32_t* __restrict jb = kj_.data() + static_cast<std::size_t>(i) * stride;
         const double* __restrict kb = k_.data() + static_cast<std::size_t>(i) * stride;
-        const int cnt = pairs.count[i];
         if (kind[i] == kFluidKindByte) {
+          if (!inv[i]) continue;
           double sx = 0.0, sz = 0.0;
           for (int k = 0; k < cnt; ++k) {
             const double c = kb[k];
-            if (c == 0.0) continue;
-            const std::int32_t j = nb[k];
+            const std::int32_t j = jb[k];
             if (kind[j] == kFluidKindByte) {
               const double tx = c * (xx[i] - xx[j]), tz = c * (xz[i] - xz[j]);
               sx += tx;
@@ -292,23 +357,21 @@ class ImplicitViscosity {
               yz[j] -= tz;
             } else {
               double ux, uz;
-              ghost(j, ux, uz);
+              ghostVelocity(q, j, xx, xz, ux, uz);
               sx += c * (xx[i] - ux);
               sz += c * (xz[i] - uz);
             }
           }
           yx[i] += m[i] * xx[i] + sx;
           yz[i] += m[i] * xz[i] + sz;
-        } else if (cnt > 0 && kind[i] == kGhostKindByte) {
+        } else if (cnt > 0) {
           // A ghost: its fluid partners see its source's unknowns.
           double ux, uz;
-          ghost(i, ux, uz);
+          ghostVelocity(q, i, xx, xz, ux, uz);
           for (int k = 0; k < cnt; ++k) {
-            const double c = kb[k];
-            if (c == 0.0) continue;
-            const std::int32_t j = nb[k];
-            yx[j] += c * (xx[j] - ux);
-            yz[j] += c * (xz[j] - uz);
+            const std::int32_t j = jb[k];
+            yx[j] += kb[k] * (xx[j] - ux);
+            yz[j] += kb[k] * (xz[j] - uz);
           }
         }
       }
@@ -322,23 +385,16 @@ class ImplicitViscosity {
     return s;
   }
 
-  void store(ParticleSet& ps) const {
-    const std::size_t n = ps.size();
-    for (int d = 0; d < kDim; ++d) {
-      double* __restrict v = ps.v[d].data();
-      const double* __restrict x = x_[d].data();
-      const std::uint8_t* __restrict kind = ps.kind.data();
-#pragma omp parallel for schedule(static)
-      for (std::size_t i = 0; i < n; ++i)
-        if (kind[i] == kFluidKindByte) v[i] = x[i];
-    }
-  }
-
-  std::vector<double> k_;      // per pair, the layout of PairList::factor
-  std::vector<double> diag_;   // per slot
-  std::vector<double> inv_m_;  // per slot: 1 / m of the fluid, 0 elsewhere (the residual's norm)
+  std::vector<double> k_;               // per pair slot of a row: dt k of its implicit pairs
+  std::vector<std::int32_t> kj_;        // and their partners, compact from the row's start
+  std::vector<int> rows_;               // per slot: how many
+  std::vector<std::uint8_t> involved_;  // per slot: a fluid particle with implicit pairs
+  std::vector<double> diag_;            // per slot
+  std::vector<double> inv_m_;           // per slot: 1 / m of the particles solved for, 0 elsewhere
   Field b_, x_, r_, p_, q_;
   std::array<std::vector<double>, 2> partial_;  // per block, two sums at a time
+  std::vector<double> partial_rp_;
+  std::vector<std::int64_t> count_;
 };
 
 }  // namespace slidewave

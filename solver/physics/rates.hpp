@@ -47,6 +47,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -64,6 +65,10 @@ struct RateParams {
   double delta = 0.1;
   double artificial_viscosity = 0.0;
   bool laminar = true;
+  // numerics.implicit_viscosity: the laminar term of the pairs with
+  // implicitPair(...) is left to ImplicitViscosity (physics/implicit_viscosity.hpp);
+  // alpha h^2 / (2 dt) of the step, infinite without the implicit update.
+  double implicit_nu = std::numeric_limits<double>::infinity();
   Vec accel = Vec::Zero();   // gravity plus body force
   std::vector<double> rho0;  // per material
   // Per material: 1 when it sees terrain wall particles as no slip, 0 free
@@ -90,6 +95,14 @@ struct RateParams {
 // flips above it, boundaries/box.cpp).
 inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
   return mode == 1 || (mode < 0 && (line_flag & 1u) != 0);
+}
+
+// A pair whose viscous rate mu_ij / (2 min(rho_i, rho_j)) exceeds
+// implicit_nu = alpha h^2 / (2 dt), i.e. whose explicit laminar term would
+// break eq. (10)'s viscous limit at the step's dt: the implicit update takes
+// it. Never true for an infinite implicit_nu.
+inline bool implicitPair(double muij, double rho_i, double rho_j, double implicit_nu) {
+  return muij > 2.0 * implicit_nu * std::min(rho_i, rho_j);
 }
 
 // How a pass over the rows of cells splits them among the threads. Equal
@@ -528,8 +541,8 @@ struct PairSide {
 // what it does to the fluid.
 template <bool kLaminar, bool kArtificial>
 inline void addPairAcceleration(const PairView& q, const double* __restrict vol, const PairSide& s,
-                                std::int32_t j, double f, double av_coeff, double eta2, double& sax,
-                                double& saz) {
+                                std::int32_t j, double f, double av_coeff, double eta2,
+                                double implicit_nu, double& sax, double& saz) {
   const double dx = s.x - q.x[j], dz = s.z - q.z[j];
   const double vj = vol[j];
   // eq. (4): m_j (p_i + p_j) / (rho_i rho_j) = V_j (p_i + p_j) / rho_i
@@ -552,9 +565,11 @@ inline void addPairAcceleration(const PairView& q, const double* __restrict vol,
     if constexpr (kLaminar) {
       const double musum = s.mu + muj;
       const double muij = musum > 0.0 ? 4.0 * s.mu * muj / musum : 0.0;
-      const double lam = vj * s.inv_rho * muij * f * r2 / (r2 + eta2);
-      sax += lam * dvx;
-      saz += lam * dvz;
+      if (!implicitPair(muij, s.rho, q.rho[j], implicit_nu)) {
+        const double lam = vj * s.inv_rho * muij * f * r2 / (r2 + eta2);
+        sax += lam * dvx;
+        saz += lam * dvz;
+      }
     }
   }
   sax += scal * f * dx;
@@ -597,7 +612,7 @@ template <bool kLaminar, bool kArtificial>
 inline void addFluidPair(const PairView& q, const double* __restrict vol,
                          const double* __restrict inv_rho, const PairSide& s, double voli,
                          double mi, std::int32_t j, double f, double av_coeff, double eta2,
-                         double& sax, double& saz, double* ax, double* az) {
+                         double implicit_nu, double& sax, double& saz, double* ax, double* az) {
   const double dx = s.x - q.x[j], dz = s.z - q.z[j];
   const double volj = vol[j], inv_rhoj = inv_rho[j];
   // eq. (4): m_j (p_i + p_j) / (rho_i rho_j) = V_j (p_i + p_j) / rho_i
@@ -620,7 +635,8 @@ inline void addFluidPair(const PairView& q, const double* __restrict vol,
       const double muj = q.mu[j];
       const double musum = s.mu + muj;
       const double muij = musum > 0.0 ? 4.0 * s.mu * muj / musum : 0.0;
-      const double g = muij * f * r2 / (r2 + eta2);
+      const double g =
+          implicitPair(muij, s.rho, q.rho[j], implicit_nu) ? 0.0 : muij * f * r2 / (r2 + eta2);
       const double lam_i = volj * s.inv_rho * g, lam_j = voli * inv_rhoj * g;
       lx_i = lam_i * dvx;
       lz_i = lam_i * dvz;
@@ -645,6 +661,7 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
   const std::size_t n = ps.size();
   const double eta2 = 0.01 * prm.h * prm.h;
   const double av_coeff = prm.artificial_viscosity * prm.c * prm.h;
+  const double imp_nu = prm.implicit_nu;
   const double gx = prm.accel[0], gz = prm.accel[kVertical];
   const PairView q(ps);
   // Not __restrict: the wall particles' `a` rows hold their no-slip velocity,
@@ -680,18 +697,18 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
           const std::int32_t j = nb[k];
           if (q.kind[j] == kFluidKindByte) {
             addFluidPair<kLaminar, kArtificial>(q, vol, inv_rho, side, voli, mi, j, fb[k], av_coeff,
-                                                eta2, sax, saz, ax, az);
+                                                eta2, imp_nu, sax, saz, ax, az);
           } else if (body_fx && q.kind[j] == kBodyKindByte) {
             double tx = 0.0, tz = 0.0;
-            addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2, tx,
-                                                       tz);
+            addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2,
+                                                       imp_nu, tx, tz);
             sax += tx;
             saz += tz;
             body_fx[j] -= mi * tx;
             body_fz[j] -= mi * tz;
           } else {
-            addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2, sax,
-                                                       saz);
+            addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2,
+                                                       imp_nu, sax, saz);
             if (slip) addWallFriction(q, prm, i, j, fb[k], fric_x, fric_z);
           }
         }
@@ -705,8 +722,8 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
           const std::int32_t j = nb[k];
           const PairSide side(q, prm, static_cast<std::size_t>(j));
           double sax = 0.0, saz = 0.0;
-          addPairAcceleration<kLaminar, kArtificial>(q, vol, side, i, fb[k], av_coeff, eta2, sax,
-                                                     saz);
+          addPairAcceleration<kLaminar, kArtificial>(q, vol, side, i, fb[k], av_coeff, eta2, imp_nu,
+                                                     sax, saz);
           ax[j] += sax;
           az[j] += saz;
           if (slip) addWallFriction(q, prm, j, i, fb[k], fric_x, fric_z);

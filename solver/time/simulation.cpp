@@ -72,10 +72,10 @@ Simulation::Simulation(const Case& c) : case_(c) {
   prm_.delta = c.numerics.delta;
   prm_.artificial_viscosity = c.numerics.artificial_viscosity;
   // With the implicit update the acceleration pass leaves the laminar term
-  // out and step() solves for it.
+  // of the stiff pairs out and step() solves for it (prm_.implicit_nu).
   if (c.numerics.implicit_viscosity && !c.bodies.empty())
     throw std::invalid_argument("Simulation: implicit viscosity is not available with bodies");
-  prm_.laminar = c.numerics.laminar_viscosity && !c.numerics.implicit_viscosity;
+  prm_.laminar = c.numerics.laminar_viscosity;
   prm_.accel = accel_;
   for (const Eos& e : eos_) {
     prm_.rho0.push_back(e.rho0);
@@ -181,6 +181,9 @@ void Simulation::findPairs() {
 }
 
 void Simulation::prepare() {
+  // The first opening kick: with the implicit update, no laminar term in a
+  // (every viscous pair is left to the solve until dt is known).
+  if (implicitViscosity()) prm_.implicit_nu = 0.0;
   bodies_.place(ps_);
   rebuildNeighbourhood();
   updateWalls();
@@ -296,11 +299,15 @@ void Simulation::step() {
     ps_.rho[i] = rho > floor ? rho : floor;
     ps_.p[i] = eos_[ps_.material[i]].pressure(ps_.rho[i]);  // eq. (9), as updatePressure()
   }
-  computeForces();
   if (implicitViscosity()) {
+    // The pairs whose explicit laminar term would break eq. (10)'s viscous
+    // limit at this dt go to the implicit update.
+    prm_.implicit_nu = case_.numerics.alpha * h_ * h_ / (2.0 * dt);
+    computeForces();
     closeWithImplicitViscosity(half);
     return;
   }
+  computeForces();
   // The closing kick also gathers what the next dt needs (one pass, not two).
   FluidMaxima mx;
 #pragma omp parallel for schedule(static) reduction(maxima : mx)

@@ -190,6 +190,12 @@ INSTANTIATE_TEST_SUITE_P(
         Rule{"viscous-steps",  // mPa s typed as Pa s: dt 2e-11 s, 1e10 steps
              [](v1::Scenario& s) { s.mutable_materials(0)->set_viscosity(1e9); },
              grpc::StatusCode::RESOURCE_EXHAUSTED, "scenario.materials[0].viscosity"},
+        Rule{"implicit-viscosity-without-laminar",
+             [](v1::Scenario& s) {
+               s.mutable_numerics()->set_implicit_viscosity(true);
+               s.mutable_numerics()->set_laminar_viscosity(false);
+             },
+             grpc::StatusCode::INVALID_ARGUMENT, "scenario.numerics.implicit_viscosity"},
         Rule{"courant-steps",  // dt = 0.2 h / c = 2.6e-8 s: 1.2e9 steps > --max-steps
              [](v1::Scenario& s) {
                s.mutable_numerics()->set_sound_speed(1e5);
