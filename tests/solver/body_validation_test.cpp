@@ -161,7 +161,7 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // cross the water and reach the bottom through the dense layer: its lowest
 // particle comes within 1.5 spacings of the bottom and never below half a
 // spacing (its surface on the wall: no penetration). It then stays down in
-// the dense layer (centre below 0.45 m after 1.5 s; measured 0.376 m) and
+// the dense layer (centre below 0.45 m after 1.5 s; measured 0.388 m) and
 // its motion dies down: over the last second its kinetic energy averages
 // under 5 % of the initial 4727 J/m (measured 1.8 %). It does not come to a
 // full stop: lying on its side it floats in the 1800 kg/m3 fluid (1500 kg/m3,
