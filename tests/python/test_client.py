@@ -175,6 +175,13 @@ def test_errors_keep_the_code_and_the_field(server, run_binary, tmp_path):
     slip["materials"][0]["wall_stress"] = {"layer_thickness": 0.01}
     v = c.validate(slip)  # and it needs terrain to act on
     assert not v.valid and v.violations[0][0] == "scenario.materials[0].terrain_condition"
+    # The implicit viscous update passes through the client and is checked by the server.
+    imp = copy.deepcopy(SMALL_DAMBREAK)
+    imp["numerics"]["implicit_viscosity"] = True
+    assert c.validate(imp).valid
+    imp["numerics"]["laminar_viscosity"] = False
+    v = c.validate(imp)
+    assert not v.valid and v.violations[0][0] == "scenario.numerics.implicit_viscosity"
     case = tmp_path / "bad.json"
     case.write_text(json.dumps(bad))
     p = cli(server, "submit", str(case))
