@@ -55,9 +55,9 @@ namespace slidewave {
 
 class ImplicitViscosity {
  public:
-  // 1e-6 of the velocities: the slump and Poiseuille tests read the same to
-  // the digits they print as with 1e-8 (docs/physics.md), in a third fewer
-  // iterations.
+  // 1e-6 of the velocities: with 1e-8 the Bingham Poiseuille test read the
+  // same to the digits it prints, the slump's surface RMS 7.8 instead of
+  // 8.0 % (docs/physics.md), for 45 % more iterations.
   static constexpr double kTolerance = 1e-6;
   static constexpr int kMaxIterations = 1000;
 
