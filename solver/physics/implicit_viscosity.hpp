@@ -2,8 +2,9 @@
 // The laminar term of eq. (5) by backward Euler (numerics.implicit_viscosity),
 // so that eq. (10)'s viscous limit dt <= alpha h^2 / (2 nu) no longer sets the
 // step: a viscoplastic material at rest at its capped viscosity makes that
-// limit far shorter than the Courant one at lab scale (9 times in the
-// Bingham slump, docs/physics.md "The viscous time-step limit").
+// limit far shorter than the Courant one at lab scale (the Bingham slump
+// takes 3.3 times fewer steps with this update, start-up Poiseuille 16 times;
+// docs/physics.md "The implicit viscous update").
 //
 // The pair term of accelerationsImpl (rates.hpp), in momentum form,
 //   m_i a_i = -sum_j k_ij (v_i - v_j),   k_ij = -V_i V_j mu_ij F_ij r^2 / (r^2 + eta^2) >= 0,

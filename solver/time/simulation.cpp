@@ -324,7 +324,8 @@ void Simulation::step() {
 }
 
 // The closing kick of step() with numerics.implicit_viscosity: the explicit
-// half kick (no laminar term in a), then the backward-Euler viscous update
+// half kick (a without the laminar term of the implicit pairs), then the
+// backward-Euler viscous update of those pairs
 // over the whole step (physics/implicit_viscosity.hpp), then the next dt's
 // maxima from the velocities it gives.
 void Simulation::closeWithImplicitViscosity(double half) {
