@@ -66,7 +66,6 @@ class ImplicitViscosity {
     int iterations = 0;
     double residual = 0.0;  // relative, at the end
     bool converged = false;
-    std::size_t particles = 0;  // with implicit pairs
   };
 
   // Solves (*) for the fluid velocities of `ps` in place. Needs this step's
@@ -96,14 +95,12 @@ class ImplicitViscosity {
     const double* __restrict bx = b_[0].data(), * __restrict bz = b_[kVertical].data();
     const double* __restrict vx = ps.v[0].data(), * __restrict vz = ps.v[kVertical].data();
     double* __restrict s0 = partial_[0].data(), * __restrict s1 = partial_[1].data();
-    std::int64_t* __restrict cnt = count_.data();
     // Every loop below runs over fixed blocks of slots and leaves its partial
     // sums per block, added in block order (sum()): the same bits on any
     // number of threads. x = v, r = b - A x, p = D^-1 r, q = 0.
 #pragma omp parallel for schedule(static)
     for (std::size_t blk = 0; blk < blocks; ++blk) {
       double bb = 0.0, rr = 0.0, rp = 0.0;
-      std::int64_t c = 0;
       for (std::size_t i = blk * kBlock, e = std::min(n, i + kBlock); i < e; ++i) {
         const bool f = kind[i] == kFluidKindByte && inv[i];
         im[i] = f ? 1.0 / m[i] : 0.0;
@@ -117,14 +114,11 @@ class ImplicitViscosity {
         bb += (bx[i] * bx[i] + bz[i] * bz[i]) * im[i];
         rr += (rx[i] * rx[i] + rz[i] * rz[i]) * im[i];
         rp += rx[i] * px[i] + rz[i] * pz[i];
-        c += f;
       }
       s0[blk] = bb;
       s1[blk] = rr;
       partial_rp_[blk] = rp;
-      cnt[blk] = c;
     }
-    for (std::size_t blk = 0; blk < blocks; ++blk) res.particles += cnt[blk];
     const double bnorm = std::sqrt(sum(blocks, s0));
     double rnorm = std::sqrt(sum(blocks, s1));
     double rho = sum(blocks, partial_rp_.data());
@@ -209,7 +203,6 @@ class ImplicitViscosity {
     kj_.resize(pairs.index.size());
     const std::size_t blocks = (n + kBlock - 1) / kBlock;
     partial_rp_.resize(blocks);
-    count_.resize(blocks);
     const PairView q(ps);
     const double eta2 = 0.01 * prm.h * prm.h;
     const double nu = prm.implicit_nu;
@@ -395,7 +388,6 @@ class ImplicitViscosity {
   Field b_, x_, r_, p_, q_;
   std::array<std::vector<double>, 2> partial_;  // per block, two sums at a time
   std::vector<double> partial_rp_;
-  std::vector<std::int64_t> count_;
 };
 
 }  // namespace slidewave
