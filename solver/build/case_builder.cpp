@@ -198,7 +198,7 @@ StepBound stepBound(const Case& c) {
   b.sound_speed = chooseSoundSpeed(c);
   b.dt_courant = nu.alpha * h / b.sound_speed;
   // The implicit viscous update lifts the viscous limit (Simulation::nextDt).
-  if (nu.implicit_viscosity && nu.laminar_viscosity) return b;
+  if (nu.implicitLaminar()) return b;
   for (const FluidRegion& r : c.regions) {
     const Material& m = c.materials[static_cast<std::size_t>(r.material)];
     double mu = 0.0;

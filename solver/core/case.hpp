@@ -183,6 +183,8 @@ struct Numerics {
   // The laminar term by backward Euler (physics/implicit_viscosity.hpp): eq. (10)'s
   // viscous limit no longer sets dt. Not with rigid bodies.
   bool implicit_viscosity = false;
+  // Whether the implicit update runs: it needs a laminar term to solve.
+  bool implicitLaminar() const { return implicit_viscosity && laminar_viscosity; }
   double t_end = 1.0;
   std::int64_t max_steps = 0;  // 0 = no limit
   Vec gravity = Vec::Unit(kVertical) * -9.81;

@@ -95,6 +95,7 @@ class ImplicitViscosity {
     const double* __restrict bx = b_[0].data(), * __restrict bz = b_[kVertical].data();
     const double* __restrict vx = ps.v[0].data(), * __restrict vz = ps.v[kVertical].data();
     double* __restrict s0 = partial_[0].data(), * __restrict s1 = partial_[1].data();
+    double* __restrict s2 = partial_[2].data();
     // Every loop below runs over fixed blocks of slots and leaves its partial
     // sums per block, added in block order (sum()): the same bits on any
     // number of threads. x = v, r = b - A x, p = D^-1 r, q = 0.
@@ -117,11 +118,11 @@ class ImplicitViscosity {
       }
       s0[blk] = bb;
       s1[blk] = rr;
-      partial_rp_[blk] = rp;
+      s2[blk] = rp;
     }
     const double bnorm = std::sqrt(sum(blocks, s0));
     double rnorm = std::sqrt(sum(blocks, s1));
-    double rho = sum(blocks, partial_rp_.data());
+    double rho = sum(blocks, s2);
     if (!(bnorm > 0.0)) {
       res.converged = true;
       return res;  // no implicit pair, or at rest: v stays
@@ -201,8 +202,6 @@ class ImplicitViscosity {
     rows_.resize(n);
     k_.resize(pairs.factor.size());
     kj_.resize(pairs.index.size());
-    const std::size_t blocks = (n + kBlock - 1) / kBlock;
-    partial_rp_.resize(blocks);
     const PairView q(ps);
     const double eta2 = 0.01 * prm.h * prm.h;
     const double nu = prm.implicit_nu;
@@ -243,11 +242,9 @@ class ImplicitViscosity {
           // f: the fluid end, o: the other.
           const std::int32_t f = fi ? i : j, o = fi ? j : i;
           const bool wall = isBoundaryKind(q.kind[o]);
-          // A wall particle takes mu_j = mu_i, as in addPairAcceleration;
-          // the same expression, so that implicitPair agrees with that pass.
-          const double muf = q.mu[f], muo = wall ? muf : q.mu[o];
-          const double musum = muf + muo;
-          const double muij = musum > 0.0 ? 4.0 * muf * muo / musum : 0.0;
+          // A wall particle takes mu_j = mu_i, as in addPairAcceleration.
+          const double muf = q.mu[f];
+          const double muij = pairViscosity(muf, wall ? muf : q.mu[o]);
           if (!implicitPair(muij, q.rho[f], q.rho[o], nu)) continue;
           const double dx = q.x[i] - q.x[j], dz = q.z[i] - q.z[j];
           const double r2 = dx * dx + dz * dz;
@@ -386,8 +383,7 @@ class ImplicitViscosity {
   std::vector<double> diag_;            // per slot
   std::vector<double> inv_m_;           // per slot: 1 / m of the particles solved for, 0 elsewhere
   Field b_, x_, r_, p_, q_;
-  std::array<std::vector<double>, 2> partial_;  // per block, two sums at a time
-  std::vector<double> partial_rp_;
+  std::array<std::vector<double>, 3> partial_;  // per block, up to three sums at a time
 };
 
 }  // namespace slidewave

@@ -97,6 +97,14 @@ inline bool wallIsNoSlip(std::int8_t mode, std::uint8_t line_flag) {
   return mode == 1 || (mode < 0 && (line_flag & 1u) != 0);
 }
 
+// mu_ij of eq. (5)'s pair term: twice the harmonic mean (see the head
+// comment). One function for every pass that needs it, so that the
+// acceleration pass and the implicit update (implicitPair) agree to the bit.
+inline double pairViscosity(double mu_i, double mu_j) {
+  const double musum = mu_i + mu_j;
+  return musum > 0.0 ? 4.0 * mu_i * mu_j / musum : 0.0;
+}
+
 // A pair whose viscous rate mu_ij / (2 min(rho_i, rho_j)) exceeds
 // implicit_nu = alpha h^2 / (2 dt), i.e. whose explicit laminar term would
 // break eq. (10)'s viscous limit at the step's dt: the implicit update takes
@@ -563,8 +571,7 @@ inline void addPairAcceleration(const PairView& q, const double* __restrict vol,
       if (vr < 0.0) scal += q.m[j] * av_coeff * vr / (r2 + eta2) * 2.0 / (s.rho + q.rho[j]);
     }
     if constexpr (kLaminar) {
-      const double musum = s.mu + muj;
-      const double muij = musum > 0.0 ? 4.0 * s.mu * muj / musum : 0.0;
+      const double muij = pairViscosity(s.mu, muj);
       if (!implicitPair(muij, s.rho, q.rho[j], implicit_nu)) {
         const double lam = vj * s.inv_rho * muij * f * r2 / (r2 + eta2);
         sax += lam * dvx;
@@ -632,9 +639,7 @@ inline void addFluidPair(const PairView& q, const double* __restrict vol,
       }
     }
     if constexpr (kLaminar) {
-      const double muj = q.mu[j];
-      const double musum = s.mu + muj;
-      const double muij = musum > 0.0 ? 4.0 * s.mu * muj / musum : 0.0;
+      const double muij = pairViscosity(s.mu, q.mu[j]);
       const double g =
           implicitPair(muij, s.rho, q.rho[j], implicit_nu) ? 0.0 : muij * f * r2 / (r2 + eta2);
       const double lam_i = volj * s.inv_rho * g, lam_j = voli * inv_rhoj * g;

@@ -112,9 +112,7 @@ class Simulation {
   void computeForces();
   void findPairs();       // density rates and this step's pair list
   void updatePressure();  // eq. (9) for the fluid
-  bool implicitViscosity() const {
-    return case_.numerics.implicit_viscosity && case_.numerics.laminar_viscosity;
-  }
+  bool implicitViscosity() const { return case_.numerics.implicitLaminar(); }
   void closeWithImplicitViscosity(double half);  // step()'s end with implicit viscosity
   FluidMaxima fluidMaxima() const;
   // dt of the next step; *viscous_bound tells whether the viscous limit of
