@@ -18,6 +18,10 @@
 namespace slidewave::server {
 namespace {
 
+// How long the workers wait after a job was stopped by a store that could not
+// be written (a full disk) before they take a job again.
+constexpr std::chrono::seconds kStoreRetryDelay{5};
+
 // Appends every solver notification as a job event and keeps the summary.
 class JobObserver : public Observer {
  public:
@@ -181,6 +185,10 @@ void Scheduler::worker(int) {
       std::unique_lock<std::mutex> lock(mu_);
       while (true) {
         if (stopping_) return;
+        if (std::chrono::steady_clock::now() < store_retry_at_) {
+          cv_.wait_until(lock, store_retry_at_);
+          continue;
+        }
         try {
           auto next = store_.nextQueued();
           if (next) {
@@ -310,11 +318,27 @@ void Scheduler::runJob(const JobRecord& rec) {
                            : "cancelled; partial results kept";
     }
     summary = js;
+  } catch (const StoreError& e) {
+    // The server's own storage (a full disk), not the job: the job is not
+    // failed but resumes from its last checkpoint once the store takes writes.
+    requeueAfterStoreTrouble(rec.id, e.what());
+    return;
   } catch (const std::exception& e) {
     recordEnd(rec.id, v1::FAILED, std::string("the run could not continue: ") + e.what());
     return;
   }
   recordEnd(rec.id, end, reason, &summary);
+}
+
+void Scheduler::requeueAfterStoreTrouble(const std::string& id, const std::string& what) {
+  storeTrouble(what + " (job " + id + " goes back to the queue)");
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    store_retry_at_ = std::chrono::steady_clock::now() + kStoreRetryDelay;
+  }
+  recordEnd(id, v1::QUEUED,
+            "the job store could not be written (" + what +
+                "); the job resumes from its last checkpoint when it can");
 }
 
 void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::atomic<bool>& cancel) {

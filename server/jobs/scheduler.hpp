@@ -4,6 +4,7 @@
 // the cores divided among the running jobs, adjusted between steps). Every
 // event of a job goes to the store first and then wakes the watchers.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -74,6 +75,9 @@ class Scheduler {
   void recordEnd(const std::string& id, v1::JobState state, const std::string& reason,
                  const v1::JobSummary* summary = nullptr);
   static void storeTrouble(const std::string& what);  // logs a failed store write
+  // A job stopped because the store could not be written goes back to the
+  // queue, and no worker takes a job before the back-off has passed.
+  void requeueAfterStoreTrouble(const std::string& id, const std::string& what);
 
   Store& store_;
   EventHub& hub_;
@@ -83,6 +87,7 @@ class Scheduler {
   std::condition_variable cv_;
   std::atomic<bool> stopping_{false};  // set under mu_; the Slurm follower reads it without
   std::atomic<bool> draining_{false};
+  std::chrono::steady_clock::time_point store_retry_at_{};  // under mu_
   std::map<std::string, std::shared_ptr<std::atomic<bool>>> running_;
   std::atomic<int> running_count_{0};  // running_.size(), read without the lock
   int cores_ = 1;

@@ -43,7 +43,10 @@ class ServerProcess {
       if (file_size_limit_ > 0) {
         // A full disk, for one process: writes past the limit fail (EFBIG)
         // instead of raising SIGXFSZ, which would end the process.
-        const rlimit lim{file_size_limit_, file_size_limit_};
+        // The hard limit stays, so that the test may raise the soft one later.
+        rlimit lim{};
+        getrlimit(RLIMIT_FSIZE, &lim);
+        lim.rlim_cur = file_size_limit_;
         setrlimit(RLIMIT_FSIZE, &lim);
         signal(SIGXFSZ, SIG_IGN);
       }
@@ -108,6 +111,13 @@ class ServerProcess {
   void setEnv(std::vector<std::string> env) { env_ = std::move(env); }
   // The largest file the next start()'s process may write (0: no limit).
   void setFileSizeLimit(rlim_t bytes) { file_size_limit_ = bytes; }
+  // Lifts the running process's file size limit: the disk has room again.
+  void liftFileSizeLimit() {
+    rlimit lim{};
+    if (prlimit(pid_, RLIMIT_FSIZE, nullptr, &lim) != 0) throw std::runtime_error("prlimit");
+    lim.rlim_cur = lim.rlim_max;
+    if (prlimit(pid_, RLIMIT_FSIZE, &lim, nullptr) != 0) throw std::runtime_error("prlimit");
+  }
   // Whether the process is still running (not reaped).
   bool alive() {
     if (pid_ <= 0) return false;

@@ -645,6 +645,38 @@ TEST(Server, AFullDiskStopsNoServerAndLosesNoJob) {
   EXPECT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
 }
 
+// A job whose events cannot be written is stopped, but it is the server's
+// disk that failed, not the job: it must not end FAILED. Once there is room
+// again the same server runs it on from its last checkpoint to success.
+TEST(Server, AJobStoppedByAFullDiskResumesWhenThereIsRoomAgain) {
+  const std::string dir = dataDir("full-disk-freed");
+  ServerProcess srv(dir, {"--slots", "1"});
+  srv.stop(SIGTERM);
+  srv.setFileSizeLimit(512 * 1024);
+  srv.start();
+  v1::Scenario sc = smallCase(0.6);
+  sc.mutable_output()->set_probe_interval(0.0005);
+  const v1::Job job = submit(srv, sc, "fills");
+  bool refused = false;
+  for (int k = 0; k < 240 && !refused; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    grpc::Status st;
+    submit(srv, smallCase(0.01), "probe-" + std::to_string(k), &st);
+    refused = !st.ok();
+  }
+  ASSERT_TRUE(refused) << "the store never filled: the test did not test";
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // the job meets the full store
+  const v1::Job stopped = get(srv, job.id());
+  ASSERT_TRUE(stopped.state() == v1::RUNNING || stopped.state() == v1::QUEUED)
+      << v1::JobState_Name(stopped.state()) << ": " << stopped.failure_reason();
+  srv.liftFileSizeLimit();
+  const auto evs = watch(srv, job.id());
+  expectConsecutive(evs, 1);
+  const v1::Job done = get(srv, job.id());
+  EXPECT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_TRUE(srv.alive());
+}
+
 // Two servers on one data directory would run the same queued jobs into the
 // same result files: the second refuses to start, and a crashed server's
 // lock goes with it.
