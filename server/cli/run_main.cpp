@@ -258,6 +258,14 @@ int main(int argc, char** argv) {
       return 130;
     }
     return sum.status == slidewave::RunStatus::kCompleted ? 0 : 1;
+  } catch (const slidewave::h5::NoSpace& e) {
+    // Stopped before the write: the result file's last checkpoint is whole.
+    std::fprintf(stderr, "slidewave-run: %s\nthe disk is full: make room, then %s\n", e.what(),
+                 slidewave::ResultFile::hasCheckpoint(out)
+                     ? "continue with --resume"
+                     : "run again (the result file has no checkpoint to resume from yet)");
+    if (events) events->fail(std::string("the run could not continue: ") + e.what());
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "slidewave-run: %s\n", e.what());
     if (events) events->fail(std::string("the run could not continue: ") + e.what());

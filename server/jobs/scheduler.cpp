@@ -321,7 +321,12 @@ void Scheduler::runJob(const JobRecord& rec) {
   } catch (const StoreError& e) {
     // The server's own storage (a full disk), not the job: the job is not
     // failed but resumes from its last checkpoint once the store takes writes.
-    requeueAfterStoreTrouble(rec.id, e.what());
+    requeueAfterDiskTrouble(rec.id, "the job store could not be written", e.what());
+    return;
+  } catch (const h5::NoSpace& e) {
+    // The same for its result file; the file's checkpoint marked complete
+    // came after a flush that succeeded, so resuming from it is safe.
+    requeueAfterDiskTrouble(rec.id, "the result file could not be written", e.what());
     return;
   } catch (const std::exception& e) {
     recordEnd(rec.id, v1::FAILED, std::string("the run could not continue: ") + e.what());
@@ -330,15 +335,16 @@ void Scheduler::runJob(const JobRecord& rec) {
   recordEnd(rec.id, end, reason, &summary);
 }
 
-void Scheduler::requeueAfterStoreTrouble(const std::string& id, const std::string& what) {
-  storeTrouble(what + " (job " + id + " goes back to the queue)");
+void Scheduler::requeueAfterDiskTrouble(const std::string& id, const std::string& which,
+                                        const std::string& what) {
+  std::fprintf(stderr, "slidewave-server: %s: %s (job %s goes back to the queue)\n", which.c_str(),
+               what.c_str(), id.c_str());
   {
     std::lock_guard<std::mutex> lock(mu_);
     store_retry_at_ = std::chrono::steady_clock::now() + kStoreRetryDelay;
   }
   recordEnd(id, v1::QUEUED,
-            "the job store could not be written (" + what +
-                "); the job resumes from its last checkpoint when it can");
+            which + " (" + what + "); the job resumes from its last checkpoint when it can");
 }
 
 void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::atomic<bool>& cancel) {

@@ -75,9 +75,11 @@ class Scheduler {
   void recordEnd(const std::string& id, v1::JobState state, const std::string& reason,
                  const v1::JobSummary* summary = nullptr);
   static void storeTrouble(const std::string& what);  // logs a failed store write
-  // A job stopped because the store could not be written goes back to the
-  // queue, and no worker takes a job before the back-off has passed.
-  void requeueAfterStoreTrouble(const std::string& id, const std::string& what);
+  // A job stopped because the store or its result file could not be written
+  // (`which`; a full disk) goes back to the queue, and no worker takes a job
+  // before the back-off has passed.
+  void requeueAfterDiskTrouble(const std::string& id, const std::string& which,
+                               const std::string& what);
 
   Store& store_;
   EventHub& hub_;

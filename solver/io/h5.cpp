@@ -1,15 +1,52 @@
 #include "io/h5.hpp"
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
 
 namespace slidewave::h5 {
 namespace {
 
+// No clean-up of HDF5 at exit: a file whose write failed is let go without a
+// close (result_file.cpp, checkRoom), and closing it at exit while the disk
+// is still full would fail, and a second close attempt crashes. Every file
+// this code opens is closed by its Handle before the process ends. Must run
+// before anything initialises the library, hence a static.
+[[maybe_unused]] const herr_t kNoExitHandler = H5dont_atexit();
+
+// The operating system's error behind the failed call, if HDF5's file driver
+// recorded one: its messages on the error stack read "..., errno = 28, error
+// message = 'No space left on device', ...". 0 if none.
+int systemErrorOnStack() {
+  int found = 0;
+  H5Ewalk2(
+      H5E_DEFAULT, H5E_WALK_DOWNWARD,
+      [](unsigned, const H5E_error2_t* e, void* out) -> herr_t {
+        if (e->desc == nullptr) return 0;
+        const char* at = std::strstr(e->desc, "errno = ");
+        if (at != nullptr && *static_cast<int*>(out) == 0)
+          *static_cast<int*>(out) = std::atoi(at + 8);
+        return 0;
+      },
+      &found);
+  return found;
+}
+
+[[noreturn]] void fail(const std::string& what) {
+  const int err = systemErrorOnStack();
+  H5Eclear2(H5E_DEFAULT);
+  if (err == 0) throw Error("HDF5: " + what);
+  const std::string msg = "HDF5: " + what + ": " + std::strerror(err);
+  if (err == ENOSPC || err == EDQUOT || err == EFBIG) throw NoSpace(msg);
+  throw Error(msg);
+}
+
 void check(herr_t status, const std::string& what) {
-  if (status < 0) throw Error("HDF5: " + what);
+  if (status < 0) fail(what);
 }
 hid_t checkId(hid_t id, const std::string& what) {
-  if (id < 0) throw Error("HDF5: " + what);
+  if (id < 0) fail(what);
   return id;
 }
 
@@ -76,6 +113,8 @@ Handle createFile(const std::string& path) {
   return Handle(
       checkId(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), "create " + path));
 }
+
+void flush(hid_t file) { check(H5Fflush(file, H5F_SCOPE_GLOBAL), "write to disk"); }
 
 Handle openFile(const std::string& path, bool writable) {
   quietErrors();

@@ -14,6 +14,15 @@ class Error : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A write that failed because the file system has no room, or the process may
+// not write a file that large (ENOSPC, EDQUOT, EFBIG, as HDF5's file driver
+// reports them): the disk's fault, not the run's. The run may be resumed from
+// its last complete checkpoint once there is room.
+class NoSpace : public Error {
+ public:
+  using Error::Error;
+};
+
 // Owns one HDF5 identifier (file, group, dataset, ...).
 class Handle {
  public:
@@ -34,6 +43,8 @@ class Handle {
   hid_t get() const { return id_; }
   explicit operator bool() const { return id_ >= 0; }
   void reset();
+  // Lets the identifier go without closing it.
+  void release() { id_ = -1; }
 
  private:
   hid_t id_ = -1;
@@ -63,6 +74,10 @@ inline hid_t nativeType<std::uint64_t>() {
 }
 
 Handle createFile(const std::string& path);  // truncates
+// Writes everything buffered for `file` to disk; throws (NoSpace when the
+// disk is full) if any of it could not be written. Every mark that says
+// "what came before is on disk" must come after one of these.
+void flush(hid_t file);
 Handle openFile(const std::string& path, bool writable);
 Handle openOrCreateGroup(hid_t loc, const std::string& name);
 Handle openGroup(hid_t loc, const std::string& name);

@@ -1,7 +1,13 @@
 #include "io/result_file.hpp"
 
+#include <sys/resource.h>
+#include <sys/statvfs.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -59,6 +65,44 @@ bool failHalfwayThroughCheckpoint(int written_before) {
 template <class T>
 std::vector<T> take(const std::vector<T>& v, std::size_t n) {
   return std::vector<T>(v.begin(), v.begin() + std::min(n, v.size()));
+}
+
+// What the file may grow by beyond the data itself when it writes: HDF5's
+// object headers, chunk indices and free-space bookkeeping for one snapshot
+// or checkpoint (a few KiB measured), with room to spare.
+constexpr std::uint64_t kRoomMargin = 256 * 1024;
+// Bytes per particle of a snapshot and of a checkpoint (their datasets).
+constexpr std::uint64_t kSnapshotBytes = (2 * kDim + 3) * 8 + 4 + 1 + 8;
+constexpr std::uint64_t kCheckpointBytes = (3 * kDim + 5) * 8 + 1 + 4 + 8 + 8;
+
+// Throws h5::NoSpace, before anything is written, when `path` (now `size`
+// bytes) may not grow by `bytes` plus the margin: the file system lacks the
+// room, or the process may not write a file that large (RLIMIT_FSIZE). A
+// full disk must be met here, not inside HDF5: a file whose write failed is
+// left in a state this HDF5 (1.10) cannot close (H5Fclose fails, and any
+// later call on the file, the library's own clean-up at exit included,
+// crashes), so the run could neither go on nor end cleanly.
+void checkRoom(const std::string& path, std::uint64_t size, std::uint64_t bytes) {
+  // Test hook: SLIDEWAVE_FAILPOINT=no-room-check lets a full disk be met
+  // inside HDF5, as when another process takes the room after the check.
+  if (const char* v = std::getenv("SLIDEWAVE_FAILPOINT"); v && std::string(v) == "no-room-check")
+    return;
+  const std::uint64_t need = bytes + kRoomMargin;
+  rlimit lim{};
+  if (getrlimit(RLIMIT_FSIZE, &lim) == 0 && lim.rlim_cur != RLIM_INFINITY &&
+      size + need > lim.rlim_cur)
+    throw h5::NoSpace(path + ": no room for " + std::to_string(need) +
+                      " more bytes: the process may not write a file over " +
+                      std::to_string(lim.rlim_cur) + " bytes");
+  std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  if (dir.empty()) dir = ".";
+  struct statvfs fs {};
+  if (statvfs(dir.c_str(), &fs) == 0) {
+    const std::uint64_t free = static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize;
+    if (free < need)
+      throw h5::NoSpace(path + ": no room for " + std::to_string(need) +
+                        " more bytes: " + std::to_string(free) + " free on its file system");
+  }
 }
 
 void writeParticles(hid_t g, const ParticleSet& ps) {
@@ -164,9 +208,33 @@ void ResultFile::setupDeposit(const Simulation& sim) {
   deposit_.assign(c.materials.size(), std::vector<double>(cols, std::nan("")));
 }
 
+template <class F>
+void ResultFile::writing(std::uint64_t bytes, F&& write) {
+  if (!file_) throw h5::Error(path_ + ": not written to since a write to it failed");
+  hsize_t size = 0;
+  H5Fget_filesize(file_.get(), &size);
+  checkRoom(path_, size, bytes);
+  try {
+    write();
+  } catch (const h5::Error& e) {
+    // Met inside HDF5 after all (another process took the room since the
+    // check): the file cannot be closed safely, so it is let go without a
+    // close (HDF5's clean-up at exit is off, h5.cpp). Its last checkpoint
+    // marked complete was flushed before the mark and stays usable.
+    file_.release();
+    throw h5::Error(std::string(e.what()) +
+                    " (the result file is left as it was; its last complete checkpoint can be "
+                    "resumed from)");
+  }
+}
+
 ResultFile::ResultFile(const std::string& path, const Simulation& sim,
                        const std::map<std::string, std::string>& metadata)
-    : path_(path), file_(h5::createFile(path)) {
+    : path_(path), file_((checkRoom(path, 0, 0), h5::createFile(path))) {
+  writing(0, [&] { create(sim, metadata); });
+}
+
+void ResultFile::create(const Simulation& sim, const std::map<std::string, std::string>& metadata) {
   gauges_ = sim.spec().probes.gauge_x.size();
   materials_ = sim.spec().materials.size();
   banks_ = sim.spec().probes.runup.size();
@@ -181,11 +249,19 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim,
   writeParameters(sim);
   h5::openOrCreateGroup(root, "snapshots");
   flushSeries();
-  H5Fflush(root, H5F_SCOPE_GLOBAL);
+  h5::flush(root);
 }
 
 ResultFile::ResultFile(const std::string& path, const Simulation& sim, Resume)
     : path_(path), file_(h5::openFile(path, true)) {
+  resume(sim);  // reads, and drops what came after the checkpoint
+  writing(seriesBytes(), [&] {
+    flushSeries();
+    writeXdmf();
+  });
+}
+
+void ResultFile::resume(const Simulation& sim) {
   gauges_ = sim.spec().probes.gauge_x.size();
   materials_ = sim.spec().materials.size();
   banks_ = sim.spec().probes.runup.size();
@@ -194,7 +270,7 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim, Resume)
   setupDeposit(sim);
   const hid_t root = file_.get();
   ck_slot_ = newestCheckpoint(root);
-  if (ck_slot_ < 0) throw h5::Error(path + ": no complete checkpoint to resume from");
+  if (ck_slot_ < 0) throw h5::Error(path_ + ": no complete checkpoint to resume from");
   h5::Handle ckg = h5::openGroup(root, kCheckpointSlots[ck_slot_]);
   const int next_snapshot = static_cast<int>(h5::attrInt(ckg.get(), "next_snapshot"));
   const double t_ck = h5::attrDouble(ckg.get(), "time");
@@ -239,8 +315,6 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim, Resume)
     snaps_.push_back({i, h5::attrDouble(g.get(), "time"),
                       static_cast<std::size_t>(h5::attrInt(g.get(), "count"))});
   }
-  flushSeries();
-  writeXdmf();
 }
 
 bool ResultFile::hasCheckpoint(const std::string& path) {
@@ -358,6 +432,12 @@ void ResultFile::onSample(const ProbeSample& s) {
   body_ke_.insert(body_ke_.end(), s.body_kinetic_energy.begin(), s.body_kinetic_energy.end());
 }
 
+std::uint64_t ResultFile::seriesBytes() const {
+  const std::uint64_t columns =
+      6 + gauges_ + 2 * materials_ + banks_ + crests_ + bodies_ * (kBodySeries + 1);
+  return 8 * columns * (t_.size() - std::min<std::size_t>(series_rows_, t_.size()));
+}
+
 void ResultFile::flushSeries() {
   h5::Handle g = h5::openOrCreateGroup(file_.get(), "series");
   const hsize_t n = t_.size();
@@ -380,6 +460,10 @@ void ResultFile::flushSeries() {
 }
 
 void ResultFile::onSnapshot(const Snapshot& s) {
+  writing(s.count * kSnapshotBytes, [&] { writeSnapshot(s); });
+}
+
+void ResultFile::writeSnapshot(const Snapshot& s) {
   if (dx_ > 0.0) {
     for (auto& col : deposit_) std::fill(col.begin(), col.end(), std::nan(""));
     for (std::size_t i = 0; i < s.count; ++i) {
@@ -405,21 +489,25 @@ void ResultFile::onSnapshot(const Snapshot& s) {
   h5::write(g.get(), "kind", s.kind);
   h5::write(g.get(), "id", s.id);
   snaps_.push_back({s.index, s.time, s.count});
-  H5Fflush(file_.get(), H5F_SCOPE_GLOBAL);
+  h5::flush(file_.get());
   writeXdmf();
 }
 
 void ResultFile::onCheckpoint(const Checkpoint& ck) {
+  writing(ck.particles.size() * kCheckpointBytes + seriesBytes(), [&] { writeCheckpoint(ck); });
+}
+
+void ResultFile::writeCheckpoint(const Checkpoint& ck) {
   // The series first: once the checkpoint is complete, everything before it
   // is on disk (a resumed run repeats only what came after).
   flushSeries();
   const int slot = ck_slot_ < 0 ? 0 : 1 - ck_slot_;  // the other one
   h5::Handle g = h5::openOrCreateGroup(file_.get(), kCheckpointSlots[slot]);
   h5::setAttr(g.get(), "complete", std::int64_t{0});
-  H5Fflush(file_.get(), H5F_SCOPE_GLOBAL);
+  h5::flush(file_.get());
   writeParticles(g.get(), ck.particles);
   if (failHalfwayThroughCheckpoint(checkpoints_written_)) {
-    H5Fflush(file_.get(), H5F_SCOPE_GLOBAL);
+    h5::flush(file_.get());
     std::_Exit(86);
   }
   if (!ck.bodies.empty()) {
@@ -442,14 +530,20 @@ void ResultFile::onCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "removed_beyond", ck.removed_beyond);
   h5::setAttr(g.get(), "last_sample_step", ck.last_sample_step);
   h5::setAttr(g.get(), "last_snapshot_step", ck.last_snapshot_step);
-  H5Fflush(file_.get(), H5F_SCOPE_GLOBAL);
+  h5::flush(file_.get());
   h5::setAttr(g.get(), "complete", std::int64_t{1});
-  H5Fflush(file_.get(), H5F_SCOPE_GLOBAL);
+  h5::flush(file_.get());
   ck_slot_ = slot;
   ++checkpoints_written_;
 }
 
 void ResultFile::finish(const RunSummary& sum) {
+  std::uint64_t deposit = 0;
+  for (const auto& col : deposit_) deposit += 8 * col.size();
+  writing(seriesBytes() + 2 * deposit, [&] { writeEnd(sum); });
+}
+
+void ResultFile::writeEnd(const RunSummary& sum) {
   flushSeries();
   if (dx_ > 0.0 && !deposit_.empty()) {
     h5::Handle d = h5::openOrCreateGroup(file_.get(), "deposit");
@@ -474,7 +568,7 @@ void ResultFile::finish(const RunSummary& sum) {
   h5::setAttr(g.get(), "wall_particles", static_cast<std::int64_t>(sum.wall_particles));
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(sum.removed));
   h5::setAttr(g.get(), "reflected", static_cast<std::int64_t>(sum.reflected));
-  H5Fflush(file_.get(), H5F_SCOPE_GLOBAL);
+  h5::flush(file_.get());
 }
 
 void ResultFile::writeXdmf() const {
@@ -516,6 +610,14 @@ void ResultFile::writeXdmf() const {
       x << "   </Grid>\n";
     }
     x << "  </Grid>\n </Domain>\n</Xdmf>\n";
+    x.close();
+    // A full disk leaves the previous, complete XDMF file in place.
+    if (!x) {
+      const int err = errno;
+      const std::string msg = "writing " + tmp + ": " + std::strerror(err);
+      if (err == ENOSPC || err == EDQUOT || err == EFBIG) throw h5::NoSpace(msg);
+      throw h5::Error(msg);
+    }
   }
   std::rename(tmp.c_str(), xdmfPath().c_str());
 }

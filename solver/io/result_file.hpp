@@ -3,6 +3,7 @@
 // checkpoint and the summary (layout in docs/output-format.md), plus an XDMF
 // file beside it through which ParaView reads the snapshots as a time series
 // of Polyvertex grids. Writers never compute physics: this is an Observer.
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -40,6 +41,16 @@ class ResultFile : public Observer {
   std::string xdmfPath() const;
 
  private:
+  // Every write goes through here: `bytes` is what it may add to the file,
+  // checked against the room left first (result_file.cpp, checkRoom).
+  template <class F>
+  void writing(std::uint64_t bytes, F&& write);
+  std::uint64_t seriesBytes() const;  // what flushSeries may add
+  void create(const Simulation& sim, const std::map<std::string, std::string>& metadata);
+  void resume(const Simulation& sim);
+  void writeSnapshot(const Snapshot& s);
+  void writeCheckpoint(const Checkpoint& ck);
+  void writeEnd(const RunSummary& sum);
   void writeParameters(const Simulation& sim);
   void setupDeposit(const Simulation& sim);
   void flushSeries();

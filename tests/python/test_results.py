@@ -1,6 +1,7 @@
 """slidewave-run end to end: a case file in, an HDF5 result read with h5py."""
 
 import json
+import resource
 import signal
 import subprocess
 import time
@@ -103,6 +104,37 @@ def test_an_unwritable_result_path_is_refused_before_the_run(run_binary, tmp_pat
                            capture_output=True, text=True)
         assert p.returncode == 2, p.stderr
         assert p.stderr.startswith("slidewave-run: --out:") and says in p.stderr, p.stderr
+
+
+def test_a_full_disk_stops_the_run_and_resume_reaches_the_same_end(run_binary, tmp_path):
+    # A full disk for the run alone: it may not write a file over 1.5 MiB
+    # (RLIMIT_FSIZE; SIGXFSZ ignored, so writes fail instead of killing it).
+    case_json = json.loads(json.dumps(SMALL_DAMBREAK))
+    case_json["output"] = {"snapshot_interval": 0.002, "probe_interval": 0.01,
+                           "checkpoint_interval": 0.02}  # 56 KB snapshots
+    case = write_case(tmp_path, case_json)
+    whole = tmp_path / "whole.h5"
+    p = subprocess.run([run_binary, case, "--out", whole, "--quiet"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+
+    def full_disk():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1536 * 1024, resource.RLIM_INFINITY))
+
+    out = tmp_path / "full.h5"
+    p = subprocess.run([run_binary, case, "--out", out, "--quiet"], capture_output=True,
+                       text=True, preexec_fn=full_disk)
+    assert p.returncode == 1, p.stderr
+    assert "no room for" in p.stderr and "continue with --resume" in p.stderr, p.stderr
+    assert out.stat().st_size <= 1536 * 1024
+    p = subprocess.run([run_binary, case, "--out", out, "--quiet", "--resume"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    with Result(out) as a, Result(whole) as b:
+        assert len(a.time) == len(b.time) and a.snapshot_count == b.snapshot_count
+        sa, sb = a.snapshot(-1), b.snapshot(-1)
+        ia, ib = np.argsort(sa.id), np.argsort(sb.id)
+        assert np.array_equal(sa.position[ia], sb.position[ib])
 
 
 def test_interrupt_then_resume_reaches_the_same_end(run_binary, tmp_path):

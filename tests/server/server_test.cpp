@@ -6,6 +6,7 @@
 #include <omp.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -674,6 +675,49 @@ TEST(Server, AJobStoppedByAFullDiskResumesWhenThereIsRoomAgain) {
   expectConsecutive(evs, 1);
   const v1::Job done = get(srv, job.id());
   EXPECT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_TRUE(srv.alive());
+}
+
+// The same when it is the job's result file (HDF5) that meets the full disk
+// first: the job goes back to the queue and resumes from the file's last
+// complete checkpoint, to the same results as a job that never stopped.
+TEST(Server, AJobWhoseResultFileFillsTheDiskResumesWhenThereIsRoomAgain) {
+  const std::string dir = dataDir("full-disk-result");
+  ServerProcess srv(dir, {"--slots", "1"});
+  srv.stop(SIGTERM);
+  srv.setFileSizeLimit(1024 * 1024);
+  srv.start();
+  v1::Scenario sc = smallCase(0.6);
+  sc.mutable_output()->set_snapshot_interval(0.001);  // ~15 KB each: the result fills first
+  const v1::Job job = submit(srv, sc, "fills");
+  v1::Job stopped;
+  for (int k = 0; k < 240; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    stopped = get(srv, job.id());
+    if (stopped.state() != v1::RUNNING) break;
+  }
+  ASSERT_EQ(stopped.state(), v1::QUEUED)
+      << v1::JobState_Name(stopped.state()) << ": " << stopped.failure_reason();
+  srv.liftFileSizeLimit();
+  const auto evs = watch(srv, job.id());
+  expectConsecutive(evs, 1);
+  const bool said = std::any_of(evs.begin(), evs.end(), [](const v1::JobEvent& ev) {
+    return ev.has_state() && ev.state().state() == v1::QUEUED &&
+           ev.state().reason().find("the result file could not be written") != std::string::npos;
+  });
+  EXPECT_TRUE(said) << "no QUEUED event saying why";
+  const v1::Job done = get(srv, job.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+
+  const v1::Job again = submit(srv, sc, "never-stopped");
+  watch(srv, again.id());
+  const v1::Job ref = get(srv, again.id());
+  ASSERT_EQ(ref.state(), v1::SUCCEEDED) << ref.failure_reason();
+  EXPECT_EQ(done.summary().steps(), ref.summary().steps());
+  EXPECT_EQ(done.summary().snapshots(), ref.summary().snapshots());
+  ASSERT_EQ(done.summary().max_runup_size(), 1);
+  ASSERT_EQ(ref.summary().max_runup_size(), 1);
+  EXPECT_EQ(done.summary().max_runup(0), ref.summary().max_runup(0));
   EXPECT_TRUE(srv.alive());
 }
 

@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 #include <omp.h>
+#include <signal.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <numeric>
 
 #include "io/h5.hpp"
@@ -175,6 +178,98 @@ TEST(Restart, ACheckpointCutShortFallsBackToTheOtherSlot) {
   EXPECT_THROW(ResultFile::readCheckpoint(path), h5::Error);
   std::remove(path.c_str());
   std::remove((path.substr(0, path.size() - 3) + ".xdmf").c_str());
+}
+
+// A full disk, for this process: the result file may not grow past its size
+// at its first checkpoint plus 600 KiB (a few snapshots). Then, after the
+// limit is lifted, the file resumes from its last complete checkpoint to the
+// same state as a run that never stopped. `room_check` false: the write is
+// let fail inside HDF5 (the hook a race with another process stands for).
+void expectAFullDiskStopsTheRunAndTheFileResumes(bool room_check) {
+  Case c = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
+  c.output.checkpoint_interval = 0.004;
+  c.output.snapshot_interval = 0.002;  // 55 KB every few steps: the file grows
+  const std::int64_t n = 400;
+  Observer none;
+  Simulation whole(c);
+  ASSERT_EQ(whole.run(none, n).status, RunStatus::kPaused);
+
+  const std::string path = testing::tempPath("full-disk.h5");
+  std::int64_t first = 0;
+  {
+    Simulation sim(c);
+    ResultFile file(path, sim, std::map<std::string, std::string>{});
+    ObserverList obs;
+    obs.add(&file);
+    ASSERT_EQ(sim.run(obs, 100).status, RunStatus::kPaused);
+    first = sim.steps();
+  }
+  if (!room_check) setenv("SLIDEWAVE_FAILPOINT", "no-room-check", 1);
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  const auto previous = signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of the signal
+  rlimit full = old;
+  full.rlim_cur = std::filesystem::file_size(path) + 600 * 1024;
+  std::int64_t stopped_at = 0;
+  std::string message;
+  {
+    Simulation sim(c);
+    sim.restore(ResultFile::readCheckpoint(path));
+    ResultFile file(path, sim, ResultFile::Resume{});
+    ObserverList obs;
+    obs.add(&file);
+    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &full), 0);
+    try {
+      sim.run(obs, n - first);
+    } catch (const h5::NoSpace& e) {
+      EXPECT_TRUE(room_check) << "met inside HDF5, yet reported as safe to resume: " << e.what();
+      message = e.what();
+    } catch (const h5::Error& e) {
+      EXPECT_FALSE(room_check) << "the room check did not see it coming: " << e.what();
+      message = e.what();
+    }
+    stopped_at = sim.steps();
+  }  // closed (or let go) with the limit still on, as a stopped job's file is
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old), 0);
+  signal(SIGXFSZ, previous);
+  unsetenv("SLIDEWAVE_FAILPOINT");
+  ASSERT_LT(stopped_at, n) << "the disk never filled: the test did not test";
+  ASSERT_GT(stopped_at, first + 10) << "no snapshot fitted: the limit is too tight to test";
+  EXPECT_NE(message.find(room_check ? "no room for" : "File too large"), std::string::npos)
+      << message;
+
+  const Checkpoint ck = ResultFile::readCheckpoint(path);
+  EXPECT_GT(ck.step, first);  // one written under the limit
+  EXPECT_LE(ck.step, stopped_at);
+  Simulation sim(c);
+  sim.restore(ck);
+  {
+    ResultFile file(path, sim, ResultFile::Resume{});
+    ObserverList obs;
+    obs.add(&file);
+    const RunSummary s = sim.run(obs, n - ck.step);
+    ASSERT_EQ(s.status, RunStatus::kPaused);
+    file.finish(s);
+  }
+  ASSERT_EQ(sim.steps(), whole.steps());
+  const ParticleSet &a = whole.particles(), &b = sim.particles();
+  const auto ia = byId(a), ib = byId(b);
+  ASSERT_EQ(ia.size(), ib.size());
+  for (std::size_t k = 0; k < ia.size(); ++k)
+    for (int d = 0; d < kDim; ++d) ASSERT_EQ(a.r[d][ia[k]], b.r[d][ib[k]]) << "id " << a.id[ia[k]];
+  std::remove(path.c_str());
+  std::remove((path.substr(0, path.size() - 3) + ".xdmf").c_str());
+}
+
+// Met by the room check before the write: NoSpace, the file closes cleanly.
+TEST(Restart, AFullDiskStopsTheRunBeforeAWriteAndTheFileResumes) {
+  expectAFullDiskStopsTheRunAndTheFileResumes(true);
+}
+
+// Met inside HDF5: the file is let go unclosed (closing it would crash, and
+// so would HDF5's clean-up at exit: this test's process must end cleanly).
+TEST(Restart, AFullDiskMetInsideHdf5StillLeavesAFileThatResumes) {
+  expectAFullDiskStopsTheRunAndTheFileResumes(false);
 }
 
 // A viscous dam break (1 Pa s, 1000 times water) with the implicit viscous
