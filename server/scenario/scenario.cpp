@@ -64,8 +64,13 @@ class Checker {
 
 Vec toVec(const v1::Point& p) { return Vec(p.x(), p.z()); }
 
-WallKind toWall(v1::Wall w, WallKind dflt) {
+// A side of the domain. WALL_CONTROLLED_SLIP (a terrain condition) and
+// values this build does not know (a newer client's, sent in binary) are
+// refused, naming the side, not taken for the default.
+WallKind toWall(v1::Wall w, WallKind dflt, const std::string& field, Checker& chk) {
   switch (w) {
+    case v1::WALL_UNSPECIFIED:
+      return dflt;
     case v1::WALL_OPEN:
       return WallKind::kOpen;
     case v1::WALL_FREE_SLIP:
@@ -75,6 +80,8 @@ WallKind toWall(v1::Wall w, WallKind dflt) {
     case v1::WALL_PERIODIC:
       return WallKind::kPeriodic;
     default:
+      chk.fail(field, "must be WALL_OPEN, WALL_FREE_SLIP, WALL_NO_SLIP or WALL_PERIODIC (" +
+                          std::to_string(static_cast<int>(w)) + " given)");
       return dflt;
   }
 }
@@ -717,6 +724,9 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     nu.h_over_dx = n.h_over_dx();
   nu.kernel =
       n.kernel() == v1::KERNEL_CUBIC_SPLINE ? KernelKind::kCubicSpline : KernelKind::kWendlandC2;
+  if (!v1::Kernel_IsValid(n.kernel()))
+    chk.fail("numerics.kernel", "must be KERNEL_WENDLAND_C2 or KERNEL_CUBIC_SPLINE (" +
+                                    std::to_string(n.kernel()) + " given)");
   if (chk.range("numerics.sound_speed", n.sound_speed(), 0.0, 1e5))
     nu.sound_speed = n.sound_speed();
   if (n.has_sound_speed_factor() &&
@@ -733,8 +743,14 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     case v1::DIFFUSION_MOLTENI_COLAGROSSI:
       nu.diffusion = DiffusionKind::kMolteniColagrossi;
       break;
-    default:
+    case v1::DIFFUSION_UNSPECIFIED:
+    case v1::DIFFUSION_FOURTAKAS:
       nu.diffusion = DiffusionKind::kFourtakas;
+      break;
+    default:
+      chk.fail("numerics.density_diffusion",
+               "must be DIFFUSION_FOURTAKAS, DIFFUSION_MOLTENI_COLAGROSSI or DIFFUSION_NONE (" +
+                   std::to_string(n.density_diffusion()) + " given)");
       break;
   }
   if (n.has_delta() && chk.range("numerics.delta", n.delta(), 0.0, 1.0)) nu.delta = n.delta();
@@ -792,8 +808,10 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
       domain_ok = false;
     }
   }
-  c.domain.walls = {toWall(d.left(), WallKind::kFreeSlip), toWall(d.right(), WallKind::kFreeSlip),
-                    toWall(d.bottom(), WallKind::kFreeSlip), toWall(d.top(), WallKind::kOpen)};
+  c.domain.walls = {toWall(d.left(), WallKind::kFreeSlip, "domain.left", chk),
+                    toWall(d.right(), WallKind::kFreeSlip, "domain.right", chk),
+                    toWall(d.bottom(), WallKind::kFreeSlip, "domain.bottom", chk),
+                    toWall(d.top(), WallKind::kOpen, "domain.top", chk)};
   if (derived_domain)
     c.domain.walls = {WallKind::kOpen, WallKind::kOpen, WallKind::kOpen, WallKind::kOpen};
   const char* side[] = {"domain.left", "domain.right", "domain.bottom", "domain.top"};
@@ -844,6 +862,9 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     if (m.has_viscosity() && chk.range(f + ".viscosity", m.viscosity(), 0.0, 1e9))
       out.viscosity = m.viscosity();
     out.eos = m.eos() == v1::EOS_TAIT ? EosKind::kTait : EosKind::kLinear;
+    if (!v1::EquationOfState_IsValid(m.eos()))
+      chk.fail(f + ".eos",
+               "must be EOS_LINEAR or EOS_TAIT (" + std::to_string(m.eos()) + " given)");
     if (m.has_tait_gamma() && chk.range(f + ".tait_gamma", m.tait_gamma(), 1.0, 10.0))
       out.tait_gamma = m.tait_gamma();
     if (m.has_rheology()) {

@@ -73,6 +73,29 @@ TEST(Scenario, ErrorsNameTheFieldAndTheRange) {
   EXPECT_TRUE(hasError(t, "numerics.alpha", "(0, 1]")) << formatErrors(t.errors);
 }
 
+// Enum values this build does not know (sent in binary by a newer client;
+// proto3 keeps them) are refused naming the field, not taken for the
+// default; WALL_CONTROLLED_SLIP is a terrain condition, not a domain side.
+TEST(Scenario, UnknownEnumValuesNameTheField) {
+  v1::Scenario s;
+  std::string error;
+  ASSERT_TRUE(parseJson(kValid, s, error)) << error;
+  ASSERT_TRUE(translate(s).ok());
+  v1::Scenario bad = s;
+  bad.mutable_numerics()->set_kernel(static_cast<v1::Kernel>(7));
+  bad.mutable_numerics()->set_density_diffusion(static_cast<v1::DensityDiffusion>(9));
+  bad.mutable_materials(0)->set_eos(static_cast<v1::EquationOfState>(5));
+  bad.mutable_domain()->set_left(static_cast<v1::Wall>(42));
+  bad.mutable_domain()->set_top(v1::WALL_CONTROLLED_SLIP);
+  const Translation t = translate(bad);
+  EXPECT_TRUE(hasError(t, "numerics.kernel", "(7 given)")) << formatErrors(t.errors);
+  EXPECT_TRUE(hasError(t, "numerics.density_diffusion", "(9 given)")) << formatErrors(t.errors);
+  EXPECT_TRUE(hasError(t, "materials[0].eos", "(5 given)")) << formatErrors(t.errors);
+  EXPECT_TRUE(hasError(t, "domain.left", "(42 given)")) << formatErrors(t.errors);
+  EXPECT_TRUE(hasError(t, "domain.top", "(5 given)")) << formatErrors(t.errors);
+  EXPECT_FALSE(hasError(t, "domain.right")) << formatErrors(t.errors);
+}
+
 // A scenario with one rigid body; `body` is the JSON of bodies[0].
 Translation withBody(const std::string& body) {
   std::string j = kValid;
