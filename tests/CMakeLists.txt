@@ -27,6 +27,7 @@ slidewave_test_suite(solver_unit_tests unit 300
   solver/conservation_test.cpp
   solver/hdf5_test.cpp
   solver/restart_test.cpp
+  solver/viscous_update_test.cpp
   solver/probes_test.cpp
   solver/geometry_test.cpp
   solver/rigid_body_test.cpp

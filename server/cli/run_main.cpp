@@ -83,11 +83,16 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
       "  steps       %lld, dt %.3e .. %.3e s (last %.3e s); %lld set by the viscous limit\n",
       static_cast<long long>(sum.steps), sum.dt_min, sum.dt_max, sum.dt_last,
       static_cast<long long>(sum.viscous_limited_steps));
-  if (sim.spec().numerics.implicit_viscosity)
+  if (sim.spec().numerics.implicitLaminar())
     std::printf(
-        "  viscosity   implicit: %lld conjugate-gradient iterations (%.1f a step, most %d)\n",
+        "  viscosity   implicit on %lld of %lld steps (%s): %lld conjugate-gradient iterations "
+        "(%.1f an implicit step, most %d)\n",
+        static_cast<long long>(sum.implicit_steps), static_cast<long long>(sum.steps_run),
+        sim.spec().numerics.viscous_update == slidewave::ViscousUpdate::kAuto ? "automatic"
+                                                                              : "every step",
         static_cast<long long>(sum.viscous_iterations),
-        sum.steps_run > 0 ? static_cast<double>(sum.viscous_iterations) / sum.steps_run : 0.0,
+        sum.implicit_steps > 0 ? static_cast<double>(sum.viscous_iterations) / sum.implicit_steps
+                               : 0.0,
         sum.viscous_iterations_max);
   const double ps = sum.wall_seconds > 0.0 ? static_cast<double>(sum.fluid_particles) *
                                                  sum.steps_run / sum.wall_seconds

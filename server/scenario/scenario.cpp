@@ -639,11 +639,19 @@ void checkStepCount(const Case& c, const Limits& limits, Checker& chk) {
   const Numerics& nu = c.numerics;
   if (nu.max_steps > 0 && static_cast<double>(nu.max_steps) <= limits.max_steps) return;
   const StepBound b = stepBound(c);
-  const double steps = b.steps(nu.t_end);
+  // With the implicit update chosen automatically, a viscosity whose explicit
+  // term would need more steps than the limit is still refused: it is more
+  // often a unit slip (mPa s as Pa s) than meant, and a user who means it
+  // says so with implicit_viscosity true.
+  const bool guard = b.implicit_at_rest && nu.viscous_update == ViscousUpdate::kAuto;
+  const double steps = guard ? b.explicitSteps(nu.t_end) : b.steps(nu.t_end);
   if (!(steps > limits.max_steps)) return;
   const std::string limit =
-      " steps; the limit is " + num(limits.max_steps) + " steps (or set numerics.max_steps)";
-  if (b.viscous()) {
+      " steps; the limit is " + num(limits.max_steps) + " steps (or set numerics.max_steps" +
+      (guard ? ", or numerics.implicit_viscosity true if the viscosity is meant: the viscous "
+               "term is then solved for and the limit does not apply)"
+             : ")");
+  if (b.viscous() || guard) {
     const std::size_t k = static_cast<std::size_t>(b.viscous_material);
     const Material& m = c.materials[k];
     const bool newtonian = m.rheology.kind == RheologyKind::kNewtonian;
@@ -757,7 +765,12 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   if (chk.range("numerics.artificial_viscosity", n.artificial_viscosity(), 0.0, 1.0))
     nu.artificial_viscosity = n.artificial_viscosity();
   if (n.has_laminar_viscosity()) nu.laminar_viscosity = n.laminar_viscosity();
-  if (n.implicit_viscosity()) {
+  // Unset: the implicit update on the steps where it pays (kAuto), in every
+  // case it can run in; true: on every step; false: never.
+  if (!n.has_implicit_viscosity()) {
+    nu.viscous_update = nu.laminar_viscosity && s.bodies_size() == 0 ? ViscousUpdate::kAuto
+                                                                     : ViscousUpdate::kExplicit;
+  } else if (n.implicit_viscosity()) {
     if (!nu.laminar_viscosity)
       chk.fail("numerics.implicit_viscosity",
                "needs numerics.laminar_viscosity (there is no viscous term to solve)");
@@ -766,7 +779,9 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
                "is not available with bodies (their reaction would have to come from the "
                "solve); leave it out");
     else
-      nu.implicit_viscosity = true;
+      nu.viscous_update = ViscousUpdate::kImplicit;
+  } else {
+    nu.viscous_update = ViscousUpdate::kExplicit;
   }
   if (n.duration() > limits.max_duration_s && std::isfinite(n.duration())) {
     chk.overLimit("numerics.duration", "is " + num(n.duration()) + " s, the server's limit is " +

@@ -198,7 +198,7 @@ StepBound stepBound(const Case& c) {
   b.sound_speed = chooseSoundSpeed(c);
   b.dt_courant = nu.alpha * h / b.sound_speed;
   // The implicit viscous update lifts the viscous limit (Simulation::nextDt).
-  if (nu.implicitLaminar()) return b;
+  if (nu.implicitLaminar() && nu.viscous_update == ViscousUpdate::kImplicit) return b;
   for (const FluidRegion& r : c.regions) {
     const Material& m = c.materials[static_cast<std::size_t>(r.material)];
     double mu = 0.0;
@@ -213,6 +213,10 @@ StepBound stepBound(const Case& c) {
       b.viscous_material = r.material;
     }
   }
+  // kAuto: at rest it takes the implicit update if the viscous limit would
+  // hold dt below the Courant limit by kAutoImplicitOn.
+  b.implicit_at_rest =
+      nu.implicitLaminar() && b.dt_viscous * Numerics::kAutoImplicitOn < b.dt_courant;
   return b;
 }
 

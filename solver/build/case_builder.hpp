@@ -52,8 +52,17 @@ struct StepBound {
   double dt_courant = 0.0;
   double dt_viscous = std::numeric_limits<double>::infinity();
   int viscous_material = -1;  // the material that sets dt_viscous; -1 none
-  double dt() const { return std::min(dt_courant, dt_viscous); }
-  bool viscous() const { return dt_viscous < dt_courant; }
+  // ViscousUpdate::kAuto takes the implicit update at rest (dt_viscous, the
+  // explicit limit, kAutoImplicitOn times below dt_courant or more): dt is
+  // then the Courant limit's.
+  bool implicit_at_rest = false;
+  double dt() const { return implicit_at_rest ? dt_courant : std::min(dt_courant, dt_viscous); }
+  bool viscous() const { return !implicit_at_rest && dt_viscous < dt_courant; }
+  // The steps the explicit viscous term would need (kAuto's guard against a
+  // viscosity off by orders of magnitude, scenario::translate).
+  double explicitSteps(double duration) const {
+    return std::ceil(duration / std::min(dt_courant, dt_viscous));
+  }
   // At least this many steps reach `duration` (numerics.max_steps aside).
   double steps(double duration) const { return std::ceil(duration / dt()); }
 };

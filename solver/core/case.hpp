@@ -136,25 +136,25 @@ enum class BodyModel { kBoundary, kParticles };
 enum class ShapeKind { kCircle, kRectangle, kPolygon };
 struct BodyShape {
   ShapeKind kind = ShapeKind::kCircle;
-  Vec center = Vec::Zero();  // circle and rectangle
-  double radius = 0.0;       // circle
+  Vec center = Vec::Zero();                       // circle and rectangle
+  double radius = 0.0;                            // circle
   double width = 0.0, height = 0.0, angle = 0.0;  // rectangle; angle in rad, counter-clockwise
-  std::vector<Vec> polygon;  // polygon (counter-clockwise or clockwise)
+  std::vector<Vec> polygon;                       // polygon (counter-clockwise or clockwise)
 };
 struct RigidBody {
   std::string name = "body";
   BodyModel model = BodyModel::kBoundary;
   // kBoundary: exactly one convex shape. kParticles: their union.
   std::vector<BodyShape> shapes;
-  double density = 1000.0;   // kg/m3
+  double density = 1000.0;     // kg/m3
   Vec velocity = Vec::Zero();  // initial, of the centre of mass, m/s
   double spin = 0.0;           // initial angular velocity, rad/s, counter-clockwise
   bool fix_rotation = false;   // no rotation (the paper's cylinder on pins)
   // Non-zero: the centre of mass moves along this direction only.
   Vec axis = Vec::Zero();
-  bool no_slip = false;  // how the fluid sees its surface; the paper: free slip
+  bool no_slip = false;   // how the fluid sees its surface; the paper: free slip
   double friction = 0.5;  // Coulomb coefficient at wall and terrain contacts
-  int layers = 0;        // kBoundary: rows of boundary particles; 0 = enough for 2h
+  int layers = 0;         // kBoundary: rows of boundary particles; 0 = enough for 2h
 };
 
 struct Domain {
@@ -163,6 +163,16 @@ struct Domain {
   // walls[2*d] is the low side of axis d, walls[2*d+1] the high side:
   // left, right, bottom, top in 2D.
   std::array<WallKind, 2 * kDim> walls{};
+};
+
+// The laminar term of eq. (5) in time.
+enum class ViscousUpdate : std::uint8_t {
+  kExplicit,  // in the kicks; eq. (10)'s viscous limit bounds dt
+  kImplicit,  // every step, the pairs that would break the viscous limit by
+              // backward Euler; the limit no longer bounds dt
+  kAuto,      // implicit on the steps where the viscous limit would hold dt
+              // below the other limits by a margin (Simulation::nextDt), else
+              // explicit: the implicit update's cost only where it pays
 };
 
 struct Numerics {
@@ -180,11 +190,21 @@ struct Numerics {
   double delta = 0.1;                 // delta-SPH coefficient
   double artificial_viscosity = 0.0;  // Monaghan alpha; 0 = off
   bool laminar_viscosity = true;      // Newtonian term (5), Morris et al. 1997 form
-  // The laminar term by backward Euler (physics/implicit_viscosity.hpp): eq. (10)'s
-  // viscous limit no longer sets dt. Not with rigid bodies.
-  bool implicit_viscosity = false;
-  // Whether the implicit update runs: it needs a laminar term to solve.
-  bool implicitLaminar() const { return implicit_viscosity && laminar_viscosity; }
+  // How the laminar term is integrated (physics/implicit_viscosity.hpp). Not
+  // implicit with rigid bodies.
+  ViscousUpdate viscous_update = ViscousUpdate::kExplicit;
+  // ViscousUpdate::kAuto takes the implicit update for a step when the viscous
+  // limit would hold dt below the other limits of eq. (10) by this factor,
+  // and leaves it when the factor falls below kAutoImplicitOff: an implicit
+  // step costs 1.15 (a landslide at dx = 1 m) to 1.9 (lab scale, more CG
+  // iterations) times an explicit one (docs/physics.md); the gap keeps the
+  // choice from flapping.
+  static constexpr double kAutoImplicitOn = 1.3;
+  static constexpr double kAutoImplicitOff = 1.1;
+  // Whether the implicit update may run: it needs a laminar term to solve.
+  bool implicitLaminar() const {
+    return viscous_update != ViscousUpdate::kExplicit && laminar_viscosity;
+  }
   double t_end = 1.0;
   std::int64_t max_steps = 0;  // 0 = no limit
   Vec gravity = Vec::Unit(kVertical) * -9.81;

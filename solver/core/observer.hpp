@@ -76,6 +76,9 @@ struct Checkpoint {
   double next_checkpoint_time = 0.0;
   double dt_min = 0.0, dt_max = 0.0;
   std::int64_t viscous_limited_steps = 0;
+  // ViscousUpdate::kAuto's choice for the step after the checkpoint (the
+  // one dt is for): a resumed run must make the same.
+  bool implicit_step = false;
   std::vector<double> removed_beyond;  // per crest, see BoxCounters
   std::int64_t last_sample_step = -1, last_snapshot_step = -1;
   std::vector<BodyState> bodies;

@@ -353,6 +353,8 @@ Checkpoint ResultFile::readCheckpoint(const std::string& path) {
     ck.removed_beyond = h5::attrDoubles(g.get(), "removed_beyond");
   if (h5::hasAttr(g.get(), "viscous_limited_steps"))
     ck.viscous_limited_steps = h5::attrInt(g.get(), "viscous_limited_steps");
+  if (h5::hasAttr(g.get(), "implicit_step"))  // files before 2026-12-17: an explicit step
+    ck.implicit_step = h5::attrInt(g.get(), "implicit_step") != 0;
   ck.last_sample_step = h5::attrInt(g.get(), "last_sample_step");
   ck.last_snapshot_step = h5::attrInt(g.get(), "last_snapshot_step");
   if (h5::exists(g.get(), "bodies")) {
@@ -527,6 +529,7 @@ void ResultFile::writeCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "dt_min", ck.dt_min);
   h5::setAttr(g.get(), "dt_max", ck.dt_max);
   h5::setAttr(g.get(), "viscous_limited_steps", ck.viscous_limited_steps);
+  h5::setAttr(g.get(), "implicit_step", static_cast<std::int64_t>(ck.implicit_step));
   h5::setAttr(g.get(), "removed_beyond", ck.removed_beyond);
   h5::setAttr(g.get(), "last_sample_step", ck.last_sample_step);
   h5::setAttr(g.get(), "last_snapshot_step", ck.last_snapshot_step);
@@ -564,6 +567,7 @@ void ResultFile::writeEnd(const RunSummary& sum) {
   h5::setAttr(g.get(), "viscous_limited_steps",
               static_cast<std::int64_t>(sum.viscous_limited_steps));
   h5::setAttr(g.get(), "viscous_iterations", static_cast<std::int64_t>(sum.viscous_iterations));
+  h5::setAttr(g.get(), "implicit_steps", static_cast<std::int64_t>(sum.implicit_steps));
   h5::setAttr(g.get(), "fluid_particles", static_cast<std::int64_t>(sum.fluid_particles));
   h5::setAttr(g.get(), "wall_particles", static_cast<std::int64_t>(sum.wall_particles));
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(sum.removed));

@@ -73,7 +73,7 @@ Simulation::Simulation(const Case& c) : case_(c) {
   prm_.artificial_viscosity = c.numerics.artificial_viscosity;
   // With the implicit update the acceleration pass leaves the laminar term
   // of the stiff pairs out and step() solves for it (prm_.implicit_nu).
-  if (c.numerics.implicit_viscosity && !c.bodies.empty())
+  if (c.numerics.viscous_update != ViscousUpdate::kExplicit && !c.bodies.empty())
     throw std::invalid_argument("Simulation: implicit viscosity is not available with bodies");
   prm_.laminar = c.numerics.laminar_viscosity;
   prm_.accel = accel_;
@@ -181,9 +181,11 @@ void Simulation::findPairs() {
 }
 
 void Simulation::prepare() {
-  // The first opening kick: with the implicit update, no laminar term in a
-  // (every viscous pair is left to the solve until dt is known).
-  if (implicitViscosity()) prm_.implicit_nu = 0.0;
+  // The first opening kick: with the implicit update on every step, no
+  // laminar term in a (every viscous pair is left to the solve until dt is
+  // known). kAuto starts explicit: a(0) has the whole term.
+  if (case_.numerics.implicitLaminar() && case_.numerics.viscous_update == ViscousUpdate::kImplicit)
+    prm_.implicit_nu = 0.0;
   bodies_.place(ps_);
   rebuildNeighbourhood();
   updateWalls();
@@ -232,17 +234,26 @@ double Simulation::nextDt(bool& finite, bool* viscous_bound) {
   for (const Vec& v : bodies_.motion().velocity) v2max = std::max(v2max, v.squaredNorm());
   const Numerics& nu = case_.numerics;
   // eq. (10): Courant and viscous (Prandtl) limits with coefficient alpha.
-  double dt = nu.alpha * h_ / (c_ + std::sqrt(v2max));
-  const double dt_visc = numax > 0.0 && !implicitViscosity()
-                             ? nu.alpha * h_ * h_ / (2.0 * numax)
-                             : std::numeric_limits<double>::infinity();
-  if (viscous_bound) *viscous_bound = dt_visc < dt;
-  dt = std::min(dt, dt_visc);
+  const double dt_courant = nu.alpha * h_ / (c_ + std::sqrt(v2max));
+  double dt = dt_courant;
   // Force condition (Monaghan 1992): a particle must not move more than a
   // fraction of h under its acceleration alone.
   const double amax = std::sqrt(a2max);
   if (amax > 0.0) dt = std::min(dt, nu.force_coefficient * std::sqrt(h_ / amax));
-  return dt;
+  const double dt_visc =
+      numax > 0.0 ? nu.alpha * h_ * h_ / (2.0 * numax) : std::numeric_limits<double>::infinity();
+  // The implicit update takes the pairs that would break the viscous limit,
+  // which then no longer bounds dt. kAuto takes it where that pays.
+  if (!nu.implicitLaminar())
+    implicit_now_ = false;
+  else if (nu.viscous_update == ViscousUpdate::kImplicit)
+    implicit_now_ = true;
+  else
+    implicit_now_ =
+        dt_visc * (implicit_now_ ? Numerics::kAutoImplicitOff : Numerics::kAutoImplicitOn) < dt;
+  const bool explicit_visc = !implicit_now_;
+  if (viscous_bound) *viscous_bound = explicit_visc && dt_visc < dt_courant;
+  return explicit_visc ? std::min(dt, dt_visc) : dt;
 }
 
 // Velocity Verlet with the density as a coordinate (symplectic for the
@@ -299,14 +310,16 @@ void Simulation::step() {
     ps_.rho[i] = rho > floor ? rho : floor;
     ps_.p[i] = eos_[ps_.material[i]].pressure(ps_.rho[i]);  // eq. (9), as updatePressure()
   }
-  if (implicitViscosity()) {
+  if (implicitStep()) {
     // The pairs whose explicit laminar term would break eq. (10)'s viscous
     // limit at this dt go to the implicit update.
     prm_.implicit_nu = case_.numerics.alpha * h_ * h_ / (2.0 * dt);
     computeForces();
     closeWithImplicitViscosity(half);
+    ++implicit_steps_;
     return;
   }
+  prm_.implicit_nu = std::numeric_limits<double>::infinity();  // kAuto: an explicit step
   computeForces();
   // The closing kick also gathers what the next dt needs (one pass, not two).
   FluidMaxima mx;
@@ -376,6 +389,7 @@ void Simulation::restore(const Checkpoint& ck) {
   dt_min_ = ck.dt_min;
   viscous_limited_ = ck.viscous_limited_steps;
   dt_max_ = ck.dt_max;
+  implicit_now_ = ck.implicit_step;
   last_sample_step_ = ck.last_sample_step;
   last_snapshot_step_ = ck.last_snapshot_step;
   bodies_.restore(ck.bodies);
@@ -400,6 +414,7 @@ Checkpoint Simulation::checkpoint() const {
   ck.dt_min = dt_min_;
   ck.viscous_limited_steps = viscous_limited_;
   ck.dt_max = dt_max_;
+  ck.implicit_step = implicit_now_;
   ck.last_sample_step = last_sample_step_;
   ck.last_snapshot_step = last_snapshot_step_;
   ck.bodies = bodies_.states();
@@ -497,6 +512,7 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
   sum.sound_speed = c_;
   viscous_iterations_ = 0;
   viscous_iterations_max_ = 0;
+  implicit_steps_ = 0;
 
   bool finite = true;
   if (!started_) {
@@ -611,6 +627,7 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
   sum.viscous_limited_steps = viscous_limited_;
   sum.viscous_iterations = viscous_iterations_;
   sum.viscous_iterations_max = viscous_iterations_max_;
+  sum.implicit_steps = implicit_steps_;
   sum.fluid_particles = fluidCount();
   sum.wall_particles = walls_.size();
   sum.removed = counters_.removed;

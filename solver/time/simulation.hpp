@@ -38,6 +38,7 @@ struct RunSummary {
   // solve in this invocation, in all and in the step that took the most.
   std::int64_t viscous_iterations = 0;
   int viscous_iterations_max = 0;
+  std::int64_t implicit_steps = 0;  // steps of this invocation with the implicit update
   std::size_t fluid_particles = 0;  // at the end
   std::size_t wall_particles = 0;
   std::int64_t removed = 0;    // fluid particles that left the domain
@@ -112,7 +113,12 @@ class Simulation {
   void computeForces();
   void findPairs();       // density rates and this step's pair list
   void updatePressure();  // eq. (9) for the fluid
-  bool implicitViscosity() const { return case_.numerics.implicitLaminar(); }
+  // Whether the step about to run takes the implicit viscous update
+  // (numerics.viscous_update; kAuto: chosen by nextDt).
+  bool implicitStep() const {
+    return case_.numerics.implicitLaminar() &&
+           (case_.numerics.viscous_update == ViscousUpdate::kImplicit || implicit_now_);
+  }
   void closeWithImplicitViscosity(double half);  // step()'s end with implicit viscosity
   FluidMaxima fluidMaxima() const;
   // dt of the next step; *viscous_bound tells whether the viscous limit of
@@ -136,6 +142,8 @@ class Simulation {
   ImplicitViscosity implicit_;  // numerics.implicit_viscosity
   std::int64_t viscous_iterations_ = 0;
   int viscous_iterations_max_ = 0;
+  std::int64_t implicit_steps_ = 0;
+  bool implicit_now_ = false;     // ViscousUpdate::kAuto's choice for the next step (nextDt)
   BoundaryNeighbours wall_list_;  // the boundary particles' neighbours, from updateWalls
   bool wall_list_valid_ = false;  // no sort since wall_list_ was filled
   Vec accel_ = Vec::Zero();

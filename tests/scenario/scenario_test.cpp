@@ -283,6 +283,33 @@ TEST(Scenario, ImplicitViscosityNamesWhatItCannotGoWith) {
       << formatErrors(fromJson(j).errors);
 }
 
+// numerics.implicit_viscosity: unset, the implicit update where it pays
+// (kAuto), except where it cannot run (bodies, no laminar term); true, every
+// step; false, never.
+TEST(Scenario, TheViscousUpdateIsAutomaticUnlessTold) {
+  auto mode = [](const std::string& json) {
+    const Translation t = fromJson(json);
+    EXPECT_TRUE(t.ok()) << formatErrors(t.errors);
+    return t.spec.numerics.viscous_update;
+  };
+  EXPECT_EQ(mode(kValid), ViscousUpdate::kAuto);
+  EXPECT_EQ(
+      mode(replaced(kValid, R"("duration": 1)", R"("duration": 1, "implicit_viscosity": true)")),
+      ViscousUpdate::kImplicit);
+  EXPECT_EQ(
+      mode(replaced(kValid, R"("duration": 1)", R"("duration": 1, "implicit_viscosity": false)")),
+      ViscousUpdate::kExplicit);
+  EXPECT_EQ(
+      mode(replaced(kValid, R"("duration": 1)", R"("duration": 1, "laminar_viscosity": false)")),
+      ViscousUpdate::kExplicit);
+  std::string j = kValid;
+  j.replace(
+      j.rfind('}'), 1,
+      R"(, "bodies": [{"shapes": [{"circle": {"center": {"x": 0.5, "z": 0.7}, "radius": 0.1}}],
+                "density": 1000}]})");
+  EXPECT_EQ(mode(j), ViscousUpdate::kExplicit);
+}
+
 TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {
   // nu = 1e6 m2/s, h = 0.03 m: dt = 0.2 h^2 / (2 nu) = 9e-11 s, 1.1e10 steps for 1 s.
   const std::string sticky =
@@ -293,7 +320,15 @@ TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {
   EXPECT_TRUE(e->limit);
   EXPECT_NE(e->message.find("viscous limit"), std::string::npos) << e->message;
   EXPECT_NE(e->message.find("the limit is 1e+08 steps"), std::string::npos) << e->message;
+  // By default (the implicit update chosen automatically) the message says
+  // how to run it if the viscosity is meant; explicit, it does not.
+  EXPECT_NE(e->message.find("numerics.implicit_viscosity true"), std::string::npos) << e->message;
   EXPECT_EQ(t.errors.size(), 1u) << formatErrors(t.errors);
+  const Translation off = fromJson(
+      replaced(sticky, R"("duration": 1)", R"("duration": 1, "implicit_viscosity": false)"));
+  ASSERT_NE(findError(off, "materials[0].viscosity"), nullptr) << formatErrors(off.errors);
+  EXPECT_EQ(findError(off, "materials[0].viscosity")->message.find("implicit_viscosity"),
+            std::string::npos);
   // A run capped by numerics.max_steps stays within the limit, and a job the
   // server accepted earlier under other limits is translated as it is.
   EXPECT_TRUE(
@@ -306,7 +341,15 @@ TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {
   const StepBound b = stepBound(accepted.spec);
   EXPECT_NEAR(b.dt_viscous, 0.2 * 0.03 * 0.03 / (2.0 * 1e9 / 1000.0), 1e-24);
   EXPECT_EQ(b.viscous_material, 0);
-  EXPECT_TRUE(b.viscous());
+  // Automatic: implicit at rest, so dt is the Courant limit's; explicit: the
+  // viscous limit's.
+  EXPECT_TRUE(b.implicit_at_rest);
+  EXPECT_FALSE(b.viscous());
+  EXPECT_EQ(b.dt(), b.dt_courant);
+  Case expl = accepted.spec;
+  expl.numerics.viscous_update = ViscousUpdate::kExplicit;
+  EXPECT_TRUE(stepBound(expl).viscous());
+  EXPECT_EQ(stepBound(expl).dt(), b.dt_viscous);
 
   // A Bingham material's consistency is the floor of its effective viscosity
   // (eq. 6 with n = 1): K = 1e7 Pa s over 2000 kg/m3, dt 1.8e-8 s, 5.5e8 steps
@@ -332,7 +375,7 @@ TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {
   t = fromJson(
       replaced(sticky, R"("duration": 1)", R"("duration": 1, "implicit_viscosity": true)"));
   ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
-  EXPECT_TRUE(t.spec.numerics.implicit_viscosity);
+  EXPECT_EQ(t.spec.numerics.viscous_update, ViscousUpdate::kImplicit);
   EXPECT_FALSE(stepBound(t.spec).viscous());
 
   // The Courant limit: dt = 0.2 h / c with c = 1e5 m/s gives 6e-8 s.

@@ -65,7 +65,7 @@ void binghamPoiseuille(bool implicit) {
   c.numerics.sound_speed = 10.0 * umax;
   // About 3 spin-up times rho (L/2 - z0)^2 / K = 0.9 s.
   c.numerics.t_end = 3.0;
-  c.numerics.implicit_viscosity = implicit;
+  c.numerics.viscous_update = implicit ? ViscousUpdate::kImplicit : ViscousUpdate::kExplicit;
   Simulation sim(c);
   Last out;
   const RunSummary sum = sim.run(out);
@@ -148,7 +148,7 @@ void binghamSlump(bool implicit) {
   c.regions.push_back({rect(0, 0, 1.25, 0.4), 0, Vec::Zero()});
   c.numerics.dx = dx;
   c.numerics.t_end = 8.0;
-  c.numerics.implicit_viscosity = implicit;
+  c.numerics.viscous_update = implicit ? ViscousUpdate::kImplicit : ViscousUpdate::kExplicit;
   Simulation sim(c);
   Last out;
   const RunSummary sum = sim.run(out);

@@ -46,7 +46,7 @@ void poiseuilleStartUp(bool implicit) {
   c.numerics.sound_speed = 2.5e-3;
   c.numerics.t_end = 0.225;
   c.output.snapshot_interval = 0.0225;
-  c.numerics.implicit_viscosity = implicit;
+  c.numerics.viscous_update = implicit ? ViscousUpdate::kImplicit : ViscousUpdate::kExplicit;
   Simulation sim(c);
   Snapshots snaps;
   const RunSummary sum = sim.run(snaps);

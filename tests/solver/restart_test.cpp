@@ -40,8 +40,7 @@ RigidBody thrownBox() {
   return b;
 }
 
-void expectBitForBitRestart(const Case& c, const std::string& tag) {
-  const std::int64_t n = 600;
+void expectBitForBitRestart(const Case& c, const std::string& tag, std::int64_t n = 600) {
   Observer none;
 
   Simulation whole(c);
@@ -272,17 +271,28 @@ TEST(Restart, AFullDiskMetInsideHdf5StillLeavesAFileThatResumes) {
   expectAFullDiskStopsTheRunAndTheFileResumes(false);
 }
 
-// A viscous dam break (1 Pa s, 1000 times water) with the implicit viscous
-// update: 3,200 particles, so that its sums run over several blocks.
+// A viscous dam break (200 Pa s) with the implicit viscous update: 3,200
+// particles, so that its sums run over several blocks, and stiff: the viscous
+// limit 5 times below the Courant limit, 9 CG iterations a step. (With the
+// 1 Pa s of its first version no pair was stiff and the solve did nothing:
+// the tests below then checked nothing of it.)
 Case viscousImplicitDamBreak() {
   Case c = testing::damBreak(0.1, 0.2, 0.25, 0.0025, 10.0);
-  c.materials[0].viscosity = 1.0;
-  c.numerics.implicit_viscosity = true;
+  c.materials[0].viscosity = 200.0;
+  c.numerics.viscous_update = ViscousUpdate::kImplicit;
   return c;
 }
 
 TEST(Restart, ContinuesBitForBitWithImplicitViscosity) {
   expectBitForBitRestart(viscousImplicitDamBreak(), "implicit viscosity");
+}
+
+// The automatic choice is part of the state: checkpointed at step 200 while
+// implicit, the run leaves the implicit update near step 300 after the
+// restart as without it (a restart that forgot the choice would take its
+// first step explicit at a dt 1.6 times over the viscous limit).
+TEST(Restart, ContinuesBitForBitWithTheAutomaticViscousUpdate) {
+  expectBitForBitRestart(testing::viscousColumn(8.0, ViscousUpdate::kAuto), "automatic", 400);
 }
 
 TEST(Restart, ResultsDoNotDependOnTheThreadCount) {
@@ -297,7 +307,10 @@ TEST(Restart, ResultsDoNotDependOnTheThreadCount) {
     const int saved = omp_get_max_threads();
     omp_set_num_threads(1);
     Simulation one(c);
-    one.run(none, 300);
+    const RunSummary s = one.run(none, 300);
+    if (c.numerics.implicitLaminar()) {
+      EXPECT_GT(s.viscous_iterations, 300) << "nothing solved";
+    }
     omp_set_num_threads(std::max(2, saved));
     Simulation two(c);
     two.run(none, 300);

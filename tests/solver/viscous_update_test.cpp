@@ -1,0 +1,83 @@
+// numerics.viscous_update: explicit, implicit on every step, or automatic
+// (the implicit update on the steps where the viscous limit of eq. (10) would
+// hold dt kAutoImplicitOn times below the other limits, until the ratio falls
+// below kAutoImplicitOff).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "solver/test_cases.hpp"
+#include "time/simulation.hpp"
+
+namespace slidewave {
+namespace {
+
+std::vector<std::size_t> fluidById(const ParticleSet& ps) {
+  std::vector<std::size_t> idx;
+  for (std::size_t i = 0; i < ps.size(); ++i)
+    if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kFluid)) idx.push_back(i);
+  std::sort(idx.begin(), idx.end(), [&](auto a, auto b) { return ps.id[a] < ps.id[b]; });
+  return idx;
+}
+
+// The column of 8 Pa s: automatic starts implicit (the viscous limit 1.6
+// times below the Courant limit), leaves it as the column speeds up, and the
+// explicit steps after are held by the viscous limit for a while. Its state
+// agrees with the explicit run's: the two differ by the splitting of the
+// viscous term over a step (first order in dt), measured 0.11 dx at most
+// over 3,200 particles at t = 0.12 s, in fewer steps (655 against 699). A run
+// whose implicit steps dropped the stiff pairs' viscous term misses by more.
+TEST(ViscousUpdate, AutomaticTakesTheImplicitUpdateWhereItPaysAndLeavesIt) {
+  Observer none;
+  {
+    Case c = testing::viscousColumn(8.0, ViscousUpdate::kAuto);
+    c.numerics.t_end = 0.3;
+    Simulation sim(c);
+    const RunSummary s = sim.run(none);
+    ASSERT_EQ(s.status, RunStatus::kCompleted) << s.message;
+    EXPECT_GT(s.implicit_steps, 50);
+    EXPECT_LT(s.implicit_steps, s.steps - 500) << "it never left the implicit update";
+    EXPECT_GT(s.viscous_limited_steps, 0) << "no explicit step held by the viscous limit";
+    EXPECT_GT(s.viscous_iterations, s.implicit_steps);
+  }
+  Case a = testing::viscousColumn(8.0, ViscousUpdate::kAuto);
+  Case e = testing::viscousColumn(8.0, ViscousUpdate::kExplicit);
+  a.numerics.t_end = e.numerics.t_end = 0.12;
+  Simulation sa(a), se(e);
+  ASSERT_EQ(sa.run(none).status, RunStatus::kCompleted);
+  ASSERT_EQ(se.run(none).status, RunStatus::kCompleted);
+  EXPECT_LT(sa.steps(), se.steps());
+  const ParticleSet &pa = sa.particles(), &pe = se.particles();
+  const auto ia = fluidById(pa), ie = fluidById(pe);
+  ASSERT_EQ(ia.size(), ie.size());
+  double worst = 0.0;
+  for (std::size_t k = 0; k < ia.size(); ++k)
+    worst = std::max(worst, std::hypot(pa.r[0][ia[k]] - pe.r[0][ie[k]],
+                                       pa.r[kVertical][ia[k]] - pe.r[kVertical][ie[k]]));
+  EXPECT_LT(worst, 0.25 * a.numerics.dx);
+}
+
+// Water, whose viscous limit is far above the Courant limit: automatic never
+// takes the implicit update, and the run is the explicit one to the bit.
+TEST(ViscousUpdate, AutomaticIsTheExplicitRunWhereTheViscousLimitDoesNotBind) {
+  Case a = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
+  Case e = a;
+  a.numerics.viscous_update = ViscousUpdate::kAuto;
+  Observer none;
+  Simulation sa(a), se(e);
+  const RunSummary s = sa.run(none, 300);
+  se.run(none, 300);
+  EXPECT_EQ(s.implicit_steps, 0);
+  EXPECT_EQ(sa.dt(), se.dt());
+  const auto ia = fluidById(sa.particles()), ie = fluidById(se.particles());
+  ASSERT_EQ(ia.size(), ie.size());
+  for (std::size_t k = 0; k < ia.size(); ++k) {
+    ASSERT_EQ(sa.particles().r[0][ia[k]], se.particles().r[0][ie[k]]);
+    ASSERT_EQ(sa.particles().v[kVertical][ia[k]], se.particles().v[kVertical][ie[k]]);
+  }
+}
+
+}  // namespace
+}  // namespace slidewave
