@@ -181,17 +181,28 @@ void Simulation::findPairs() {
 }
 
 void Simulation::prepare() {
-  // The first opening kick: with the implicit update on every step, no
-  // laminar term in a (every viscous pair is left to the solve until dt is
-  // known). kAuto starts explicit: a(0) has the whole term.
-  if (case_.numerics.implicitLaminar() && case_.numerics.viscous_update == ViscousUpdate::kImplicit)
-    prm_.implicit_nu = 0.0;
+  // The first opening kick: with the implicit update, no laminar term in a
+  // (every viscous pair is left to the solve until dt is known): its
+  // explicit half kick at a dt over the viscous limit would amplify the
+  // steep modes of an initial velocity (a slide launched beside a no-slip
+  // bank). kAuto computes a(0) explicitly, then again without the term if
+  // its first step will be implicit.
+  const Numerics& nu = case_.numerics;
+  if (nu.implicitLaminar() && nu.viscous_update == ViscousUpdate::kImplicit) prm_.implicit_nu = 0.0;
   bodies_.place(ps_);
   rebuildNeighbourhood();
   updateWalls();
   findPairs();  // the density rates are not used: the state is the initial one
   updatePressure();
   computeForces();
+  if (nu.implicitLaminar() && nu.viscous_update == ViscousUpdate::kAuto) {
+    bool implicit = false;
+    stepFor(fluidMaxima(), implicit, nullptr);
+    if (implicit) {
+      prm_.implicit_nu = 0.0;
+      computeForces();
+    }
+  }
 }
 
 void FluidMaxima::add(const FluidMaxima& o) {
@@ -229,6 +240,10 @@ double Simulation::nextDt(bool& finite, bool* viscous_bound) {
   const FluidMaxima mx = have_step_maxima_ ? step_maxima_ : fluidMaxima();
   have_step_maxima_ = false;
   finite = !mx.bad;
+  return stepFor(mx, implicit_now_, viscous_bound);
+}
+
+double Simulation::stepFor(const FluidMaxima& mx, bool& implicit, bool* viscous_bound) const {
   double v2max = mx.v2;
   const double a2max = mx.a2, numax = mx.nu;
   for (const Vec& v : bodies_.motion().velocity) v2max = std::max(v2max, v.squaredNorm());
@@ -245,13 +260,12 @@ double Simulation::nextDt(bool& finite, bool* viscous_bound) {
   // The implicit update takes the pairs that would break the viscous limit,
   // which then no longer bounds dt. kAuto takes it where that pays.
   if (!nu.implicitLaminar())
-    implicit_now_ = false;
+    implicit = false;
   else if (nu.viscous_update == ViscousUpdate::kImplicit)
-    implicit_now_ = true;
+    implicit = true;
   else
-    implicit_now_ =
-        dt_visc * (implicit_now_ ? Numerics::kAutoImplicitOff : Numerics::kAutoImplicitOn) < dt;
-  const bool explicit_visc = !implicit_now_;
+    implicit = dt_visc * (implicit ? Numerics::kAutoImplicitOff : Numerics::kAutoImplicitOn) < dt;
+  const bool explicit_visc = !implicit;
   if (viscous_bound) *viscous_bound = explicit_visc && dt_visc < dt_courant;
   return explicit_visc ? std::min(dt, dt_visc) : dt;
 }

@@ -125,6 +125,10 @@ class Simulation {
   // eq. (10) set it. Uses the maxima the last step gathered with its closing
   // kick, if it completed, else scans the fluid.
   double nextDt(bool& finite, bool* viscous_bound = nullptr);
+  // nextDt's dt for the maxima mx, and whether that step takes the implicit
+  // viscous update (`implicit`: in, the last step's choice, for kAuto's
+  // hysteresis; out, this one's).
+  double stepFor(const FluidMaxima& mx, bool& implicit, bool* viscous_bound) const;
   Progress progress(double wall_seconds, double eta_seconds) const;
 
   Case case_;

@@ -79,5 +79,30 @@ TEST(ViscousUpdate, AutomaticIsTheExplicitRunWhereTheViscousLimitDoesNotBind) {
   }
 }
 
+// A stiff column (200 Pa s, the viscous limit 5 times below the Courant
+// limit) launched at 1 m/s: automatic takes every step implicit, the first
+// one included, so its run is the run with the implicit update on every step
+// to the bit: a(0) of its first opening kick, too, leaves the laminar term to
+// the solve. (Computed with the explicit term, that half kick runs at 5 times
+// the viscous limit.)
+TEST(ViscousUpdate, AutomaticStartsAStiffRunAsTheImplicitOne) {
+  Case a = testing::viscousColumn(200.0, ViscousUpdate::kAuto);
+  a.numerics.sound_speed = 0.0;  // the default, Mach 0.07: stiff at rest and moving
+  a.regions[0].velocity = Vec(1.0, 0.0);
+  Case i = a;
+  i.numerics.viscous_update = ViscousUpdate::kImplicit;
+  Observer none;
+  Simulation sa(a), si(i);
+  const RunSummary s = sa.run(none, 50);
+  si.run(none, 50);
+  EXPECT_EQ(s.implicit_steps, 50);
+  const auto ia = fluidById(sa.particles()), ii = fluidById(si.particles());
+  ASSERT_EQ(ia.size(), ii.size());
+  for (std::size_t k = 0; k < ia.size(); ++k) {
+    ASSERT_EQ(sa.particles().r[0][ia[k]], si.particles().r[0][ii[k]]);
+    ASSERT_EQ(sa.particles().v[0][ia[k]], si.particles().v[0][ii[k]]);
+  }
+}
+
 }  // namespace
 }  // namespace slidewave
