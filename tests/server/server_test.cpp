@@ -607,6 +607,34 @@ TEST(Server, AJobSampledAtEveryStepLogsEverySampleOnceAndInOrder) {
   EXPECT_EQ(h5::read<double>(series.get(), "time"), times);
 }
 
+// The server again, with a limit on the size of any file it writes (a full
+// disk, for its process alone).
+void restartWithFileSizeLimit(ServerProcess& srv, rlim_t bytes) {
+  srv.stop(SIGTERM);
+  srv.setFileSizeLimit(bytes);
+  srv.start();
+}
+
+// A job of 0.6 s whose 1,200 probe samples fill a 512 KiB job store, and
+// submissions until one is refused (the store full): false if none was.
+bool submitUntilTheStoreIsFull(ServerProcess& srv, v1::Job& job) {
+  v1::Scenario sc = smallCase(0.6);
+  sc.mutable_output()->set_probe_interval(0.0005);
+  job = submit(srv, sc, "fills");
+  for (int k = 0; k < 240; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    EXPECT_TRUE(srv.alive()) << "the server ended";
+    grpc::Status st;
+    submit(srv, smallCase(0.01), "probe-" + std::to_string(k), &st);
+    if (!st.ok()) {
+      EXPECT_EQ(st.error_code(), grpc::StatusCode::INTERNAL) << st.error_message();
+      EXPECT_NE(st.error_message().find("not accepted"), std::string::npos);
+      return true;
+    }
+  }
+  return false;
+}
+
 // A full disk (here: a limit on the size of any file the server writes)
 // fails what cannot be written, never the server: it keeps answering, a
 // submission it cannot store is refused, and the job whose events and end it
@@ -616,25 +644,10 @@ TEST(Server, AJobSampledAtEveryStepLogsEverySampleOnceAndInOrder) {
 TEST(Server, AFullDiskStopsNoServerAndLosesNoJob) {
   const std::string dir = dataDir("full-disk");
   ServerProcess srv(dir, {"--slots", "1"});
-  srv.stop(SIGTERM);
-  srv.setFileSizeLimit(512 * 1024);  // the store's log fills after some dozens of commits
-  srv.start();
-  v1::Scenario sc = smallCase(0.6);
-  sc.mutable_output()->set_probe_interval(0.0005);
-  const v1::Job job = submit(srv, sc, "fills");
-  bool refused = false;
-  for (int k = 0; k < 240 && !refused; ++k) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(250));
-    ASSERT_TRUE(srv.alive()) << "the server ended";
-    grpc::Status st;
-    submit(srv, smallCase(0.01), "probe-" + std::to_string(k), &st);
-    if (!st.ok()) {
-      EXPECT_EQ(st.error_code(), grpc::StatusCode::INTERNAL) << st.error_message();
-      EXPECT_NE(st.error_message().find("not accepted"), std::string::npos);
-      refused = true;
-    }
-  }
-  ASSERT_TRUE(refused) << "the store never filled: the test did not test";
+  restartWithFileSizeLimit(srv, 512 * 1024);  // the store's log fills after some dozens of commits
+  v1::Job job;
+  ASSERT_TRUE(submitUntilTheStoreIsFull(srv, job))
+      << "the store never filled: the test did not test";
   std::this_thread::sleep_for(std::chrono::seconds(3));
   ASSERT_TRUE(srv.alive()) << "the server ended";
   EXPECT_EQ(get(srv, job.id()).id(), job.id());  // still answering
@@ -652,20 +665,10 @@ TEST(Server, AFullDiskStopsNoServerAndLosesNoJob) {
 TEST(Server, AJobStoppedByAFullDiskResumesWhenThereIsRoomAgain) {
   const std::string dir = dataDir("full-disk-freed");
   ServerProcess srv(dir, {"--slots", "1"});
-  srv.stop(SIGTERM);
-  srv.setFileSizeLimit(512 * 1024);
-  srv.start();
-  v1::Scenario sc = smallCase(0.6);
-  sc.mutable_output()->set_probe_interval(0.0005);
-  const v1::Job job = submit(srv, sc, "fills");
-  bool refused = false;
-  for (int k = 0; k < 240 && !refused; ++k) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(250));
-    grpc::Status st;
-    submit(srv, smallCase(0.01), "probe-" + std::to_string(k), &st);
-    refused = !st.ok();
-  }
-  ASSERT_TRUE(refused) << "the store never filled: the test did not test";
+  restartWithFileSizeLimit(srv, 512 * 1024);
+  v1::Job job;
+  ASSERT_TRUE(submitUntilTheStoreIsFull(srv, job))
+      << "the store never filled: the test did not test";
   std::this_thread::sleep_for(std::chrono::seconds(2));  // the job meets the full store
   const v1::Job stopped = get(srv, job.id());
   ASSERT_TRUE(stopped.state() == v1::RUNNING || stopped.state() == v1::QUEUED)
@@ -684,9 +687,7 @@ TEST(Server, AJobStoppedByAFullDiskResumesWhenThereIsRoomAgain) {
 TEST(Server, AJobWhoseResultFileFillsTheDiskResumesWhenThereIsRoomAgain) {
   const std::string dir = dataDir("full-disk-result");
   ServerProcess srv(dir, {"--slots", "1"});
-  srv.stop(SIGTERM);
-  srv.setFileSizeLimit(1024 * 1024);
-  srv.start();
+  restartWithFileSizeLimit(srv, 1024 * 1024);
   v1::Scenario sc = smallCase(0.6);
   sc.mutable_output()->set_snapshot_interval(0.001);  // ~15 KB each: the result fills first
   const v1::Job job = submit(srv, sc, "fills");

@@ -22,6 +22,33 @@ std::vector<std::size_t> fluidById(const ParticleSet& ps) {
   return idx;
 }
 
+// Two runs' fluid particles, matched by id, in the same place at the same
+// velocity to the bit.
+void expectTheSameFluid(const Simulation& a, const Simulation& b) {
+  const auto ia = fluidById(a.particles()), ib = fluidById(b.particles());
+  ASSERT_EQ(ia.size(), ib.size());
+  for (std::size_t k = 0; k < ia.size(); ++k)
+    for (int d = 0; d < kDim; ++d) {
+      ASSERT_EQ(a.particles().r[d][ia[k]], b.particles().r[d][ib[k]]);
+      ASSERT_EQ(a.particles().v[d][ia[k]], b.particles().v[d][ib[k]]);
+    }
+}
+
+// `c` run for `steps` automatically and in mode `other`: the same to the bit,
+// with `implicit` implicit steps in the automatic run.
+void expectAutomaticRunsAs(Case c, ViscousUpdate other, int steps, int implicit) {
+  c.numerics.viscous_update = ViscousUpdate::kAuto;
+  Case o = c;
+  o.numerics.viscous_update = other;
+  Observer none;
+  Simulation sa(c), so(o);
+  const RunSummary s = sa.run(none, steps);
+  so.run(none, steps);
+  EXPECT_EQ(s.implicit_steps, implicit);
+  EXPECT_EQ(sa.dt(), so.dt());
+  expectTheSameFluid(sa, so);
+}
+
 // The column of 8 Pa s: automatic starts implicit (the viscous limit 1.6
 // times below the Courant limit), leaves it as the column speeds up, and the
 // explicit steps after are held by the viscous limit for a while. Its state
@@ -62,21 +89,8 @@ TEST(ViscousUpdate, AutomaticTakesTheImplicitUpdateWhereItPaysAndLeavesIt) {
 // Water, whose viscous limit is far above the Courant limit: automatic never
 // takes the implicit update, and the run is the explicit one to the bit.
 TEST(ViscousUpdate, AutomaticIsTheExplicitRunWhereTheViscousLimitDoesNotBind) {
-  Case a = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
-  Case e = a;
-  a.numerics.viscous_update = ViscousUpdate::kAuto;
-  Observer none;
-  Simulation sa(a), se(e);
-  const RunSummary s = sa.run(none, 300);
-  se.run(none, 300);
-  EXPECT_EQ(s.implicit_steps, 0);
-  EXPECT_EQ(sa.dt(), se.dt());
-  const auto ia = fluidById(sa.particles()), ie = fluidById(se.particles());
-  ASSERT_EQ(ia.size(), ie.size());
-  for (std::size_t k = 0; k < ia.size(); ++k) {
-    ASSERT_EQ(sa.particles().r[0][ia[k]], se.particles().r[0][ie[k]]);
-    ASSERT_EQ(sa.particles().v[kVertical][ia[k]], se.particles().v[kVertical][ie[k]]);
-  }
+  expectAutomaticRunsAs(testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0), ViscousUpdate::kExplicit,
+                        300, 0);
 }
 
 // A stiff column (200 Pa s, the viscous limit 5 times below the Courant
@@ -86,22 +100,10 @@ TEST(ViscousUpdate, AutomaticIsTheExplicitRunWhereTheViscousLimitDoesNotBind) {
 // the solve. (Computed with the explicit term, that half kick runs at 5 times
 // the viscous limit.)
 TEST(ViscousUpdate, AutomaticStartsAStiffRunAsTheImplicitOne) {
-  Case a = testing::viscousColumn(200.0, ViscousUpdate::kAuto);
-  a.numerics.sound_speed = 0.0;  // the default, Mach 0.07: stiff at rest and moving
-  a.regions[0].velocity = Vec(1.0, 0.0);
-  Case i = a;
-  i.numerics.viscous_update = ViscousUpdate::kImplicit;
-  Observer none;
-  Simulation sa(a), si(i);
-  const RunSummary s = sa.run(none, 50);
-  si.run(none, 50);
-  EXPECT_EQ(s.implicit_steps, 50);
-  const auto ia = fluidById(sa.particles()), ii = fluidById(si.particles());
-  ASSERT_EQ(ia.size(), ii.size());
-  for (std::size_t k = 0; k < ia.size(); ++k) {
-    ASSERT_EQ(sa.particles().r[0][ia[k]], si.particles().r[0][ii[k]]);
-    ASSERT_EQ(sa.particles().v[0][ia[k]], si.particles().v[0][ii[k]]);
-  }
+  Case c = testing::viscousColumn(200.0, ViscousUpdate::kAuto);
+  c.numerics.sound_speed = 0.0;  // the default, Mach 0.07: stiff at rest and moving
+  c.regions[0].velocity = Vec(1.0, 0.0);
+  expectAutomaticRunsAs(c, ViscousUpdate::kImplicit, 50, 50);
 }
 
 }  // namespace
