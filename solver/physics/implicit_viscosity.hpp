@@ -197,6 +197,7 @@ class ImplicitViscosity {
     for (Field* f : {&b_, &x_, &r_, &p_, &q_})
       for (auto& c : *f) c.resize(n);
     diag_.resize(n);
+    wall_.resize(n);
     inv_m_.resize(n);
     involved_.resize(n);
     rows_.resize(n);
@@ -211,6 +212,7 @@ class ImplicitViscosity {
     // Per slot, accumulated from both ends of its pairs: the sum of k
     // (diagonal), sum of k v_wall (right-hand side), dt K v (q).
     double* __restrict dg = diag_.data();
+    double* __restrict wd = wall_.data();
     double* __restrict bx = b_[0].data();
     double* __restrict bz = b_[kVertical].data();
     double* __restrict qx = q_[0].data();
@@ -218,7 +220,7 @@ class ImplicitViscosity {
     std::uint8_t* __restrict inv = involved_.data();
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
-      dg[i] = bx[i] = bz[i] = qx[i] = qz[i] = 0.0;
+      dg[i] = wd[i] = bx[i] = bz[i] = qx[i] = qz[i] = 0.0;
       inv[i] = 0;
     }
     // The volume a ghost stands for: its source's (see the head comment).
@@ -260,6 +262,7 @@ class ImplicitViscosity {
             bz[f] += c * wz;
             qx[f] += dt * c * q.vx[f];
             qz[f] += dt * c * q.vz[f];
+            wd[f] += dt * c;  // the operator's diagonal (apply)
             continue;
           }
           const double cdt = dt * c;
@@ -316,13 +319,19 @@ class ImplicitViscosity {
   }
 
   // y += A x over the fluid slots (y must be 0 on entry; 0 elsewhere), over
-  // the compact lists of setUp (which hold dt k).
+  // the compact lists of setUp (which hold dt k) and the wall pairs' part of
+  // the diagonal (wall_). Before 2026-12-17 that part was left out: the
+  // residual was the true system's but every iteration solved one without
+  // the wall pairs, which then acted as an explicit term at dt k / m far
+  // over 2, and a viscous fluid on a no-slip terrain blew up (test
+  // ViscousUpdate.ImplicitUpdateHoldsAViscousLayerOnANoSlipTerrain).
   void apply(const ParticleSet& ps, const CellGrid& grid, PairList& pairs, const Field& x,
              Field& y) {
     const PairView q(ps);
     const std::uint8_t* __restrict kind = ps.kind.data();
     const std::uint8_t* __restrict inv = involved_.data();
     const double* __restrict m = ps.m.data();
+    const double* __restrict wd = wall_.data();
     const double* __restrict xx = x[0].data();
     const double* __restrict xz = x[kVertical].data();
     double* __restrict yx = y[0].data();
@@ -353,8 +362,8 @@ class ImplicitViscosity {
               sz += c * (xz[i] - uz);
             }
           }
-          yx[i] += m[i] * xx[i] + sx;
-          yz[i] += m[i] * xz[i] + sz;
+          yx[i] += (m[i] + wd[i]) * xx[i] + sx;
+          yz[i] += (m[i] + wd[i]) * xz[i] + sz;
         } else if (cnt > 0) {
           // A ghost: its fluid partners see its source's unknowns.
           double ux, uz;
@@ -381,6 +390,7 @@ class ImplicitViscosity {
   std::vector<int> rows_;               // per slot: how many
   std::vector<std::uint8_t> involved_;  // per slot: a fluid particle with implicit pairs
   std::vector<double> diag_;            // per slot
+  std::vector<double> wall_;            // per slot: dt sum of k over its wall pairs
   std::vector<double> inv_m_;           // per slot: 1 / m of the particles solved for, 0 elsewhere
   Field b_, x_, r_, p_, q_;
   std::array<std::vector<double>, 3> partial_;  // per block, up to three sums at a time

@@ -106,5 +106,69 @@ TEST(ViscousUpdate, AutomaticStartsAStiffRunAsTheImplicitOne) {
   expectAutomaticRunsAs(c, ViscousUpdate::kImplicit, 50, 50);
 }
 
+// Stokes' first problem on a terrain floor: a layer of 1000 Pa s (nu = 1
+// m2/s) moving at U = 1 cm/s over a no-slip terrain line (wall particles)
+// from t = 0, against u(z, t) = U erf(z / (2 sqrt(nu t))) at t = 0.01 s (the
+// layer's top 0.5 m, 2.5 diffusion lengths away, does not matter yet). The
+// viscous limit is 13 times below the Courant limit: implicit and automatic
+// take 34 steps, explicit 445. 2 % of U: each form is within 0.5 % of U on
+// the rows of 0.005-0.275 m (measured; the lattice's discretisation). Before
+// 2026-12-17 the implicit update left the wall pairs out of its operator and
+// the bottom row ran at -1.9 m/s (blowing up).
+TEST(ViscousUpdate, ImplicitUpdateHoldsAViscousLayerOnANoSlipTerrain) {
+  const double U = 0.01, nu = 1.0, t_end = 0.01, floor = 0.1;
+  for (ViscousUpdate mode :
+       {ViscousUpdate::kExplicit, ViscousUpdate::kImplicit, ViscousUpdate::kAuto}) {
+    Case c;
+    c.name = "stokes-first-problem";
+    c.domain.lo = Vec(0.0, 0.0);
+    c.domain.hi = Vec(1.0, 0.8);
+    c.domain.walls = {WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kFreeSlip,
+                      WallKind::kOpen};
+    Material m;
+    m.name = "oil";
+    m.rho0 = 1000.0;
+    m.viscosity = nu * m.rho0;
+    c.materials = {m};
+    c.regions.push_back(
+        {{Vec(0.1, floor), Vec(0.9, floor), Vec(0.9, floor + 0.5), Vec(0.1, floor + 0.5)},
+         0,
+         Vec(U, 0.0)});
+    TerrainLine ground;
+    ground.points = {Vec(0.05, floor), Vec(0.95, floor)};
+    ground.slip = WallKind::kNoSlip;
+    c.terrain.push_back(ground);
+    c.numerics.dx = 0.01;
+    c.numerics.gravity = Vec::Zero();
+    c.numerics.sound_speed = 10.0;
+    c.numerics.t_end = t_end;
+    c.numerics.viscous_update = mode;
+    Simulation sim(c);
+    Observer none;
+    const RunSummary s = sim.run(none);
+    ASSERT_EQ(s.status, RunStatus::kCompleted) << s.message;
+    if (mode == ViscousUpdate::kExplicit)
+      EXPECT_GT(s.steps, 400);
+    else
+      EXPECT_LT(s.steps, 40);
+    const ParticleSet& ps = sim.particles();
+    for (int row = 0; row < 10; ++row) {
+      const double z = 0.005 + 0.03 * row;  // a particle row's height above the floor
+      double su = 0.0;
+      int count = 0;
+      for (std::size_t i = 0; i < ps.size(); ++i) {
+        if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
+        if (std::abs(ps.r[0][i] - 0.5) > 0.2 || std::abs(ps.r[kVertical][i] - floor - z) > 0.0051)
+          continue;
+        su += ps.v[0][i];
+        ++count;
+      }
+      ASSERT_GT(count, 30) << "z " << z;
+      EXPECT_NEAR(su / count, U * std::erf(z / (2.0 * std::sqrt(nu * t_end))), 0.02 * U)
+          << "mode " << static_cast<int>(mode) << ", z " << z;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace slidewave
