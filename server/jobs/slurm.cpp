@@ -100,6 +100,21 @@ void SlurmJob::lastKeys() {
   });
 }
 
+void SlurmJob::sumWallSeconds(SlurmOutcome& out) const {
+  std::ifstream in(dir_ + "/events.jsonl", std::ios::binary);
+  std::string line;
+  double total = 0.0;
+  bool any = false;
+  while (std::getline(in, line)) {
+    if (line.find("\"summary\"") == std::string::npos) continue;  // most lines: not parsed
+    v1::JobEvent ev;
+    if (!parseEventLine(line, ev, nullptr) || !ev.has_summary()) continue;
+    total += ev.summary().wall_seconds();
+    any = true;
+  }
+  if (any) out.run.set_wall_seconds(total);
+}
+
 std::string SlurmJob::tail(const std::string& file) const {
   std::ifstream in(dir_ + "/" + file);
   std::string line, last;
@@ -389,6 +404,7 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
     if (readEvents(out)) {
       if (cancelled || out.state != v1::CANCELLED) {
         store_.flushEvents(id_);
+        sumWallSeconds(out);
         return out;
       }
       // Submitted again only once it has left the queue (and the result file).
@@ -417,7 +433,10 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
       if (a == Alive::kNo) {
         // Its last lines may have been written just before it ended.
         const bool with_state = readEvents(out) || stopped_by_slurm;
-        if (ended(with_state)) return out;
+        if (ended(with_state)) {
+          sumWallSeconds(out);
+          return out;
+        }
         stopped_by_slurm = false;
       }
     }

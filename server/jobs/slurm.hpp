@@ -45,7 +45,9 @@ struct SlurmOutcome {
   bool detached = false;  // the server is stopping: the batch job runs on
   v1::JobState state = v1::FAILED;
   std::string reason;
-  v1::JobSummary run;  // the runner's summary line (steps, times, particles)
+  // The last runner's summary line (steps, times, particles), with
+  // wall_seconds the sum over every batch job of the job that wrote one.
+  v1::JobSummary run;
 };
 
 // Records in a job's directory that its cancel was asked for (read by the
@@ -100,6 +102,9 @@ class SlurmJob {
   void saveReadOffset();
   void lastKeys();  // the newest step / index already in the log
   std::string tail(const std::string& file) const;
+  // out.run's wall_seconds: the sum over every summary line of events.jsonl
+  // (the batch jobs a resubmission or an earlier server followed, too).
+  void sumWallSeconds(SlurmOutcome& out) const;
 
   const SlurmOptions& opts_;
   SlurmQueue& queue_;

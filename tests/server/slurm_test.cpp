@@ -12,9 +12,11 @@
 #include <filesystem>
 #include <fstream>
 #include <thread>
+#include <vector>
 
 #include "io/h5.hpp"
 #include "io/result_file.hpp"
+#include "jobs/job_events.hpp"
 #include "server/job_client.hpp"
 #include "server/server_process.hpp"
 #include "solver/test_cases.hpp"
@@ -329,6 +331,32 @@ TEST(Slurm, ABatchJobThatDiesIsSubmittedAgainAndResumes) {
   std::ifstream log(d.data + "/jobs/" + job.id() + "/slurm.out");
   const std::string out((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   EXPECT_NE(out.find("resuming"), std::string::npos) << out;
+}
+
+// Slurm stops a batch job at its time limit or to preempt it with SIGTERM:
+// the runner writes a checkpoint, a summary line and CANCELLED, and the job
+// is submitted again and resumes. Its wall time is both batch jobs' (before
+// 2026-12-17 the job reported the last one's alone).
+TEST(Slurm, ABatchJobSlurmStopsIsSubmittedAgainAndItsWallTimeAddsUp) {
+  SlurmDirs d("stopped");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Scenario sc = smallCase(6.0);
+  const v1::Job job = submit(srv, sc, "stopped");
+  ASSERT_TRUE(waitSamples(srv, job.id(), 45, 40));
+  ASSERT_EQ(kill(-d.batchPid(101), SIGTERM), 0);
+  expectItEndsLikeALocalJob(srv, d, job, sc, 2);
+  std::ifstream in(d.data + "/jobs/" + job.id() + "/events.jsonl");
+  std::string line;
+  std::vector<double> walls;
+  while (std::getline(in, line)) {
+    v1::JobEvent ev;
+    if (line.find("\"summary\"") != std::string::npos && server::parseEventLine(line, ev) &&
+        ev.has_summary())
+      walls.push_back(ev.summary().wall_seconds());
+  }
+  ASSERT_EQ(walls.size(), 2u) << "one summary line per batch job";
+  EXPECT_GT(walls[0], 0.5);
+  EXPECT_EQ(get(srv, job.id()).summary().wall_seconds(), walls[0] + walls[1]);
 }
 
 // The runner on the node must not re-check the default limits: a job the
