@@ -390,6 +390,10 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
       out.reason = why;
       return true;
     }
+    // The new batch job recomputes from the checkpoint: its progress is
+    // news (the watcher sees the step go back to it), unlike a line read
+    // twice, which is what the check by step is for.
+    last_progress_ = -1;
     next_check = Clock::now() + std::chrono::seconds(2);
     return false;
   };

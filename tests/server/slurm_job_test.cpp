@@ -12,6 +12,7 @@
 #include <fstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "jobs/slurm.hpp"
 #include "jobs/store.hpp"
@@ -112,6 +113,86 @@ TEST(SlurmJob, AReattachReadsTheEventsFileToItsLastCompleteLineAndKeepsItsPlace)
     ASSERT_TRUE(evs[k].has_sample()) << "event " << k;
     ASSERT_EQ(evs[k].sample().step(), k) << "event " << k;
   }
+  std::filesystem::remove_all(root);
+}
+
+v1::JobEvent progress(int step) {
+  v1::JobEvent ev;
+  ev.mutable_progress()->set_step(step);
+  return ev;
+}
+
+v1::JobEvent summaryLine(double wall) {
+  v1::JobEvent ev;
+  ev.mutable_summary()->set_steps(250);
+  ev.mutable_summary()->set_wall_seconds(wall);
+  return ev;
+}
+
+v1::JobEvent stateLine(v1::JobState s) {
+  v1::JobEvent ev;
+  ev.mutable_state()->set_state(s);
+  return ev;
+}
+
+// Slurm stops batch job 777 (its runner says CANCELLED, no cancel of ours):
+// it is submitted again, and the new batch job (a stand-in runner that
+// appends the lines of a resumed run) recomputes from the checkpoint at step
+// 120. Its progress from there on is in the log after the first one's (the
+// step goes back), and the job's wall time is both batch jobs' (2 + 3 s).
+TEST(SlurmJob, AResubmittedBatchJobsProgressIsLoggedAndTheWallTimesAddUp) {
+  const auto root = std::filesystem::temp_directory_path() /
+                    ("slidewave-slurmjob-resubmit-" + std::to_string(getpid()));
+  std::filesystem::remove_all(root);
+  const std::string queue_dir = (root / "q").string(), dir = (root / "job").string();
+  std::filesystem::create_directories(queue_dir);
+  std::filesystem::create_directories(dir);
+  std::ofstream(queue_dir + "/777.pid") << getpid() << "\n";  // running
+  setenv("FAKE_SLURM_DIR", queue_dir.c_str(), 1);
+  Store store((root / "jobs.db").string());
+  JobRecord rec;
+  rec.id = "j2";
+  rec.request_id = "r2";
+  rec.principal = "p";
+  ASSERT_EQ(store.insertOrGet(rec), Store::Insert::kCreated);
+  std::ofstream(dir + "/events.jsonl", std::ios::binary)
+      << jsonLine(progress(100)) << jsonLine(progress(200)) << jsonLine(summaryLine(2.0))
+      << jsonLine(stateLine(v1::CANCELLED));
+  std::ofstream(dir + "/slurm.job") << "777 0\n";
+  // The second batch job's lines, appended by the stand-in runner.
+  std::ofstream(root / "resumed.jsonl", std::ios::binary)
+      << jsonLine(progress(150)) << jsonLine(progress(250)) << jsonLine(summaryLine(3.0))
+      << jsonLine(stateLine(v1::SUCCEEDED));
+  const std::string runner = (root / "runner").string();
+  std::ofstream(runner) << "#!/bin/sh\nwhile [ $# -gt 0 ]; do [ \"$1\" = --events ] && ev=$2; "
+                           "shift; done\ncat '"
+                        << (root / "resumed.jsonl").string() << "' >> \"$ev\"\n";
+  std::filesystem::permissions(runner, std::filesystem::perms::owner_all);
+
+  SlurmOptions opts;
+  opts.enabled = true;
+  opts.sbatch = std::string(SLIDEWAVE_FAKE_SLURM) + "/sbatch";
+  opts.squeue = std::string(SLIDEWAVE_FAKE_SLURM) + "/squeue";
+  opts.scancel = std::string(SLIDEWAVE_FAKE_SLURM) + "/scancel";
+  opts.runner = runner;
+  opts.poll_seconds = 0.02;
+  SlurmQueue queue(opts.squeue);
+  std::atomic<bool> cancel{false};
+  SlurmOutcome out;
+  std::thread follower([&] {
+    SlurmJob job(opts, queue, store, dir, rec.id);
+    out = job.run(v1::Scenario(), cancel, [] { return false; });
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  std::ofstream(queue_dir + "/777.pid") << 999999999 << "\n";  // it has left the queue
+  follower.join();
+  EXPECT_EQ(out.state, v1::SUCCEEDED) << out.reason;
+  EXPECT_EQ(out.run.wall_seconds(), 5.0);
+  store.flushEvents(rec.id);
+  std::vector<long long> steps;
+  for (const v1::JobEvent& ev : store.events(rec.id, 1, 100))
+    if (ev.has_progress()) steps.push_back(ev.progress().step());
+  EXPECT_EQ(steps, (std::vector<long long>{100, 200, 150, 250}));
   std::filesystem::remove_all(root);
 }
 

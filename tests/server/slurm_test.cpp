@@ -357,6 +357,17 @@ TEST(Slurm, ABatchJobSlurmStopsIsSubmittedAgainAndItsWallTimeAddsUp) {
   ASSERT_EQ(walls.size(), 2u) << "one summary line per batch job";
   EXPECT_GT(walls[0], 0.5);
   EXPECT_EQ(get(srv, job.id()).summary().wall_seconds(), walls[0] + walls[1]);
+  // Every progress line of both batch jobs is in the log once: the second
+  // one's from its checkpoint on too (before 2026-12-17 its lines up to the
+  // first one's last step were dropped, and a watcher saw no progress while
+  // it recomputed them).
+  in.clear();
+  in.seekg(0);
+  int lines = 0;
+  while (std::getline(in, line)) lines += line.find("\"progress\"") != std::string::npos;
+  int logged = 0;
+  for (const v1::JobEvent& ev : watch(srv, job.id())) logged += ev.has_progress();
+  EXPECT_EQ(logged, lines);
 }
 
 // The runner on the node must not re-check the default limits: a job the
