@@ -333,7 +333,11 @@ void Simulation::step() {
     ++implicit_steps_;
     return;
   }
-  prm_.implicit_nu = std::numeric_limits<double>::infinity();  // kAuto: an explicit step
+  // kAuto, an explicit step. If the last one was implicit, this step's
+  // opening half kick used its a, without the stiff pairs' laminar term:
+  // each switch from implicit to explicit loses that half kick's term once
+  // (first order in dt, as the splitting itself; docs/physics.md).
+  prm_.implicit_nu = std::numeric_limits<double>::infinity();
   computeForces();
   // The closing kick also gathers what the next dt needs (one pass, not two).
   FluidMaxima mx;
