@@ -1068,6 +1068,11 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     if (c.output.probe_interval > 0.0 && nu.t_end / c.output.probe_interval > 1e6)
       chk.fail("output.probe_interval",
                "gives more than 1e6 samples; must be >= " + num(nu.t_end / 1e6));
+    // Each checkpoint writes the whole state (a 1e-300 s interval once hung
+    // the run: Simulation's advancePast).
+    if (c.output.checkpoint_interval > 0.0 && nu.t_end / c.output.checkpoint_interval > 1e4)
+      chk.fail("output.checkpoint_interval",
+               "gives more than 10000 checkpoints; must be >= " + num(nu.t_end / 1e4));
   }
   for (int i = 0; i < s.probes().gauges_size(); ++i) {
     const double x = s.probes().gauges(i).x();

@@ -18,6 +18,27 @@ constexpr auto kFluidKind = static_cast<std::uint8_t>(Kind::kFluid);
 // Outputs fall due at the first step that reaches their time, within this
 // relative slack so that a time reached up to round-off still counts.
 constexpr double kTimeSlack = 1e-9;
+
+// Moves an output's next time past the present (`due` says whether a time
+// has come) by whole intervals, one addition at a time as always; an
+// interval so small that the additions would not end (1e-300 s: absorbed by
+// rounding; or more than a million intervals behind) puts it one interval
+// past the present instead, or just past it if even that does not move it
+// (the output then falls due every step). Before
+// 2026-12-17 such an interval hung the run in this loop (a case with
+// output.checkpoint_interval 1e-300, from scripts/fuzz-cases).
+template <class Due>
+void advancePast(double& next, double interval, double now, Due&& due) {
+  for (int k = 0; due(next); ++k) {
+    const double was = next;
+    next += interval;
+    if (next == was || k >= 1000000) {
+      next = now + interval;
+      if (!(next > now)) next = std::nextafter(now, std::numeric_limits<double>::infinity());
+      return;
+    }
+  }
+}
 }  // namespace
 
 const char* runStatusName(RunStatus s) {
@@ -550,7 +571,7 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
     if (due(next_probe_time_) || (final && last_sample_step_ != step_)) {
       obs.onSample(sample());
       last_sample_step_ = step_;
-      while (due(next_probe_time_)) next_probe_time_ += probe_interval_;
+      advancePast(next_probe_time_, probe_interval_, time_, due);
     }
     const bool snap_due = out.snapshot_interval > 0.0 ? due(next_snapshot_time_)
                                                       : (step_ == 0 && next_snapshot_ == 0);
@@ -558,7 +579,7 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
       obs.onSnapshot(snapshot(next_snapshot_++));
       last_snapshot_step_ = step_;
       if (out.snapshot_interval > 0.0)
-        while (due(next_snapshot_time_)) next_snapshot_time_ += out.snapshot_interval;
+        advancePast(next_snapshot_time_, out.snapshot_interval, time_, due);
     }
   };
   if (step_ == 0 && next_snapshot_ == 0) emitOutputs(false);
@@ -620,7 +641,7 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
     emitOutputs(false);
     if (due(next_checkpoint_time_)) {
       obs.onCheckpoint(checkpoint());
-      while (due(next_checkpoint_time_)) next_checkpoint_time_ += out.checkpoint_interval;
+      advancePast(next_checkpoint_time_, out.checkpoint_interval, time_, due);
     }
     if ((steps_this_call & 15) == 0) {
       const double w = wallSeconds();

@@ -71,6 +71,14 @@ TEST(Scenario, ErrorsNameTheFieldAndTheRange) {
   t = fromJson(j);
   EXPECT_TRUE(hasError(t, "numerics.duration")) << formatErrors(t.errors);
   EXPECT_TRUE(hasError(t, "numerics.alpha", "(0, 1]")) << formatErrors(t.errors);
+
+  // A checkpoint interval that would write more than 10,000 checkpoints (one
+  // of 1e-300 s once hung the run, from scripts/fuzz-cases).
+  j = kValid;
+  j.replace(j.rfind('}'), 1, R"(, "output": {"checkpoint_interval": 1e-300}})");
+  t = fromJson(j);
+  EXPECT_TRUE(hasError(t, "output.checkpoint_interval", "more than 10000 checkpoints"))
+      << formatErrors(t.errors);
 }
 
 // Enum values this build does not know (sent in binary by a newer client;

@@ -271,6 +271,30 @@ TEST(Restart, AFullDiskMetInsideHdf5StillLeavesAFileThatResumes) {
   expectAFullDiskStopsTheRunAndTheFileResumes(false);
 }
 
+// Output intervals too small to add up (1e-300 s, absorbed by rounding at
+// any time above 1e-284 s) do not hang the run: each output falls due once
+// a step (the scenario layer refuses such intervals; this is the solver's own
+// guard). Before 2026-12-17 the run never got past its first checkpoint.
+TEST(Restart, AnIntervalTooSmallToAddUpDoesNotHangTheRun) {
+  Case c = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
+  c.output.checkpoint_interval = 1e-300;
+  c.output.probe_interval = 1e-300;
+  c.output.snapshot_interval = 1e-300;
+  struct Counter : Observer {
+    int checkpoints = 0, samples = 0, snapshots = 0;
+    void onCheckpoint(const Checkpoint&) override { ++checkpoints; }
+    void onSample(const ProbeSample&) override { ++samples; }
+    void onSnapshot(const Snapshot&) override { ++snapshots; }
+  } count;
+  Simulation sim(c);
+  ASSERT_EQ(sim.run(count, 50).status, RunStatus::kPaused);
+  EXPECT_EQ(sim.steps(), 50);
+  EXPECT_GE(count.checkpoints, 49);
+  EXPECT_LE(count.checkpoints, 51);
+  EXPECT_GE(count.samples, 50);
+  EXPECT_GE(count.snapshots, 50);
+}
+
 // A viscous dam break (200 Pa s) with the implicit viscous update: 3,200
 // particles, so that its sums run over several blocks, and stiff: the viscous
 // limit 5 times below the Courant limit, 9 CG iterations a step. (With the
