@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -42,27 +43,65 @@ long long savedOffset(const std::string& dir) {
   return off;
 }
 
+// A job directory, a stand-in queue directory in which batch job 777 runs
+// while this process lives, and a store holding job `id`; all removed at the
+// end.
+struct Follower {
+  std::filesystem::path root;
+  std::string queue_dir, dir;
+  std::unique_ptr<Store> store;
+  JobRecord rec;
+  Follower(const std::string& name, const std::string& id)
+      : root(std::filesystem::temp_directory_path() /
+             ("slidewave-slurmjob-" + name + "-" + std::to_string(getpid()))) {
+    std::filesystem::remove_all(root);
+    queue_dir = (root / "q").string();
+    dir = (root / "job").string();
+    std::filesystem::create_directories(queue_dir);
+    std::filesystem::create_directories(dir);
+    std::ofstream(queue_dir + "/777.pid") << getpid() << "\n";
+    setenv("FAKE_SLURM_DIR", queue_dir.c_str(), 1);
+    store = std::make_unique<Store>((root / "jobs.db").string());
+    rec.id = id;
+    rec.request_id = "r-" + id;
+    rec.principal = "p";
+    EXPECT_EQ(store->insertOrGet(rec), Store::Insert::kCreated);
+  }
+  // The stand-in Slurm commands, polled every 20 ms.
+  static SlurmOptions options() {
+    SlurmOptions opts;
+    opts.enabled = true;
+    opts.sbatch = std::string(SLIDEWAVE_FAKE_SLURM) + "/sbatch";
+    opts.squeue = std::string(SLIDEWAVE_FAKE_SLURM) + "/squeue";
+    opts.scancel = std::string(SLIDEWAVE_FAKE_SLURM) + "/scancel";
+    opts.poll_seconds = 0.02;
+    return opts;
+  }
+  // A SlurmJob following the job with `opts` on a thread of its own, to
+  // `out`; join it.
+  std::thread follow(const SlurmOptions& opts, SlurmOutcome& out) {
+    return std::thread([this, opts, &out] {
+      SlurmQueue queue(opts.squeue);
+      std::atomic<bool> cancel{false};
+      SlurmJob job(opts, queue, *store, dir, rec.id);
+      out = job.run(v1::Scenario(), cancel, [] { return false; });
+    });
+  }
+  ~Follower() {
+    store.reset();
+    std::filesystem::remove_all(root);
+  }
+};
+
 // A server that re-attaches to a running batch job reads its whole events
 // file line by line (a last line still being written is left for later),
 // keeps in slurm.job how far the log has it, and ends the job on the state
 // line with every sample once and in order.
 TEST(SlurmJob, AReattachReadsTheEventsFileToItsLastCompleteLineAndKeepsItsPlace) {
-  const auto root =
-      std::filesystem::temp_directory_path() / ("slidewave-slurmjob-" + std::to_string(getpid()));
-  std::filesystem::remove_all(root);
-  const std::string queue_dir = (root / "q").string(), dir = (root / "job").string();
-  std::filesystem::create_directories(queue_dir);
-  std::filesystem::create_directories(dir);
-  // The stand-in squeue says batch job 777 runs while this process lives.
-  std::ofstream(queue_dir + "/777.pid") << getpid() << "\n";
-  setenv("FAKE_SLURM_DIR", queue_dir.c_str(), 1);
-
-  Store store((root / "jobs.db").string());
-  JobRecord rec;
-  rec.id = "j1";
-  rec.request_id = "r1";
-  rec.principal = "p";
-  ASSERT_EQ(store.insertOrGet(rec), Store::Insert::kCreated);
+  Follower f("reattach", "j1");
+  const std::string& dir = f.dir;
+  Store& store = *f.store;
+  const JobRecord& rec = f.rec;
 
   // 3,000 samples from the batch job so far, the last line cut short.
   constexpr int kFirst = 3000;
@@ -73,19 +112,10 @@ TEST(SlurmJob, AReattachReadsTheEventsFileToItsLastCompleteLineAndKeepsItsPlace)
   std::ofstream(dir + "/events.jsonl", std::ios::binary) << text << next.substr(0, 20);
   std::ofstream(dir + "/slurm.job") << "777 0\n";
 
-  SlurmOptions opts;
-  opts.enabled = true;
-  opts.squeue = std::string(SLIDEWAVE_FAKE_SLURM) + "/squeue";
-  opts.scancel = std::string(SLIDEWAVE_FAKE_SLURM) + "/scancel";
-  opts.poll_seconds = 0.02;
+  SlurmOptions opts = Follower::options();
   opts.offset_save_seconds = 0.0;
-  SlurmQueue queue(opts.squeue);
-  std::atomic<bool> cancel{false};
   SlurmOutcome out;
-  std::thread follower([&] {
-    SlurmJob job(opts, queue, store, dir, rec.id);
-    out = job.run(v1::Scenario(), cancel, [] { return false; });
-  });
+  std::thread follower = f.follow(opts, out);
   // It has every complete line, and says so in slurm.job.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   while (savedOffset(dir) != complete && std::chrono::steady_clock::now() < deadline)
@@ -113,7 +143,6 @@ TEST(SlurmJob, AReattachReadsTheEventsFileToItsLastCompleteLineAndKeepsItsPlace)
     ASSERT_TRUE(evs[k].has_sample()) << "event " << k;
     ASSERT_EQ(evs[k].sample().step(), k) << "event " << k;
   }
-  std::filesystem::remove_all(root);
 }
 
 v1::JobEvent progress(int step) {
@@ -141,20 +170,11 @@ v1::JobEvent stateLine(v1::JobState s) {
 // 120. Its progress from there on is in the log after the first one's (the
 // step goes back), and the job's wall time is both batch jobs' (2 + 3 s).
 TEST(SlurmJob, AResubmittedBatchJobsProgressIsLoggedAndTheWallTimesAddUp) {
-  const auto root = std::filesystem::temp_directory_path() /
-                    ("slidewave-slurmjob-resubmit-" + std::to_string(getpid()));
-  std::filesystem::remove_all(root);
-  const std::string queue_dir = (root / "q").string(), dir = (root / "job").string();
-  std::filesystem::create_directories(queue_dir);
-  std::filesystem::create_directories(dir);
-  std::ofstream(queue_dir + "/777.pid") << getpid() << "\n";  // running
-  setenv("FAKE_SLURM_DIR", queue_dir.c_str(), 1);
-  Store store((root / "jobs.db").string());
-  JobRecord rec;
-  rec.id = "j2";
-  rec.request_id = "r2";
-  rec.principal = "p";
-  ASSERT_EQ(store.insertOrGet(rec), Store::Insert::kCreated);
+  Follower f("resubmit", "j2");
+  const std::filesystem::path& root = f.root;
+  const std::string &queue_dir = f.queue_dir, &dir = f.dir;
+  Store& store = *f.store;
+  const JobRecord& rec = f.rec;
   std::ofstream(dir + "/events.jsonl", std::ios::binary)
       << jsonLine(progress(100)) << jsonLine(progress(200)) << jsonLine(summaryLine(2.0))
       << jsonLine(stateLine(v1::CANCELLED));
@@ -169,20 +189,10 @@ TEST(SlurmJob, AResubmittedBatchJobsProgressIsLoggedAndTheWallTimesAddUp) {
                         << (root / "resumed.jsonl").string() << "' >> \"$ev\"\n";
   std::filesystem::permissions(runner, std::filesystem::perms::owner_all);
 
-  SlurmOptions opts;
-  opts.enabled = true;
-  opts.sbatch = std::string(SLIDEWAVE_FAKE_SLURM) + "/sbatch";
-  opts.squeue = std::string(SLIDEWAVE_FAKE_SLURM) + "/squeue";
-  opts.scancel = std::string(SLIDEWAVE_FAKE_SLURM) + "/scancel";
+  SlurmOptions opts = Follower::options();
   opts.runner = runner;
-  opts.poll_seconds = 0.02;
-  SlurmQueue queue(opts.squeue);
-  std::atomic<bool> cancel{false};
   SlurmOutcome out;
-  std::thread follower([&] {
-    SlurmJob job(opts, queue, store, dir, rec.id);
-    out = job.run(v1::Scenario(), cancel, [] { return false; });
-  });
+  std::thread follower = f.follow(opts, out);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   std::ofstream(queue_dir + "/777.pid") << 999999999 << "\n";  // it has left the queue
   follower.join();
@@ -193,7 +203,6 @@ TEST(SlurmJob, AResubmittedBatchJobsProgressIsLoggedAndTheWallTimesAddUp) {
   for (const v1::JobEvent& ev : store.events(rec.id, 1, 100))
     if (ev.has_progress()) steps.push_back(ev.progress().step());
   EXPECT_EQ(steps, (std::vector<long long>{100, 200, 150, 250}));
-  std::filesystem::remove_all(root);
 }
 
 }  // namespace
