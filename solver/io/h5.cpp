@@ -37,10 +37,18 @@ int systemErrorOnStack() {
   const int err = systemErrorOnStack();
   H5Eclear2(H5E_DEFAULT);
   if (err == 0) throw Error("HDF5: " + what);
-  const std::string msg = "HDF5: " + what + ": " + std::strerror(err);
+  throwSystemError("HDF5: " + what, err);
+}
+
+}  // namespace
+
+void throwSystemError(const std::string& what, int err) {
+  const std::string msg = what + ": " + std::strerror(err);
   if (err == ENOSPC || err == EDQUOT || err == EFBIG) throw NoSpace(msg);
   throw Error(msg);
 }
+
+namespace {
 
 void check(herr_t status, const std::string& what) {
   if (status < 0) fail(what);

@@ -23,6 +23,9 @@ class NoSpace : public Error {
   using Error::Error;
 };
 
+// Throws `what: strerror(err)`, as NoSpace for the errors of a full disk.
+[[noreturn]] void throwSystemError(const std::string& what, int err);
+
 // Owns one HDF5 identifier (file, group, dataset, ...).
 class Handle {
  public:

@@ -616,12 +616,7 @@ void ResultFile::writeXdmf() const {
     x << "  </Grid>\n </Domain>\n</Xdmf>\n";
     x.close();
     // A full disk leaves the previous, complete XDMF file in place.
-    if (!x) {
-      const int err = errno;
-      const std::string msg = "writing " + tmp + ": " + std::strerror(err);
-      if (err == ENOSPC || err == EDQUOT || err == EFBIG) throw h5::NoSpace(msg);
-      throw h5::Error(msg);
-    }
+    if (!x) h5::throwSystemError("writing " + tmp, errno);
   }
   std::rename(tmp.c_str(), xdmfPath().c_str());
 }
