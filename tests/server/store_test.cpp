@@ -4,13 +4,13 @@
 #include "jobs/store.hpp"
 
 #include <gtest/gtest.h>
-#include <signal.h>
 #include <sqlite3.h>
-#include <sys/resource.h>
 
 #include <atomic>
 #include <filesystem>
 #include <string>
+
+#include "solver/test_cases.hpp"
 
 namespace slidewave::server {
 namespace {
@@ -120,12 +120,8 @@ TEST(Store, AFailedCommitIsReportedToItsJobOnce) {
   Store store(path);
   const std::string a = newJob(store, "a"), b = newJob(store, "b");
   store.flushEvents();
-  rlimit old{};
-  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
-  const auto previous = signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of the signal
-  rlimit full = old;
-  full.rlim_cur = 64 * 1024;  // below what 3,000 events need
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &full), 0);
+  testing::FileSizeLimit full(64 * 1024);  // below what 3,000 events need
+  ASSERT_TRUE(full.active());
   // Reported by a's next enqueue or flush after the failed commit.
   int reported = 0;
   for (int k = 0; k < 3000; ++k) {
@@ -144,8 +140,7 @@ TEST(Store, AFailedCommitIsReportedToItsJobOnce) {
   EXPECT_GE(reported, 1);
   EXPECT_NO_THROW(store.flushEvents(b));  // b had nothing in the failed commits
   EXPECT_NO_THROW(store.flushEvents(a));  // each failure reported once
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old), 0);
-  signal(SIGXFSZ, previous);
+  full.lift();
   // Room again: a's later events and b's go in, numbered on from what is on disk.
   store.enqueueEvent(a, sample(1));
   store.enqueueEvent(b, sample(2));

@@ -1,12 +1,11 @@
 #include <gtest/gtest.h>
 #include <omp.h>
-#include <signal.h>
-#include <sys/resource.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
+#include <optional>
 
 #include "io/h5.hpp"
 #include "io/result_file.hpp"
@@ -204,20 +203,18 @@ void expectAFullDiskStopsTheRunAndTheFileResumes(bool room_check) {
     first = sim.steps();
   }
   if (!room_check) setenv("SLIDEWAVE_FAILPOINT", "no-room-check", 1);
-  rlimit old{};
-  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
-  const auto previous = signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of the signal
-  rlimit full = old;
-  full.rlim_cur = std::filesystem::file_size(path) + 600 * 1024;
+  const rlim_t limit = std::filesystem::file_size(path) + 600 * 1024;
   std::int64_t stopped_at = 0;
   std::string message;
   {
+    std::optional<testing::FileSizeLimit> full;  // outlives the file: it closes under the limit
     Simulation sim(c);
     sim.restore(ResultFile::readCheckpoint(path));
     ResultFile file(path, sim, ResultFile::Resume{});
     ObserverList obs;
     obs.add(&file);
-    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &full), 0);
+    full.emplace(limit);
+    ASSERT_TRUE(full->active());
     try {
       sim.run(obs, n - first);
     } catch (const h5::NoSpace& e) {
@@ -229,8 +226,6 @@ void expectAFullDiskStopsTheRunAndTheFileResumes(bool room_check) {
     }
     stopped_at = sim.steps();
   }  // closed (or let go) with the limit still on, as a stopped job's file is
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old), 0);
-  signal(SIGXFSZ, previous);
   unsetenv("SLIDEWAVE_FAILPOINT");
   ASSERT_LT(stopped_at, n) << "the disk never filled: the test did not test";
   ASSERT_GT(stopped_at, first + 10) << "no snapshot fitted: the limit is too tight to test";

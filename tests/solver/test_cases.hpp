@@ -1,5 +1,7 @@
 #pragma once
 // Small cases built in code for the tests.
+#include <signal.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -51,6 +53,37 @@ inline Case viscousColumn(double mu, ViscousUpdate mode) {
   c.numerics.viscous_update = mode;
   return c;
 }
+
+// A full disk for this process: writes past `bytes` fail with EFBIG
+// (SIGXFSZ ignored instead of ending the process) until lift() or the end
+// of the guard's scope, which put the limit and the signal back, also when
+// an ASSERT leaves the test early.
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(rlim_t bytes) {
+    if (getrlimit(RLIMIT_FSIZE, &old_) != 0) return;
+    previous_ = signal(SIGXFSZ, SIG_IGN);
+    rlimit full = old_;
+    full.rlim_cur = bytes;
+    active_ = setrlimit(RLIMIT_FSIZE, &full) == 0;
+    if (!active_) signal(SIGXFSZ, previous_);
+  }
+  FileSizeLimit(const FileSizeLimit&) = delete;
+  FileSizeLimit& operator=(const FileSizeLimit&) = delete;
+  ~FileSizeLimit() { lift(); }
+  bool active() const { return active_; }
+  void lift() {
+    if (!active_) return;
+    setrlimit(RLIMIT_FSIZE, &old_);
+    signal(SIGXFSZ, previous_);
+    active_ = false;
+  }
+
+ private:
+  rlimit old_{};
+  sighandler_t previous_ = SIG_DFL;
+  bool active_ = false;
+};
 
 inline std::string tempPath(const std::string& name) {
   const char* dir = std::getenv("TMPDIR");
