@@ -43,6 +43,7 @@ slidewave_test_suite(solver_validation_tests validation 1800
   solver/controlled_slip_test.cpp
   solver/pontesei_test.cpp
   solver/impulse_wave_test.cpp
+  solver/solitary_wave_test.cpp
   solver/body_validation_test.cpp
 )
 

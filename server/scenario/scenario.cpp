@@ -157,6 +157,51 @@ Vec checkedVelocity(const v1::Point& v, const std::string& field, Checker& chk) 
   return Vec::Zero();
 }
 
+// A FluidBody's solitary wave (`f` names the body): checks its fields and
+// gives the region the wave and a polygon whose top is the wave's surface,
+// sampled every dx / 4.
+void solitaryWave(const v1::FluidBody& b, const std::string& f, const Numerics& nu,
+                  const Domain& domain, bool domain_ok, Checker& chk, FluidRegion& reg) {
+  const v1::SolitaryWave& w = b.solitary_wave();
+  const std::string fw = f + ".solitary_wave";
+  if (!b.has_rectangle()) {
+    chk.fail(fw, "needs a rectangle body (its top is the still water, its bottom the bed)");
+    return;
+  }
+  if (reg.velocity != Vec::Zero())
+    chk.fail(f + ".velocity", "must be zero with a solitary_wave (the wave sets the velocities)");
+  if (nu.gravity[0] != 0.0 || !(nu.gravity[kVertical] < 0.0))
+    chk.fail(fw, "needs gravity along -z (numerics.gravity is (" + num(nu.gravity[0]) + ", " +
+                     num(nu.gravity[kVertical]) + "))");
+  const Vec lo = toVec(b.rectangle().lower()), hi = toVec(b.rectangle().upper());
+  const double depth = hi[kVertical] - lo[kVertical];
+  if (!(depth > 0.0) || !(hi[0] > lo[0]) || !(nu.dx > 0.0)) return;  // reported elsewhere
+  if ((hi[0] - lo[0]) / nu.dx > 4e6) {
+    chk.fail(fw, "the rectangle is more than 4e6 spacings (numerics.dx) long");
+    return;
+  }
+  bool ok = chk.range(fw + ".height", w.height(), 0.0, 0.6 * depth, true);
+  ok = chk.range(fw + ".crest_x", w.crest_x(), lo[0], hi[0]) && ok;
+  if (!ok) return;
+  if (domain_ok && hi[kVertical] + w.height() > domain.hi[kVertical])
+    chk.fail(fw + ".height", "the crest at " + num(hi[kVertical] + w.height()) +
+                                 " m rises above the domain's top (" + num(domain.hi[kVertical]) +
+                                 " m)");
+  SolitaryWave& sw = reg.wave;
+  sw.height = w.height();
+  sw.depth = depth;
+  sw.bed = lo[kVertical];
+  sw.crest_x = w.crest_x();
+  sw.direction = w.towards_negative() ? -1 : 1;
+  reg.polygon = {lo, Vec(hi[0], lo[kVertical])};
+  const double step = nu.dx / 4.0;
+  const long n = std::max(1L, static_cast<long>(std::ceil((hi[0] - lo[0]) / step)));
+  for (long i = n; i >= 0; --i) {
+    const double x = lo[0] + (hi[0] - lo[0]) * static_cast<double>(i) / static_cast<double>(n);
+    reg.polygon.push_back(Vec(x, hi[kVertical] + sw.eta(x)));
+  }
+}
+
 // The vertices of a body's polygon (`field` names it), each inside the
 // domain (unless domain is null), the polygon simple and with area. Returns
 // false, with the errors reported, when it is not.
@@ -193,10 +238,19 @@ std::vector<Vec> groundOf(const v1::Site& site) {
   return g;
 }
 
+// Rows of wall particles a terrain line gets unless it says: enough for the
+// kernel's support 2h (ceil(2 h / dx)), and at least 3 as before h_over_dx
+// could exceed 1.5: 3 at the default 1.5, 4 at 2, 6 at 3. Fewer rows than the
+// support leave the fluid near the wall short of neighbours behind it.
+int defaultWallLayers(double h_over_dx) {
+  const double rows = std::ceil(2.0 * h_over_dx - 1e-9);
+  return std::max(3, std::min(8, static_cast<int>(rows)));
+}
+
 // The derived domain of a site: the bounding box of the ground and of the
 // slides (layers at a generous thickness estimate), with room below and at
 // the sides for the wall layers, and above for the wave.
-void deriveSiteDomain(const v1::Scenario& s, double dx, Domain& dom) {
+void deriveSiteDomain(const v1::Scenario& s, double dx, double h_over_dx, Domain& dom) {
   const std::vector<Vec> ground = groundOf(s.site());
   if (ground.empty()) return;
   Vec lo = ground.front(), hi = lo;
@@ -225,7 +279,8 @@ void deriveSiteDomain(const v1::Scenario& s, double dx, Domain& dom) {
       }
     }
   }
-  const int layers = s.site().ground_layers() > 0 ? s.site().ground_layers() : 3;
+  const int layers =
+      s.site().ground_layers() > 0 ? s.site().ground_layers() : defaultWallLayers(h_over_dx);
   const double side = (layers + 4) * dx;
   const double relief = hi[1] - lo[1];
   dom.lo = lo - Vec(side, side);
@@ -280,6 +335,7 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
   TerrainLine line;
   line.points = ground;
   line.slip = lineSlip(site.ground_condition(), "site.ground_condition", chk);
+  line.layers = defaultWallLayers(c.numerics.h_over_dx);
   if (site.ground_layers() != 0 && chk.range("site.ground_layers", site.ground_layers(), 1, 8))
     line.layers = site.ground_layers();
   c.terrain.push_back(line);
@@ -808,7 +864,7 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   c.domain.lo = toVec(d.lower());
   c.domain.hi = toVec(d.upper());
   const bool derived_domain = s.has_site() && !s.has_domain();
-  if (derived_domain && dx_ok) deriveSiteDomain(s, nu.dx, c.domain);
+  if (derived_domain && dx_ok) deriveSiteDomain(s, nu.dx, nu.h_over_dx, c.domain);
   bool domain_ok = true;
   const char* axis[] = {"x", "z"};
   for (int k = 0; k < kDim; ++k) {
@@ -980,8 +1036,9 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     } else {
       chk.fail(f, "needs a shape: rectangle or polygon");
     }
-    if (!reg.polygon.empty()) fluid_area += 0.5 * std::abs(signedArea2(reg.polygon));
     reg.velocity = checkedVelocity(b.velocity(), f + ".velocity", chk);
+    if (b.has_solitary_wave()) solitaryWave(b, f, nu, c.domain, domain_ok, chk, reg);
+    if (!reg.polygon.empty()) fluid_area += 0.5 * std::abs(signedArea2(reg.polygon));
     c.regions.push_back(reg);
   }
   if (dx_ok && fluid_area / (nu.dx * nu.dx) > limits.max_particles)
@@ -1005,6 +1062,7 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     if (line.points.size() >= 4 && selfIntersects(line.points, false))
       chk.fail(f + ".points", "the polyline intersects itself");
     line.slip = lineSlip(tr.condition(), f + ".condition", chk);
+    line.layers = defaultWallLayers(nu.h_over_dx);
     if (tr.layers() != 0 && chk.range(f + ".layers", tr.layers(), 1, 8)) line.layers = tr.layers();
     c.terrain.push_back(line);
   }

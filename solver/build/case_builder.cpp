@@ -262,12 +262,14 @@ BuiltCase buildCase(const Case& c) {
   std::unordered_set<long long> covered;
   for (long long key : out.bodies.initialFootprint(nx + 1)) covered.insert(key);
   std::vector<char> phantom;
+  const double g = -(c.numerics.gravity + c.numerics.body_force)[kVertical];
   for (const FluidRegion& reg : c.regions) {
     if (reg.material < 0 || reg.material >= static_cast<int>(c.materials.size()))
       throw std::invalid_argument("buildCase: region material out of range");
     forLatticePointsIn(c, reg.polygon, [&](long i, long k) {
       if (taken.insert(k * (nx + 1) + i).second) {
-        seeds.push_back({i, k, reg.material, reg.velocity});
+        const Vec v = reg.wave.height > 0.0 ? reg.wave.velocity(lat.point(i, k), g) : reg.velocity;
+        seeds.push_back({i, k, reg.material, v});
         phantom.push_back(covered.count(k * (nx + 1) + i) > 0);
       }
     });
@@ -276,7 +278,6 @@ BuiltCase buildCase(const Case& c) {
   // Hydrostatic start: integrate rho0 g down each lattice column from the
   // top particle (whose cell top is the free surface) so that layered
   // materials get the right pressure at every depth.
-  const double g = -(c.numerics.gravity + c.numerics.body_force)[kVertical];
   std::map<long, std::vector<std::size_t>> columns;
   for (std::size_t s = 0; s < seeds.size(); ++s) columns[seeds[s].i].push_back(s);
   std::vector<double> pressure(seeds.size(), 0.0);

@@ -7,9 +7,11 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/dimension.hpp"
+#include "core/solitary_wave.hpp"
 
 namespace slidewave {
 
@@ -107,9 +109,15 @@ struct Material {
 // a polygon with four vertices; vertices are in counter-clockwise or clockwise
 // order, the filling rule is even-odd.
 struct FluidRegion {
+  FluidRegion() = default;
+  FluidRegion(std::vector<Vec> polygon_, int material_, Vec velocity_)
+      : polygon(std::move(polygon_)), material(material_), velocity(velocity_) {}
   std::vector<Vec> polygon;
   int material = 0;
   Vec velocity = Vec::Zero();
+  // With wave.height > 0 the particles start with the wave's velocity
+  // instead of `velocity` (the polygon's top is then the wave's surface).
+  SolitaryWave wave;
 };
 
 // Fixed boundary particles along a polyline (Adami, Hu & Adams 2012). The

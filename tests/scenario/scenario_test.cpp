@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "build/case_builder.hpp"
+#include "build/geometry.hpp"
 #include "solver/test_cases.hpp"
 #include "time/simulation.hpp"
 
@@ -44,7 +47,7 @@ TEST(Scenario, RepositoryCasesAreValid) {
     EXPECT_TRUE(t.ok()) << e.path() << ":\n" << formatErrors(t.errors);
     ++files;
   }
-  EXPECT_GE(files, 7);
+  EXPECT_GE(files, 9);
 }
 
 TEST(Scenario, DefaultsAreFilledIn) {
@@ -201,6 +204,97 @@ TEST(Scenario, InvalidRigidBodiesNameTheField) {
   EXPECT_TRUE(t.ok()) << formatErrors(t.errors);
 }
 
+// A solitary wave on a rectangle 10 m x 1 m: the `wave` member of the
+// fluid body's JSON (empty: none).
+Translation withWave(const std::string& wave, const std::string& shape = "",
+                     const std::string& extra = "") {
+  const std::string body =
+      shape.empty() ? R"("rectangle": {"lower": {"x": 0, "z": 0}, "upper": {"x": 10, "z": 1}})"
+                    : shape;
+  return fromJson(R"({
+    "domain": {"lower": {"x": 0, "z": 0}, "upper": {"x": 10, "z": 1.5}},
+    "materials": [{"name": "water", "density": 1000}],
+    "fluids": [{)" +
+                  body + R"(, "solitary_wave": )" + wave + extra + R"(}],
+    "numerics": {"dx": 0.05, "duration": 1}})");
+}
+
+TEST(Scenario, ASolitaryWaveShapesTheSurfaceAndSetsTheVelocities) {
+  const Translation t = withWave(R"({"height": 0.2, "crest_x": 5})");
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  const SolitaryWave& w = t.spec.regions[0].wave;
+  EXPECT_EQ(w.height, 0.2);
+  EXPECT_EQ(w.depth, 1.0);
+  EXPECT_EQ(w.crest_x, 5.0);
+  EXPECT_EQ(w.direction, 1);
+  // The polygon's top is the wave's surface: its area is the still water's
+  // plus the wave's volume between the ends, 2 H tanh(5 k) / k, to the
+  // trapezoid rule's error at dx / 4.
+  const double k = std::sqrt(3.0 * 0.2 / 4.0), volume = 2.0 * 0.2 * std::tanh(5.0 * k) / k;
+  EXPECT_NEAR(0.5 * std::abs(signedArea2(t.spec.regions[0].polygon)), 10.0 + volume, 1e-4);
+
+  const BuiltCase b = buildCase(t.spec);
+  const double g = 9.81, C = std::sqrt(g * 1.2), dx = 0.05;
+  double excess = 0.0, momentum = 0.0, w_max = 0.0;
+  std::size_t fluid = 0;
+  for (std::size_t i = 0; i < b.particles.size(); ++i) {
+    if (b.particles.kind[i] != 0) continue;
+    ++fluid;
+    const double x = b.particles.r[0][i], z = b.particles.r[1][i];
+    const Vec v(b.particles.v[0][i], b.particles.v[1][i]);
+    const double e = w.eta(x);
+    // u = C eta / (d + eta), w = -z du/dx: each particle, to round-off.
+    ASSERT_NEAR(v[0], C * e / (1.0 + e), 1e-12) << x;
+    ASSERT_NEAR(v[1], -z * C / ((1.0 + e) * (1.0 + e)) * w.detadx(x), 1e-12) << x;
+    momentum += v[0] * dx * dx;
+    w_max = std::max(w_max, std::abs(v[1]));
+    if (z > 1.0) excess += dx * dx;
+  }
+  // The water above the still level is the wave's volume to within the
+  // lattice's quantisation of the surface (one row of cells along the
+  // wave's length, dx x 2 / k ~ 0.12 m2: the volume 0.73 m2 within a sixth).
+  EXPECT_NEAR(excess, volume, volume / 6) << fluid;
+  // Depth-integrated u is C eta: the momentum per density is C 2 H / k,
+  // within the same quantisation.
+  EXPECT_NEAR(momentum, C * volume, C * volume / 6);
+  EXPECT_GT(w_max, 0.0);
+
+  const Translation back = withWave(R"({"height": 0.2, "crest_x": 5, "towards_negative": true})");
+  ASSERT_TRUE(back.ok()) << formatErrors(back.errors);
+  const BuiltCase bb = buildCase(back.spec);
+  double m_back = 0.0;
+  for (std::size_t i = 0; i < bb.particles.size(); ++i)
+    if (bb.particles.kind[i] == 0) m_back += bb.particles.v[0][i] * dx * dx;
+  EXPECT_NEAR(m_back, -momentum, 1e-9);
+}
+
+TEST(Scenario, InvalidSolitaryWavesNameTheField) {
+  EXPECT_TRUE(hasError(withWave(R"({"height": 0, "crest_x": 5})"), "fluids[0].solitary_wave.height",
+                       "must be in (0, 0.6]"));
+  EXPECT_TRUE(hasError(withWave(R"({"height": 0.7, "crest_x": 5})"),
+                       "fluids[0].solitary_wave.height", "must be in (0, 0.6]"));
+  EXPECT_TRUE(hasError(withWave(R"({"height": 0.2, "crest_x": 11})"),
+                       "fluids[0].solitary_wave.crest_x", "must be in [0, 10]"));
+  EXPECT_TRUE(hasError(withWave(R"({"height": 0.6, "crest_x": 5})"),
+                       "fluids[0].solitary_wave.height", "above the domain's top"));
+  EXPECT_TRUE(hasError(
+      withWave(
+          R"({"height": 0.2, "crest_x": 5})",
+          R"("polygon": {"vertices": [{"x": 0, "z": 0}, {"x": 4, "z": 0}, {"x": 4, "z": 1}]})"),
+      "fluids[0].solitary_wave", "needs a rectangle"));
+  EXPECT_TRUE(hasError(
+      withWave(R"({"height": 0.2, "crest_x": 5})", "", R"(, "velocity": {"x": 1, "z": 0})"),
+      "fluids[0].velocity", "must be zero with a solitary_wave"));
+  const Translation sideways = fromJson(R"({
+    "domain": {"lower": {"x": 0, "z": 0}, "upper": {"x": 10, "z": 1.5}},
+    "materials": [{"name": "water", "density": 1000}],
+    "fluids": [{"rectangle": {"lower": {"x": 0, "z": 0}, "upper": {"x": 10, "z": 1}},
+                "solitary_wave": {"height": 0.2, "crest_x": 5}}],
+    "numerics": {"dx": 0.05, "duration": 1, "gravity": {"x": 1, "z": -9.81}}})");
+  EXPECT_TRUE(hasError(sideways, "fluids[0].solitary_wave", "needs gravity along -z"))
+      << formatErrors(sideways.errors);
+}
+
 TEST(Scenario, RejectsUnknownFieldsAndBadJson) {
   std::string j = kValid;
   j.replace(j.find("\"dx\""), 4, "\"dxx\"");
@@ -256,6 +350,32 @@ TEST(Scenario, RefusesTerrainWithMoreWallParticlesThanTheLimit) {
     "numerics": {"dx": 0.1, "duration": 0.01}})";
   const Translation t = fromJson(j);
   EXPECT_TRUE(hasError(t, "terrain[0].points", "wall particles")) << formatErrors(t.errors);
+}
+
+// Terrain and a site's ground get enough rows of wall particles for the
+// kernel's support 2h unless they say: 3 at h = 1.5 dx, 4 at 2 dx, 6 at 3 dx.
+TEST(Scenario, WallLayersCoverTheKernelsSupport) {
+  const auto layers = [](const std::string& numerics, const std::string& terrain_extra) {
+    const Translation t = fromJson(R"({
+      "domain": {"lower": {"x": 0, "z": 0}, "upper": {"x": 2, "z": 2}},
+      "materials": [{"name": "water", "density": 1000}],
+      "fluids": [{"rectangle": {"lower": {"x": 0.5, "z": 0.5}, "upper": {"x": 1, "z": 1}}}],
+      "terrain": [{"points": [{"x": 0.4, "z": 0.4}, {"x": 1.6, "z": 0.4}])" +
+                                   terrain_extra + R"(}],
+      "numerics": {"dx": 0.05, "duration": 0.1)" +
+                                   numerics + "}}");
+    EXPECT_TRUE(t.ok()) << formatErrors(t.errors);
+    return t.ok() ? t.spec.terrain[0].layers : -1;
+  };
+  EXPECT_EQ(layers("", ""), 3);
+  EXPECT_EQ(layers(R"(, "h_over_dx": 1.2)", ""), 3);
+  EXPECT_EQ(layers(R"(, "h_over_dx": 2)", ""), 4);
+  EXPECT_EQ(layers(R"(, "h_over_dx": 2.2)", ""), 5);
+  EXPECT_EQ(layers(R"(, "h_over_dx": 3)", ""), 6);
+  EXPECT_EQ(layers(R"(, "h_over_dx": 2)", R"(, "layers": 2)"), 2);  // as asked
+
+  Case flume = testing::loadCase("cases/impulse-flume.json");  // a site, h = 1.5 dx
+  EXPECT_EQ(flume.terrain[0].layers, 3);
 }
 
 const FieldError* findError(const Translation& t, const std::string& field) {
