@@ -138,14 +138,14 @@ TEST(SolitaryWave, TravelsSixteenDepthsAndRunsUpTheWallAsSuAndMirieSay) {
   // by a few per cent (measured 0.937-0.974 H; over a longer channel this
   // spacing loses about 0.6 % a depth beyond 16 d, docs). A model that lost
   // 1 % of the height per depth travelled would read 0.84 H at 16 d; a start
-  // without the wave's velocities splits into two waves of about H/2.
+  // without the wave's velocities would split into two waves of about H/2.
   for (const Passage& p : r.gauges) {
     EXPECT_GT(p.crest, 0.90 * r.H);
     EXPECT_LT(p.crest, 1.02 * r.H);
   }
   // sqrt(g (d + H)) is the first-order speed; the full equations' wave of
   // this height runs 0.1 % slower (Fenton 1972). The model's wave runs
-  // faster at this spacing: +5.3 % at d/20, +1.3 % at d/40 (docs), a
+  // faster at this spacing: +5.3 % at d/20, -0.5 % at d/40 (docs), a
   // discretisation error that converges. The bound [-1 %, +8 %] holds that;
   // a gravity 10 % too strong adds 5 % and fails.
   EXPECT_GT(r.celerity, 0.99 * r.C);
