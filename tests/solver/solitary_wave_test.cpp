@@ -118,58 +118,48 @@ WaveRun runCase(double h_over_dx) {
   return r;
 }
 
-// Run-up on the wall against Su & Mirie for the wave that arrives (its height
-// 5 d before the wall), which separates the run-up from the travel. Su &
-// Mirie agree with Maxworthy's (1976) experiments and Cooker et al.'s (1997)
-// potential-flow computations to a few per cent for A <= 0.3; the probe
-// reads the top of a particle (centre + dx/2), so the bound is half a
-// spacing (6 % of R).
-void expectSuMirieRunup(const WaveRun& r) {
+// The bounds both tests share, with the crest's band [crest_lo, crest_hi] H
+// their own.
+//  Celerity: sqrt(g (d + H)) is the first-order speed; the full equations'
+// wave of this height runs 0.1 % slower (Fenton 1972). The model's wave runs
+// faster at d/20: +5.3 % with h = 1.5 dx (-0.5 % at d/40), +1.7 % with 2 dx
+// (docs), a discretisation error that converges. The bound [-1 %, +8 %]
+// holds that; a gravity 10 % too strong adds 5 % and fails.
+//  Run-up on the wall, against Su & Mirie for the wave that arrives (its
+// height 5 d before the wall), which separates the run-up from the travel:
+// Su & Mirie agree with Maxworthy's (1976) experiments and Cooker et al.'s
+// (1997) potential-flow computations to a few per cent for A <= 0.3; the
+// probe reads the top of a particle (centre + dx/2), so the bound is half a
+// spacing (6 % of R). Measured -2.9 % (1.5 dx) and -3.0 % (2 dx) at d/20,
+// -1.4 % at d/40; without density diffusion (delta = 0) the run-up falls
+// 10 % short and fails.
+void expectTheWave(const WaveRun& r, double crest_lo, double crest_hi) {
   ASSERT_EQ(r.gauges.size(), 4u);
+  for (const Passage& p : r.gauges) {
+    EXPECT_GT(p.crest, crest_lo * r.H);
+    EXPECT_LT(p.crest, crest_hi * r.H);
+  }
+  EXPECT_GT(r.celerity, 0.99 * r.C);
+  EXPECT_LT(r.celerity, 1.08 * r.C);
   EXPECT_NEAR(r.runup, suMirieRunup(r.gauges.back().crest / r.d) * r.d, 0.5 * r.dx);
 }
 
-// The case as it is, with the default kernel and h = 1.5 dx.
+// The case as it is, with the default kernel and h = 1.5 dx. The wave keeps
+// its height: a first-order start is not an exact solitary wave of the full
+// equations, it sheds a small tail and its height moves by a few per cent
+// (measured 0.937-0.974 H; over a longer channel this spacing loses about
+// 0.6 % a depth beyond 16 d, docs). A model that lost 1 % of the height per
+// depth travelled would read 0.84 H at 16 d; a start without the wave's
+// velocities would split into two waves of about H/2.
 TEST(SolitaryWave, TravelsSixteenDepthsAndRunsUpTheWallAsSuAndMirieSay) {
-  const WaveRun r = runCase(1.5);
-  ASSERT_EQ(r.gauges.size(), 4u);
-  // The wave keeps its height. A first-order start is not an exact solitary
-  // wave of the full equations: it sheds a small tail and its height moves
-  // by a few per cent (measured 0.937-0.974 H; over a longer channel this
-  // spacing loses about 0.6 % a depth beyond 16 d, docs). A model that lost
-  // 1 % of the height per depth travelled would read 0.84 H at 16 d; a start
-  // without the wave's velocities would split into two waves of about H/2.
-  for (const Passage& p : r.gauges) {
-    EXPECT_GT(p.crest, 0.90 * r.H);
-    EXPECT_LT(p.crest, 1.02 * r.H);
-  }
-  // sqrt(g (d + H)) is the first-order speed; the full equations' wave of
-  // this height runs 0.1 % slower (Fenton 1972). The model's wave runs
-  // faster at this spacing: +5.3 % at d/20, -0.5 % at d/40 (docs), a
-  // discretisation error that converges. The bound [-1 %, +8 %] holds that;
-  // a gravity 10 % too strong adds 5 % and fails.
-  EXPECT_GT(r.celerity, 0.99 * r.C);
-  EXPECT_LT(r.celerity, 1.08 * r.C);
-  // Measured -2.9 %; without density diffusion (delta = 0) the run-up falls
-  // 10 % short and fails.
-  expectSuMirieRunup(r);
+  expectTheWave(runCase(1.5), 0.90, 1.02);
 }
 
 // With h = 2 dx (what docs/cases.md recommends for waves that travel far)
 // the Wendland kernel carries the wave without loss: measured 0.99-1.03 H
-// here and 0.99-1.03 H over 44 depths (docs). The floor of 0.98 H fails at
-// h = 1.5 dx (0.937 H at x = 17 m).
-TEST(SolitaryWave, KeepsItsHeightWithTheWiderKernel) {
-  const WaveRun r = runCase(2.0);
-  ASSERT_EQ(r.gauges.size(), 4u);
-  for (const Passage& p : r.gauges) {
-    EXPECT_GT(p.crest, 0.98 * r.H);
-    EXPECT_LT(p.crest, 1.05 * r.H);
-  }
-  EXPECT_GT(r.celerity, 0.99 * r.C);
-  EXPECT_LT(r.celerity, 1.08 * r.C);
-  expectSuMirieRunup(r);
-}
+// here and over 44 depths (docs). The floor of 0.98 H fails at h = 1.5 dx
+// (0.937 H at x = 17 m).
+TEST(SolitaryWave, KeepsItsHeightWithTheWiderKernel) { expectTheWave(runCase(2.0), 0.98, 1.05); }
 
 }  // namespace
 }  // namespace slidewave
