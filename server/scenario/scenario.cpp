@@ -180,7 +180,10 @@ void solitaryWave(const v1::FluidBody& b, const std::string& f, const Numerics& 
     chk.fail(fw, "the rectangle is more than 4e6 spacings (numerics.dx) long");
     return;
   }
-  bool ok = chk.range(fw + ".height", w.height(), 0.0, 0.6 * depth, true);
+  bool ok = std::isfinite(w.height()) && w.height() > 0.0 && w.height() <= 0.6 * depth;
+  if (!ok)
+    chk.fail(fw + ".height", "is " + num(w.height()) + ", must be in (0, " + num(0.6 * depth) +
+                                 "] (0.6 x the rectangle's height, the still-water depth)");
   ok = chk.range(fw + ".crest_x", w.crest_x(), lo[0], hi[0]) && ok;
   if (!ok) return;
   if (domain_ok && hi[kVertical] + w.height() > domain.hi[kVertical])
