@@ -6,7 +6,7 @@
 //   w = -(z - z_bed) du/dx    (continuity with a depth-uniform u),
 // so that the surface moves with the wave: w(z_bed + d + eta) = -s C d eta' / (d + eta).
 // It is not an exact solution of the full equations: a wave started this way
-// sheds a small trailing tail and settles a few per cent lower
+// sheds a small trailing tail and its height moves by a few per cent
 // (docs/validation.md, "A solitary wave").
 #include <cmath>
 
