@@ -241,10 +241,12 @@ std::vector<Vec> groundOf(const v1::Site& site) {
   return g;
 }
 
-// Rows of wall particles a terrain line gets unless it says: enough for the
-// kernel's support 2h (ceil(2 h / dx)), and at least 3 as before h_over_dx
-// could exceed 1.5: 3 at the default 1.5, 4 at 2, 6 at 3. Fewer rows than the
-// support leave the fluid near the wall short of neighbours behind it.
+// Rows of wall particles a terrain line gets unless it says: ceil(2 h / dx),
+// at least 3 (3 at the default h = 1.5 dx, 4 at 2, 6 at 3). A fluid particle
+// dx/2 from the line reaches row k at k dx, so ceil(2h/dx) - 1 rows cover its
+// support and the last is a row of margin for fluid pressed closer, as the
+// old fixed 3 had at 1.5 dx; with 3 at h = 3 dx water leaked through the
+// ground (Scenario.WaterStaysInATerrainContainerWithAWideKernel).
 int defaultWallLayers(double h_over_dx) {
   const double rows = std::ceil(2.0 * h_over_dx - 1e-9);
   return std::max(3, std::min(8, static_cast<int>(rows)));
