@@ -16,8 +16,7 @@ namespace slidewave::server {
 namespace {
 
 std::string freshDb(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("slidewave-store-" + name + "-" + std::to_string(getpid()));
+  const std::filesystem::path dir = testing::tempPath("store-" + name);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return (dir / "jobs.db").string();

@@ -1,13 +1,16 @@
 #pragma once
 // Small cases built in code for the tests.
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdlib>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "core/case.hpp"
@@ -108,10 +111,39 @@ inline double materialMass(const ParticleSet& ps, int material) {
   return s;
 }
 
+// The scratch files and directories this test process asked for (tempPath),
+// removed when the process's tests end and all of them passed; kept for a
+// look when one failed. Before 2026-12-17 nothing removed them: every run of
+// the server and Slurm tests left about 150 directories in /tmp (a full-disk
+// test's 116 MB each), 12 GB on the project's machine after two days.
+inline std::vector<std::string>& scratchPaths() {
+  static std::vector<std::string> paths;
+  return paths;
+}
+
+class ScratchCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    if (!::testing::UnitTest::GetInstance()->Passed()) return;
+    for (const std::string& p : scratchPaths()) {
+      std::error_code ec;  // a path never created, or already removed: nothing to do
+      std::filesystem::remove_all(p, ec);
+    }
+  }
+};
+
+// One registration per test program (an inline variable).
+inline const bool kScratchCleanupRegistered =
+    (::testing::AddGlobalTestEnvironment(new ScratchCleanup), true);
+
+// A scratch path for this test process, unique to it (its pid) and removed
+// at its end if every test passed (above).
 inline std::string tempPath(const std::string& name) {
   const char* dir = std::getenv("TMPDIR");
-  return std::string(dir ? dir : "/tmp") + "/slidewave-test-" + std::to_string(::getpid()) + "-" +
-         name;
+  std::string path = std::string(dir ? dir : "/tmp") + "/slidewave-test-" +
+                     std::to_string(::getpid()) + "-" + name;
+  scratchPaths().push_back(path);
+  return path;
 }
 
 }  // namespace slidewave::testing
