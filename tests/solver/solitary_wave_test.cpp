@@ -60,6 +60,7 @@ struct WaveRun {
   std::vector<Passage> gauges;  // x = 13, 17, 21, 25 m: 4 to 16 depths of travel
   double celerity = 0.0;        // the least-squares slope of x against passage time, m/s
   double runup = 0.0;           // highest on the wall, m above still water
+  double su_mirie = 0.0;        // Su & Mirie's run-up for the height arriving at 25 m, m
   double C = 0.0, H = 0.0, d = 0.0, dx = 0.0;
 };
 
@@ -71,7 +72,7 @@ WaveRun runCase(double h_over_dx) {
   WaveRun r;
   r.d = wave.depth;
   r.H = wave.height;
-  r.C = wave.celerity(9.81);
+  r.C = wave.celerity(-c.numerics.gravity[kVertical]);
   r.dx = c.numerics.dx;
   EXPECT_EQ(r.H / r.d, 0.2);  // as the case file's description says
 
@@ -103,6 +104,8 @@ WaveRun runCase(double h_over_dx) {
   r.celerity = sxx / sxt;
   for (const ProbeSample& s : rec.samples)
     if (std::isfinite(s.runup[0])) r.runup = std::max(r.runup, s.runup[0]);
+  if (r.gauges.empty()) return r;  // expectTheWave fails on it
+  r.su_mirie = suMirieRunup(r.gauges.back().crest / r.d) * r.d;
   for (std::size_t k = 0; k < r.gauges.size(); ++k)
     std::printf(
         "solitary wave, h = %.2f dx: x = %4.1f m, crest %.4f m (%.3f H), passes at %.3f s\n",
@@ -111,10 +114,9 @@ WaveRun runCase(double h_over_dx) {
       "solitary wave, h = %.2f dx: celerity %.3f m/s against sqrt(g (d + H)) = %.3f (%+.1f %%); "
       "run-up %.4f m, Su & Mirie %.4f m for the arriving %.4f m (%+.1f %%), %.4f m for H; "
       "%lld steps, %.1f s wall\n",
-      h_over_dx, r.celerity, r.C, 100 * (r.celerity / r.C - 1), r.runup,
-      suMirieRunup(r.gauges.back().crest / r.d) * r.d, r.gauges.back().crest,
-      100 * (r.runup / (suMirieRunup(r.gauges.back().crest / r.d) * r.d) - 1),
-      suMirieRunup(r.H / r.d) * r.d, static_cast<long long>(sum.steps), sum.wall_seconds);
+      h_over_dx, r.celerity, r.C, 100 * (r.celerity / r.C - 1), r.runup, r.su_mirie,
+      r.gauges.back().crest, 100 * (r.runup / r.su_mirie - 1), suMirieRunup(r.H / r.d) * r.d,
+      static_cast<long long>(sum.steps), sum.wall_seconds);
   return r;
 }
 
@@ -141,7 +143,7 @@ void expectTheWave(const WaveRun& r, double crest_lo, double crest_hi) {
   }
   EXPECT_GT(r.celerity, 0.99 * r.C);
   EXPECT_LT(r.celerity, 1.08 * r.C);
-  EXPECT_NEAR(r.runup, suMirieRunup(r.gauges.back().crest / r.d) * r.d, 0.5 * r.dx);
+  EXPECT_NEAR(r.runup, r.su_mirie, 0.5 * r.dx);
 }
 
 // The case as it is, with the default kernel and h = 1.5 dx. The wave keeps
