@@ -4,6 +4,7 @@ add_library(slidewave_solver
   core/particles.cpp
   neighbours/cell_grid.cpp
   boundaries/box.cpp
+  boundaries/terrain_guard.cpp
   bodies/rigid_bodies.cpp
   build/geometry.cpp
   build/case_builder.cpp

@@ -24,6 +24,7 @@ slidewave_test_suite(solver_unit_tests unit 300
   solver/cell_grid_test.cpp
   solver/row_balance_test.cpp
   solver/wall_particles_test.cpp
+  solver/terrain_guard_test.cpp
   solver/conservation_test.cpp
   solver/hdf5_test.cpp
   solver/restart_test.cpp

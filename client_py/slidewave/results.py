@@ -133,7 +133,10 @@ def _summary(r: Result, a: float | None) -> str:
         out.append(
             f"  {r.summary['steps']} steps, t = {r.summary['time']:.4g} s, "
             f"wall {r.summary['wall_seconds']:.1f} s, "
-            f"{r.summary['fluid_particles']} fluid particles, {r.summary['removed']} removed")
+            f"{r.summary['fluid_particles']} fluid particles, {r.summary['removed']} removed"
+            # absent from results written before 2026-12-21
+            + (f", {r.summary['ground_returns']} put back from the ground"
+               if r.summary.get('ground_returns') else ""))
     out.append(f"  {len(r.time)} probe samples, {r.snapshot_count} snapshots")
     if a:
         g = 9.81

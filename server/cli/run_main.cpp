@@ -80,9 +80,12 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
   using slidewave::runStatusName;
   std::printf("slidewave-run: %s %s\n", sim.spec().name.c_str(), runStatusName(sum.status));
   if (!sum.message.empty()) std::printf("  reason      %s\n", sum.message.c_str());
-  std::printf("  particles   %zu fluid (%zu at start), %zu wall; %lld removed, %lld reflected\n",
-              sum.fluid_particles, sim.initialFluidCount(), sum.wall_particles,
-              static_cast<long long>(sum.removed), static_cast<long long>(sum.reflected));
+  std::printf(
+      "  particles   %zu fluid (%zu at start), %zu wall; %lld removed, %lld reflected, %lld put "
+      "back from the ground\n",
+      sum.fluid_particles, sim.initialFluidCount(), sum.wall_particles,
+      static_cast<long long>(sum.removed), static_cast<long long>(sum.reflected),
+      static_cast<long long>(sum.ground_returns));
   std::printf("  numerics    dx %.4g m, h %.4g m, c %.4g m/s, kernel %s\n", sim.spec().numerics.dx,
               sum.h, sum.sound_speed, slidewave::kernelName(sim.spec().numerics.kernel));
   std::printf(

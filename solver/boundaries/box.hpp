@@ -21,6 +21,9 @@ namespace slidewave {
 struct BoxCounters {
   std::int64_t removed = 0;    // left through an open side
   std::int64_t reflected = 0;  // crossed a mirror wall and were put back
+  // Fluid found deeper than dx behind a terrain line and put back
+  // (TerrainGuard, boundaries/terrain_guard.hpp).
+  std::int64_t ground_returns = 0;
   // Per crest (Box::configure): volume m/rho of the removed particles that
   // left beyond it, so that overtopping counts water that left the domain.
   std::vector<double> removed_beyond;

@@ -70,6 +70,7 @@ struct Checkpoint {
   std::int64_t step = 0;
   std::int64_t removed = 0;
   std::int64_t reflected = 0;
+  std::int64_t ground_returns = 0;  // TerrainGuard
   int next_snapshot = 0;
   double next_snapshot_time = 0.0;
   double next_probe_time = 0.0;

@@ -343,6 +343,9 @@ Checkpoint ResultFile::readCheckpoint(const std::string& path) {
   ck.step = h5::attrInt(g.get(), "step");
   ck.removed = h5::attrInt(g.get(), "removed");
   ck.reflected = h5::attrInt(g.get(), "reflected");
+  // Absent from checkpoints written before 2026-12-21 (no guard then).
+  ck.ground_returns =
+      h5::hasAttr(g.get(), "ground_returns") ? h5::attrInt(g.get(), "ground_returns") : 0;
   ck.next_snapshot = static_cast<int>(h5::attrInt(g.get(), "next_snapshot"));
   ck.next_snapshot_time = h5::attrDouble(g.get(), "next_snapshot_time");
   ck.next_probe_time = h5::attrDouble(g.get(), "next_probe_time");
@@ -522,6 +525,7 @@ void ResultFile::writeCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "step", static_cast<std::int64_t>(ck.step));
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(ck.removed));
   h5::setAttr(g.get(), "reflected", static_cast<std::int64_t>(ck.reflected));
+  h5::setAttr(g.get(), "ground_returns", static_cast<std::int64_t>(ck.ground_returns));
   h5::setAttr(g.get(), "next_snapshot", static_cast<std::int64_t>(ck.next_snapshot));
   h5::setAttr(g.get(), "next_snapshot_time", ck.next_snapshot_time);
   h5::setAttr(g.get(), "next_probe_time", ck.next_probe_time);
@@ -572,6 +576,7 @@ void ResultFile::writeEnd(const RunSummary& sum) {
   h5::setAttr(g.get(), "wall_particles", static_cast<std::int64_t>(sum.wall_particles));
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(sum.removed));
   h5::setAttr(g.get(), "reflected", static_cast<std::int64_t>(sum.reflected));
+  h5::setAttr(g.get(), "ground_returns", static_cast<std::int64_t>(sum.ground_returns));
   h5::flush(file_.get());
 }
 

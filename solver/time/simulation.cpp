@@ -75,6 +75,7 @@ Simulation::Simulation(const Case& c) : case_(c) {
 
   const double support = 2.0 * h_;
   box_.configure(c.domain, support, accel_, c.probes.crests);
+  terrain_guard_ = TerrainGuard(c);
   // A body can touch an image wall: it needs images as the fluid does.
   box_.setBoundaryImages(!c.bodies.empty());
   counters_.removed_beyond.assign(c.probes.crests.size(), 0.0);
@@ -158,6 +159,7 @@ void Simulation::updatePressure() {
 }
 
 void Simulation::rebuildNeighbourhood() {
+  terrain_guard_.enforce(ps_, counters_);  // before the box: it may move a particle
   box_.enforce(ps_, counters_);
   box_.addGhosts(ps_, eos_);
   grid_.sort(ps_, scratch_);  // also drops what enforce() marked, remaps the ghosts' sources
@@ -422,6 +424,7 @@ void Simulation::restore(const Checkpoint& ck) {
   if (ck.removed_beyond.size() == counters_.removed_beyond.size())
     counters_.removed_beyond = ck.removed_beyond;
   counters_.reflected = ck.reflected;
+  counters_.ground_returns = ck.ground_returns;
   next_snapshot_ = ck.next_snapshot;
   next_snapshot_time_ = ck.next_snapshot_time;
   next_probe_time_ = ck.next_probe_time;
@@ -447,6 +450,7 @@ Checkpoint Simulation::checkpoint() const {
   ck.removed = counters_.removed;
   ck.removed_beyond = counters_.removed_beyond;
   ck.reflected = counters_.reflected;
+  ck.ground_returns = counters_.ground_returns;
   ck.next_snapshot = next_snapshot_;
   ck.next_snapshot_time = next_snapshot_time_;
   ck.next_probe_time = next_probe_time_;
@@ -673,6 +677,7 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
   sum.wall_particles = walls_.size();
   sum.removed = counters_.removed;
   sum.reflected = counters_.reflected;
+  sum.ground_returns = counters_.ground_returns;
   sum.snapshots = next_snapshot_;
   obs.onProgress(progress(sum.wall_seconds, 0.0));
   return sum;

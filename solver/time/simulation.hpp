@@ -9,6 +9,7 @@
 
 #include "bodies/rigid_bodies.hpp"
 #include "boundaries/box.hpp"
+#include "boundaries/terrain_guard.hpp"
 #include "boundaries/wall_particles.hpp"
 #include "build/case_builder.hpp"
 #include "core/case.hpp"
@@ -43,6 +44,9 @@ struct RunSummary {
   std::size_t wall_particles = 0;
   std::int64_t removed = 0;    // fluid particles that left the domain
   std::int64_t reflected = 0;  // crossings of mirror walls put back
+  // Fluid particles found deeper than dx behind a terrain line and put back
+  // (TerrainGuard): 0 in a flow the terrain walls hold by themselves.
+  std::int64_t ground_returns = 0;
   double h = 0.0, sound_speed = 0.0;
   int snapshots = 0;
 };
@@ -141,6 +145,7 @@ class Simulation {
   ParticleSet ps_, scratch_;
   CellGrid grid_;
   Box box_;
+  TerrainGuard terrain_guard_;
   RateParams prm_;
   PairList pairs_;
   ImplicitViscosity implicit_;  // numerics.implicit_viscosity

@@ -349,6 +349,7 @@ TEST(TerrainValleyAtRest, StaysAtRestInsideTheGround) {
   // No particle behind the wall surface (dx/2 behind the line is the middle
   // of the first wall row).
   EXPECT_GT(deepest, -0.5 * dx);
+  EXPECT_EQ(sum.ground_returns, 0);  // the walls hold it by themselves (TerrainGuard)
   EXPECT_LT(runup_max, 0.25 * dx);
 }
 

@@ -452,7 +452,9 @@ struct GroundRecord : SampleRecord {
 // normal: fluid running along the beach was not compressed against the
 // staircase's risers, crept into the wall band and fell through the ground
 // (2.5 s in, a particle 1 dx behind; 26 dx at 12 s; 54 particles out of the
-// domain by 16 s).
+// domain by 16 s). The terrain guard (since 2026-12-21) puts back what gets
+// deeper than dx, which would hide a leak from the depth check: the walls
+// must hold this wave by themselves, no particle put back (measured none).
 //  The run-up, within 20 % of the laboratory's: the thin tongue of a bore on
 // a mild beach is one to three particles thick over metres of beach, and the
 // probe's reading (a particle with two neighbours) jumps by 0.1-0.2 d as
@@ -473,6 +475,7 @@ TEST(SolitaryWave, ABreakingWaveOnAMildBeachRunsUpAsInTheLaboratoryAndStaysOutOf
   const RunSummary sum = sim.run(rec);
   ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
   EXPECT_EQ(sum.removed, 0);
+  EXPECT_EQ(sum.ground_returns, 0);
   ASSERT_GE(rec.behind.size(), 28u);  // every 0.5 s for 14 s
   double deepest = 0.0;
   for (std::size_t k = 0; k < rec.behind.size(); ++k) {
@@ -484,10 +487,11 @@ TEST(SolitaryWave, ABreakingWaveOnAMildBeachRunsUpAsInTheLaboratoryAndStaysOutOf
   const double lab = 0.55 * wave.depth;
   std::printf(
       "breaking wave on the 1:19.85 beach: run-up %.4f m at %.2f s, laboratory %.4f m "
-      "(%+.1f %%); deepest fluid %.2f dx behind the ground; %lld removed; %lld steps, %.1f s "
-      "wall\n",
+      "(%+.1f %%); deepest fluid %.2f dx behind the ground; %lld removed, %lld put back; %lld "
+      "steps, %.1f s wall\n",
       runup, t_runup, lab, 100 * (runup / lab - 1), -deepest / dx,
-      static_cast<long long>(sum.removed), static_cast<long long>(sum.steps), sum.wall_seconds);
+      static_cast<long long>(sum.removed), static_cast<long long>(sum.ground_returns),
+      static_cast<long long>(sum.steps), sum.wall_seconds);
   EXPECT_NEAR(runup / lab, 1.0, 0.20);
 }
 

@@ -1,0 +1,162 @@
+// The terrain guard (boundaries/terrain_guard.hpp): a fluid particle more
+// than dx behind a terrain line after the drift is mirrored back through the
+// plane at -dx, its velocity into the ground reversed, and counted; nothing
+// else moves.
+#include "boundaries/terrain_guard.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "build/geometry.hpp"
+#include "time/simulation.hpp"
+
+namespace slidewave {
+namespace {
+
+// A valley with a convex and a concave bend: the raster is not linear there.
+const std::vector<Vec> kValley = {Vec(0.0, 1.5), Vec(0.8, 0.5), Vec(1.2, 0.5), Vec(2.0, 1.2)};
+
+Case valleyCase(double dx) {
+  Case c;
+  c.domain.lo = Vec(0.0, 0.0);
+  c.domain.hi = Vec(2.0, 2.0);
+  c.domain.walls = {WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kOpen};
+  c.terrain.push_back({kValley, WallKind::kFreeSlip, 3});
+  c.numerics.dx = dx;
+  c.numerics.t_end = 1.0;
+  return c;
+}
+
+// The deepest fluid behind the valley's line in every snapshot.
+struct DepthRecorder : Observer {
+  double deepest = 0.0;
+  int snapshots = 0;
+  void onSnapshot(const Snapshot& s) override {
+    ++snapshots;
+    for (std::size_t i = 0; i < s.kind.size(); ++i) {
+      if (s.kind[i] != static_cast<std::int32_t>(Kind::kFluid)) continue;
+      const Vec p(s.position[kDim * i], s.position[kDim * i + kVertical]);
+      const LineSide side = sideOfLine(p, kValley);
+      if (side.within) deepest = std::min(deepest, side.signed_distance);
+    }
+  }
+};
+
+// The guard reads the line's signed distance off a raster of step dx/2 and
+// asks the line itself only below -0.6 dx: that is safe if the raster is
+// never more than 0.4 dx above the true distance. Its bound is 0.71 of a
+// step (0.35 dx; the slope of a distance is at most 1); exact along a
+// straight segment.
+TEST(TerrainGuard, TheRasterIsWithinAThirdOfASpacingOfTheLineNearIt) {
+  const double dx = 0.02;
+  const TerrainGuard guard(valleyCase(dx));
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> ux(0.0, 2.0), uz(0.0, 2.0);
+  int near = 0;
+  double worst = 0.0;
+  for (int n = 0; n < 200000; ++n) {
+    const Vec p(ux(rng), uz(rng));
+    const LineSide s = sideOfLine(p, kValley);
+    if (!s.within || s.signed_distance < -3.0 * dx || s.signed_distance > 1.5 * dx) continue;
+    ++near;
+    const double e = std::abs(guard.rasterDistance(p[0], p[1]) - s.signed_distance);
+    worst = std::max(worst, e);
+  }
+  EXPECT_GT(near, 5000);
+  EXPECT_LT(worst, 0.36 * dx);
+  std::printf(
+      "[          ] %d points from 3 dx behind the line to 1.5 dx before it: raster off by %.3f dx "
+      "at most\n",
+      near, worst / dx);
+  // Far from the line, in the open or deep in the ground: not suspect.
+  EXPECT_GT(guard.rasterDistance(1.0, 1.9), 0.0);
+  EXPECT_GT(guard.rasterDistance(5.0, 5.0), 0.0);
+}
+
+TEST(TerrainGuard, OnlyFluidDeeperThanASpacingIsMirroredBackAndCounted) {
+  const double dx = 0.02;
+  const TerrainGuard guard(valleyCase(dx));
+  ParticleSet ps;
+  // Points on the flat bed (z = 0.5) at x = 1: depth below the line.
+  const auto add = [&](double x, double z, Kind kind) {
+    const std::size_t s = ps.size();
+    ps.resize(s + 1);
+    ps.r[0][s] = x;
+    ps.r[kVertical][s] = z;
+    ps.v[0][s] = 0.7;
+    ps.v[kVertical][s] = -2.0;
+    ps.kind[s] = static_cast<std::uint8_t>(kind);
+  };
+  add(1.0, 0.5 - 1.3 * dx, Kind::kFluid);  // through the first layer: put back
+  add(1.0, 0.5 - 0.8 * dx, Kind::kFluid);  // in a notch of the staircase: left
+  add(1.0, 0.5 + 2.0 * dx, Kind::kFluid);  // in the water: left
+  add(1.0, 0.5 - 2.0 * dx, Kind::kWall);   // a wall particle: left
+  add(0.9, 0.5 - 1.5 * dx, Kind::kBody);   // a body particle (the bodies' contacts): left
+  // On the 1:0.8 slope of the left bank, 1.5 dx behind it, moving into it.
+  const Vec t = (kValley[1] - kValley[0]).normalized(), nrm(-t[1], t[0]);
+  const Vec on = kValley[0] + 0.5 * (kValley[1] - kValley[0]);
+  const Vec deep = on - 1.5 * dx * nrm;
+  add(deep[0], deep[1], Kind::kFluid);
+  // Past the valley's right end (2, 1.2), below it: nearer the plane across
+  // the end than the line (0.1 from the plane, 0.2 behind the line): it
+  // came in through the band's end. Left alone.
+  {
+    const Vec t1 = (kValley[3] - kValley[2]).normalized(), n1(-t1[1], t1[0]);
+    const Vec p = kValley[3] - 0.1 * t1 - 0.2 * n1;
+    add(p[0], p[1], Kind::kFluid);
+  }
+  const ParticleSet before = ps;
+  BoxCounters counters;
+  counters.ground_returns = 4;  // added to
+  EXPECT_EQ(guard.enforce(ps, counters), 2);
+  EXPECT_EQ(counters.ground_returns, 6);
+  // Mirrored through z = 0.5 - dx: 1.3 dx deep comes back at 0.7 dx.
+  EXPECT_NEAR(ps.r[0][0], 1.0, 1e-15);
+  EXPECT_NEAR(ps.r[kVertical][0], 0.5 - 0.7 * dx, 1e-12);
+  EXPECT_EQ(ps.v[0][0], 0.7);  // tangential velocity kept
+  EXPECT_EQ(ps.v[kVertical][0], 2.0);
+  for (std::size_t s : {1, 2, 3, 4, 6}) {
+    EXPECT_EQ(ps.r[0][s], before.r[0][s]) << s;
+    EXPECT_EQ(ps.r[kVertical][s], before.r[kVertical][s]) << s;
+    EXPECT_EQ(ps.v[kVertical][s], before.v[kVertical][s]) << s;
+  }
+  const Vec back(ps.r[0][5], ps.r[kVertical][5]);
+  EXPECT_NEAR(sideOfLine(back, kValley).signed_distance, -0.5 * dx, 1e-12);
+  const Vec v0(0.7, -2.0), v5(ps.v[0][5], ps.v[kVertical][5]);
+  EXPECT_NEAR(v5.dot(nrm), -v0.dot(nrm), 1e-12);  // into the ground: reversed
+  EXPECT_NEAR(v5.dot(t), v0.dot(t), 1e-12);
+  // A second pass finds nothing: the guard is idempotent.
+  EXPECT_EQ(guard.enforce(ps, counters), 0);
+}
+
+// A sheet of water two particles thick thrown down onto the flat bed faster
+// than sound (12 m/s, c = 10 m/s): the pressure of eq. (9) cannot stop it
+// within the first layer of wall particles. (At 6 m/s, or 12 m/s with c =
+// 20 m/s, the walls hold it by themselves, 1.2 dx and 0.2 dx above the line,
+// measured; at 12 m/s and c = 10 m/s all 20 particles go deeper than dx.)
+// With the guard no fluid is ever more than dx behind the line; the guard
+// must have acted, or the scene would not test it.
+TEST(TerrainGuard, AFastDropOnTheBedStaysOutOfTheGround) {
+  const double dx = 0.02;
+  Case c = valleyCase(dx);
+  c.regions.push_back(
+      {{Vec(0.8, 0.6), Vec(1.2, 0.6), Vec(1.2, 0.62), Vec(0.8, 0.62)}, 0, Vec(0.0, -12.0)});
+  c.numerics.sound_speed = 10.0;
+  c.numerics.t_end = 0.06;
+  c.output.snapshot_interval = 1e-6;  // every step
+  Simulation sim(c);
+  DepthRecorder rec;
+  const RunSummary sum = sim.run(rec);
+  ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
+  EXPECT_GT(rec.snapshots, 100);
+  EXPECT_GT(sum.ground_returns, 0);
+  EXPECT_GE(rec.deepest, -dx * (1.0 + 1e-9));
+  std::printf("[          ] %lld put back; deepest fluid %.2f dx behind the line in %d steps\n",
+              static_cast<long long>(sum.ground_returns), -rec.deepest / dx, rec.snapshots);
+}
+
+}  // namespace
+}  // namespace slidewave
