@@ -57,6 +57,7 @@ TerrainGuard::TerrainGuard(const Case& c) : dx_(c.numerics.dx) {
   tiles_x_ = (cells_x_ + kTile - 1) / kTile;
   tiles_z_ = (cells_z_ + kTile - 1) / kTile;
   far_ = 2.0 * dx_;
+  suspect_ = -dx_ + kSuspectMargin * dx_;
   tile_.assign(static_cast<std::size_t>(tiles_x_ * tiles_z_), -1);
   const double side = static_cast<double>(kTile) * step;
   const double half_diagonal = 0.5 * std::sqrt(2.0) * side;
@@ -88,6 +89,17 @@ TerrainGuard::TerrainGuard(const Case& c) : dx_(c.numerics.dx) {
             v = std::min(v, static_cast<float>(std::min(nl.sideAnywhere(p).signed_distance, far_)));
         }
       }
+      // A bilinear read is a weighted mean of one cell's corners: a tile
+      // whose nodes are all at or above the suspect level can put no point
+      // below it, and is dropped (read as far_); what stays is the tiles the
+      // line and the ground near it pass through, so that most particles
+      // cost one read of tile_.
+      const float least =
+          *std::min_element(sd_.begin() + static_cast<std::ptrdiff_t>(first), sd_.end());
+      if (least >= static_cast<float>(suspect_)) {
+        sd_.resize(first);
+        tile_[static_cast<std::size_t>(tk * tiles_x_ + ti)] = -1;
+      }
     }
   }
 }
@@ -97,8 +109,9 @@ double TerrainGuard::rasterDistance(double x, double z) const {
   if (!(fx >= 0.0 && fz >= 0.0 && fx < static_cast<double>(cells_x_) &&
         fz < static_cast<double>(cells_z_)))
     return far_;
-  const long i = static_cast<long>(fx), k = static_cast<long>(fz);
-  const std::int32_t first = tile_[static_cast<std::size_t>((k / kTile) * tiles_x_ + i / kTile)];
+  const auto i = static_cast<std::size_t>(fx), k = static_cast<std::size_t>(fz);
+  const std::size_t tile = (k / kTile) * static_cast<std::size_t>(tiles_x_) + i / kTile;
+  const std::int32_t first = tile_[tile];
   if (first < 0) return far_;
   const double u = fx - static_cast<double>(i), w = fz - static_cast<double>(k);
   const float* c = sd_.data() + first + (k % kTile) * (kTile + 1) + i % kTile;
@@ -110,7 +123,7 @@ std::int64_t TerrainGuard::enforce(ParticleSet& ps, BoxCounters& counters) const
   if (lines_.empty()) return 0;
   const std::size_t n = ps.size();
   const double plane = -dx_;
-  const double suspect = plane + kSuspectMargin * dx_;
+  const double suspect = suspect_;
   std::int64_t returned = 0;
 #pragma omp parallel for schedule(static) reduction(+ : returned)
   for (std::size_t i = 0; i < n; ++i) {

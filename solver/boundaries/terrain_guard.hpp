@@ -27,10 +27,12 @@
 // Cost: the test of a particle is a bilinear read of the lines' signed
 // distance on a raster of step dx/2 (built once; the terrain does not move),
 // stored in tiles only along the lines (a survey profile kilometres long at
-// a fine dx does not need a raster of the whole valley); only a particle the
-// raster puts within 0.4 dx of the -dx plane is tested against the lines
-// themselves (sideOfLine). Each particle is handled on its own, so the
-// result does not depend on the thread count.
+// a fine dx does not need a raster of the whole valley), and only where the
+// raster falls below -0.6 dx: the rest of the water costs one read of a
+// tile index. Only a particle the raster puts below -0.6 dx (within 0.4 dx
+// of the -dx plane) is tested against the lines themselves (sideOfLine).
+// Each particle is handled on its own, so the result does not depend on the
+// thread count.
 #include <cstdint>
 #include <vector>
 
@@ -53,14 +55,16 @@ class TerrainGuard {
   // returns how many (also added to counters.ground_returns).
   std::int64_t enforce(ParticleSet& ps, BoxCounters& counters) const;
 
-  // The raster's signed distance at p (bilinear; +margin far from any line):
-  // negative behind the terrain. For tests.
+  // The raster's signed distance at (x, z), bilinear, negative behind the
+  // terrain; 2 dx where no tile is kept: away from every line, and where
+  // the raster is nowhere below -0.6 dx in the tile (no particle there is
+  // tested against the lines). For tests.
   double rasterDistance(double x, double z) const;
 
  private:
   // Nodes per side of a tile's cells; a tile stores kTile + 1 nodes per
   // side, so that the four corners of every cell are in one tile.
-  static constexpr long kTile = 16;
+  static constexpr long kTile = 8;
   static constexpr long kTileNodes = (kTile + 1) * (kTile + 1);
   std::vector<std::vector<Vec>> lines_;
   double dx_ = 0.0;
@@ -68,6 +72,7 @@ class TerrainGuard {
   long cells_x_ = 0, cells_z_ = 0;          // raster cells
   long tiles_x_ = 0, tiles_z_ = 0;
   double far_ = 0.0;                // the value away from every line
+  double suspect_ = 0.0;            // below it the lines themselves are asked
   std::vector<std::int32_t> tile_;  // per tile: its first node in sd_, or -1 (far)
   std::vector<float> sd_;           // the tiles' nodes, each tile row-major
 };

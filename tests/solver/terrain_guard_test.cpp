@@ -49,28 +49,39 @@ struct DepthRecorder : Observer {
 // asks the line itself only below -0.6 dx: that is safe if the raster is
 // never more than 0.4 dx above the true distance. Its bound is 0.71 of a
 // step (0.35 dx; the slope of a distance is at most 1); exact along a
-// straight segment.
+// straight segment. Tiles whose nodes are all above -0.6 dx are not kept
+// (read as 2 dx): every point deeper than 0.95 dx must still read below
+// -0.6 dx, and where a tile is kept it must be within 0.36 dx.
 TEST(TerrainGuard, TheRasterIsWithinAThirdOfASpacingOfTheLineNearIt) {
   const double dx = 0.02;
   const TerrainGuard guard(valleyCase(dx));
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> ux(0.0, 2.0), uz(0.0, 2.0);
-  int near = 0;
+  int near = 0, kept = 0, deep = 0, missed = 0;
   double worst = 0.0;
   for (int n = 0; n < 200000; ++n) {
     const Vec p(ux(rng), uz(rng));
     const LineSide s = sideOfLine(p, kValley);
     if (!s.within || s.signed_distance < -3.0 * dx || s.signed_distance > 1.5 * dx) continue;
     ++near;
-    const double e = std::abs(guard.rasterDistance(p[0], p[1]) - s.signed_distance);
-    worst = std::max(worst, e);
+    const double r = guard.rasterDistance(p[0], p[1]);
+    if (s.signed_distance < -0.95 * dx) {
+      ++deep;
+      missed += r >= -0.6 * dx;
+    }
+    if (r == 2.0 * dx) continue;  // no tile here
+    ++kept;
+    worst = std::max(worst, std::abs(r - s.signed_distance));
   }
   EXPECT_GT(near, 5000);
+  EXPECT_GT(deep, 1000);
+  EXPECT_EQ(missed, 0);
+  EXPECT_GT(kept, deep);
   EXPECT_LT(worst, 0.36 * dx);
   std::printf(
-      "[          ] %d points from 3 dx behind the line to 1.5 dx before it: raster off by %.3f dx "
-      "at most\n",
-      near, worst / dx);
+      "[          ] %d points from 3 dx behind the line to 1.5 dx before it, %d in kept tiles: "
+      "raster off by %.3f dx at most; %d deeper than 0.95 dx, none read above -0.6 dx\n",
+      near, kept, worst / dx, deep);
   // Far from the line, in the open or deep in the ground: not suspect.
   EXPECT_GT(guard.rasterDistance(1.0, 1.9), 0.0);
   EXPECT_GT(guard.rasterDistance(5.0, 5.0), 0.0);
