@@ -7,9 +7,9 @@
 // velocities so that the pair (fluid, wall) sees the wall condition: in `v`
 // the smoothed fluid velocity mirrored through the wall (free slip), in `a`
 // the smoothed velocity reversed about the wall's (zero) velocity (no slip).
-// The continuity pass uses neither for a terrain wall particle but its own
-// velocity, zero (physics/rates.hpp); a body particle enters it with `v`, the
-// mirrored velocity relative to the body. The viscous term picks one per
+// The continuity pass uses neither but the boundary's own velocity, zero for
+// terrain and the rigid motion for a body (BoundaryVelocity below). The
+// viscous term picks one per
 // pair from the fluid particle's material and the line's condition, which is
 // kept in the wall particle's `flips` byte (1 = no slip); see
 // physics/rates.hpp.
@@ -66,11 +66,21 @@ struct BoundaryNeighbours {
 
 enum class BoundaryUpdate { kSearch, kReuse };
 
+// What velocities an update gives the boundary particles. kForces: the two
+// of the viscous term above (v mirrored, a reversed). kContinuity: the
+// boundary's own velocity in both, v_w (zero for terrain, the rigid motion at
+// the particle for a body), for the continuity pass of eq. (8): the pair
+// (fluid, boundary) then compresses wherever fluid runs into the boundary's
+// particles, whatever its slope to the lattice (docs/physics.md, "Walls").
+enum class BoundaryVelocity { kForces, kContinuity };
+
 template <class Kernel, class BodyMotion>
 void updateBoundaryParticles(const Kernel& kernel, ParticleSet& ps, const CellGrid& grid,
                              const WallTable& walls, const BodyMotion* bodies,
                              const std::vector<Eos>& eos, const Vec& accel,
-                             BoundaryNeighbours& list, BoundaryUpdate mode) {
+                             BoundaryNeighbours& list, BoundaryUpdate mode,
+                             BoundaryVelocity velocity = BoundaryVelocity::kForces) {
+  const bool own_velocity = velocity == BoundaryVelocity::kContinuity;
   const double s2 = kernel.support() * kernel.support();
   const std::size_t n = ps.size();
   const double* x = ps.r[0].data();
@@ -157,6 +167,10 @@ void updateBoundaryParticles(const Kernel& kernel, ParticleSet& ps, const CellGr
     ps.p[i] = p > 0.0 ? p : 0.0;
     ps.rho[i] = e.density(ps.p[i]);
     ps.m[i] = ps.rho[i] * walls.volume;
+    if (own_velocity) {
+      for (int d = 0; d < kDim; ++d) ps.v[d][i] = ps.a[d][i] = vw[d];
+      continue;
+    }
     const Vec rel = sv / sw - vw;  // smoothed fluid velocity relative to the wall
     const Vec vm = vw + rel - 2.0 * rel.dot(normal) * normal;
     for (int d = 0; d < kDim; ++d) {

@@ -475,18 +475,19 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
       double* __restrict fb = pairs.factors(i);
       const bool fi = q.kind[i] == kFluidKindByte;
       const bool bi = isBoundaryKind(q.kind[i]);
-      // A terrain wall particle enters the continuity sum with its own
-      // velocity, zero, not the mirrored one it carries for the viscous term:
-      // mirrored through the line's normal, the velocity of a particle in a
-      // riser of the staircase of wall particles (walls sit on the fluid's
-      // lattice) follows the fluid along the line, so fluid moving along a
-      // mild bank was not compressed against the riser ahead of it and crept
-      // into the wall band where the pressure is low (a breaking wave on a
-      // 1:19.85 beach: 110 particles more than 1.6 dx behind the line, 54 fell
-      // through the ground and out of the domain; none at zero). docs/physics.md.
-      const bool wall_i = q.kind[i] == kWallKindByte;
+      // Boundary particles enter the continuity sum with their own velocity
+      // (zero for terrain, the rigid motion for a body: the first boundary
+      // update of a step, BoundaryVelocity::kContinuity), not the mirrored
+      // one they carry for the viscous term: mirrored through the line's
+      // normal, the velocity of a particle in a riser of the staircase of
+      // wall particles (walls sit on the fluid's lattice) follows the fluid
+      // along the line, so fluid moving along a mild bank was not compressed
+      // against the riser ahead of it and crept into the wall band where the
+      // pressure is low (a breaking wave on a 1:19.85 beach: 110 particles
+      // more than 1.6 dx behind the line, 54 fell through the ground and out
+      // of the domain; none at zero). docs/physics.md.
       const double xi = q.x[i], zi = q.z[i], rhoi = q.rho[i];
-      const double vxi = wall_i ? 0.0 : q.vx[i], vzi = wall_i ? 0.0 : q.vz[i];
+      const double vxi = q.vx[i], vzi = q.vz[i];
       const double voli = vol[i];
       const std::uint8_t mati = q.mat[i];
       const double hydro = kHydrostatic ? rho0[mati] * inv_c2 : 0.0;
@@ -506,9 +507,7 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
           }
           ++k;
           // v_ij . grad_i W_ij, the same seen from j
-          const bool wall_j = q.kind[j] == kWallKindByte;
-          const double vxj = wall_j ? 0.0 : q.vx[j], vzj = wall_j ? 0.0 : q.vz[j];
-          const double fvr = f * ((vxi - vxj) * dx + (vzi - vzj) * dz);
+          const double fvr = f * ((vxi - q.vx[j]) * dx + (vzi - q.vz[j]) * dz);
           if (fi) ci += vol[j] * fvr;
           if (fj) cont[j] += voli * fvr;
           if constexpr (kDiffusion) {

@@ -171,9 +171,12 @@ void Simulation::updateWalls(bool same_positions) {
   const BoundaryUpdate mode =
       same_positions && wall_list_valid_ ? BoundaryUpdate::kReuse : BoundaryUpdate::kSearch;
   withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
-    updateBoundaryParticles(kernel, ps_, grid_, walls_,
-                            bodies_.empty() ? nullptr : &bodies_.motion(), eos_, accel_, wall_list_,
-                            mode);
+    // The first update of a step serves the continuity pass, the second
+    // (same positions, after the density update) the forces.
+    updateBoundaryParticles(
+        kernel, ps_, grid_, walls_, bodies_.empty() ? nullptr : &bodies_.motion(), eos_, accel_,
+        wall_list_, mode,
+        same_positions ? BoundaryVelocity::kForces : BoundaryVelocity::kContinuity);
     return 0;
   });
   box_.refreshBoundaryImages(ps_);

@@ -71,7 +71,8 @@ TEST(FloatingBox, SettlesAtHalfItsHeightBothStrategies) {
 // water's density" is the density of the weakly compressible water at the
 // body's depth, rho0 (1 + p / (rho0 c^2)), 0.5 % above rho0 here: a body of
 // rho0 is lighter than the water it displaces and rises (1 cm in 2 s,
-// measured), as it should. Measured: 0.12 spacing.
+// measured), as it should. Measured: 0.066 and 0.067 spacing (0.14 and 0.13
+// before bodies entered the continuity sum at their own velocity, 2026-12-21).
 // A circle of 8 spacings radius (strategy 1) rises about one spacing in 2 s:
 // its hole in the lattice fluid cannot have exactly its area
 // (docs/physics.md, "Rigid bodies").
@@ -130,7 +131,7 @@ struct CaseRecorder : testing::BodyRecorder {
 // centre falls to touch) and within 0.45 s (measured 0.30 s); its surface
 // never goes below the bottom by more than 1 % of dx; after it passes,
 // the two lateral streams meet above it and raise the centre-line surface
-// above the still water (the paper's central wave; measured 0.38 m).
+// above the still water (the paper's central wave; measured 0.43 m).
 TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
   Case c = testing::loadCase("cases/cylinder-tank.json");
   c.numerics.t_end = 0.45;
@@ -161,9 +162,9 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // cross the water and reach the bottom through the dense layer: its lowest
 // particle comes within 1.5 spacings of the bottom and never below half a
 // spacing (its surface on the wall: no penetration). It then stays down in
-// the dense layer (centre below 0.45 m after 1.5 s; measured 0.388 m) and
+// the dense layer (centre below 0.45 m after 1.5 s; measured 0.364 m) and
 // its motion dies down: over the last second its kinetic energy averages
-// under 5 % of the initial 4727 J/m (measured 1.8 %). It does not come to a
+// under 5 % of the initial 4727 J/m (measured 2.3 %). It does not come to a
 // full stop: lying on its side it floats in the 1800 kg/m3 fluid (1500 kg/m3,
 // and the displaced dense fluid rises around it), a few cm off the bottom,
 // and the dense layer's slow sloshing carries it to and fro at 0.1-0.7 m/s
