@@ -143,6 +143,39 @@ TEST(TerrainGuard, OnlyFluidDeeperThanASpacingIsMirroredBackAndCounted) {
   EXPECT_EQ(guard.enforce(ps, counters), 0);
 }
 
+// At the valley's two bends - the concave foot of the left bank (0.8, 0.5),
+// where the nearest point of the line is the vertex for a wedge of points
+// behind it and the guard mirrors along the pseudo-normal, and the concave
+// foot of the right bank (1.2, 0.5) - every fluid particle between 1.05 and 2
+// dx behind the line is put back to no more than dx behind it.
+TEST(TerrainGuard, ParticlesBehindABendComeBackToWithinASpacing) {
+  const double dx = 0.02;
+  const TerrainGuard guard(valleyCase(dx));
+  ParticleSet ps;
+  for (const Vec& bend : {kValley[1], kValley[2]})
+    for (int i = -40; i <= 40; ++i)
+      for (int k = -40; k <= 40; ++k) {
+        const Vec p = bend + 0.001 * Vec(i, k);
+        const LineSide s = sideOfLine(p, kValley);
+        if (!s.within || s.signed_distance > -1.05 * dx || s.signed_distance < -2.0 * dx) continue;
+        const std::size_t n = ps.size();
+        ps.resize(n + 1);
+        ps.r[0][n] = p[0];
+        ps.r[kVertical][n] = p[1];
+        ps.kind[n] = static_cast<std::uint8_t>(Kind::kFluid);
+      }
+  ASSERT_GT(ps.size(), 500u);
+  BoxCounters counters;
+  EXPECT_EQ(guard.enforce(ps, counters), static_cast<std::int64_t>(ps.size()));
+  double deepest = 0.0;
+  for (std::size_t n = 0; n < ps.size(); ++n)
+    deepest =
+        std::min(deepest, sideOfLine(Vec(ps.r[0][n], ps.r[kVertical][n]), kValley).signed_distance);
+  EXPECT_GE(deepest, -dx * (1.0 + 1e-9));
+  std::printf("[          ] %zu particles behind the bends put back; deepest after %.3f dx\n",
+              ps.size(), -deepest / dx);
+}
+
 // A sheet of water two particles thick thrown down onto the flat bed faster
 // than sound (12 m/s, c = 10 m/s): the pressure of eq. (9) cannot stop it
 // within the first layer of wall particles. (At 6 m/s, or 12 m/s with c =
