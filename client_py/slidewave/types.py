@@ -31,13 +31,14 @@ class JobSummary:
     max_runup: np.ndarray = field(default_factory=lambda: np.zeros(0))       # per bank, m
     max_runup_time: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per bank, s
     overtopping: np.ndarray = field(default_factory=lambda: np.zeros(0))     # per crest, m2/m
+    ground_returns: int = 0  # fluid put back from the ground (terrain guard, docs/physics.md)
 
     @classmethod
     def from_pb(cls, s) -> "JobSummary":
         return cls(s.steps, s.simulated_time, s.wall_seconds, s.fluid_particles,
                    s.removed_particles, s.max_front, s.max_front_time, np.array(s.max_gauge),
                    s.snapshots, s.particle_steps_per_second, np.array(s.max_runup),
-                   np.array(s.max_runup_time), np.array(s.overtopping))
+                   np.array(s.max_runup_time), np.array(s.overtopping), s.ground_returns)
 
     def to_dict(self) -> dict:
         d = dict(self.__dict__)

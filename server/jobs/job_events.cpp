@@ -72,6 +72,7 @@ v1::JobSummary runFields(const RunSummary& sum) {
   js.set_wall_seconds(sum.wall_seconds);
   js.set_fluid_particles(static_cast<std::int64_t>(sum.fluid_particles));
   js.set_removed_particles(sum.removed);
+  js.set_ground_returns(sum.ground_returns);
   js.set_snapshots(sum.snapshots);
   js.set_particle_steps_per_second(sum.wall_seconds > 0
                                        ? static_cast<double>(sum.fluid_particles) *
@@ -86,6 +87,7 @@ void addRunFields(const v1::JobSummary& run, v1::JobSummary& js) {
   js.set_wall_seconds(js.wall_seconds() + run.wall_seconds());
   js.set_fluid_particles(run.fluid_particles());
   js.set_removed_particles(run.removed_particles());
+  js.set_ground_returns(run.ground_returns());
   js.set_snapshots(run.snapshots());
   js.set_particle_steps_per_second(run.particle_steps_per_second());
 }

@@ -209,6 +209,8 @@ def test_cli_submit_watch_status_plot_render(server, tmp_path):
     job = json.loads(p.stdout)
     assert job["state"] == "SUCCEEDED"
     assert abs(job["summary"]["simulated_time"] - 0.4) < 1e-9  # --set took effect
+    # The terrain guard's count reaches the client; a reservoir at rest puts none back.
+    assert job["summary"]["ground_returns"] == 0
     p = cli(server, "status", job["id"])
     assert p.returncode == 0 and "SUCCEEDED" in p.stdout
     p = cli(server, "list")

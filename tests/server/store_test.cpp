@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <string>
 
+#include "jobs/job_events.hpp"
 #include "solver/test_cases.hpp"
 
 namespace slidewave::server {
@@ -149,6 +150,30 @@ TEST(Store, AFailedCommitIsReportedToItsJobOnce) {
   for (std::size_t k = 0; k < evs.size(); ++k) ASSERT_EQ(evs[k].seq(), static_cast<int>(k) + 1);
   EXPECT_EQ(evs.back().sample().step(), 1);
   EXPECT_EQ(store.events(b, 1, 10).size(), 2u);
+}
+
+}  // namespace
+}  // namespace slidewave::server
+
+namespace slidewave::server {
+namespace {
+
+// A run's counts reach the job summary (local runs through runFields, batch
+// jobs through their summary line, both through addRunFields): the fluid
+// removed and the fluid the terrain guard put back.
+TEST(JobSummary, CarriesTheRunsRemovedAndGroundReturnedParticles) {
+  RunSummary sum;
+  sum.steps = 12;
+  sum.removed = 3;
+  sum.ground_returns = 7;
+  const v1::JobSummary run = runFields(sum);
+  EXPECT_EQ(run.removed_particles(), 3);
+  EXPECT_EQ(run.ground_returns(), 7);
+  v1::JobSummary job;
+  addRunFields(run, job);
+  EXPECT_EQ(job.steps(), 12);
+  EXPECT_EQ(job.removed_particles(), 3);
+  EXPECT_EQ(job.ground_returns(), 7);
 }
 
 }  // namespace
