@@ -23,11 +23,9 @@ constexpr double kSuspectMargin = 0.4;  // spacings, > 0.71 * kRasterStep
 // line - as water overtopping a rim where the profile ends falls down its
 // undescribed far side - and mirroring it through the line would throw it
 // back over the rim.
-bool nearerAnEnd(const Vec& p, const std::vector<Vec>& line, double depth) {
-  const std::size_t n = line.size();
-  const Vec out0 = (line[0] - line[1]).normalized(),
-            out1 = (line[n - 1] - line[n - 2]).normalized();
-  return (line[0] - p).dot(out0) < depth || (line[n - 1] - p).dot(out1) < depth;
+bool nearerAnEnd(const Vec& p, const std::vector<Vec>& line, const Vec& out_first,
+                 const Vec& out_last, double depth) {
+  return (line.front() - p).dot(out_first) < depth || (line.back() - p).dot(out_last) < depth;
 }
 }  // namespace
 
@@ -37,7 +35,9 @@ TerrainGuard::TerrainGuard(const Case& c) : dx_(c.numerics.dx) {
   Vec lo = Vec::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (const TerrainLine& line : c.terrain) {
     if (line.points.size() < 2) continue;
-    lines_.push_back(line.points);
+    const std::vector<Vec>& q = line.points;
+    const std::size_t n = q.size();
+    lines_.push_back({q, (q[0] - q[1]).normalized(), (q[n - 1] - q[n - 2]).normalized()});
     layers = std::max(layers, line.layers);
     for (const Vec& p : line.points) {
       lo = lo.cwiseMin(p);
@@ -62,7 +62,7 @@ TerrainGuard::TerrainGuard(const Case& c) : dx_(c.numerics.dx) {
   const double side = static_cast<double>(kTile) * step;
   const double half_diagonal = 0.5 * std::sqrt(2.0) * side;
   std::vector<NearLine> near;
-  for (const std::vector<Vec>& line : lines_) near.emplace_back(line, margin);
+  for (const Line& line : lines_) near.emplace_back(line.points, margin);
   for (long tk = 0; tk < tiles_z_; ++tk) {
     for (long ti = 0; ti < tiles_x_; ++ti) {
       // A tile is needed if some line passes within margin of one of its
@@ -134,10 +134,10 @@ std::int64_t TerrainGuard::enforce(ParticleSet& ps, BoxCounters& counters) const
     LineSide deepest;
     deepest.signed_distance = plane;
     bool behind = false;
-    for (const std::vector<Vec>& line : lines_) {
-      const LineSide s = sideOfLine(p, line);
+    for (const Line& line : lines_) {
+      const LineSide s = sideOfLine(p, line.points);
       if (s.within && s.signed_distance < deepest.signed_distance &&
-          !nearerAnEnd(p, line, -s.signed_distance)) {
+          !nearerAnEnd(p, line.points, line.out_first, line.out_last, -s.signed_distance)) {
         deepest = s;
         behind = true;
       }

@@ -49,8 +49,6 @@ class TerrainGuard {
   // domain (the raster covers the lines' bounding box and a margin).
   explicit TerrainGuard(const Case& c);
 
-  bool empty() const { return lines_.empty(); }
-
   // Puts back the fluid particles found deeper than dx behind a line;
   // returns how many (also added to counters.ground_returns).
   std::int64_t enforce(ParticleSet& ps, BoxCounters& counters) const;
@@ -66,7 +64,13 @@ class TerrainGuard {
   // side, so that the four corners of every cell are in one tile.
   static constexpr long kTile = 8;
   static constexpr long kTileNodes = (kTile + 1) * (kTile + 1);
-  std::vector<std::vector<Vec>> lines_;
+  // A terrain line and the outward directions along its end segments (the
+  // normals of the planes across its ends, for nearerAnEnd).
+  struct Line {
+    std::vector<Vec> points;
+    Vec out_first = Vec::Zero(), out_last = Vec::Zero();
+  };
+  std::vector<Line> lines_;
   double dx_ = 0.0;
   double x0_ = 0.0, z0_ = 0.0, inv_ = 1.0;  // raster origin and 1 / step
   long cells_x_ = 0, cells_z_ = 0;          // raster cells
