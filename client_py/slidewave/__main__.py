@@ -2,6 +2,9 @@
 
   slidewave submit CASE.json [--set path=value ...] [--watch]   queue a scenario
   slidewave submit CASE.json --set numerics.duration=90 --continue JOB   run a job on
+  slidewave continue JOB [--duration 90]                       the same, the case from the server
+                                                               (a CANCELLED job: to its end)
+  slidewave scenario JOB [--out CASE.json]                     the scenario a job runs
   slidewave validate CASE.json [--set ...]                     check it without running
   slidewave watch JOB | status JOB | list | cancel JOB | delete JOB
   slidewave download JOB [--out FILE]                          the HDF5 result, checksum verified
@@ -202,14 +205,51 @@ def cmd_submit(args) -> int:
     labels = dict(kv.split("=", 1) for kv in (args.label or []))
     job = c.submit(sc, request_id=args.request_id, labels=labels, priority=args.priority,
                    continue_job=args.continue_job or "")
+    return _submitted(c, job, args, f"submitted {args.case} as job {job.id}")
+
+
+def _submitted(c, job, args, said: str) -> int:
+    """Says that `job` was queued; with --watch follows it to its end."""
     if not args.watch:
-        _out(args, job.to_dict(), f"submitted {args.case} as job {job.id}")
+        _out(args, job.to_dict(), said)
         return EXIT_OK
     if not args.json:
-        print(f"submitted {args.case} as job {job.id}", flush=True)
+        print(said, flush=True)
     job = _follow(c, job.id, args, show_events=args.events)
     _out(args, job.to_dict(), _job_text(job))
     return _exit_for(job)
+
+
+def cmd_continue(args) -> int:
+    c = _client(args)
+    if args.duration is None:
+        job = c.get(args.job)
+        if job.state == "SUCCEEDED":
+            print(f"slidewave: --duration: job {args.job} ran to its end (t = "
+                  f"{job.summary.simulated_time:.6g} s); give a longer duration to run it on",
+                  file=sys.stderr)
+            return EXIT_INPUT
+    elif not (math.isfinite(args.duration) and args.duration > 0):
+        print(f"slidewave: --duration: is {args.duration}, must be a positive number of seconds",
+              file=sys.stderr)
+        return EXIT_INPUT
+    labels = dict(kv.split("=", 1) for kv in (args.label or []))
+    job = c.run_on(args.job, duration=args.duration, request_id=args.request_id, labels=labels,
+                   priority=args.priority)
+    return _submitted(c, job, args, f"job {job.id} continues job {args.job}")
+
+
+def cmd_scenario(args) -> int:
+    sc = _client(args).scenario(args.job)
+    text = json.dumps(sc, indent=2)
+    if args.out:
+        from slidewave.scenario import save
+
+        save(sc, args.out)
+        print(f"wrote the scenario of job {args.job} to {args.out}", flush=True)
+    else:
+        print(text, flush=True)
+    return EXIT_OK
 
 
 def cmd_validate(args) -> int:
@@ -660,6 +700,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--label", metavar="KEY=VALUE")
     p = add("cancel", cmd_cancel, "cancel a job (keeps its partial results)")
     p.add_argument("job")
+    p = add("continue", cmd_continue,
+            "run a CANCELLED job on from where it stopped, to its end or --duration; or a "
+            "finished one on to a longer --duration (a new job, from the server's copy of the "
+            "scenario: no case file needed)")
+    p.add_argument("job")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="numerics.duration of the new job, s (default: the job's own, which "
+                        "finishes a cancelled job)")
+    p.add_argument("--watch", action="store_true", help="follow the new job with a progress bar")
+    p.add_argument("--events", action="store_true", help="with --watch: print every event")
+    p.add_argument("--label", action="append", metavar="KEY=VALUE", help="job label; repeatable")
+    p.add_argument("--priority", type=int, default=0, help="higher runs first, [-100, 100]")
+    p.add_argument("--request-id", help="idempotency key (default: random)")
+    p = add("scenario", cmd_scenario, "the scenario a job runs, as a case file")
+    p.add_argument("job")
+    p.add_argument("--out", metavar="FILE", help="write it to FILE instead of printing it")
     p = add("delete", cmd_delete, "remove a finished job and its results")
     p.add_argument("job")
     p = add("download", cmd_download, "the job's HDF5 result, checksum verified")

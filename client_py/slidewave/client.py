@@ -84,13 +84,33 @@ class Client:
         Retrying with the same request_id returns the same job. continue_job:
         the id of a finished (SUCCEEDED or CANCELLED) job to run on to the
         longer numerics.duration of `scenario`, which must otherwise be that
-        job's; the new job starts from a copy of its result and its series
-        and summary cover the whole run (the old job is left as it is)."""
+        job's (a CANCELLED job's own duration finishes it); the new job starts
+        from a copy of its result and its series and summary cover the whole
+        run (the old job is left as it is). run_on() does it without the case."""
         req = service_pb2.SubmitJobRequest(scenario=as_message(scenario),
                                            request_id=request_id or uuid.uuid4().hex,
                                            labels=labels or {}, priority=priority,
                                            continue_job=continue_job)
         return Job.from_pb(self._call(self.stub.SubmitJob, req))
+
+    def scenario(self, job_id: str) -> dict:
+        """The scenario a job runs, as a dict in case-file form (scenario.save
+        writes it as a case file)."""
+        j = self._call(self.stub.GetJob,
+                       service_pb2.GetJobRequest(job_id=job_id, with_scenario=True))
+        return json_format.MessageToDict(j.scenario, preserving_proto_field_name=True)
+
+    def run_on(self, job_id: str, duration: float | None = None, request_id: str | None = None,
+               labels: dict[str, str] | None = None, priority: int = 0) -> Job:
+        """Continues a finished job without its case file, as a new job: a
+        CANCELLED job to its own duration (or `duration`), any finished job
+        to a longer `duration` (s). The scenario is the job's, from the
+        server; see submit(continue_job=...)."""
+        sc = self.scenario(job_id)
+        if duration is not None:
+            sc.setdefault("numerics", {})["duration"] = float(duration)
+        return self.submit(sc, request_id=request_id, labels=labels, priority=priority,
+                           continue_job=job_id)
 
     def validate(self, scenario) -> Validation:
         """Dry run: the violations, or the particle count and estimates."""

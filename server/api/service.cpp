@@ -175,13 +175,17 @@ grpc::Status SimulationServiceImpl::SubmitJob(grpc::ServerContext* ctx,
         return grpc::Status(
             grpc::StatusCode::FAILED_PRECONDITION,
             "continue_job: job " + from + " has no checkpoint in its result to continue from");
-      const std::string differs = scenario::extensionDifference(src->scenario, req->scenario());
+      // A cancelled job may also be run on to its own duration: finished.
+      const bool cancelled = src->state == v1::CANCELLED;
+      const std::string differs =
+          scenario::extensionDifference(src->scenario, req->scenario(), cancelled);
       if (!differs.empty()) {
         std::string msg = differs;
         std::replace(msg.begin(), msg.end(), '\n', ';');
         if (!msg.empty() && msg.back() == ';') msg.pop_back();
-        return invalid("scenario: must be the scenario of job " + from +
-                       " with a longer numerics.duration and nothing else changed: " + msg);
+        return invalid("scenario: must be the scenario of job " + from + " with " +
+                       (cancelled ? "its own or a longer" : "a longer") +
+                       " numerics.duration and nothing else changed: " + msg);
       }
     }
     JobRecord rec;
@@ -254,6 +258,7 @@ grpc::Status SimulationServiceImpl::GetJob(grpc::ServerContext* ctx, const v1::G
   JobRecord rec;
   if (auto st = ownJob(ctx, req->job_id(), rec); !st.ok()) return st;
   *out = rec.toProto();
+  if (req->with_scenario()) *out->mutable_scenario() = rec.scenario;
   return grpc::Status::OK;
 }
 

@@ -836,10 +836,14 @@ std::string extensionDifference(const std::string& stored_json, const std::strin
   return extensionDifference(stored, now);
 }
 
-std::string extensionDifference(const v1::Scenario& stored, const v1::Scenario& now) {
-  if (!(now.numerics().duration() > stored.numerics().duration()))
-    return "numerics.duration: is " + num(now.numerics().duration()) +
-           " s, must be longer than the run's " + num(stored.numerics().duration()) +
+std::string extensionDifference(const v1::Scenario& stored, const v1::Scenario& now,
+                                bool unfinished) {
+  const double was = stored.numerics().duration(), is = now.numerics().duration();
+  if (unfinished && !(is >= was))
+    return "numerics.duration: is " + num(is) + " s, must be at least the run's " + num(was) +
+           " s to finish it\n";
+  if (!unfinished && !(is > was))
+    return "numerics.duration: is " + num(is) + " s, must be longer than the run's " + num(was) +
            " s to extend it\n";
   v1::Scenario longer = stored;
   longer.mutable_numerics()->set_duration(now.numerics().duration());

@@ -61,8 +61,11 @@ std::string scenarioDifference(const std::string& stored_json, const std::string
 // item per line: the other differing fields, a duration that is not longer,
 // a stored case that is missing.
 std::string extensionDifference(const std::string& stored_json, const std::string& json);
-// The same for two messages (the server's continue_job).
-std::string extensionDifference(const v1::Scenario& stored, const v1::Scenario& now);
+// The same for two messages (the server's continue_job). With `unfinished`
+// (a run that was stopped before its end, e.g. a cancelled job) the stored
+// duration itself is allowed too: the run is finished rather than extended.
+std::string extensionDifference(const v1::Scenario& stored, const v1::Scenario& now,
+                                bool unfinished = false);
 
 // The fewest steps the run can take (StepBound of eq. (10) with the fluid at
 // rest; the flow's speed and the force condition only add steps), or

@@ -20,7 +20,7 @@ from slidewave import Client
 from slidewave.__main__ import _job_text as cli_text
 from slidewave.errors import AuthenticationError, InvalidScenario, NotFound
 from slidewave.results import Result, _summary
-from slidewave.scenario import apply_settings, reservoir, set_path
+from slidewave.scenario import apply_settings, as_message, reservoir, set_path
 
 from test_results import SMALL_DAMBREAK
 
@@ -293,6 +293,48 @@ def test_cli_submit_continue_runs_a_finished_job_on(server, tmp_path):
     assert c.get(first["id"]).summary.simulated_time == 0.4
     with h5py.File(c.download(job.id, tmp_path / "on.h5"), "r") as f:
         np.testing.assert_array_equal(f["series/time"][:], after.time)
+
+
+def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp_path):
+    # A job cancelled after 0.5 s of its 4 s is finished by `slidewave
+    # continue JOB`, which takes the scenario from the server; the series of
+    # the new job is the cancelled one's, then its own, to the end.
+    c = Client(server.address)
+    c.wait_ready(10)
+    slow = copy.deepcopy(TINY_RESERVOIR)
+    set_path(slow, "numerics.duration", 4.0)
+    job = c.submit(slow)
+    for ev in c.watch(job.id):
+        if ev.sample is not None and ev.sample.time >= 0.5:
+            assert cli(server, "cancel", job.id).returncode == 0
+            break
+    cancelled = c.wait(job.id, timeout=120)
+    assert cancelled.state == "CANCELLED", "it ran to its end before the cancel"
+    assert cancelled.summary.simulated_time < 3.5
+    before = c.runup(job.id)
+    # The scenario as the server holds it: a case file that loads as the submitted one.
+    p = cli(server, "scenario", job.id, "--out", str(tmp_path / "back.json"))
+    assert p.returncode == 0, p.stderr
+    assert as_message(tmp_path / "back.json") == as_message(slow)
+    p = cli(server, "continue", job.id, "--duration", "2")
+    assert p.returncode == 2 and "must be at least the run's 4 s" in p.stderr, p.stderr
+    p = cli(server, "continue", job.id, "--watch", "--json")
+    assert p.returncode == 0, p.stderr
+    done = c.get(json.loads(p.stdout)["id"])
+    assert done.state == "SUCCEEDED" and done.continues == job.id
+    assert done.summary.simulated_time == 4.0
+    after = c.runup(done.id)
+    n = len(before.time)
+    np.testing.assert_array_equal(after.time[:n], before.time)
+    np.testing.assert_array_equal(after.runup[:n], before.runup)
+    assert after.time[-1] == 4.0 and np.all(np.diff(after.time) > 0)
+    # Finished, it runs on only to a longer duration, and says so.
+    p = cli(server, "continue", done.id)
+    assert p.returncode == 2 and "--duration" in p.stderr and "ran to its end" in p.stderr, p.stderr
+    p = cli(server, "continue", done.id, "--duration", "-1")
+    assert p.returncode == 2 and "--duration: is -1.0" in p.stderr, p.stderr
+    p = cli(server, "continue", "no-such-job")
+    assert p.returncode == 5, p.stderr
 
 
 def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):

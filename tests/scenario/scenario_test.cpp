@@ -160,6 +160,24 @@ TEST(Scenario, AnExtensionIsTheSameCaseWithALongerDuration) {
   EXPECT_EQ(d.find("duration"), std::string::npos) << d;
   EXPECT_NE(extensionDifference("{}", longer).find("does not record the case"), std::string::npos);
   EXPECT_NE(extensionDifference(kValid, "{not json").find("does not parse"), std::string::npos);
+  // A run stopped before its end (a cancelled job) may be finished: its own
+  // duration or a longer one, not a shorter one; other fields still count.
+  v1::Scenario a, b, c, o;
+  std::string error;
+  ASSERT_TRUE(parseJson(kValid, a, error)) << error;
+  ASSERT_TRUE(parseJson(longer, b, error)) << error;
+  ASSERT_TRUE(parseJson(other, o, error)) << error;
+  EXPECT_EQ(extensionDifference(a, a, true), "");
+  EXPECT_EQ(extensionDifference(a, b, true), "");
+  EXPECT_NE(extensionDifference(a, a).find("must be longer"), std::string::npos);
+  const std::string shorter = extensionDifference(b, a, true);
+  EXPECT_NE(shorter.find("numerics.duration: is 1 s, must be at least the run's 3 s to finish it"),
+            std::string::npos)
+      << shorter;
+  EXPECT_NE(extensionDifference(a, o, true).find("numerics.dx"), std::string::npos);
+  c = a;
+  c.mutable_numerics()->set_duration(std::nan(""));
+  EXPECT_NE(extensionDifference(a, c, true).find("numerics.duration"), std::string::npos);
 }
 
 // Enum values this build does not know (sent in binary by a newer client;

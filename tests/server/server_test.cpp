@@ -721,6 +721,109 @@ TEST(Server, AFinishedJobIsRunOnToALongerDurationByAnother) {
       << o.failure_reason();
 }
 
+// A cancelled job is finished later by another, run on from where it was
+// cancelled to its own duration (the user freed the server for something
+// urgent): the same answer as a job that was never cancelled. GetJob gives
+// the scenario to do it with, when asked for it.
+TEST(Server, ACancelledJobIsFinishedByAnotherFromWhereItStopped) {
+  const std::string dir = dataDir("finish-cancelled");
+  ServerProcess srv(dir, {"--slots", "1"});
+  // 10 s of flow take about 4 s of wall time: cancelled after 0.5 s of flow.
+  const v1::Scenario sc = smallCase(10.0);
+  const v1::Job first = submit(srv, sc, "first");
+  std::vector<v1::SampleEvent> firsts;
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+    v1::WatchJobRequest req;
+    req.set_job_id(first.id());
+    auto reader = srv.stub().WatchJob(&ctx, req);
+    v1::JobEvent ev;
+    bool asked = false;
+    while (reader->Read(&ev)) {
+      if (ev.has_sample()) firsts.push_back(ev.sample());
+      if (!asked && ev.has_sample() && ev.sample().time() >= 0.5)
+        asked = cancelJob(srv, first.id());
+    }
+    EXPECT_TRUE(reader->Finish().ok());
+    ASSERT_TRUE(asked);
+  }
+  const v1::Job cancelled = get(srv, first.id());
+  ASSERT_EQ(cancelled.state(), v1::CANCELLED) << "it ran to its end before the cancel";
+  ASSERT_FALSE(firsts.empty());
+  EXPECT_LT(firsts.back().time(), 9.0);
+
+  // GetJob carries the scenario only when asked.
+  EXPECT_FALSE(cancelled.has_scenario());
+  v1::Job with;
+  {
+    grpc::ClientContext ctx;
+    v1::GetJobRequest req;
+    req.set_job_id(first.id());
+    req.set_with_scenario(true);
+    ASSERT_TRUE(srv.stub().GetJob(&ctx, req, &with).ok());
+  }
+  EXPECT_EQ(with.scenario().SerializeAsString(), sc.SerializeAsString());
+
+  auto submitOn = [&](const v1::Scenario& s, const std::string& rid, grpc::Status* status) {
+    grpc::ClientContext ctx;
+    v1::SubmitJobRequest req;
+    *req.mutable_scenario() = s;
+    req.set_request_id(rid);
+    req.set_continue_job(first.id());
+    v1::Job job;
+    *status = srv.stub().SubmitJob(&ctx, req, &job);
+    return job;
+  };
+  grpc::Status st;
+  submitOn(smallCase(5.0), "shorter", &st);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("numerics.duration: is 5 s, must be at least the run's 10 s"),
+            std::string::npos)
+      << st.error_message();
+  const v1::Job rest = submitOn(with.scenario(), "rest", &st);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  const auto evs = watch(srv, rest.id());
+  const v1::Job done = get(srv, rest.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  std::vector<v1::SampleEvent> samples;
+  for (const auto& ev : evs)
+    if (ev.has_sample()) samples.push_back(ev.sample());
+  ASSERT_GT(samples.size(), firsts.size());
+  for (std::size_t k = 0; k < firsts.size(); ++k)
+    EXPECT_EQ(samples[k].SerializeAsString(), firsts[k].SerializeAsString()) << k;
+  for (std::size_t k = 1; k < samples.size(); ++k)
+    EXPECT_GT(samples[k].time(), samples[k - 1].time()) << k;
+  EXPECT_EQ(samples.back().time(), 10.0);
+
+  // Against a job never cancelled (bounds of the continuation test above).
+  const v1::Job straight = submit(srv, sc, "straight");
+  watch(srv, straight.id());
+  const v1::Job ref = get(srv, straight.id());
+  ASSERT_EQ(ref.state(), v1::SUCCEEDED);
+  EXPECT_NEAR(static_cast<double>(done.summary().steps()),
+              static_cast<double>(ref.summary().steps()), 1.0);
+  EXPECT_EQ(done.summary().simulated_time(), ref.summary().simulated_time());
+  const double dx = 0.01;
+  EXPECT_NEAR(done.summary().max_front(), ref.summary().max_front(), 1e-3 * dx);
+  ASSERT_EQ(done.summary().max_gauge_size(), 1);
+  EXPECT_NEAR(done.summary().max_gauge(0), ref.summary().max_gauge(0), 1e-3 * dx);
+
+  // Finished, it is not finished again: only a longer duration runs it on.
+  {
+    grpc::ClientContext ctx;
+    v1::SubmitJobRequest req;
+    *req.mutable_scenario() = sc;
+    req.set_request_id("done-again");
+    req.set_continue_job(rest.id());
+    v1::Job job;
+    st = srv.stub().SubmitJob(&ctx, req, &job);
+  }
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("must be longer than the run's 10 s"), std::string::npos)
+      << st.error_message();
+}
+
 // A sample at every step: the log gets each once, in order, and the same as
 // the result file's series (the events go through the store's queue and the
 // series to the file in appended pieces at each checkpoint).
