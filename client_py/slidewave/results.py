@@ -128,6 +128,19 @@ def martin_moyce() -> np.ndarray:
     return np.loadtxt(_MARTIN_MOYCE, delimiter=",", comments=("#", "T"))
 
 
+def rest_since(t, e, share: float = 0.01) -> float:
+    """Since when a kinetic-energy series `e` (at times `t`) has stayed below
+    `share` of its peak: the first sample after the last one at or above it;
+    NaN if that is the last sample (still moving at the end), t[0] if it never
+    moved. The job summary's at_rest_since is the same rule, sample by sample
+    (RestTracker, server/jobs/job_events.hpp)."""
+    e = np.asarray(e, dtype=float)
+    above = np.nonzero((e > 0) & (e >= share * np.max(e, initial=0.0)))[0]
+    if len(above) == 0:
+        return float(t[0])
+    return float("nan") if above[-1] == len(e) - 1 else float(t[above[-1] + 1])
+
+
 def _rest_lines(r: Result, share: float = 0.01) -> list[str]:
     """Per material: its kinetic energy's peak, and since when it has stayed
     below `share` of it. A single sample below says little: the Pontesei
@@ -146,14 +159,13 @@ def _rest_lines(r: Result, share: float = 0.01) -> list[str]:
         if not peak > 0:
             continue
         i = int(np.argmax(e))
-        above = np.nonzero(e >= share * peak)[0]
+        since = rest_since(t, e, share)
         line = f"  kinetic energy of {name}: peak {peak:.3g} J/m at t = {t[i]:.4g} s; "
-        if above[-1] == len(e) - 1:
+        if math.isnan(since):
             tail = t >= t[-1] - 0.1 * (t[-1] - t[0])
             line += (f"not at rest at the end ({100 * e[-1] / peak:.2g} % of the peak; "
                      f"up to {100 * e[tail].max() / peak:.2g} % in the last tenth of the run)")
         else:
-            since = float(t[above[-1] + 1])
             line += f"below {100 * share:g} % of it from t = {since:.4g} s to the end"
             if t[-1] - since < 0.1 * (t[-1] - t[0]):
                 line += (" - only the run's last tenth: run it on (slidewave-run --extend) "

@@ -55,16 +55,17 @@ def test_the_bessel_functions_of_beach_figures_match_known_values():
     assert j(0, np.zeros((2, 3))).shape == (2, 3)
 
 
-def test_pontesei_figures_reads_rest_for_good_not_the_first_dip():
-    # It read the first dip below 1 % after the peak: a trough of the slide's
-    # sloshing (the "at rest at 60.0 s" of the docs until 2026-12-22).
-    source = (ROOT / "scripts" / "pontesei-figures").read_text()
-    start, end = source.index("def rest_since"), source.index("def summary")
-    ns = {"np": np}
-    exec(source[start:end], ns)
-    rest_since = ns["rest_since"]
+def test_rest_since_reads_rest_for_good_not_the_first_dip():
+    # scripts/pontesei-figures read the first dip below 1 % after the peak: a
+    # trough of the slide's sloshing (the "at rest at 60.0 s" of the docs until
+    # 2026-12-22). It and `slidewave summary` now share this one rule.
+    from slidewave.results import rest_since
+
+    assert "from slidewave.results import rest_since" in (
+        ROOT / "scripts" / "pontesei-figures").read_text()
     t = np.arange(0.0, 10.0, 1.0)
     e = np.array([0.0, 100.0, 50.0, 0.5, 3.0, 0.4, 2.0, 0.9, 0.5, 0.2])
     assert rest_since(t, e) == 7.0  # not 3.0, the first dip
     assert math.isnan(rest_since(t[:7], e[:7]))  # the last sample is above 1 %
     assert rest_since(t, np.zeros_like(t)) == 0.0  # never moved
+    assert rest_since(t, e, share=0.05) == 3.0  # 3.0 and 2.0 are below 5 %
