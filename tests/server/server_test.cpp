@@ -614,6 +614,44 @@ TEST(Server, AServerKilledWhileWritingACheckpointStillGetsTheJobRight) {
 // wall, so that nothing chaotic splits the two): the same steps within one
 // (the first run's last step was cut to land on 0.1 s) and the same front
 // to 1e-3 dx (a lost or repeated step moves it ~v dt = 0.02 dx).
+// The samples of a continuing job's events: those of the job it continues
+// (`firsts`) to the bit, then its own, in time order from 0 s to `end`.
+void expectSamplesGoOnFrom(const std::vector<v1::SampleEvent>& firsts,
+                           const std::vector<v1::JobEvent>& evs, double end) {
+  std::vector<v1::SampleEvent> samples;
+  for (const auto& ev : evs)
+    if (ev.has_sample()) samples.push_back(ev.sample());
+  ASSERT_GT(samples.size(), firsts.size());
+  for (std::size_t k = 0; k < firsts.size(); ++k)
+    EXPECT_EQ(samples[k].SerializeAsString(), firsts[k].SerializeAsString()) << k;
+  for (std::size_t k = 1; k < samples.size(); ++k)
+    EXPECT_GT(samples[k].time(), samples[k - 1].time()) << k;
+  EXPECT_EQ(samples.front().time(), 0.0);
+  EXPECT_EQ(samples.back().time(), end);
+}
+
+// A job that ran on from another's result (`done`) gives the answer of a job
+// run straight through `sc` (submitted here): the same steps to one (the
+// step sizes after a restart differ in round-off) and the same front, gauge
+// and peak kinetic energy to 1e-3 dx and 1e-6.
+void expectTheAnswerOfAStraightRun(ServerProcess& srv, const v1::Job& done,
+                                   const v1::Scenario& sc) {
+  const v1::Job straight = submit(srv, sc, "straight");
+  watch(srv, straight.id());
+  const v1::Job ref = get(srv, straight.id());
+  ASSERT_EQ(ref.state(), v1::SUCCEEDED);
+  EXPECT_NEAR(static_cast<double>(done.summary().steps()),
+              static_cast<double>(ref.summary().steps()), 1.0);
+  EXPECT_EQ(done.summary().simulated_time(), ref.summary().simulated_time());
+  const double dx = sc.numerics().dx();
+  EXPECT_NEAR(done.summary().max_front(), ref.summary().max_front(), 1e-3 * dx);
+  ASSERT_EQ(done.summary().max_gauge_size(), 1);
+  EXPECT_NEAR(done.summary().max_gauge(0), ref.summary().max_gauge(0), 1e-3 * dx);
+  ASSERT_EQ(done.summary().peak_kinetic_energy_size(), 1);
+  EXPECT_NEAR(done.summary().peak_kinetic_energy(0), ref.summary().peak_kinetic_energy(0),
+              1e-6 * ref.summary().peak_kinetic_energy(0));
+}
+
 TEST(Server, AFinishedJobIsRunOnToALongerDurationByAnother) {
   const std::string dir = dataDir("continue");
   ServerProcess srv(dir, {"--slots", "1"});
@@ -685,34 +723,13 @@ TEST(Server, AFinishedJobIsRunOnToALongerDurationByAnother) {
   const v1::Job done = get(srv, cont.id());
   ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
   EXPECT_EQ(done.continues(), first.id());
-  std::vector<v1::SampleEvent> firsts, samples;
+  std::vector<v1::SampleEvent> firsts;
   for (const auto& ev : first_events)
     if (ev.has_sample()) firsts.push_back(ev.sample());
-  for (const auto& ev : evs)
-    if (ev.has_sample()) samples.push_back(ev.sample());
-  ASSERT_GT(samples.size(), firsts.size());
-  for (std::size_t k = 0; k < firsts.size(); ++k)
-    EXPECT_EQ(samples[k].SerializeAsString(), firsts[k].SerializeAsString()) << k;
-  for (std::size_t k = 1; k < samples.size(); ++k)
-    EXPECT_GT(samples[k].time(), samples[k - 1].time()) << k;
-  EXPECT_EQ(samples.front().time(), 0.0);
-  EXPECT_EQ(samples.back().time(), 0.18);
+  expectSamplesGoOnFrom(firsts, evs, 0.18);
   EXPECT_EQ(bytes(first_file), before);  // the first job's result is its own
 
-  const v1::Job straight = submit(srv, smallCase(0.18), "straight");
-  watch(srv, straight.id());
-  const v1::Job ref = get(srv, straight.id());
-  ASSERT_EQ(ref.state(), v1::SUCCEEDED);
-  EXPECT_NEAR(static_cast<double>(done.summary().steps()),
-              static_cast<double>(ref.summary().steps()), 1.0);
-  EXPECT_EQ(done.summary().simulated_time(), ref.summary().simulated_time());
-  const double dx = 0.01;
-  EXPECT_NEAR(done.summary().max_front(), ref.summary().max_front(), 1e-3 * dx);
-  ASSERT_EQ(done.summary().max_gauge_size(), 1);
-  EXPECT_NEAR(done.summary().max_gauge(0), ref.summary().max_gauge(0), 1e-3 * dx);
-  ASSERT_EQ(done.summary().peak_kinetic_energy_size(), 1);
-  EXPECT_NEAR(done.summary().peak_kinetic_energy(0), ref.summary().peak_kinetic_energy(0),
-              1e-6 * ref.summary().peak_kinetic_energy(0));
+  expectTheAnswerOfAStraightRun(srv, done, smallCase(0.18));
 
   watch(srv, orphan.id());
   const v1::Job o = get(srv, orphan.id());
@@ -786,28 +803,9 @@ TEST(Server, ACancelledJobIsFinishedByAnotherFromWhereItStopped) {
   const auto evs = watch(srv, rest.id());
   const v1::Job done = get(srv, rest.id());
   ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
-  std::vector<v1::SampleEvent> samples;
-  for (const auto& ev : evs)
-    if (ev.has_sample()) samples.push_back(ev.sample());
-  ASSERT_GT(samples.size(), firsts.size());
-  for (std::size_t k = 0; k < firsts.size(); ++k)
-    EXPECT_EQ(samples[k].SerializeAsString(), firsts[k].SerializeAsString()) << k;
-  for (std::size_t k = 1; k < samples.size(); ++k)
-    EXPECT_GT(samples[k].time(), samples[k - 1].time()) << k;
-  EXPECT_EQ(samples.back().time(), 10.0);
+  expectSamplesGoOnFrom(firsts, evs, 10.0);
 
-  // Against a job never cancelled (bounds of the continuation test above).
-  const v1::Job straight = submit(srv, sc, "straight");
-  watch(srv, straight.id());
-  const v1::Job ref = get(srv, straight.id());
-  ASSERT_EQ(ref.state(), v1::SUCCEEDED);
-  EXPECT_NEAR(static_cast<double>(done.summary().steps()),
-              static_cast<double>(ref.summary().steps()), 1.0);
-  EXPECT_EQ(done.summary().simulated_time(), ref.summary().simulated_time());
-  const double dx = 0.01;
-  EXPECT_NEAR(done.summary().max_front(), ref.summary().max_front(), 1e-3 * dx);
-  ASSERT_EQ(done.summary().max_gauge_size(), 1);
-  EXPECT_NEAR(done.summary().max_gauge(0), ref.summary().max_gauge(0), 1e-3 * dx);
+  expectTheAnswerOfAStraightRun(srv, done, sc);  // a job never cancelled
 
   // Finished, it is not finished again: only a longer duration runs it on.
   {
