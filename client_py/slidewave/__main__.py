@@ -21,7 +21,7 @@ Every command takes --json for machine-readable output. Exit codes: 0 done
 (a job SUCCEEDED), 1 a job FAILED or was CANCELLED, 2 invalid input (case
 file, scenario, server limit), 3 server unavailable or other server error,
 4 authentication, 5 no such job, 6 conflict, 7 checksum mismatch, 130
-interrupted. The server address comes from --server or $SLIDEWAVE_SERVER
+interrupted, 141 stdout closed by its reader (`| head`). The server address comes from --server or $SLIDEWAVE_SERVER
 (default 127.0.0.1:50051), a token from --token or $SLIDEWAVE_TOKEN.
 """
 
@@ -40,6 +40,7 @@ import uuid
 from pathlib import Path
 
 EXIT_OK, EXIT_JOB_FAILED, EXIT_INPUT = 0, 1, 2
+EXIT_PIPE = 141  # stdout closed by its reader: the shell's code for SIGPIPE
 
 # Short names for --vary and --set in reservoir scenarios.
 ALIASES = {
@@ -810,6 +811,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("slidewave: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # Whoever read stdout stopped (`slidewave scenario JOB | head`): not an
+        # error of the input, nothing to say; stdout goes nowhere from here on
+        # so that the interpreter's last flush does not complain either.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_PIPE
     except (OSError, ValueError, KeyError, TimeoutError) as e:
         print(f"slidewave: {e}", file=sys.stderr)
         return EXIT_INPUT

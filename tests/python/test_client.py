@@ -337,6 +337,27 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
     assert p.returncode == 5, p.stderr
 
 
+def test_cli_is_quiet_when_its_reader_goes_away(server, tmp_path):
+    # `slidewave watch JOB --events --json | head -c 100`: the pipe closes
+    # under the command; it stops with the shell's SIGPIPE code and says
+    # nothing (it used to say "[Errno 32] Broken pipe" and exit 2, "invalid input").
+    # 400 samples: some 200 kB of events, more than a pipe holds (64 kB), so
+    # the command is still writing when the pipe closes.
+    case = tmp_path / "case.json"
+    case.write_text(json.dumps(TINY_RESERVOIR))
+    p = cli(server, "submit", str(case), "--set", "duration=0.4", "--set",
+            "output.probe_interval=0.001", "--watch", "--json")
+    assert p.returncode == 0, p.stderr
+    job = json.loads(p.stdout)
+    p = subprocess.Popen([sys.executable, "-m", "slidewave", "watch", job["id"], "--events", "--json",
+                          "--server", server.address], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, cwd=ROOT)
+    assert len(p.stdout.read(100)) == 100
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(60) == 141 and err == "", err
+
+
 def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     case = tmp_path / "case.json"
     case.write_text(json.dumps(TINY_RESERVOIR))
