@@ -399,6 +399,32 @@ def parse_vary(spec: str) -> tuple[str, list[float]]:
     return name, vals
 
 
+def _finished_if_cancelled(c, job, sc: dict, request_id: str, labels: dict, say) -> object:
+    """The job of a sweep or search that a rerun finds CANCELLED (its owner
+    cancelled it, say to free the server): finished by a new job from where
+    it stopped (continue_job), under a request id made from the run's, so that
+    the next rerun finds that job in turn; one cancelled as well is finished
+    by another. A job cancelled before it ran (no checkpoint) is run afresh.
+    `say` gets one line per job started."""
+    from slidewave.errors import Conflict
+
+    for k in range(1, 10):
+        if job.state != "CANCELLED":
+            break
+        rid = f"{request_id[:54]}-finish{k}"
+        try:
+            on = c.submit(sc, request_id=rid, labels=labels, continue_job=job.id)
+            say(f"job {job.id} was cancelled at t = {job.summary.simulated_time:.4g} s; "
+                f"job {on.id} runs it on from there")
+        except Conflict as e:
+            if "no checkpoint" not in e.message:
+                raise
+            on = c.submit(sc, request_id=rid, labels=labels)
+            say(f"job {job.id} was cancelled before it ran; job {on.id} runs it")
+        job = on
+    return job
+
+
 def cmd_sweep(args) -> int:
     from slidewave import plots
     from slidewave.scenario import apply_settings, load, set_path
@@ -417,13 +443,20 @@ def cmd_sweep(args) -> int:
     out = Path(args.out or sweep_id)
     out.mkdir(parents=True, exist_ok=True)
     jobs = []
+
+    def say(line: str) -> None:
+        if not args.json:
+            print(line, flush=True)
+
     for combo in grid:
         sc = json.loads(json.dumps(base))
         for n, v in zip(names, combo):
             set_path(sc, _path(n), v)
         sc["name"] = f"{base.get('name', 'case')}-" + "-".join(f"{n}{v:g}" for n, v in zip(names, combo))
         rid = f"{sweep_id}-" + "-".join(f"{v:g}" for v in combo)
-        job = c.submit(sc, request_id=rid[:64].replace("+", ""), labels={"sweep": sweep_id})
+        rid = rid[:64].replace("+", "")
+        job = c.submit(sc, request_id=rid, labels={"sweep": sweep_id})
+        job = _finished_if_cancelled(c, job, sc, rid, {"sweep": sweep_id}, say)
         jobs.append((combo, job.id, float(sc["numerics"]["duration"])))
     if not args.json:
         print(f"sweep {sweep_id}: {len(jobs)} jobs submitted", flush=True)
@@ -590,8 +623,10 @@ def cmd_safe_level(args) -> int:
         runs = []
         for level in levels:
             sc = scenario_at(level)
-            job = c.submit(sc, request_id=f"{search_id}-{level:.9g}"[:64].replace("+", ""),
-                           labels={"safe-level": search_id})
+            rid = f"{search_id}-{level:.9g}"[:64].replace("+", "")
+            job = c.submit(sc, request_id=rid, labels={"safe-level": search_id})
+            job = _finished_if_cancelled(c, job, sc, rid, {"safe-level": search_id},
+                                         lambda line: None if args.json else print(line, flush=True))
             runs.append((level, sc, job, float(sc["numerics"]["duration"])))
         bar = Bar(sum(r[3] for r in runs), f"{len(levels)} run{'s' if len(levels) > 1 else ''}",
                   enabled=not args.no_progress)
@@ -737,7 +772,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vary", action="append", required=True, metavar="NAME=A:B:STEP|V1,V2",
                    help="a parameter and its values, e.g. water_level=780:800:5; repeatable")
     p.add_argument("--out", metavar="DIR", help="for sweep.csv and sweep.png (default: the sweep id)")
-    p.add_argument("--name", help="sweep id, also the jobs' 'sweep' label (default: random)")
+    p.add_argument("--name", help="sweep id, also the jobs' 'sweep' label; rerunning with the "
+                                  "same id reuses the runs that ended and finishes the "
+                                  "cancelled ones (default: random)")
     p = add("safe-level", cmd_safe_level,
             "the highest filling level whose wave stays at or below an elevation (grid, then "
             "bisection)")
@@ -755,7 +792,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-overtopping", action="store_true",
                    help="also unsafe if any water passes a crest probe")
     p.add_argument("--name", help="search id, also the jobs' 'safe-level' label; rerunning with "
-                                  "the same id reuses the finished runs (default: random)")
+                                  "the same id reuses the finished runs and finishes the "
+                                  "cancelled ones (default: random)")
     p = add("run", cmd_run, "submit a case, stream its events, print the summary")
     case_args(p)
     p.add_argument("--download", metavar="FILE", help="save the HDF5 result here")

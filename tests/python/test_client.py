@@ -373,6 +373,101 @@ def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     assert (tmp_path / "sw" / "sweep.png").stat().st_size > 1000
 
 
+def test_sweep_rerun_finishes_the_runs_that_were_cancelled(server, tmp_path):
+    # One run of a two-run sweep is cancelled halfway (the sweep reports it
+    # CANCELLED, exit 1); rerunning the sweep under its name reuses the
+    # finished run and finishes the cancelled one from where it stopped.
+    slow = copy.deepcopy(TINY_RESERVOIR)
+    set_path(slow, "numerics.duration", 3.0)
+    case = tmp_path / "case.json"
+    case.write_text(json.dumps(slow))
+    args = ["sweep", str(case), "--vary", "water_level=7.80,7.95", "--name", "sw-finish",
+            "--out", str(tmp_path / "sw"), "--no-progress", "--server", server.address]
+    first = subprocess.Popen([sys.executable, "-m", "slidewave", *args], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    c = Client(server.address)
+    cancelled = None
+    deadline = time.monotonic() + 120
+    while cancelled is None and time.monotonic() < deadline:
+        running = [j for j in c.list(label="sweep=sw-finish") if j.state == "RUNNING"]
+        for ev in c.watch(running[0].id) if running else []:
+            if ev.sample is not None and ev.sample.time >= 0.5:
+                cancelled = c.cancel(running[0].id).id
+                break
+        time.sleep(0.05)
+    out, err = first.communicate(timeout=120)
+    assert cancelled is not None and first.returncode == 1, out + err
+    rows = list(csv.DictReader(open(tmp_path / "sw" / "sweep.csv")))
+    assert sorted(r["status"] for r in rows) == ["CANCELLED", "SUCCEEDED"], rows
+    kept = {r["job"] for r in rows if r["status"] == "SUCCEEDED"}
+    stopped_at = c.get(cancelled).summary.simulated_time
+    assert 0.5 <= stopped_at < 2.5
+
+    p = cli(server, *args[:-2])
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert f"job {cancelled} was cancelled at t = {stopped_at:.4g} s; job " in p.stdout
+    rows = list(csv.DictReader(open(tmp_path / "sw" / "sweep.csv")))
+    assert {r["status"] for r in rows} == {"SUCCEEDED"}
+    assert kept <= {r["job"] for r in rows}  # the finished run is reused
+    (fin,) = [r["job"] for r in rows if r["job"] not in kept]
+    job = c.get(fin)
+    assert job.continues == cancelled and job.summary.simulated_time == 3.0
+    assert all(float(r["max_runup"]) > 0 for r in rows)
+    # A third run finds every run done: no new job.
+    p = cli(server, *args[:-2])
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert {r["job"] for r in csv.DictReader(open(tmp_path / "sw" / "sweep.csv"))} == kept | {fin}
+    assert len(c.list(label="sweep=sw-finish")) == 3
+
+
+def test_a_cancelled_run_is_finished_along_a_chain_or_run_again_without_a_checkpoint():
+    # What sweep and safe-level do with a run they find CANCELLED, against a
+    # stand-in for the server: each cancelled job is continued by the next
+    # (request ids RID-finish1, -finish2, ...); one cancelled before it ran has
+    # no checkpoint to continue from and is run afresh.
+    from types import SimpleNamespace as NS
+
+    from slidewave.__main__ import _finished_if_cancelled
+    from slidewave.errors import Conflict
+
+    def job(i, state, t=1.0):
+        return NS(id=i, state=state, summary=NS(simulated_time=t))
+
+    class Server:
+        def __init__(self, answers):
+            self.answers, self.calls = answers, []
+
+        def submit(self, sc, request_id, labels, continue_job=""):
+            self.calls.append((request_id, continue_job))
+            answer = self.answers.pop(0)
+            if isinstance(answer, Exception):
+                raise answer
+            return answer
+
+    said = []
+    srv = Server([job("b", "CANCELLED", 2.0), job("c", "QUEUED")])
+    got = _finished_if_cancelled(srv, job("a", "CANCELLED"), {}, "rid", {}, said.append)
+    assert got.id == "c"
+    assert srv.calls == [("rid-finish1", "a"), ("rid-finish2", "b")]
+    assert said == ["job a was cancelled at t = 1 s; job b runs it on from there",
+                    "job b was cancelled at t = 2 s; job c runs it on from there"]
+    no_checkpoint = Conflict("FAILED_PRECONDITION",
+                             "continue_job: job a has no checkpoint in its result to continue from")
+    srv = Server([no_checkpoint, job("d", "QUEUED")])
+    said = []
+    assert _finished_if_cancelled(srv, job("a", "CANCELLED", 0.0), {}, "r" * 64, {},
+                                  said.append).id == "d"
+    assert srv.calls == [("r" * 54 + "-finish1", "a"), ("r" * 54 + "-finish1", "")]
+    assert said == ["job a was cancelled before it ran; job d runs it"]
+    # Anything else is the caller's to report; a job not cancelled is left alone.
+    srv = Server([Conflict("FAILED_PRECONDITION", "continue_job: job a is RUNNING")])
+    with pytest.raises(Conflict):
+        _finished_if_cancelled(srv, job("a", "CANCELLED"), {}, "rid", {}, said.append)
+    srv = Server([])
+    assert _finished_if_cancelled(srv, job("e", "SUCCEEDED"), {}, "rid", {}, said.append).id == "e"
+    assert srv.calls == []
+
+
 def test_scenario_helpers():
     base = json.loads(json.dumps(TINY_RESERVOIR))
     s = apply_settings(base, ["site.water_level=7.9", "landslides[0].layer.volume=5e-1"])
