@@ -234,10 +234,23 @@ def cmd_continue(args) -> int:
         print(f"slidewave: --duration: is {args.duration}, must be a positive number of seconds",
               file=sys.stderr)
         return EXIT_INPUT
+    from slidewave.errors import Conflict
+
     labels = dict(kv.split("=", 1) for kv in (args.label or []))
-    job = c.run_on(args.job, duration=args.duration, request_id=args.request_id, labels=labels,
-                   priority=args.priority)
-    return _submitted(c, job, args, f"job {job.id} continues job {args.job}")
+    try:
+        job = c.run_on(args.job, duration=args.duration, request_id=args.request_id,
+                       labels=labels, priority=args.priority)
+        said = f"job {job.id} continues job {args.job}"
+    except Conflict as e:
+        # Cancelled while queued: nothing to run on from, so from the start.
+        if "no checkpoint" not in e.message or c.get(args.job).state != "CANCELLED":
+            raise
+        sc = c.scenario(args.job)
+        if args.duration is not None:
+            sc.setdefault("numerics", {})["duration"] = float(args.duration)
+        job = c.submit(sc, request_id=args.request_id, labels=labels, priority=args.priority)
+        said = f"job {args.job} was cancelled before it ran; job {job.id} runs it from the start"
+    return _submitted(c, job, args, said)
 
 
 def cmd_scenario(args) -> int:

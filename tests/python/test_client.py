@@ -4,6 +4,7 @@ import copy
 import csv
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -335,6 +336,20 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
     assert p.returncode == 2 and "--duration: is -1.0" in p.stderr, p.stderr
     p = cli(server, "continue", "no-such-job")
     assert p.returncode == 5, p.stderr
+    # Cancelled while queued (behind a job that holds the server's one slot):
+    # nothing to go on from, so `continue` runs it from the start.
+    busy = c.submit(slow)
+    queued = c.submit(TINY_RESERVOIR)
+    assert c.cancel(queued.id).state == "CANCELLED"
+    c.cancel(busy.id)
+    p = cli(server, "continue", queued.id, "--watch")
+    assert p.returncode == 0, p.stderr
+    m = re.search(f"job {queued.id} was cancelled before it ran; job (\\S+) runs it", p.stdout)
+    assert m, p.stdout
+    again = c.get(m.group(1))
+    assert again.state == "SUCCEEDED"
+    assert again.continues == "" and again.scenario_name == TINY_RESERVOIR["name"]
+    assert again.summary.simulated_time == TINY_RESERVOIR["numerics"]["duration"]
 
 
 def test_cli_is_quiet_when_its_reader_goes_away(server, tmp_path):
