@@ -226,6 +226,59 @@ TEST(Slurm, AFinishedBatchJobIsRunOnToALongerDurationByAnother) {
   EXPECT_EQ(h5::read<double>(series.get(), "time"), times);
 }
 
+// A batch job cancelled halfway is finished by another from where it stopped
+// (the runner checkpoints on the scancel's SIGTERM): continue_job with the
+// job's own duration, as in-process (Server.ACancelledJobIsFinishedBy...).
+TEST(Slurm, ACancelledBatchJobIsFinishedByAnother) {
+  SlurmDirs d("finish");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Scenario sc = smallCase(10.0);  // about 4 s on one core
+  const v1::Job first = submit(srv, sc, "first");
+  std::vector<double> before;
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+    v1::WatchJobRequest req;
+    req.set_job_id(first.id());
+    auto reader = srv.stub().WatchJob(&ctx, req);
+    v1::JobEvent ev;
+    bool asked = false;
+    while (reader->Read(&ev)) {
+      if (!ev.has_sample()) continue;
+      before.push_back(ev.sample().time());
+      if (!asked && ev.sample().time() >= 0.5) asked = cancelJob(srv, first.id());
+    }
+    EXPECT_TRUE(reader->Finish().ok());
+    ASSERT_TRUE(asked);
+  }
+  ASSERT_EQ(get(srv, first.id()).state(), v1::CANCELLED) << "it ran to its end before the cancel";
+  ASSERT_LT(before.back(), 9.0);
+  grpc::ClientContext ctx;
+  v1::SubmitJobRequest req;
+  *req.mutable_scenario() = sc;
+  req.set_request_id("second");
+  req.set_continue_job(first.id());
+  v1::Job job;
+  const grpc::Status st = srv.stub().SubmitJob(&ctx, req, &job);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  const auto evs = watch(srv, job.id());
+  expectOnceAndInOrder(evs);
+  const v1::Job done = get(srv, job.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_EQ(d.batchJobs(), 2);
+  std::vector<double> times;
+  for (const auto& ev : evs)
+    if (ev.has_sample()) times.push_back(ev.sample().time());
+  ASSERT_GT(times.size(), before.size());
+  EXPECT_TRUE(std::equal(before.begin(), before.end(), times.begin()));
+  EXPECT_TRUE(std::is_sorted(times.begin(), times.end()));
+  EXPECT_EQ(times.back(), 10.0);
+  EXPECT_EQ(done.summary().simulated_time(), 10.0);
+  h5::Handle f = h5::openFile(d.data + "/jobs/" + job.id() + "/result.h5", false);
+  h5::Handle series = h5::openGroup(f.get(), "series");
+  EXPECT_EQ(h5::read<double>(series.get(), "time"), times);
+}
+
 // The controller is asked once per poll for every batch job the server
 // follows, not once per job: four jobs side by side, and the squeue calls
 // that list them all.
