@@ -113,6 +113,11 @@ def _job_text(job) -> str:
     lines = [f"job {job.id} ({job.scenario_name}): {job.state}"
              + (f" - {job.failure_reason}" if job.failure_reason else "")
              + (f" (continues job {job.continues})" if job.continues else "")]
+    p = job.progress
+    if p is not None:
+        lines.append(f"  t = {p.simulated_time:.4g} of {p.duration:.4g} s ({100 * p.fraction:.0f} %), "
+                     f"step {p.step}, dt {p.dt:.3g} s, wall {p.wall_seconds:.1f} s, "
+                     f"about {p.eta_seconds:.0f} s to go, {p.threads} threads")
     if s.steps:
         lines.append(f"  {s.steps} steps, t = {s.simulated_time:.4g} s, wall {s.wall_seconds:.1f} s, "
                      f"{s.fluid_particles} fluid particles ({s.particle_steps_per_second:.3g} "
@@ -248,7 +253,8 @@ def cmd_continue(args) -> int:
         sc = c.scenario(args.job)
         if args.duration is not None:
             sc.setdefault("numerics", {})["duration"] = float(args.duration)
-        job = c.submit(sc, request_id=args.request_id, labels=labels, priority=args.priority)
+        rid = f"{args.request_id[:57]}-again" if args.request_id else None  # as in a sweep
+        job = c.submit(sc, request_id=rid, labels=labels, priority=args.priority)
         said = f"job {args.job} was cancelled before it ran; job {job.id} runs it from the start"
     return _submitted(c, job, args, said)
 
@@ -304,8 +310,9 @@ def cmd_list(args) -> int:
     for j in jobs:
         s = j.summary
         ru = s.max_runup[0] if len(s.max_runup) and math.isfinite(s.max_runup[0]) else None
+        t = j.progress.simulated_time if j.progress is not None else s.simulated_time
         print(f"{j.id:<34} {j.state:<10} {j.scenario_name[:24]:<24} "
-              f"{s.simulated_time:>8.3g}s {('-' if ru is None else f'{ru:.2f} m'):>11}")
+              f"{t:>8.3g}s {('-' if ru is None else f'{ru:.2f} m'):>11}")
     return EXIT_OK
 
 
@@ -432,7 +439,9 @@ def _finished_if_cancelled(c, job, sc: dict, request_id: str, labels: dict, say)
         except Conflict as e:
             if "no checkpoint" not in e.message:
                 raise
-            on = c.submit(sc, request_id=rid, labels=labels)
+            # Its own request id: the one refused above may not name a job
+            # without continue_job (the server would call that a conflict).
+            on = c.submit(sc, request_id=f"{request_id[:54]}-again{k}", labels=labels)
             say(f"job {job.id} was cancelled before it ran; job {on.id} runs it")
         job = on
     return job

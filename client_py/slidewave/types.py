@@ -77,6 +77,9 @@ class Job:
     last_seq: int = 0
     summary: JobSummary = field(default_factory=JobSummary)
     continues: str = ""        # the job whose run this one continues (continue_job)
+    # A RUNNING job's latest progress report (None before its first since the
+    # server started, and once it has ended).
+    progress: Progress | None = None
 
     @property
     def done(self) -> bool:
@@ -86,11 +89,13 @@ class Job:
     def from_pb(cls, j) -> "Job":
         return cls(j.id, STATES.get(j.state, str(j.state)), j.scenario_name, j.request_id,
                    j.priority, dict(j.labels), j.create_time, j.start_time, j.end_time,
-                   j.failure_reason, j.last_seq, JobSummary.from_pb(j.summary), j.continues)
+                   j.failure_reason, j.last_seq, JobSummary.from_pb(j.summary), j.continues,
+                   Progress.from_pb(j.progress) if j.HasField("progress") else None)
 
     def to_dict(self) -> dict:
-        d = {k: v for k, v in self.__dict__.items() if k != "summary"}
+        d = {k: v for k, v in self.__dict__.items() if k not in ("summary", "progress")}
         d["summary"] = self.summary.to_dict()
+        d["progress"] = dict(self.progress.__dict__) if self.progress else None
         return d
 
 
@@ -113,6 +118,11 @@ class Progress:
     @property
     def fraction(self) -> float:
         return self.simulated_time / self.duration if self.duration > 0 else 0.0
+
+    @classmethod
+    def from_pb(cls, p) -> "Progress":
+        return cls(p.step, p.simulated_time, p.duration, p.dt, p.wall_seconds, p.eta_seconds,
+                   p.threads)
 
 
 @dataclass
@@ -161,9 +171,7 @@ class Event:
         if kind == "state":
             out.state = StateChange(STATES.get(ev.state.state, str(ev.state.state)), ev.state.reason)
         elif kind == "progress":
-            p = ev.progress
-            out.progress = Progress(p.step, p.simulated_time, p.duration, p.dt, p.wall_seconds,
-                                    p.eta_seconds, p.threads)
+            out.progress = Progress.from_pb(ev.progress)
         elif kind == "sample":
             s = ev.sample
             out.sample = Sample(s.time, s.step, s.front, np.array(s.gauges),

@@ -84,6 +84,7 @@ v1::Job JobRecord::toProto() const {
   j.set_scenario_name(scenario.name());
   j.set_last_seq(last_seq);
   j.set_continues(continues);
+  if (progress && state == v1::RUNNING) *j.mutable_progress() = *progress;
   return j;
 }
 
@@ -219,6 +220,8 @@ JobRecord Store::readRow(sqlite3_stmt* st) {
   r.last_seq = sqlite3_column_int64(st, 12);
   r.order = sqlite3_column_int64(st, 13);
   r.continues = text(st, 14);
+  if (const auto it = progress_.find(r.id); it != progress_.end() && r.state == v1::RUNNING)
+    r.progress = it->second;
   return r;
 }
 
@@ -320,7 +323,9 @@ std::int64_t Store::appendLocked(const std::string& id, v1::JobEvent& ev) {
     Stmt u(db_, "UPDATE jobs SET state = ?2 WHERE id = ?1");
     u.bind(1, id).bind(2, static_cast<std::int64_t>(ev.state().state()));
     u.step();
+    if (ev.state().state() != v1::RUNNING) progress_.erase(id);
   }
+  if (ev.has_progress()) progress_[id] = ev.progress();
   Stmt e(db_, "INSERT INTO events (job_id, seq, data) VALUES (?1, ?2, ?3)");
   e.bind(1, id).bind(2, seq).blob(3, ev.SerializeAsString());
   e.step();
@@ -419,6 +424,7 @@ void Store::remove(const std::string& id) {
     b.step();
     return 0;
   });
+  progress_.erase(id);
 }
 
 }  // namespace slidewave::server

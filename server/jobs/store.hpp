@@ -38,6 +38,9 @@ struct JobRecord {
   std::int64_t last_seq = 0;
   std::int64_t order = 0;  // insertion order, for FIFO and paging
   std::string continues;   // the job whose run this one continues (continue_job)
+  // A RUNNING job's latest progress event, kept in memory by the store (so
+  // none for a job that has not reported since the server started).
+  std::optional<v1::ProgressEvent> progress;
 
   bool terminal() const {
     return state == v1::SUCCEEDED || state == v1::FAILED || state == v1::CANCELLED;
@@ -121,6 +124,8 @@ class Store {
 
   std::mutex mu_;  // the database connection
   sqlite3* db_ = nullptr;
+  // Each RUNNING job's latest progress event (with mu_ held): Job.progress.
+  std::map<std::string, v1::ProgressEvent> progress_;
 
   struct Queued {
     std::string id;

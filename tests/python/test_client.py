@@ -305,12 +305,20 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
     slow = copy.deepcopy(TINY_RESERVOIR)
     set_path(slow, "numerics.duration", 4.0)
     job = c.submit(slow)
+    reported = False
     for ev in c.watch(job.id):
-        if ev.sample is not None and ev.sample.time >= 0.5:
+        if ev.progress is not None and not reported:
+            # A running job's status says how far it has got.
+            reported = True
+            p = cli(server, "status", job.id)
+            assert p.returncode == 0 and " of 4 s (" in p.stdout and "to go" in p.stdout, p.stdout
+            assert c.get(job.id).progress.duration == 4.0
+        if ev.sample is not None and ev.sample.time >= 0.5 and reported:
             assert cli(server, "cancel", job.id).returncode == 0
             break
     cancelled = c.wait(job.id, timeout=120)
     assert cancelled.state == "CANCELLED", "it ran to its end before the cancel"
+    assert cancelled.progress is None and cancelled.to_dict()["progress"] is None
     assert cancelled.summary.simulated_time < 3.5
     before = c.runup(job.id)
     # The scenario as the server holds it: a case file that loads as the submitted one.
@@ -472,7 +480,7 @@ def test_a_cancelled_run_is_finished_along_a_chain_or_run_again_without_a_checkp
     said = []
     assert _finished_if_cancelled(srv, job("a", "CANCELLED", 0.0), {}, "r" * 64, {},
                                   said.append).id == "d"
-    assert srv.calls == [("r" * 54 + "-finish1", "a"), ("r" * 54 + "-finish1", "")]
+    assert srv.calls == [("r" * 54 + "-finish1", "a"), ("r" * 54 + "-again1", "")]
     assert said == ["job a was cancelled before it ran; job d runs it"]
     # Anything else is the caller's to report; a job not cancelled is left alone.
     srv = Server([Conflict("FAILED_PRECONDITION", "continue_job: job a is RUNNING")])

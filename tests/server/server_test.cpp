@@ -822,6 +822,48 @@ TEST(Server, ACancelledJobIsFinishedByAnotherFromWhereItStopped) {
       << st.error_message();
 }
 
+// A running job says how far it has got: GetJob and ListJobs carry its latest
+// progress report (one a second), which is gone once it has ended.
+TEST(Server, ARunningJobCarriesItsLatestProgress) {
+  const std::string dir = dataDir("progress");
+  ServerProcess srv(dir, {"--slots", "1"});
+  const v1::Job job = submit(srv, smallCase(60.0), "long");  // ~25 s; cancelled after 1
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+    v1::WatchJobRequest req;
+    req.set_job_id(job.id());
+    auto reader = srv.stub().WatchJob(&ctx, req);
+    v1::JobEvent ev;
+    int reports = 0;
+    while (reports < 2 && reader->Read(&ev)) reports += ev.has_progress();
+    ctx.TryCancel();
+    reader->Finish();
+    ASSERT_EQ(reports, 2);
+  }
+  const v1::Job now = get(srv, job.id());
+  ASSERT_EQ(now.state(), v1::RUNNING);
+  ASSERT_TRUE(now.has_progress());
+  EXPECT_EQ(now.progress().duration(), 60.0);
+  EXPECT_GT(now.progress().simulated_time(), 0.0);
+  EXPECT_GT(now.progress().step(), 0);
+  EXPECT_GT(now.progress().threads(), 0);
+  {
+    grpc::ClientContext ctx;
+    v1::ListJobsRequest req;
+    v1::ListJobsResponse resp;
+    ASSERT_TRUE(srv.stub().ListJobs(&ctx, req, &resp).ok());
+    ASSERT_EQ(resp.jobs_size(), 1);
+    EXPECT_TRUE(resp.jobs(0).has_progress());
+    EXPECT_GE(resp.jobs(0).progress().simulated_time(), now.progress().simulated_time());
+  }
+  ASSERT_TRUE(cancelJob(srv, job.id()));
+  ASSERT_EQ(waitState(srv, job.id(), v1::CANCELLED, 30), v1::CANCELLED);
+  EXPECT_FALSE(get(srv, job.id()).has_progress());
+  // A queued job has none either.
+  EXPECT_FALSE(submit(srv, smallCase(0.05), "short").has_progress());
+}
+
 // A sample at every step: the log gets each once, in order, and the same as
 // the result file's series (the events go through the store's queue and the
 // series to the file in appended pieces at each checkpoint).
