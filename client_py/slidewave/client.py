@@ -130,7 +130,8 @@ class Client:
         self._call(self.stub.DeleteJob, service_pb2.DeleteJobRequest(job_id=job_id))
 
     def list(self, state: str | None = None, label: str = "") -> list[Job]:
-        """Your jobs, newest first; state e.g. "RUNNING", label "key=value"."""
+        """Your jobs in the order they were submitted (oldest first); state e.g.
+        "RUNNING", label "key=value"."""
         code = service_pb2.JobState.Value(state) if state else 0
         jobs, token = [], ""
         while True:
