@@ -334,6 +334,15 @@ def cmd_download(args) -> int:
     return EXIT_OK
 
 
+def _say_if_unfinished(job, args, doing: str) -> None:
+    """plot and render take what a running job has so far, and say so."""
+    if not job.done:
+        t = f" (t = {job.progress.simulated_time:.4g} s of {job.progress.duration:.4g})" \
+            if job.progress is not None else ""
+        print(f"slidewave: job {job.id} is {job.state}{t}: {doing} what it has so far",
+              file=sys.stderr)
+
+
 def cmd_plot(args) -> int:
     from slidewave import plots
 
@@ -341,14 +350,16 @@ def cmd_plot(args) -> int:
     job = c.get(args.job)
     out = Path(args.out or f"{args.job}-plots")
     out.mkdir(parents=True, exist_ok=True)
-    series = c.runup(args.job)
+    _say_if_unfinished(job, args, "plotting")
+    # What the job has so far: a running job is not waited for.
+    series = c.runup(args.job, follow=False)
     files = [plots.runup_figure(series.time, series.runup, out / "runup.png",
                                 title=f"{job.scenario_name} ({job.id[:8]})")]
-    bodies = c.bodies(args.job)
+    bodies = c.bodies(args.job, follow=False)
     if bodies.bodies.shape[1]:
         files.append(plots.body_figure(bodies.time, bodies.bodies, out / "bodies.png",
                                        title=f"{job.scenario_name} ({job.id[:8]})"))
-    n = job.summary.snapshots
+    n = c.snapshot_count(args.job)
     picks = sorted({0, n // 3, 2 * n // 3, n - 1}) if n else []
     for i in picks:
         snap = c.snapshot(args.job, i)
@@ -364,9 +375,10 @@ def cmd_render(args) -> int:
     job = c.get(args.job)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    n = job.summary.snapshots
+    n = c.snapshot_count(args.job)
     if n == 0:
         raise ValueError(f"job {args.job} has no snapshots ({job.state})")
+    _say_if_unfinished(job, args, "rendering")
     first = c.snapshot(args.job, 0, fields=["position", "kind"])
     r = first["position"]
     pad = 0.02 * (r[:, 0].max() - r[:, 0].min())

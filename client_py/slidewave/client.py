@@ -179,27 +179,48 @@ class Client:
         return self.get(job_id)
 
     # Results.
-    def runup(self, job_id: str) -> RunupSeries:
-        """The run-up time series of a job (from its probe samples): time (T,)
-        and runup (T, banks), m above still water (-inf while a bank is dry)."""
-        t, ru = [], []
+    def events_so_far(self, job_id: str) -> Iterator[Event]:
+        """The job's events up to now: those of a finished job, or a running
+        one's recorded before the call (watch() would follow it to its end)."""
+        last = self.get(job_id).last_seq
         for ev in self.watch(job_id):
+            yield ev
+            if ev.seq >= last:
+                return
+
+    def runup(self, job_id: str, follow: bool = True) -> RunupSeries:
+        """The run-up time series of a job (from its probe samples): time (T,)
+        and runup (T, banks), m above still water (-inf while a bank is dry).
+        A running job is followed to its end, or with follow=False read as far
+        as it has got."""
+        t, ru = [], []
+        for ev in self.watch(job_id) if follow else self.events_so_far(job_id):
             if ev.sample is not None:
                 t.append(ev.sample.time)
                 ru.append(ev.sample.runup)
         nb = len(ru[0]) if ru else 0
         return RunupSeries(np.array(t), np.array(ru).reshape(len(t), nb))
 
-    def bodies(self, job_id: str) -> BodySeries:
+    def bodies(self, job_id: str, follow: bool = True) -> BodySeries:
         """The rigid-body time series of a job (from its probe samples): time
-        (T,) and bodies (T, bodies, 10), columns slidewave.types.BODY_COLUMNS."""
+        (T,) and bodies (T, bodies, 10), columns slidewave.types.BODY_COLUMNS;
+        `follow` as for runup()."""
         t, b = [], []
-        for ev in self.watch(job_id):
+        for ev in self.watch(job_id) if follow else self.events_so_far(job_id):
             if ev.sample is not None:
                 t.append(ev.sample.time)
                 b.append(ev.sample.bodies)
         nb = b[0].shape[0] if b else 0
         return BodySeries(np.array(t), np.array(b).reshape(len(t), nb, 10))
+
+    def snapshot_count(self, job_id: str) -> int:
+        """How many snapshots a job has: a finished job's all, a running one's
+        written so far (GetSnapshot serves those)."""
+        job = self.get(job_id)
+        if job.done:
+            return job.summary.snapshots
+        return 1 + max((ev.snapshot.index for ev in self.events_so_far(job_id)
+                        if ev.snapshot is not None), default=-1)
 
     def snapshot(self, job_id: str, index: int = -1, fields: list[str] | None = None) -> dict:
         """One snapshot as numpy arrays by field (position and velocity (N, 2),

@@ -360,6 +360,34 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
     assert again.summary.simulated_time == TINY_RESERVOIR["numerics"]["duration"]
 
 
+def test_cli_plot_and_render_take_what_a_running_job_has_so_far(server, tmp_path):
+    # They used to follow a running job to its end before plotting (and then
+    # drew no snapshot: the count came from the summary of a running job, 0).
+    c = Client(server.address)
+    slow = copy.deepcopy(TINY_RESERVOIR)
+    set_path(slow, "numerics.duration", 30.0)
+    job = c.submit(slow)
+    for ev in c.watch(job.id):
+        if ev.snapshot is not None and ev.snapshot.index >= 1:
+            break
+    try:
+        p = cli(server, "plot", job.id, "--out", str(tmp_path / "plots"))
+        assert p.returncode == 0, p.stderr
+        assert f"job {job.id} is RUNNING" in p.stderr and "what it has so far" in p.stderr
+        assert (tmp_path / "plots" / "runup.png").stat().st_size > 1000
+        assert (tmp_path / "plots" / "snapshot-0001.png").exists(), p.stdout
+        p = cli(server, "render", job.id, "--out", str(tmp_path / "frames"), "--no-progress")
+        assert p.returncode == 0 and "rendering what it has so far" in p.stderr, p.stderr
+        assert len(list((tmp_path / "frames").glob("*.png"))) >= 2
+        assert c.get(job.id).state == "RUNNING"  # neither waited for the end
+        assert c.snapshot_count(job.id) >= 2
+        assert len(c.runup(job.id, follow=False).time) > 0
+    finally:
+        c.cancel(job.id)
+    c.wait(job.id, timeout=60)
+    assert c.snapshot_count(job.id) == c.get(job.id).summary.snapshots
+
+
 def test_cli_is_quiet_when_its_reader_goes_away(server, tmp_path):
     # `slidewave watch JOB --events --json | head -c 100`: the pipe closes
     # under the command; it stops with the shell's SIGPIPE code and says
