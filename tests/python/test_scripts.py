@@ -1,5 +1,6 @@
 """The figure scripts of scripts/: they start on any python3 and their own
 numerics are right."""
+import json
 import math
 import subprocess
 import sys
@@ -69,3 +70,30 @@ def test_rest_since_reads_rest_for_good_not_the_first_dip():
     assert math.isnan(rest_since(t[:7], e[:7]))  # the last sample is above 1 %
     assert rest_since(t, np.zeros_like(t)) == 0.0  # never moved
     assert rest_since(t, e, share=0.05) == 3.0  # 3.0 and 2.0 are below 5 %
+
+
+def test_block_statics_finds_no_sloping_rest_for_the_block_case(tmp_path):
+    # docs/validation.md, "Why the block cannot rest sloping": the numbers of
+    # cases/block-two-layer.json; flat, its dense displacement would exceed
+    # what the floating block needs (0.375 > 0.3125 m2), so it floats; upright
+    # it stands; the one balance on a corner is unstable, near 20 degrees.
+    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "block-statics"), "--json",
+                        "--step", "0.5"], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert out["flat_floats"] and out["upright_stands"]
+    (corner,) = out["corner_states"]
+    assert not corner["stable"] and 19.0 < corner["tilt"] < 20.5
+    flat = out["rows"][-1]
+    assert abs(flat["A_d"] - 0.375) < 1e-9 and abs(flat["interface"] - 0.375) < 1e-9
+    assert all(r["submerged"] for r in out["rows"])
+    # A block denser than the layer lies flat on the floor instead: the answer
+    # follows the case's numbers (the densities are read, not assumed).
+    case = json.loads((ROOT / "cases" / "block-two-layer.json").read_text())
+    case["bodies"][0]["density"] = 2500.0
+    heavy = tmp_path / "heavy.json"
+    heavy.write_text(json.dumps(case))
+    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "block-statics"), str(heavy),
+                        "--json"], capture_output=True, text=True, cwd=ROOT)
+    out = json.loads(p.stdout)
+    assert not out["flat_floats"] and out["upright_stands"]
