@@ -254,7 +254,8 @@ def cmd_continue(args) -> int:
         if args.duration is not None:
             sc.setdefault("numerics", {})["duration"] = float(args.duration)
         rid = f"{args.request_id[:57]}-again" if args.request_id else None  # as in a sweep
-        job = c.submit(sc, request_id=rid, labels=labels, priority=args.priority)
+        job = c.submit(sc, request_id=rid, labels={**c.get(args.job).labels, **labels},
+                       priority=args.priority)
         said = f"job {args.job} was cancelled before it ran; job {job.id} runs it from the start"
     return _submitted(c, job, args, said)
 
@@ -780,7 +781,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "finishes a cancelled job)")
     p.add_argument("--watch", action="store_true", help="follow the new job with a progress bar")
     p.add_argument("--events", action="store_true", help="with --watch: print every event")
-    p.add_argument("--label", action="append", metavar="KEY=VALUE", help="job label; repeatable")
+    p.add_argument("--label", action="append", metavar="KEY=VALUE",
+                   help="job label, over those of JOB, which the new job keeps; repeatable")
     p.add_argument("--priority", type=int, default=0, help="higher runs first, [-100, 100]")
     p.add_argument("--request-id", help="idempotency key (default: random)")
     p = add("scenario", cmd_scenario, "the scenario a job runs, as a case file")

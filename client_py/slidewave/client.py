@@ -105,12 +105,15 @@ class Client:
         """Continues a finished job without its case file, as a new job: a
         CANCELLED job to its own duration (or `duration`), any finished job
         to a longer `duration` (s). The scenario is the job's, from the
-        server; see submit(continue_job=...)."""
-        sc = self.scenario(job_id)
+        server, and so are the labels, with `labels` added over them; see
+        submit(continue_job=...)."""
+        j = self._call(self.stub.GetJob,
+                       service_pb2.GetJobRequest(job_id=job_id, with_scenario=True))
+        sc = json_format.MessageToDict(j.scenario, preserving_proto_field_name=True)
         if duration is not None:
             sc.setdefault("numerics", {})["duration"] = float(duration)
-        return self.submit(sc, request_id=request_id, labels=labels, priority=priority,
-                           continue_job=job_id)
+        return self.submit(sc, request_id=request_id, labels={**dict(j.labels), **(labels or {})},
+                           priority=priority, continue_job=job_id)
 
     def validate(self, scenario) -> Validation:
         """Dry run: the violations, or the particle count and estimates."""

@@ -304,7 +304,7 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
     c.wait_ready(10)
     slow = copy.deepcopy(TINY_RESERVOIR)
     set_path(slow, "numerics.duration", 4.0)
-    job = c.submit(slow)
+    job = c.submit(slow, labels={"site": "pontesei-small", "case": "slow"})
     reported = False
     for ev in c.watch(job.id):
         if ev.progress is not None and not reported:
@@ -327,10 +327,11 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
     assert as_message(tmp_path / "back.json") == as_message(slow)
     p = cli(server, "continue", job.id, "--duration", "2")
     assert p.returncode == 2 and "must be at least the run's 4 s" in p.stderr, p.stderr
-    p = cli(server, "continue", job.id, "--watch", "--json")
+    p = cli(server, "continue", job.id, "--watch", "--json", "--label", "case=finished")
     assert p.returncode == 0, p.stderr
     done = c.get(json.loads(p.stdout)["id"])
     assert done.state == "SUCCEEDED" and done.continues == job.id
+    assert done.labels == {"site": "pontesei-small", "case": "finished"}  # JOB's, then --label
     assert done.summary.simulated_time == 4.0
     after = c.runup(done.id)
     n = len(before.time)
