@@ -92,4 +92,39 @@ inline v1::JobState waitState(ServerProcess& srv, const std::string& id, v1::Job
   return st;
 }
 
+// Submits `sc` as a job that continues job `from` (continue_job).
+inline v1::Job submitContinuing(ServerProcess& srv, const v1::Scenario& sc, const std::string& from,
+                                const std::string& request_id, grpc::Status* status) {
+  grpc::ClientContext ctx;
+  v1::SubmitJobRequest req;
+  *req.mutable_scenario() = sc;
+  req.set_request_id(request_id);
+  req.set_continue_job(from);
+  v1::Job job;
+  *status = srv.stub().SubmitJob(&ctx, req, &job);
+  return job;
+}
+
+// Follows a job, cancels it at its first sample at or after `t` (s of flow)
+// and returns every sample it logged, to its end; `cancelled` says whether
+// the cancel was asked (not if the job ended first).
+inline std::vector<v1::SampleEvent> cancelAtSample(ServerProcess& srv, const std::string& id,
+                                                   double t, bool* cancelled) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  v1::WatchJobRequest req;
+  req.set_job_id(id);
+  auto reader = srv.stub().WatchJob(&ctx, req);
+  std::vector<v1::SampleEvent> samples;
+  v1::JobEvent ev;
+  *cancelled = false;
+  while (reader->Read(&ev)) {
+    if (!ev.has_sample()) continue;
+    samples.push_back(ev.sample());
+    if (!*cancelled && ev.sample().time() >= t) *cancelled = cancelJob(srv, id);
+  }
+  EXPECT_TRUE(reader->Finish().ok());
+  return samples;
+}
+
 }  // namespace slidewave::testing

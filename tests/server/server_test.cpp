@@ -26,11 +26,13 @@
 namespace slidewave {
 namespace {
 
+using testing::cancelAtSample;
 using testing::cancelJob;
 using testing::get;
 using testing::ServerProcess;
 using testing::smallCase;
 using testing::submit;
+using testing::submitContinuing;
 using testing::waitState;
 using testing::watch;
 
@@ -657,14 +659,7 @@ TEST(Server, AFinishedJobIsRunOnToALongerDurationByAnother) {
   ServerProcess srv(dir, {"--slots", "1"});
   auto submitOn = [&](const v1::Scenario& sc, const std::string& from, const std::string& rid,
                       grpc::Status* status) {
-    grpc::ClientContext ctx;
-    v1::SubmitJobRequest req;
-    *req.mutable_scenario() = sc;
-    req.set_request_id(rid);
-    req.set_continue_job(from);
-    v1::Job job;
-    *status = srv.stub().SubmitJob(&ctx, req, &job);
-    return job;
+    return submitContinuing(srv, sc, from, rid, status);
   };
   auto bytes = [](const std::string& path) {
     std::ifstream in(path, std::ios::binary);
@@ -748,23 +743,9 @@ TEST(Server, ACancelledJobIsFinishedByAnotherFromWhereItStopped) {
   // 10 s of flow take about 4 s of wall time: cancelled after 0.5 s of flow.
   const v1::Scenario sc = smallCase(10.0);
   const v1::Job first = submit(srv, sc, "first");
-  std::vector<v1::SampleEvent> firsts;
-  {
-    grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
-    v1::WatchJobRequest req;
-    req.set_job_id(first.id());
-    auto reader = srv.stub().WatchJob(&ctx, req);
-    v1::JobEvent ev;
-    bool asked = false;
-    while (reader->Read(&ev)) {
-      if (ev.has_sample()) firsts.push_back(ev.sample());
-      if (!asked && ev.has_sample() && ev.sample().time() >= 0.5)
-        asked = cancelJob(srv, first.id());
-    }
-    EXPECT_TRUE(reader->Finish().ok());
-    ASSERT_TRUE(asked);
-  }
+  bool asked = false;
+  const std::vector<v1::SampleEvent> firsts = cancelAtSample(srv, first.id(), 0.5, &asked);
+  ASSERT_TRUE(asked);
   const v1::Job cancelled = get(srv, first.id());
   ASSERT_EQ(cancelled.state(), v1::CANCELLED) << "it ran to its end before the cancel";
   ASSERT_FALSE(firsts.empty());
@@ -783,14 +764,7 @@ TEST(Server, ACancelledJobIsFinishedByAnotherFromWhereItStopped) {
   EXPECT_EQ(with.scenario().SerializeAsString(), sc.SerializeAsString());
 
   auto submitOn = [&](const v1::Scenario& s, const std::string& rid, grpc::Status* status) {
-    grpc::ClientContext ctx;
-    v1::SubmitJobRequest req;
-    *req.mutable_scenario() = s;
-    req.set_request_id(rid);
-    req.set_continue_job(first.id());
-    v1::Job job;
-    *status = srv.stub().SubmitJob(&ctx, req, &job);
-    return job;
+    return submitContinuing(srv, s, first.id(), rid, status);
   };
   grpc::Status st;
   submitOn(smallCase(5.0), "shorter", &st);
@@ -808,15 +782,7 @@ TEST(Server, ACancelledJobIsFinishedByAnotherFromWhereItStopped) {
   expectTheAnswerOfAStraightRun(srv, done, sc);  // a job never cancelled
 
   // Finished, it is not finished again: only a longer duration runs it on.
-  {
-    grpc::ClientContext ctx;
-    v1::SubmitJobRequest req;
-    *req.mutable_scenario() = sc;
-    req.set_request_id("done-again");
-    req.set_continue_job(rest.id());
-    v1::Job job;
-    st = srv.stub().SubmitJob(&ctx, req, &job);
-  }
+  submitContinuing(srv, sc, rest.id(), "done-again", &st);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(st.error_message().find("must be longer than the run's 10 s"), std::string::npos)
       << st.error_message();

@@ -24,11 +24,13 @@
 namespace slidewave {
 namespace {
 
+using testing::cancelAtSample;
 using testing::cancelJob;
 using testing::get;
 using testing::ServerProcess;
 using testing::smallCase;
 using testing::submit;
+using testing::submitContinuing;
 using testing::watch;
 
 // A data directory and a stand-in Slurm state directory; every batch job
@@ -192,74 +194,14 @@ TEST(Slurm, RunsAJobAsABatchJobWithTheSameResultAndEvents) {
 // continue_job on Slurm: the second batch job resumes the copy of the first
 // job's result with the longer case (the copy drops the case the first
 // batch job's runner recorded, which the runner would hold against it).
-TEST(Slurm, AFinishedBatchJobIsRunOnToALongerDurationByAnother) {
-  SlurmDirs d("continue");
-  ServerProcess srv(d.data, d.args(), nullptr, d.env());
-  const v1::Job first = submit(srv, smallCase(0.1), "first");
-  const auto first_evs = watch(srv, first.id());
-  ASSERT_EQ(get(srv, first.id()).state(), v1::SUCCEEDED);
-  grpc::ClientContext ctx;
-  v1::SubmitJobRequest req;
-  *req.mutable_scenario() = smallCase(0.18);
-  req.set_request_id("second");
-  req.set_continue_job(first.id());
-  v1::Job job;
-  const grpc::Status st = srv.stub().SubmitJob(&ctx, req, &job);
-  ASSERT_TRUE(st.ok()) << st.error_message();
-  const auto evs = watch(srv, job.id());
-  expectOnceAndInOrder(evs);
-  const v1::Job done = get(srv, job.id());
-  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
-  EXPECT_EQ(d.batchJobs(), 2);
-  std::vector<double> before, times;
-  for (const auto& ev : first_evs)
-    if (ev.has_sample()) before.push_back(ev.sample().time());
-  for (const auto& ev : evs)
-    if (ev.has_sample()) times.push_back(ev.sample().time());
-  ASSERT_GT(times.size(), before.size());
-  EXPECT_TRUE(std::equal(before.begin(), before.end(), times.begin()));
-  EXPECT_TRUE(std::is_sorted(times.begin(), times.end()));
-  EXPECT_EQ(times.back(), 0.18);
-  // The file went on from the copy: its series are the whole log's samples.
-  h5::Handle f = h5::openFile(d.data + "/jobs/" + job.id() + "/result.h5", false);
-  h5::Handle series = h5::openGroup(f.get(), "series");
-  EXPECT_EQ(h5::read<double>(series.get(), "time"), times);
-}
-
-// A batch job cancelled halfway is finished by another from where it stopped
-// (the runner checkpoints on the scancel's SIGTERM): continue_job with the
-// job's own duration, as in-process (Server.ACancelledJobIsFinishedBy...).
-TEST(Slurm, ACancelledBatchJobIsFinishedByAnother) {
-  SlurmDirs d("finish");
-  ServerProcess srv(d.data, d.args(), nullptr, d.env());
-  const v1::Scenario sc = smallCase(10.0);  // about 4 s on one core
-  const v1::Job first = submit(srv, sc, "first");
-  std::vector<double> before;
-  {
-    grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
-    v1::WatchJobRequest req;
-    req.set_job_id(first.id());
-    auto reader = srv.stub().WatchJob(&ctx, req);
-    v1::JobEvent ev;
-    bool asked = false;
-    while (reader->Read(&ev)) {
-      if (!ev.has_sample()) continue;
-      before.push_back(ev.sample().time());
-      if (!asked && ev.sample().time() >= 0.5) asked = cancelJob(srv, first.id());
-    }
-    EXPECT_TRUE(reader->Finish().ok());
-    ASSERT_TRUE(asked);
-  }
-  ASSERT_EQ(get(srv, first.id()).state(), v1::CANCELLED) << "it ran to its end before the cancel";
-  ASSERT_LT(before.back(), 9.0);
-  grpc::ClientContext ctx;
-  v1::SubmitJobRequest req;
-  *req.mutable_scenario() = sc;
-  req.set_request_id("second");
-  req.set_continue_job(first.id());
-  v1::Job job;
-  const grpc::Status st = srv.stub().SubmitJob(&ctx, req, &job);
+// Job `from` (whose samples were at `before`) run on by a batch job to the
+// duration of `sc`: it succeeds as the second batch job, its samples are
+// those of `from` and then its own to the end, and its result file went on
+// from the copy (its series are the whole log's samples).
+void expectTheBatchJobGoesOnFrom(ServerProcess& srv, const SlurmDirs& d, const v1::Scenario& sc,
+                                 const std::string& from, const std::vector<double>& before) {
+  grpc::Status st;
+  const v1::Job job = submitContinuing(srv, sc, from, "second", &st);
   ASSERT_TRUE(st.ok()) << st.error_message();
   const auto evs = watch(srv, job.id());
   expectOnceAndInOrder(evs);
@@ -272,11 +214,39 @@ TEST(Slurm, ACancelledBatchJobIsFinishedByAnother) {
   ASSERT_GT(times.size(), before.size());
   EXPECT_TRUE(std::equal(before.begin(), before.end(), times.begin()));
   EXPECT_TRUE(std::is_sorted(times.begin(), times.end()));
-  EXPECT_EQ(times.back(), 10.0);
-  EXPECT_EQ(done.summary().simulated_time(), 10.0);
+  EXPECT_EQ(times.back(), sc.numerics().duration());
+  EXPECT_EQ(done.summary().simulated_time(), sc.numerics().duration());
   h5::Handle f = h5::openFile(d.data + "/jobs/" + job.id() + "/result.h5", false);
   h5::Handle series = h5::openGroup(f.get(), "series");
   EXPECT_EQ(h5::read<double>(series.get(), "time"), times);
+}
+
+TEST(Slurm, AFinishedBatchJobIsRunOnToALongerDurationByAnother) {
+  SlurmDirs d("continue");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Job first = submit(srv, smallCase(0.1), "first");
+  std::vector<double> before;
+  for (const auto& ev : watch(srv, first.id()))
+    if (ev.has_sample()) before.push_back(ev.sample().time());
+  ASSERT_EQ(get(srv, first.id()).state(), v1::SUCCEEDED);
+  expectTheBatchJobGoesOnFrom(srv, d, smallCase(0.18), first.id(), before);
+}
+
+// A batch job cancelled halfway is finished by another from where it stopped
+// (the runner checkpoints on the scancel's SIGTERM): continue_job with the
+// job's own duration, as in-process (Server.ACancelledJobIsFinishedBy...).
+TEST(Slurm, ACancelledBatchJobIsFinishedByAnother) {
+  SlurmDirs d("finish");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Scenario sc = smallCase(10.0);  // about 4 s on one core
+  const v1::Job first = submit(srv, sc, "first");
+  bool asked = false;
+  std::vector<double> before;
+  for (const auto& s : cancelAtSample(srv, first.id(), 0.5, &asked)) before.push_back(s.time());
+  ASSERT_TRUE(asked);
+  ASSERT_EQ(get(srv, first.id()).state(), v1::CANCELLED) << "it ran to its end before the cancel";
+  ASSERT_LT(before.back(), 9.0);
+  expectTheBatchJobGoesOnFrom(srv, d, sc, first.id(), before);
 }
 
 // The controller is asked once per poll for every batch job the server
