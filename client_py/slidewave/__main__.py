@@ -307,13 +307,15 @@ def cmd_list(args) -> int:
     if args.json:
         print(json.dumps([j.to_dict() for j in jobs], indent=2))
         return EXIT_OK
-    print(f"{'job':<34} {'state':<10} {'scenario':<24} {'progress':>9} {'max run-up':>11}")
+    print(f"{'job':<34} {'state':<10} {'scenario':<24} {'progress':>13} {'max run-up':>11}")
     for j in jobs:
         s = j.summary
         ru = s.max_runup[0] if len(s.max_runup) and math.isfinite(s.max_runup[0]) else None
-        t = j.progress.simulated_time if j.progress is not None else s.simulated_time
+        # A running job: how far it has got of its duration.
+        t = (f"{j.progress.simulated_time:.3g}/{j.progress.duration:.3g} s" if j.progress is not None
+             else f"{s.simulated_time:.3g} s")
         print(f"{j.id:<34} {j.state:<10} {j.scenario_name[:24]:<24} "
-              f"{t:>8.3g}s {('-' if ru is None else f'{ru:.2f} m'):>11}")
+              f"{t:>13} {('-' if ru is None else f'{ru:.2f} m'):>11}")
     return EXIT_OK
 
 

@@ -313,6 +313,8 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
             p = cli(server, "status", job.id)
             assert p.returncode == 0 and " of 4 s (" in p.stdout and "to go" in p.stdout, p.stdout
             assert c.get(job.id).progress.duration == 4.0
+            p = cli(server, "list", "--state", "RUNNING")
+            assert p.returncode == 0 and "/4 s" in p.stdout, p.stdout
         if ev.sample is not None and ev.sample.time >= 0.5 and reported:
             assert cli(server, "cancel", job.id).returncode == 0
             break
