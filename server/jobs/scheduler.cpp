@@ -61,8 +61,6 @@ class JobObserver : public Observer {
   std::function<int()> threads_;
 };
 
-// Maxima over every sample event of the job, so that a job resumed after a
-// restart still reports the maxima of its whole history.
 // Copies a file with read and write, so that a full disk (ENOSPC, EFBIG
 // under a file size limit, EDQUOT) reaches the caller as itself:
 // std::filesystem::copy_file says "Input/output error" for a short write.
@@ -113,6 +111,8 @@ bool isFullDisk(const std::error_code& e) {
          e.value() == EDQUOT;
 }
 
+// Maxima over every sample event of the job, so that a job resumed after a
+// restart still reports the maxima of its whole history.
 void summarizeSamples(Store& store, const JobRecord& rec, v1::JobSummary& js) {
   const std::string& id = rec.id;
   js.clear_max_gauge();
