@@ -262,14 +262,13 @@ def cmd_continue(args) -> int:
 
 def cmd_scenario(args) -> int:
     sc = _client(args).scenario(args.job)
-    text = json.dumps(sc, indent=2)
     if args.out:
         from slidewave.scenario import save
 
         save(sc, args.out)
         print(f"wrote the scenario of job {args.job} to {args.out}", flush=True)
     else:
-        print(text, flush=True)
+        print(json.dumps(sc, indent=2), flush=True)
     return EXIT_OK
 
 

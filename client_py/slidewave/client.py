@@ -93,12 +93,17 @@ class Client:
                                            continue_job=continue_job)
         return Job.from_pb(self._call(self.stub.SubmitJob, req))
 
+    def _with_scenario(self, job_id: str) -> tuple[Job, dict]:
+        """The job, and its scenario as a dict in case-file form."""
+        j = self._call(self.stub.GetJob,
+                       service_pb2.GetJobRequest(job_id=job_id, with_scenario=True))
+        return Job.from_pb(j), json_format.MessageToDict(j.scenario,
+                                                         preserving_proto_field_name=True)
+
     def scenario(self, job_id: str) -> dict:
         """The scenario a job runs, as a dict in case-file form (scenario.save
         writes it as a case file)."""
-        j = self._call(self.stub.GetJob,
-                       service_pb2.GetJobRequest(job_id=job_id, with_scenario=True))
-        return json_format.MessageToDict(j.scenario, preserving_proto_field_name=True)
+        return self._with_scenario(job_id)[1]
 
     def run_on(self, job_id: str, duration: float | None = None, request_id: str | None = None,
                labels: dict[str, str] | None = None, priority: int = 0) -> Job:
@@ -107,12 +112,10 @@ class Client:
         to a longer `duration` (s). The scenario is the job's, from the
         server, and so are the labels, with `labels` added over them; see
         submit(continue_job=...)."""
-        j = self._call(self.stub.GetJob,
-                       service_pb2.GetJobRequest(job_id=job_id, with_scenario=True))
-        sc = json_format.MessageToDict(j.scenario, preserving_proto_field_name=True)
+        job, sc = self._with_scenario(job_id)
         if duration is not None:
             sc.setdefault("numerics", {})["duration"] = float(duration)
-        return self.submit(sc, request_id=request_id, labels={**dict(j.labels), **(labels or {})},
+        return self.submit(sc, request_id=request_id, labels={**job.labels, **(labels or {})},
                            priority=priority, continue_job=job_id)
 
     def validate(self, scenario) -> Validation:

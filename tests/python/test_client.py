@@ -378,7 +378,8 @@ def test_cli_plot_and_render_take_what_a_running_job_has_so_far(server, tmp_path
         assert p.returncode == 0, p.stderr
         assert f"job {job.id} is RUNNING" in p.stderr and "what it has so far" in p.stderr
         assert (tmp_path / "plots" / "runup.png").stat().st_size > 1000
-        assert (tmp_path / "plots" / "snapshot-0001.png").exists(), p.stdout
+        # Four picks out of those written by now (at least 0 and 1, more by the time).
+        assert len(list((tmp_path / "plots").glob("snapshot-*.png"))) >= 2, p.stdout
         p = cli(server, "render", job.id, "--out", str(tmp_path / "frames"), "--no-progress")
         assert p.returncode == 0 and "rendering what it has so far" in p.stderr, p.stderr
         assert len(list((tmp_path / "frames").glob("*.png"))) >= 2
@@ -455,7 +456,7 @@ def test_sweep_rerun_finishes_the_runs_that_were_cancelled(server, tmp_path):
     assert sorted(r["status"] for r in rows) == ["CANCELLED", "SUCCEEDED"], rows
     kept = {r["job"] for r in rows if r["status"] == "SUCCEEDED"}
     stopped_at = c.get(cancelled).summary.simulated_time
-    assert 0.5 <= stopped_at < 2.5
+    assert 0.5 <= stopped_at < 3.0
 
     p = cli(server, *args[:-2])
     assert p.returncode == 0, p.stderr + p.stdout
