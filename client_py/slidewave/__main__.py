@@ -248,13 +248,13 @@ def cmd_continue(args) -> int:
         said = f"job {job.id} continues job {args.job}"
     except Conflict as e:
         # Cancelled while queued: nothing to run on from, so from the start.
-        if "no checkpoint" not in e.message or c.get(args.job).state != "CANCELLED":
+        was, sc = c.with_scenario(args.job)
+        if "no checkpoint" not in e.message or was.state != "CANCELLED":
             raise
-        sc = c.scenario(args.job)
         if args.duration is not None:
             sc.setdefault("numerics", {})["duration"] = float(args.duration)
         rid = f"{args.request_id[:57]}-again" if args.request_id else None  # as in a sweep
-        job = c.submit(sc, request_id=rid, labels={**c.get(args.job).labels, **labels},
+        job = c.submit(sc, request_id=rid, labels={**was.labels, **labels},
                        priority=args.priority)
         said = f"job {args.job} was cancelled before it ran; job {job.id} runs it from the start"
     return _submitted(c, job, args, said)
@@ -353,15 +353,18 @@ def cmd_plot(args) -> int:
     out = Path(args.out or f"{args.job}-plots")
     out.mkdir(parents=True, exist_ok=True)
     _say_if_unfinished(job, args, "plotting")
-    # What the job has so far: a running job is not waited for.
-    series = c.runup(args.job, follow=False)
+    # What the job has so far (a running job is not waited for), read once.
+    from slidewave.types import BodySeries, RunupSeries, snapshots_in
+
+    events = list(c.events_so_far(args.job))
+    series = RunupSeries.from_events(events)
     files = [plots.runup_figure(series.time, series.runup, out / "runup.png",
                                 title=f"{job.scenario_name} ({job.id[:8]})")]
-    bodies = c.bodies(args.job, follow=False)
+    bodies = BodySeries.from_events(events)
     if bodies.bodies.shape[1]:
         files.append(plots.body_figure(bodies.time, bodies.bodies, out / "bodies.png",
                                        title=f"{job.scenario_name} ({job.id[:8]})"))
-    n = c.snapshot_count(args.job)
+    n = job.summary.snapshots if job.done else snapshots_in(events)
     picks = sorted({0, n // 3, 2 * n // 3, n - 1}) if n else []
     for i in picks:
         snap = c.snapshot(args.job, i)

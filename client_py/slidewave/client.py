@@ -28,7 +28,7 @@ from google.protobuf import json_format
 
 from slidewave.errors import ChecksumMismatch, ServerUnavailable, from_rpc
 from slidewave.scenario import as_message, load_scenario  # noqa: F401 (re-exported)
-from slidewave.types import BodySeries, Event, Job, Progress, RunupSeries, Validation
+from slidewave.types import BodySeries, Event, Job, Progress, RunupSeries, Validation, snapshots_in
 from slidewave.v1 import service_pb2, service_pb2_grpc
 
 TERMINAL = {service_pb2.SUCCEEDED, service_pb2.FAILED, service_pb2.CANCELLED}
@@ -93,8 +93,8 @@ class Client:
                                            continue_job=continue_job)
         return Job.from_pb(self._call(self.stub.SubmitJob, req))
 
-    def _with_scenario(self, job_id: str) -> tuple[Job, dict]:
-        """The job, and its scenario as a dict in case-file form."""
+    def with_scenario(self, job_id: str) -> tuple[Job, dict]:
+        """The job, and its scenario as a dict in case-file form (one call)."""
         j = self._call(self.stub.GetJob,
                        service_pb2.GetJobRequest(job_id=job_id, with_scenario=True))
         return Job.from_pb(j), json_format.MessageToDict(j.scenario,
@@ -103,7 +103,7 @@ class Client:
     def scenario(self, job_id: str) -> dict:
         """The scenario a job runs, as a dict in case-file form (scenario.save
         writes it as a case file)."""
-        return self._with_scenario(job_id)[1]
+        return self.with_scenario(job_id)[1]
 
     def run_on(self, job_id: str, duration: float | None = None, request_id: str | None = None,
                labels: dict[str, str] | None = None, priority: int = 0) -> Job:
@@ -112,7 +112,7 @@ class Client:
         to a longer `duration` (s). The scenario is the job's, from the
         server, and so are the labels, with `labels` added over them; see
         submit(continue_job=...)."""
-        job, sc = self._with_scenario(job_id)
+        job, sc = self.with_scenario(job_id)
         if duration is not None:
             sc.setdefault("numerics", {})["duration"] = float(duration)
         return self.submit(sc, request_id=request_id, labels={**job.labels, **(labels or {})},
@@ -199,34 +199,21 @@ class Client:
         and runup (T, banks), m above still water (-inf while a bank is dry).
         A running job is followed to its end, or with follow=False read as far
         as it has got."""
-        t, ru = [], []
-        for ev in self.watch(job_id) if follow else self.events_so_far(job_id):
-            if ev.sample is not None:
-                t.append(ev.sample.time)
-                ru.append(ev.sample.runup)
-        nb = len(ru[0]) if ru else 0
-        return RunupSeries(np.array(t), np.array(ru).reshape(len(t), nb))
+        return RunupSeries.from_events(self.watch(job_id) if follow else
+                                       self.events_so_far(job_id))
 
     def bodies(self, job_id: str, follow: bool = True) -> BodySeries:
         """The rigid-body time series of a job (from its probe samples): time
         (T,) and bodies (T, bodies, 10), columns slidewave.types.BODY_COLUMNS;
         `follow` as for runup()."""
-        t, b = [], []
-        for ev in self.watch(job_id) if follow else self.events_so_far(job_id):
-            if ev.sample is not None:
-                t.append(ev.sample.time)
-                b.append(ev.sample.bodies)
-        nb = b[0].shape[0] if b else 0
-        return BodySeries(np.array(t), np.array(b).reshape(len(t), nb, 10))
+        return BodySeries.from_events(self.watch(job_id) if follow else
+                                      self.events_so_far(job_id))
 
     def snapshot_count(self, job_id: str) -> int:
         """How many snapshots a job has: a finished job's all, a running one's
         written so far (GetSnapshot serves those)."""
         job = self.get(job_id)
-        if job.done:
-            return job.summary.snapshots
-        return 1 + max((ev.snapshot.index for ev in self.events_so_far(job_id)
-                        if ev.snapshot is not None), default=-1)
+        return job.summary.snapshots if job.done else snapshots_in(self.events_so_far(job_id))
 
     def snapshot(self, job_id: str, index: int = -1, fields: list[str] | None = None) -> dict:
         """One snapshot as numpy arrays by field (position and velocity (N, 2),

@@ -202,6 +202,17 @@ class RunupSeries:
     time: np.ndarray
     runup: np.ndarray
 
+    @classmethod
+    def from_events(cls, events) -> "RunupSeries":
+        """From a job's events (their samples)."""
+        t, ru = [], []
+        for ev in events:
+            if ev.sample is not None:
+                t.append(ev.sample.time)
+                ru.append(ev.sample.runup)
+        nb = len(ru[0]) if ru else 0
+        return cls(np.array(t), np.array(ru).reshape(len(t), nb))
+
 
 @dataclass
 class BodySeries:
@@ -211,3 +222,19 @@ class BodySeries:
 
     time: np.ndarray
     bodies: np.ndarray
+
+    @classmethod
+    def from_events(cls, events) -> "BodySeries":
+        """From a job's events (their samples)."""
+        t, b = [], []
+        for ev in events:
+            if ev.sample is not None:
+                t.append(ev.sample.time)
+                b.append(ev.sample.bodies)
+        nb = b[0].shape[0] if b else 0
+        return cls(np.array(t), np.array(b).reshape(len(t), nb, 10))
+
+
+def snapshots_in(events) -> int:
+    """How many snapshots a job's events announce (indices from 0)."""
+    return 1 + max((ev.snapshot.index for ev in events if ev.snapshot is not None), default=-1)
