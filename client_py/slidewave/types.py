@@ -195,6 +195,12 @@ class Validation:
     estimated_memory_bytes: int = 0
 
 
+def _sampled(events, field: str) -> tuple[np.ndarray, list]:
+    """The sample times of a job's events, and each sample's `field`."""
+    samples = [ev.sample for ev in events if ev.sample is not None]
+    return np.array([s.time for s in samples]), [getattr(s, field) for s in samples]
+
+
 @dataclass
 class RunupSeries:
     """Run-up time series of one job: time (T,) and runup (T, banks), m."""
@@ -205,13 +211,8 @@ class RunupSeries:
     @classmethod
     def from_events(cls, events) -> "RunupSeries":
         """From a job's events (their samples)."""
-        t, ru = [], []
-        for ev in events:
-            if ev.sample is not None:
-                t.append(ev.sample.time)
-                ru.append(ev.sample.runup)
-        nb = len(ru[0]) if ru else 0
-        return cls(np.array(t), np.array(ru).reshape(len(t), nb))
+        t, ru = _sampled(events, "runup")
+        return cls(t, np.array(ru).reshape(len(t), len(ru[0]) if ru else 0))
 
 
 @dataclass
@@ -226,13 +227,8 @@ class BodySeries:
     @classmethod
     def from_events(cls, events) -> "BodySeries":
         """From a job's events (their samples)."""
-        t, b = [], []
-        for ev in events:
-            if ev.sample is not None:
-                t.append(ev.sample.time)
-                b.append(ev.sample.bodies)
-        nb = b[0].shape[0] if b else 0
-        return cls(np.array(t), np.array(b).reshape(len(t), nb, 10))
+        t, b = _sampled(events, "bodies")
+        return cls(t, np.array(b).reshape(len(t), b[0].shape[0] if b else 0, 10))
 
 
 def snapshots_in(events) -> int:
