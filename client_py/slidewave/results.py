@@ -163,8 +163,8 @@ class Result:
         kernel's support 2h. It is 1 where the particles fill the area their
         volumes m/rho say (1.005 on the starting lattice at h = 1.5 dx, the
         kernel's quadrature) and below 1 where they fill more: at Pontesei the
-        density clip at the pressure floor gives a median of 0.864 at 60 s,
-        numerics.stretch_below_pressure_floor 0.99-1.00 (docs/physics.md,
+        default numerics.stretch_below_pressure_floor gives 0.99-1.00 at 60 s,
+        the density clip at the pressure floor (false) 0.864 (docs/physics.md,
         "Volume: the density a stretch leaves"). Low at a free surface, and
         within 2h of a box wall, whose images the snapshots do not keep."""
         s = self.snapshot(index)

@@ -974,7 +974,8 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
     nu.artificial_viscosity = n.artificial_viscosity();
   if (n.has_laminar_viscosity()) nu.laminar_viscosity = n.laminar_viscosity();
   nu.spray_at_ambient_pressure = n.spray_at_ambient_pressure();
-  nu.stretch_below_pressure_floor = n.stretch_below_pressure_floor();
+  nu.stretch_below_pressure_floor =
+      n.has_stretch_below_pressure_floor() ? n.stretch_below_pressure_floor() : true;
   // Unset: the implicit update on the steps where it pays (kAuto), in every
   // case it can run in; true: on every step; false: never.
   if (!n.has_implicit_viscosity()) {

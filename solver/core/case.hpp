@@ -204,8 +204,9 @@ struct Numerics {
   // A particle in the bulk records a stretch below its pressure floor's
   // density down to Eos::kStretchedDensity rho0
   // (Scenario.numerics.stretch_below_pressure_floor, docs/physics.md
-  // "Volume: the density a stretch leaves").
-  bool stretch_below_pressure_floor = false;
+  // "Volume: the density a stretch leaves"). On by default since 2026-12-22;
+  // off, the density is clipped at the floor's.
+  bool stretch_below_pressure_floor = true;
   // How the laminar term is integrated (physics/implicit_viscosity.hpp). Not
   // implicit with rigid bodies.
   ViscousUpdate viscous_update = ViscousUpdate::kExplicit;

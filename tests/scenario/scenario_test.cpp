@@ -646,6 +646,22 @@ TEST(Scenario, TheViscousUpdateIsAutomaticUnlessTold) {
   EXPECT_EQ(mode(j), ViscousUpdate::kExplicit);
 }
 
+// numerics.stretch_below_pressure_floor: unset, on (the default since
+// 2026-12-22, docs/physics.md "Volume: the density a stretch leaves"); false,
+// the density clip at the pressure floor's density; true, on.
+TEST(Scenario, TheBulkRecordsAStretchBelowThePressureFloorUnlessTold) {
+  auto stretch = [](const std::string& json) {
+    const Translation t = fromJson(json);
+    EXPECT_TRUE(t.ok()) << formatErrors(t.errors);
+    return t.spec.numerics.stretch_below_pressure_floor;
+  };
+  EXPECT_TRUE(stretch(kValid));
+  EXPECT_FALSE(stretch(replaced(kValid, R"("duration": 1)",
+                                R"("duration": 1, "stretch_below_pressure_floor": false)")));
+  EXPECT_TRUE(stretch(replaced(kValid, R"("duration": 1)",
+                               R"("duration": 1, "stretch_below_pressure_floor": true)")));
+}
+
 TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {
   // nu = 1e6 m2/s, h = 0.03 m: dt = 0.2 h^2 / (2 nu) = 9e-11 s, 1.1e10 steps for 1 s.
   const std::string sticky =
