@@ -167,6 +167,11 @@ class Result:
         the density clip at the pressure floor (false) 0.864 (docs/physics.md,
         "Volume: the density a stretch leaves"). Low at a free surface, and
         within 2h of a box wall, whose images the snapshots do not keep."""
+        return self._kernel_sums(index)[0]
+
+    def _kernel_sums(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """shepard(index), and each fluid particle's number of neighbours (of
+        any kind, itself left out) within 2h."""
         s = self.snapshot(index)
         h = float(self.parameters["h"])
         wendland = str(self.parameters.get("kernel", "wendland_c2")) != "cubic_spline"
@@ -179,6 +184,7 @@ class Result:
         sorted_key = key[order]
         fluid = np.flatnonzero(s.fluid)
         out = np.zeros(len(fluid))
+        near = np.zeros(len(fluid), dtype=np.int64)
         for off in (-ny - 1, -ny, -ny + 1, -1, 0, 1, ny - 1, ny, ny + 1):
             k = key[fluid] + off
             lo = np.searchsorted(sorted_key, k, "left")
@@ -195,7 +201,8 @@ class Result:
                 w = 10.0 / (7.0 * np.pi * h * h) * np.where(
                     q < 1.0, 1.0 - 1.5 * q * q + 0.75 * q ** 3, 0.25 * t ** 3)
             out += np.bincount(rows, weights=vol[j] * w, minlength=len(fluid))
-        return out
+            near += np.bincount(rows[(q < 2.0) & (j != fluid[rows])], minlength=len(fluid))
+        return out, near
 
     @property
     def snapshot_count(self) -> int:
@@ -243,6 +250,38 @@ def rest_since(t, e, share: float = 0.01) -> float:
     if len(above) == 0:
         return float(t[0])
     return float("nan") if above[-1] == len(e) - 1 else float(t[above[-1] + 1])
+
+
+def _volume_lines(r: Result) -> list[str]:
+    """Whether the fluid fills the area its mass at its density says, at the
+    last snapshot: per material, the median Shepard sum (Result.shepard) over
+    its particles with at least 3/4 of a full kernel of neighbours,
+    pi (2h/dx)^2 (21 at h = 1.5 dx), which leaves out the free surface and the box
+    walls, where the sum is low for want of neighbours. 1.005 on the starting
+    lattice; Pontesei at 60 s 0.999 / 0.995 with the stretch below the pressure
+    floor recorded (the default), 0.864 with the clip (docs/physics.md)."""
+    n = r.snapshot_count
+    if n == 0 or "h" not in r.parameters or "dx" not in r.parameters:
+        return []
+    ratio = 2.0 * float(r.parameters["h"]) / float(r.parameters["dx"])
+    # 3/4 of a full kernel, pi (2h/dx)^2 (as the solver's quarter kernel for
+    # spray, Simulation): 21 at h = 1.5 dx.
+    bulk = math.floor(0.75 * math.pi * ratio * ratio)
+    sums, near = r._kernel_sums(n - 1)
+    s = r.snapshot(n - 1)
+    material = s.material[s.fluid]
+    names = [x for x in str(r.parameters.get("materials", "")).split(",") if x]
+    parts = []
+    for k in np.unique(material):
+        inner = (material == k) & (near >= bulk)
+        if inner.sum() < 10:
+            continue
+        name = names[k] if k < len(names) else f"material {k}"
+        parts.append(f"{float(np.median(sums[inner])):.3f} ({name}, {int(inner.sum())})")
+    if not parts:
+        return []
+    return [f"  volume at t = {s.time:.4g} s: median Shepard sum in the bulk " + ", ".join(parts)
+            + " (1: the fluid fills the area its mass at its density says; below 1: more)"]
 
 
 def _rest_lines(r: Result, share: float = 0.01) -> list[str]:
@@ -346,6 +385,7 @@ def _summary(r: Result, a: float | None) -> str:
     for k in range(r.overtopping.shape[1]):
         out.append(f"  overtopping past {crests[k]}: {r.overtopping[-1, k]:.4g} m2/m at the end")
     out.extend(_rest_lines(r))
+    out.extend(_volume_lines(r))
     out.extend(_deposit_lines(r))
     body_names = [b for b in str(r.parameters.get("bodies", "")).split(",") if b]
     for k, name in enumerate(body_names[: r.bodies.shape[1]]):

@@ -332,6 +332,33 @@ def test_summary_says_since_when_a_material_has_been_at_rest():
     assert _rest_lines(r) == []
 
 
+def test_the_summary_says_whether_the_bulk_fills_the_area_its_volumes_say(result_file, capsys):
+    # The volume line: per material, the median Shepard sum at the last
+    # snapshot over the particles with 3/4 of a full kernel of neighbours,
+    # floor(0.75 pi (2h/dx)^2) = 21 at h = 1.5 dx: not the free surface or the
+    # walls. The small dam
+    # break collapses for 0.2 s at lab scale, where nothing clips the density:
+    # the bulk stays within 1 % of the lattice's 1.005 (measured 1.005).
+    from slidewave.results import _volume_lines, main
+
+    assert main([str(result_file)]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if "volume at t = 0.2 s" in x)
+    with Result(result_file) as r:
+        sums, near = r._kernel_sums(r.snapshot_count - 1)
+        s = r.snapshot(r.snapshot_count - 1)
+        # The neighbour count is the brute-force one.
+        pos = s.position
+        d = np.hypot(*(pos[s.fluid][:, None, :] - pos[None, :, :]).transpose(2, 0, 1))
+        assert np.array_equal(near, (d < 2.0 * float(r.parameters["h"])).sum(axis=1) - 1)
+        bulk = near >= 21
+        assert 50 < bulk.sum() < len(near)  # the surface and the walls are left out
+        median = float(np.median(sums[bulk]))
+        assert abs(median - 1.005) < 0.01
+        assert f"median Shepard sum in the bulk {median:.3f} (water, {bulk.sum()})" in line
+        assert _volume_lines(r) == [line]
+
+
 def test_the_shepard_sum_is_the_brute_force_sum_and_one_on_the_starting_lattice(result_file):
     # Result.shepard(i): sum_j (m_j / rho_j) W(r_ij) over the snapshot's
     # particles within 2h of each fluid particle, by cells; against every pair.
