@@ -128,7 +128,10 @@ class Result:
     def deposit_at(self, index: int) -> Deposit:
         """The deposit profile of any snapshot, by the rule the file's /deposit
         follows for the last one (columns of width dx from the domain's left
-        end, the top of each material's fluid particles: centre + dx/2)."""
+        end, the top of each material's fluid particles, centre + dx/2, that
+        have at least DEPOSIT_NEIGHBOURS fluid particles of their material
+        within 2h: not the strays; files written before 2026-12-22 counted
+        every particle, and their /deposit differs from this)."""
         d, s = self.deposit, self.snapshot(index)
         x0 = float(self.parameters["domain_lo"][0])
         names = list(d.top) if d is not None else \
@@ -136,10 +139,12 @@ class Result:
         dx = float(self.parameters["dx"])
         n = len(d.x) if d is not None else int(np.ceil(
             (float(self.parameters["domain_hi"][0]) - x0) / dx - 1e-9))
+        near = same_material_neighbours(s.position, s.material, s.fluid,
+                                        2.0 * float(self.parameters["h"]))
         top = {}
         for m, name in enumerate(names):
             col = np.full(n, np.nan)
-            sel = s.fluid & (s.material == m)
+            sel = s.fluid & (s.material == m) & (near >= DEPOSIT_NEIGHBOURS)
             k = np.floor((s.position[sel, 0] - x0) / dx).astype(int)
             ok = (k >= 0) & (k < n)
             np.fmax.at(col, k[ok], s.position[sel, 1][ok] + 0.5 * dx)
@@ -250,6 +255,44 @@ def rest_since(t, e, share: float = 0.01) -> float:
     if len(above) == 0:
         return float(t[0])
     return float("nan") if above[-1] == len(e) - 1 else float(t[above[-1] + 1])
+
+
+# The deposit's rule (solver/io/result_file.cpp, kDepositNeighbours): a
+# particle counts with at least this many fluid particles of its material
+# within 2h.
+DEPOSIT_NEIGHBOURS = 3
+
+
+def same_material_neighbours(pos: np.ndarray, material: np.ndarray, fluid: np.ndarray,
+                             support: float) -> np.ndarray:
+    """Per particle, the fluid particles of its material within `support`
+    (r^2 < support^2, itself left out); 0 for particles that are not fluid.
+    As the result file's deposit counts them, by cells of the support's size."""
+    n = len(pos)
+    near = np.zeros(n, dtype=np.int64)
+    idx = np.flatnonzero(fluid)
+    if len(idx) == 0 or not support > 0:
+        return near
+    p = pos[idx]
+    cell = np.floor((p - p.min(axis=0)) / support).astype(np.int64) + 1
+    ny = int(cell[:, 1].max()) + 2
+    key = cell[:, 0] * ny + cell[:, 1]
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    mat = material[idx]
+    s2 = support * support
+    for off in (-ny - 1, -ny, -ny + 1, -1, 0, 1, ny - 1, ny, ny + 1):
+        k = key + off
+        lo = np.searchsorted(sorted_key, k, "left")
+        count = np.searchsorted(sorted_key, k, "right") - lo
+        rows = np.repeat(np.arange(len(idx)), count)
+        first = np.repeat(np.cumsum(count) - count, count)
+        j = order[np.repeat(lo, count) + np.arange(len(rows)) - first]
+        dx = p[rows, 0] - p[j, 0]
+        dz = p[rows, 1] - p[j, 1]
+        ok = (dx * dx + dz * dz < s2) & (j != rows) & (mat[j] == mat[rows])
+        near[idx] += np.bincount(rows[ok], minlength=len(idx))
+    return near
 
 
 def _volume_lines(r: Result) -> list[str]:

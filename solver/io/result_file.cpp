@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -12,6 +13,8 @@
 #include <fstream>
 #include <iomanip>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "kernels/kernels.hpp"
 
@@ -200,6 +203,7 @@ std::string snapshotGroupName(int index) {
 void ResultFile::setupDeposit(const Simulation& sim) {
   const Case& c = sim.spec();
   dx_ = c.numerics.dx;
+  support_ = 2.0 * sim.h();
   x0_ = c.domain.lo[0];
   const std::size_t cols =
       static_cast<std::size_t>(std::ceil((c.domain.hi[0] - c.domain.lo[0]) / dx_ - 1e-9));
@@ -498,11 +502,65 @@ void ResultFile::onSnapshot(const Snapshot& s) {
   writing(s.count * kSnapshotBytes, [&] { writeSnapshot(s); });
 }
 
+namespace {
+// A deposit's top counts a particle with at least this many fluid particles of
+// its own material within 2h. Slide particles thrown clear of an impact hover
+// in the water alone or in twos (Pontesei, 60 s: 68 of 1,487 with under 3),
+// and without the rule they made the top of the deposit: adjacent columns
+// differed by 15 m in the median, up to 48 m, and the slide's "deposit"
+// reached from x = 28 m, where single particles lie stranded on the upper
+// bank. With it: 1.3 m (less than dx), from x = 144 m. A tongue one particle
+// thick still counts (2-4 neighbours in a line within 2h = 3 dx).
+constexpr int kDepositNeighbours = 3;
+
+// Per particle of the snapshot, the fluid particles of its material within
+// `support` (itself left out); 0 for the others. Cells of the support's size.
+std::vector<int> sameMaterialNeighbours(const Snapshot& s, double support) {
+  const std::size_t n = s.count;
+  std::vector<int> near(n, 0);
+  std::vector<std::size_t> fluid;
+  for (std::size_t i = 0; i < n; ++i)
+    if (s.kind[i] == static_cast<std::uint8_t>(Kind::kFluid)) fluid.push_back(i);
+  if (fluid.empty() || !(support > 0.0)) return near;
+  double lo[kDim];
+  for (int d = 0; d < kDim; ++d) {
+    lo[d] = s.position[fluid[0] * kDim + d];
+    for (std::size_t i : fluid) lo[d] = std::min(lo[d], s.position[i * kDim + d]);
+  }
+  auto cellOf = [&](std::size_t i, int d) {
+    return static_cast<long>(std::floor((s.position[i * kDim + d] - lo[d]) / support));
+  };
+  std::vector<std::pair<std::pair<long, long>, std::size_t>> keyed;
+  keyed.reserve(fluid.size());
+  for (std::size_t i : fluid) keyed.push_back({{cellOf(i, 0), cellOf(i, kVertical)}, i});
+  std::sort(keyed.begin(), keyed.end());
+  const double s2 = support * support;
+  for (const auto& [cell, i] : keyed) {
+    for (long a = cell.first - 1; a <= cell.first + 1; ++a) {
+      for (long b = cell.second - 1; b <= cell.second + 1; ++b) {
+        auto it = std::lower_bound(keyed.begin(), keyed.end(),
+                                   std::make_pair(std::make_pair(a, b), std::size_t{0}));
+        for (; it != keyed.end() && it->first == std::make_pair(a, b); ++it) {
+          const std::size_t j = it->second;
+          if (j == i || s.material[j] != s.material[i]) continue;
+          const double dx = s.position[i * kDim] - s.position[j * kDim];
+          const double dz = s.position[i * kDim + kVertical] - s.position[j * kDim + kVertical];
+          if (dx * dx + dz * dz < s2) ++near[i];
+        }
+      }
+    }
+  }
+  return near;
+}
+}  // namespace
+
 void ResultFile::writeSnapshot(const Snapshot& s) {
   if (dx_ > 0.0) {
     for (auto& col : deposit_) std::fill(col.begin(), col.end(), std::nan(""));
+    const std::vector<int> near = sameMaterialNeighbours(s, support_);
     for (std::size_t i = 0; i < s.count; ++i) {
       if (s.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
+      if (near[i] < kDepositNeighbours) continue;
       auto& col = deposit_[s.material[i]];
       const long k = std::lround(std::floor((s.position[i * kDim] - x0_) / dx_));
       if (k < 0 || k >= static_cast<long>(col.size())) continue;

@@ -83,8 +83,10 @@ class ResultFile : public Observer {
   int ck_slot_ = -1;
   int checkpoints_written_ = 0;
   // Deposit profile of the latest snapshot: per column of width dx, the top
-  // (centre + dx/2) of each material's particles; written by finish().
-  double dx_ = 0.0, x0_ = 0.0;
+  // (centre + dx/2) of each material's particles that have at least
+  // kDepositNeighbours fluid particles of their material within 2h (not the
+  // strays); written by finish().
+  double dx_ = 0.0, x0_ = 0.0, support_ = 0.0;
   std::vector<std::string> material_names_;
   std::vector<std::vector<double>> deposit_;  // [material][column]
 };

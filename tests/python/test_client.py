@@ -743,15 +743,26 @@ def run_tiny_reservoir(run_binary, tmp_path, duration: float):
 def test_the_deposit_profile_is_the_last_snapshot_column_by_column(run_binary, tmp_path):
     # The file's /deposit, read by Result.deposit, is by its definition the top
     # (centre + dx/2) of each material's fluid particles per column of width dx
-    # from the domain's left end, in the last snapshot: recomputed here to the bit.
+    # from the domain's left end, in the last snapshot, counting the particles
+    # with at least 3 fluid particles of their material within 2h (not the
+    # strays): recomputed here by brute force, to the bit.
     out, _ = run_tiny_reservoir(run_binary, tmp_path, 0.02)
     with Result(out) as r:
         d, s = r.deposit, r.snapshot(-1)
         dx, x0 = r.parameters["dx"], r.parameters["domain_lo"][0]
         assert list(d.top) == ["water", "slide"] and d.dx == dx
+        support = 2.0 * r.parameters["h"]
+        pos = s.position
+        dxs = pos[:, None, 0] - pos[None, :, 0]
+        dzs = pos[:, None, 1] - pos[None, :, 1]
+        same = ((dxs * dxs + dzs * dzs < support * support) & (s.material[:, None] == s.material)
+                & s.fluid[None, :] & s.fluid[:, None])
+        near = same.sum(axis=1) - s.fluid
+        from slidewave.results import same_material_neighbours
+        assert np.array_equal(near, same_material_neighbours(pos, s.material, s.fluid, support))
         for m, name in enumerate(d.top):
             want = np.full(len(d.x), np.nan)
-            sel = s.fluid & (s.material == m)
+            sel = s.fluid & (s.material == m) & (near >= 3)
             for (x, z) in s.position[sel]:
                 k = int(np.floor((x - x0) / dx))
                 want[k] = np.fmax(want[k], z + 0.5 * dx)

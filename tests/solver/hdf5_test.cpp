@@ -90,6 +90,66 @@ TEST(ResultFile, IsReadBackWithTheSameContent) {
   std::remove(file.xdmfPath().c_str());
 }
 
+// /deposit: per column of width dx, the top (centre + dx/2) of each
+// material's fluid particles that have at least 3 fluid particles of their
+// material within 2h. A snapshot made by hand on the 0.01 m lattice of the
+// dam break's tank (h = 0.015 m, 2h = 3 dx): a block of 4 x 4 particles with a
+// lone particle 5 dx above it (not its top), a pair far off (one neighbour
+// each: no deposit in their columns), a line of 5 at 1.1 dx (its ends have 2
+// neighbours, the others 3 or 4: the middle three count), and a wall particle
+// above the block (not fluid).
+TEST(ResultFile, TheDepositLeavesOutParticlesWithFewerThanThreeOfTheirOwnNearby) {
+  Case c = testing::damBreak(0.1, 0.2, 0.4, 0.01, 0.1);
+  const std::string path = testing::tempPath("deposit.h5");
+  Simulation sim(c);
+  {
+    ResultFile file(path, sim, {{"scenario_json", "{}"}});
+    Snapshot s;
+    auto add = [&](double x, double z, int kind) {
+      s.position.push_back(x);
+      s.position.push_back(z);
+      s.velocity.insert(s.velocity.end(), {0.0, 0.0});
+      s.density.push_back(1000.0);
+      s.pressure.push_back(0.0);
+      s.mass.push_back(0.1);
+      s.material.push_back(0);
+      s.kind.push_back(kind);
+      s.id.push_back(static_cast<std::int64_t>(s.id.size()));
+      ++s.count;
+    };
+    const int fluid = static_cast<int>(Kind::kFluid), wall = static_cast<int>(Kind::kWall);
+    for (int i = 0; i < 4; ++i)
+      for (int k = 0; k < 4; ++k) add(0.005 + 0.01 * i, 0.005 + 0.01 * k, fluid);  // columns 0-3
+    add(0.015, 0.085, fluid);                                                      // lone, column 1
+    add(0.025, 0.105, wall);                                                       // column 2
+    add(0.205, 0.005, fluid);                                                      // the pair,
+    add(0.215, 0.005, fluid);                                                      // columns 20-21
+    // 0.011 m apart, so that no pair sits at the support's edge (3 dx).
+    for (int i = 0; i < 5; ++i) add(0.305 + 0.011 * i, 0.005, fluid);  // columns 30-34
+    file.onSnapshot(s);
+    RunSummary sum;
+    sum.status = RunStatus::kCompleted;
+    file.finish(sum);
+  }
+  h5::Handle f = h5::openFile(path, false);
+  h5::Handle d = h5::openGroup(f.get(), "deposit");
+  const auto x = h5::read<double>(d.get(), "x");
+  const auto top = h5::read<double>(d.get(), c.materials[0].name);
+  ASSERT_EQ(top.size(), x.size());
+  ASSERT_EQ(top.size(), 40u);
+  for (std::size_t k = 0; k < top.size(); ++k) {
+    const bool block = k < 4, line = k >= 31 && k <= 33;
+    if (block) {
+      EXPECT_DOUBLE_EQ(top[k], 0.035 + 0.005) << k;  // the block's top row, not the lone one
+    } else if (line) {
+      EXPECT_DOUBLE_EQ(top[k], 0.005 + 0.005) << k;
+    } else {
+      EXPECT_TRUE(std::isnan(top[k])) << k << ": " << top[k];
+    }
+  }
+  std::remove(path.c_str());
+}
+
 // A scenario's JSON with a ground profile of thousands of points is over
 // 64 KiB: the original HDF5 format refused such an attribute, and with it
 // the run (slidewave-run stores the case file's text in the result).
