@@ -68,6 +68,9 @@ struct RateParams {
   // The density pass also counts each fluid particle's boundary neighbours
   // (PairList::kBoundaryNeighbours; numerics.stretch_below_pressure_floor).
   bool count_boundary = false;
+  // ... and its fluid neighbours of its own material (PairList::kSameMaterial;
+  // numerics.lone_particles_take_ambient_pressure).
+  bool count_same = false;
   // numerics.implicit_viscosity: the laminar term of the pairs with
   // implicitPair(...) is left to ImplicitViscosity (physics/implicit_viscosity.hpp);
   // alpha h^2 / (2 dt) of the step, infinite without the implicit update.
@@ -230,7 +233,7 @@ struct PairList {
   std::vector<double> volume;       // m_j / rho_j of each slot, per pass
   std::vector<double> inv_rho;      // 1 / rho_j of each slot, acceleration pass
   // Per-slot sums the passes accumulate from both sides of a pair.
-  std::array<std::vector<double>, 4> sum;
+  std::array<std::vector<double>, 5> sum;
   // sum[kNeighbours] after the density pass: how many particles (fluid or
   // boundary) lie within the support of each fluid slot; valid until the
   // next pass clears the sums (the step's density update reads it).
@@ -238,6 +241,9 @@ struct PairList {
   // sum[kBoundaryNeighbours]: how many of them are boundary particles (with
   // RateParams::count_boundary only).
   static constexpr int kBoundaryNeighbours = 3;
+  // sum[kSameMaterial]: how many of them are fluid particles of its own
+  // material (RateParams::count_same only; the density update reads it).
+  static constexpr int kSameMaterial = 4;
   std::vector<std::uint8_t> flag;  // per slot, a pass's own use
   // How each pass splits the rows among the threads (kept from step to step).
   enum Pass { kDensityPass, kViscosityPass, kAccelerationPass, kViscousSolvePass, kPasses };
@@ -457,7 +463,7 @@ inline constexpr std::uint8_t kWallKindByte = static_cast<std::uint8_t>(Kind::kW
 inline constexpr std::uint8_t kGhostKindByte = static_cast<std::uint8_t>(Kind::kGhost);
 
 // Density rate: continuity (8) and, if enabled, delta-SPH diffusion.
-template <class Kernel, bool kDiffusion, bool kHydrostatic, bool kCountBoundary>
+template <class Kernel, bool kDiffusion, bool kHydrostatic, bool kCountBoundary, bool kCountSame>
 bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& ps,
                       const CellGrid& grid, PairList& pairs) {
   const std::size_t n = ps.size();
@@ -469,7 +475,7 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
   const double* __restrict rho0 = prm.rho0.data();
   double* __restrict drho = ps.drho.data();
   pairs.prepare(n);
-  pairs.clearSums(n, kCountBoundary ? 4 : 3);
+  pairs.clearSums(n, kCountSame ? 5 : kCountBoundary ? 4 : 3);
   const int stride = pairs.stride;
   std::int32_t* __restrict count = pairs.count.data();
   pairs.computeVolumes(ps);
@@ -481,6 +487,8 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
   // Partners of each slot within the support, from both sides of a pair:
   // PairList::kNeighbours (the density update reads it for spray).
   double* __restrict near = pairs.sum[PairList::kNeighbours].data();
+  [[maybe_unused]] double* __restrict same =
+      kCountSame ? pairs.sum[PairList::kSameMaterial].data() : nullptr;
 
   RowBalance& split = pairs.balance[PairList::kDensityPass];
   const bool overflow = forEachRowInTwoPhases(grid, split, [&](std::int32_t b, std::int32_t e) {
@@ -507,6 +515,7 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
       const std::uint8_t mati = q.mat[i];
       const double hydro = kHydrostatic ? rho0[mati] * inv_c2 : 0.0;
       double ci = 0.0, di = 0.0;
+      [[maybe_unused]] double si = 0.0;
       int k = 0;
       grid.forHalfNeighbourRuns(i, [&](std::int32_t jb, std::int32_t je) {
         for (std::int32_t j = jb; j < je; ++j) {
@@ -525,6 +534,12 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
           if constexpr (kCountBoundary) {
             if (!fj) walls[i] += 1.0;
             if (!fi) walls[j] += 1.0;
+          }
+          if constexpr (kCountSame) {
+            if (fi && fj && q.mat[j] == mati) {
+              si += 1.0;
+              same[j] += 1.0;
+            }
           }
           // v_ij . grad_i W_ij, the same seen from j
           const double fvr = f * ((vxi - q.vx[j]) * dx + (vzi - q.vz[j]) * dz);
@@ -547,6 +562,7 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
       if (fi) {
         cont[i] += ci;
         diff[i] += di;
+        if constexpr (kCountSame) same[i] += si;
       }
     }
     return over;
@@ -905,23 +921,28 @@ inline void effectiveViscosity(const RateParams& prm, ParticleSet& ps, const Cel
 }
 
 // Fills `pairs` (growing its stride if needed) and the density rates.
-template <class Kernel, bool kCountBoundary>
+template <class Kernel, bool kCountBoundary, bool kCountSame>
 bool densityRatesFor(const Kernel& kernel, const RateParams& prm, ParticleSet& ps,
                      const CellGrid& grid, PairList& pairs) {
   if (prm.diffusion == DiffusionKind::kNone || !(prm.delta > 0.0))
-    return densityRatesImpl<Kernel, false, false, kCountBoundary>(kernel, prm, ps, grid, pairs);
+    return densityRatesImpl<Kernel, false, false, kCountBoundary, kCountSame>(kernel, prm, ps, grid,
+                                                                              pairs);
   if (prm.diffusion == DiffusionKind::kFourtakas)
-    return densityRatesImpl<Kernel, true, true, kCountBoundary>(kernel, prm, ps, grid, pairs);
-  return densityRatesImpl<Kernel, true, false, kCountBoundary>(kernel, prm, ps, grid, pairs);
+    return densityRatesImpl<Kernel, true, true, kCountBoundary, kCountSame>(kernel, prm, ps, grid,
+                                                                            pairs);
+  return densityRatesImpl<Kernel, true, false, kCountBoundary, kCountSame>(kernel, prm, ps, grid,
+                                                                           pairs);
 }
 
 template <class Kernel>
 void computeDensityRates(const Kernel& kernel, const RateParams& prm, ParticleSet& ps,
                          const CellGrid& grid, PairList& pairs) {
   while (true) {
-    const bool ok = prm.count_boundary
-                        ? densityRatesFor<Kernel, true>(kernel, prm, ps, grid, pairs)
-                        : densityRatesFor<Kernel, false>(kernel, prm, ps, grid, pairs);
+    // count_same needs count_boundary (Simulation sets both).
+    const bool ok =
+        prm.count_same       ? densityRatesFor<Kernel, true, true>(kernel, prm, ps, grid, pairs)
+        : prm.count_boundary ? densityRatesFor<Kernel, true, false>(kernel, prm, ps, grid, pairs)
+                             : densityRatesFor<Kernel, false, false>(kernel, prm, ps, grid, pairs);
     if (ok) return;
     pairs.stride += pairs.stride / 2 + 1;  // rare: extreme compression
   }

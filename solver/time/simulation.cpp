@@ -107,6 +107,11 @@ Simulation::Simulation(const Case& c) : case_(c) {
     bulk_neighbours_ = quarter_kernel;
     prm_.count_boundary = true;
   }
+  if (c.numerics.lone_particles_take_ambient_pressure && c.materials.size() > 1) {
+    lone_neighbours_ = quarter_kernel;
+    prm_.count_boundary = true;
+    prm_.count_same = true;
+  }
   for (const Eos& e : eos_) {
     prm_.rho0.push_back(e.rho0);
     rho_floor_.push_back(std::isfinite(e.p_min) ? e.density(e.p_min) : 0.0);
@@ -393,6 +398,7 @@ void Simulation::step() {
     ps_.rho[i] = rho > floor ? rho : floor;
     ps_.p[i] = eos.pressure(ps_.rho[i]);  // eq. (9), as updatePressure()
   }
+  if (lone_neighbours_ > 0.0) takeAmbientPressure();
   if (implicitStep()) {
     // The pairs whose explicit laminar term would break eq. (10)'s viscous
     // limit at this dt go to the implicit update.
@@ -421,6 +427,61 @@ void Simulation::step() {
   bodies_.kick(half);
   time_ += dt;
   ++step_;
+}
+
+// numerics.lone_particles_take_ambient_pressure: a fluid particle with fewer
+// than lone_neighbours_ fluid neighbours of its own material and at least as
+// many of other materials is a parcel of one fluid alone in another (a slide
+// particle thrown into the lake). Its pressure becomes theirs, extrapolated
+// to it with their hydrostatic part as for a wall particle (Adami, Hu &
+// Adams 2012): p_i = sum_j (p_j + rho_j a.(r_i - r_j)) W_ij / sum_j W_ij over
+// the other materials' fluid neighbours j, and its density the one its EOS
+// gives for that pressure. Eq. (8) alone leaves it the pressure its history
+// gave it: within a spacing of a free surface, where the kernel is cut, that
+// pressure pushes it out of the fluid and holds a particle twice the water's
+// density at the surface for good (docs/physics.md, "Heavy particles at a
+// free surface"). Read from this step's pressures and written after, so that
+// two lone neighbours do not read each other's new value.
+void Simulation::takeAmbientPressure() {
+  const std::size_t m = ps_.size();
+  if (ambient_p_.size() < m) ambient_p_.resize(m);
+  const double* near = pairs_.sum[PairList::kNeighbours].data();
+  const double* walls = pairs_.sum[PairList::kBoundaryNeighbours].data();
+  const double* same = pairs_.sum[PairList::kSameMaterial].data();
+  const double lone = lone_neighbours_;
+  const Vec a = accel_;
+  withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
+    const double s2 = kernel.support() * kernel.support();
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < m; ++i) {
+      ambient_p_[i] = std::numeric_limits<double>::quiet_NaN();
+      if (ps_.kind[i] != kFluidKind || same[i] >= lone || near[i] - walls[i] - same[i] < lone)
+        continue;
+      const std::uint8_t mi = ps_.material[i];
+      const double xi = ps_.r[0][i], zi = ps_.r[kVertical][i];
+      double sw = 0.0, sp = 0.0;
+      grid_.forNeighbourRuns(grid_.cellOfSlot(i), [&](std::int32_t b, std::int32_t e) {
+        for (std::int32_t j = b; j < e; ++j) {
+          if (ps_.kind[j] != kFluidKind || ps_.material[j] == mi) continue;
+          const double dx = xi - ps_.r[0][j], dz = zi - ps_.r[kVertical][j];
+          const double r2 = dx * dx + dz * dz;
+          if (r2 >= s2) continue;
+          const double w = kernel.W(std::sqrt(r2));
+          sw += w;
+          sp += (ps_.p[j] + ps_.rho[j] * (a[0] * dx + a[kVertical] * dz)) * w;
+        }
+      });
+      if (sw > 0.0) ambient_p_[i] = sp / sw;
+    }
+  });
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < m; ++i) {
+    if (std::isnan(ambient_p_[i])) continue;
+    const Eos& eos = eos_[ps_.material[i]];
+    const double p = std::max(ambient_p_[i], eos.p_min);
+    ps_.rho[i] = std::max(eos.density(p), rho_stretched_[ps_.material[i]]);
+    ps_.p[i] = eos.pressure(ps_.rho[i]);
+  }
 }
 
 // The closing kick of step() with numerics.implicit_viscosity: the explicit

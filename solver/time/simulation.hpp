@@ -150,6 +150,12 @@ class Simulation {
   // the bulk (a quarter of a full kernel); 0 unless
   // numerics.stretch_below_pressure_floor.
   double bulk_neighbours_ = 0.0;
+  // A particle with fewer fluid neighbours of its own material than this and
+  // at least this many of others takes their pressure (a quarter of a full
+  // kernel); 0 unless numerics.lone_particles_take_ambient_pressure.
+  double lone_neighbours_ = 0.0;
+  std::vector<double> ambient_p_;  // step()'s scratch for them (NaN: not lone)
+  void takeAmbientPressure();      // step(), after the density update
   WallTable walls_;
   RigidBodies bodies_;
   std::string step_failure_;  // set by step() when it cannot go on (a body left the box)

@@ -662,6 +662,18 @@ TEST(Scenario, TheBulkRecordsAStretchBelowThePressureFloorUnlessTold) {
                                R"("duration": 1, "stretch_below_pressure_floor": true)")));
 }
 
+// numerics.lone_particles_take_ambient_pressure: off unless set.
+TEST(Scenario, LoneParticlesTakeTheAmbientPressureOnlyWhenTold) {
+  auto lone = [](const std::string& json) {
+    const Translation t = fromJson(json);
+    EXPECT_TRUE(t.ok()) << formatErrors(t.errors);
+    return t.spec.numerics.lone_particles_take_ambient_pressure;
+  };
+  EXPECT_FALSE(lone(kValid));
+  EXPECT_TRUE(lone(replaced(kValid, R"("duration": 1)",
+                            R"("duration": 1, "lone_particles_take_ambient_pressure": true)")));
+}
+
 TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {
   // nu = 1e6 m2/s, h = 0.03 m: dt = 0.2 h^2 / (2 nu) = 9e-11 s, 1.1e10 steps for 1 s.
   const std::string sticky =

@@ -92,6 +92,62 @@ TEST(Spray, ADropletInTheAirIsAtAmbientPressureAndTheBodyOfFluidIsNot) {
   EXPECT_TRUE(on == off) << "a particle of the column was taken for spray";
 }
 
+// numerics.lone_particles_take_ambient_pressure: one water particle of a still
+// tank 0.2 m deep (dx = 0.01 m) is made a particle of 2000 kg/m3 and let go.
+// Deep in the water it sinks either way. Within a spacing of the free surface,
+// where the kernel is cut, eq. (8) compresses it as it sinks in until its own
+// pressure holds it up (measured without the option: 535 Pa, at rest at
+// 0.199 m after 1 s, placed one spacing above the top row; 426 Pa, 0.187 m,
+// placed in the top row); with it, the particle takes the water's pressure
+// about it and sinks. Returns its elevation after t_end.
+double heavyParticleElevation(bool ambient, double start_above_top_row, double t_end) {
+  const double dx = 0.01, depth = 0.2;
+  Case c = testing::damBreak(0.4, depth, 0.4, dx, t_end);
+  Material heavy;
+  heavy.name = "heavy";
+  heavy.rho0 = 2000.0;
+  heavy.viscosity = 0.01;
+  c.materials = {Material{}, heavy};
+  c.numerics.lone_particles_take_ambient_pressure = ambient;
+  Simulation sim(c);
+  ParticleSet& ps = sim.initialParticles();
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i)
+    if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kFluid) &&
+        std::hypot(ps.r[0][i] - 0.1, ps.r[1][i] - (depth - 0.5 * dx)) <
+            std::hypot(ps.r[0][k] - 0.1, ps.r[1][k] - (depth - 0.5 * dx)))
+      k = i;
+  const std::uint64_t id = ps.id[k];
+  ps.r[1][k] += start_above_top_row * dx;
+  ps.material[k] = 1;
+  ps.m[k] = heavy.rho0 * dx * dx;
+  ps.rho[k] = heavy.rho0;
+  ps.p[k] = 0.0;
+  Observer none;
+  const RunSummary s = sim.run(none);
+  EXPECT_EQ(s.status, RunStatus::kCompleted) << s.message;
+  const ParticleSet& out = sim.particles();
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (out.kind[i] != static_cast<std::uint8_t>(Kind::kFluid) || out.id[i] != id) continue;
+    std::printf(
+        "heavy particle, ambient pressure %s, started %.0f dx above the top row: "
+        "z %.4f m after %.2f s (top row at 0.195 m), p %.1f Pa\n",
+        ambient ? "on" : "off", start_above_top_row, out.r[1][i], t_end, out.p[i]);
+    return out.r[1][i];
+  }
+  ADD_FAILURE() << "the heavy particle is gone";
+  return 0.0;
+}
+
+TEST(LoneParticles, AHeavyParticleOnAFreeSurfaceSinksWhenItTakesTheWatersPressure) {
+  for (double above : {0.0, 1.0}) {
+    const double off = heavyParticleElevation(false, above, 0.5);
+    const double on = heavyParticleElevation(true, above, 0.5);
+    EXPECT_GT(off, 0.18) << "held at the surface without the option";
+    EXPECT_LT(on, 0.15) << "sunk more than 4 dx with it";
+  }
+}
+
 // The area a fluid fills agrees with its mass at its density: the Shepard sum
 // sum_j (m_j / rho_j) W_ij over every fluid and wall particle within the
 // support is 1 where the particles fill the space their volumes say (1.005
