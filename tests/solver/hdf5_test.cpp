@@ -102,8 +102,10 @@ TEST(ResultFile, TheDepositLeavesOutParticlesWithFewerThanThreeOfTheirOwnNearby)
   Case c = testing::damBreak(0.1, 0.2, 0.4, 0.01, 0.1);
   const std::string path = testing::tempPath("deposit.h5");
   Simulation sim(c);
+  std::string xdmf;
   {
     ResultFile file(path, sim, {{"scenario_json", "{}"}});
+    xdmf = file.xdmfPath();
     Snapshot s;
     auto add = [&](double x, double z, int kind) {
       s.position.push_back(x);
@@ -148,6 +150,7 @@ TEST(ResultFile, TheDepositLeavesOutParticlesWithFewerThanThreeOfTheirOwnNearby)
     }
   }
   std::remove(path.c_str());
+  std::remove(xdmf.c_str());
 }
 
 // A scenario's JSON with a ground profile of thousands of points is over
