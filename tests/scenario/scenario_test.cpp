@@ -646,32 +646,29 @@ TEST(Scenario, TheViscousUpdateIsAutomaticUnlessTold) {
   EXPECT_EQ(mode(j), ViscousUpdate::kExplicit);
 }
 
+// The translated numerics of kValid with `extra` added to its numerics.
+Numerics numericsWith(const std::string& extra) {
+  const Translation t = fromJson(
+      extra.empty() ? kValid : replaced(kValid, R"("duration": 1)", R"("duration": 1, )" + extra));
+  EXPECT_TRUE(t.ok()) << formatErrors(t.errors);
+  return t.spec.numerics;
+}
+
 // numerics.stretch_below_pressure_floor: unset, on (the default since
 // 2026-12-22, docs/physics.md "Volume: the density a stretch leaves"); false,
 // the density clip at the pressure floor's density; true, on.
 TEST(Scenario, TheBulkRecordsAStretchBelowThePressureFloorUnlessTold) {
-  auto stretch = [](const std::string& json) {
-    const Translation t = fromJson(json);
-    EXPECT_TRUE(t.ok()) << formatErrors(t.errors);
-    return t.spec.numerics.stretch_below_pressure_floor;
-  };
-  EXPECT_TRUE(stretch(kValid));
-  EXPECT_FALSE(stretch(replaced(kValid, R"("duration": 1)",
-                                R"("duration": 1, "stretch_below_pressure_floor": false)")));
-  EXPECT_TRUE(stretch(replaced(kValid, R"("duration": 1)",
-                               R"("duration": 1, "stretch_below_pressure_floor": true)")));
+  EXPECT_TRUE(numericsWith("").stretch_below_pressure_floor);
+  EXPECT_FALSE(
+      numericsWith(R"("stretch_below_pressure_floor": false)").stretch_below_pressure_floor);
+  EXPECT_TRUE(numericsWith(R"("stretch_below_pressure_floor": true)").stretch_below_pressure_floor);
 }
 
 // numerics.lone_particles_take_ambient_pressure: off unless set.
 TEST(Scenario, LoneParticlesTakeTheAmbientPressureOnlyWhenTold) {
-  auto lone = [](const std::string& json) {
-    const Translation t = fromJson(json);
-    EXPECT_TRUE(t.ok()) << formatErrors(t.errors);
-    return t.spec.numerics.lone_particles_take_ambient_pressure;
-  };
-  EXPECT_FALSE(lone(kValid));
-  EXPECT_TRUE(lone(replaced(kValid, R"("duration": 1)",
-                            R"("duration": 1, "lone_particles_take_ambient_pressure": true)")));
+  EXPECT_FALSE(numericsWith("").lone_particles_take_ambient_pressure);
+  EXPECT_TRUE(numericsWith(R"("lone_particles_take_ambient_pressure": true)")
+                  .lone_particles_take_ambient_pressure);
 }
 
 TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {
