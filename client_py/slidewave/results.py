@@ -180,23 +180,11 @@ class Result:
         s = self.snapshot(index)
         h = float(self.parameters["h"])
         wendland = str(self.parameters.get("kernel", "wendland_c2")) != "cubic_spline"
-        support = 2.0 * h
         pos, vol = s.position, s.mass / s.density
-        cell = np.floor((pos - pos.min(axis=0)) / support).astype(np.int64) + 1
-        ny = int(cell[:, 1].max()) + 2
-        key = cell[:, 0] * ny + cell[:, 1]
-        order = np.argsort(key, kind="stable")
-        sorted_key = key[order]
         fluid = np.flatnonzero(s.fluid)
         out = np.zeros(len(fluid))
         near = np.zeros(len(fluid), dtype=np.int64)
-        for off in (-ny - 1, -ny, -ny + 1, -1, 0, 1, ny - 1, ny, ny + 1):
-            k = key[fluid] + off
-            lo = np.searchsorted(sorted_key, k, "left")
-            count = np.searchsorted(sorted_key, k, "right") - lo
-            rows = np.repeat(np.arange(len(fluid)), count)
-            first = np.repeat(np.cumsum(count) - count, count)
-            j = order[np.repeat(lo, count) + np.arange(len(rows)) - first]
+        for rows, j in _cell_pairs(pos, fluid, np.arange(len(pos)), 2.0 * h):
             r = np.hypot(*(pos[fluid[rows]] - pos[j]).T)
             q = r / h
             if wendland:
@@ -268,31 +256,42 @@ def same_material_neighbours(pos: np.ndarray, material: np.ndarray, fluid: np.nd
     """Per particle, the fluid particles of its material within `support`
     (r^2 < support^2, itself left out); 0 for particles that are not fluid.
     As the result file's deposit counts them, by cells of the support's size."""
-    n = len(pos)
-    near = np.zeros(n, dtype=np.int64)
+    near = np.zeros(len(pos), dtype=np.int64)
     idx = np.flatnonzero(fluid)
     if len(idx) == 0 or not support > 0:
         return near
-    p = pos[idx]
-    cell = np.floor((p - p.min(axis=0)) / support).astype(np.int64) + 1
-    ny = int(cell[:, 1].max()) + 2
-    key = cell[:, 0] * ny + cell[:, 1]
-    order = np.argsort(key, kind="stable")
-    sorted_key = key[order]
-    mat = material[idx]
     s2 = support * support
-    for off in (-ny - 1, -ny, -ny + 1, -1, 0, 1, ny - 1, ny, ny + 1):
-        k = key + off
-        lo = np.searchsorted(sorted_key, k, "left")
-        count = np.searchsorted(sorted_key, k, "right") - lo
-        rows = np.repeat(np.arange(len(idx)), count)
-        first = np.repeat(np.cumsum(count) - count, count)
-        j = order[np.repeat(lo, count) + np.arange(len(rows)) - first]
-        dx = p[rows, 0] - p[j, 0]
-        dz = p[rows, 1] - p[j, 1]
-        ok = (dx * dx + dz * dz < s2) & (j != rows) & (mat[j] == mat[rows])
+    for rows, j in _cell_pairs(pos, idx, idx, support):
+        i = idx[rows]
+        dx = pos[i, 0] - pos[j, 0]
+        dz = pos[i, 1] - pos[j, 1]
+        ok = (dx * dx + dz * dz < s2) & (j != i) & (material[j] == material[i])
         near[idx] += np.bincount(rows[ok], minlength=len(idx))
     return near
+
+
+def _cell_pairs(pos: np.ndarray, query: np.ndarray, candidates: np.ndarray, support: float):
+    """Every pair of a query particle and a candidate (both index arrays into
+    pos) in the same or a neighbouring cell of the support's size, once: yields
+    (rows, j) per cell offset, rows into `query`, j into pos. The caller keeps
+    the pairs within the support (a particle meets itself when it is in both)."""
+    if len(query) == 0 or len(candidates) == 0:
+        return
+    lo = pos[np.concatenate([query, candidates])].min(axis=0)
+    cq = np.floor((pos[query] - lo) / support).astype(np.int64) + 1
+    cc = np.floor((pos[candidates] - lo) / support).astype(np.int64) + 1
+    ny = int(max(cq[:, 1].max(), cc[:, 1].max())) + 2
+    qkey = cq[:, 0] * ny + cq[:, 1]
+    key = cc[:, 0] * ny + cc[:, 1]
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    for off in (-ny - 1, -ny, -ny + 1, -1, 0, 1, ny - 1, ny, ny + 1):
+        k = qkey + off
+        first_slot = np.searchsorted(sorted_key, k, "left")
+        count = np.searchsorted(sorted_key, k, "right") - first_slot
+        rows = np.repeat(np.arange(len(query)), count)
+        first = np.repeat(np.cumsum(count) - count, count)
+        yield rows, candidates[order[np.repeat(first_slot, count) + np.arange(len(rows)) - first]]
 
 
 def _volume_lines(r: Result) -> list[str]:
