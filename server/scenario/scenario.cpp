@@ -976,7 +976,9 @@ Translation translate(const v1::Scenario& s, const Limits& limits) {
   nu.spray_at_ambient_pressure = n.spray_at_ambient_pressure();
   nu.stretch_below_pressure_floor =
       n.has_stretch_below_pressure_floor() ? n.stretch_below_pressure_floor() : true;
-  nu.lone_particles_take_ambient_pressure = n.lone_particles_take_ambient_pressure();
+  nu.lone_particles_take_ambient_pressure = n.has_lone_particles_take_ambient_pressure()
+                                                ? n.lone_particles_take_ambient_pressure()
+                                                : true;
   // Unset: the implicit update on the steps where it pays (kAuto), in every
   // case it can run in; true: on every step; false: never.
   if (!n.has_implicit_viscosity()) {

@@ -209,8 +209,8 @@ struct Numerics {
   bool stretch_below_pressure_floor = true;
   // A fluid particle alone among another material's takes their pressure
   // (Scenario.numerics.lone_particles_take_ambient_pressure, docs/physics.md
-  // "Heavy particles at a free surface").
-  bool lone_particles_take_ambient_pressure = false;
+  // "Heavy particles at a free surface"). On by default since 2026-12-23.
+  bool lone_particles_take_ambient_pressure = true;
   // How the laminar term is integrated (physics/implicit_viscosity.hpp). Not
   // implicit with rigid bodies.
   ViscousUpdate viscous_update = ViscousUpdate::kExplicit;

@@ -478,8 +478,7 @@ void Simulation::takeAmbientPressure() {
   for (std::size_t i = 0; i < m; ++i) {
     if (std::isnan(ambient_p_[i])) continue;
     const Eos& eos = eos_[ps_.material[i]];
-    const double p = std::max(ambient_p_[i], eos.p_min);
-    ps_.rho[i] = std::max(eos.density(p), rho_stretched_[ps_.material[i]]);
+    ps_.rho[i] = eos.density(std::max(ambient_p_[i], eos.p_min));
     ps_.p[i] = eos.pressure(ps_.rho[i]);
   }
 }

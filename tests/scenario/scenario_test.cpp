@@ -664,9 +664,13 @@ TEST(Scenario, TheBulkRecordsAStretchBelowThePressureFloorUnlessTold) {
   EXPECT_TRUE(numericsWith(R"("stretch_below_pressure_floor": true)").stretch_below_pressure_floor);
 }
 
-// numerics.lone_particles_take_ambient_pressure: off unless set.
-TEST(Scenario, LoneParticlesTakeTheAmbientPressureOnlyWhenTold) {
-  EXPECT_FALSE(numericsWith("").lone_particles_take_ambient_pressure);
+// numerics.lone_particles_take_ambient_pressure: unset, on (the default since
+// 2026-12-23, docs/physics.md "Heavy particles at a free surface"); false,
+// the pressure the particle's density records; true, on.
+TEST(Scenario, LoneParticlesTakeTheAmbientPressureUnlessTold) {
+  EXPECT_TRUE(numericsWith("").lone_particles_take_ambient_pressure);
+  EXPECT_FALSE(numericsWith(R"("lone_particles_take_ambient_pressure": false)")
+                   .lone_particles_take_ambient_pressure);
   EXPECT_TRUE(numericsWith(R"("lone_particles_take_ambient_pressure": true)")
                   .lone_particles_take_ambient_pressure);
 }
