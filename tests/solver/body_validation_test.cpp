@@ -161,16 +161,20 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // cases/block-two-layer.json, the paper's section 4, 4 s. The block must
 // cross the water and reach the bottom through the dense layer: its lowest
 // particle comes within 1.5 spacings of the bottom and never below half a
-// spacing (its surface on the wall: no penetration). It then stays down in
-// the dense layer (centre below 0.45 m after 1.5 s; measured 0.364 m) and
-// its motion dies down: over the last second its kinetic energy averages
-// under 5 % of the initial 4727 J/m (measured 2.3 %). It does not come to a
-// full stop: lying on its side it floats in the 1800 kg/m3 fluid (1500 kg/m3,
-// and the displaced dense fluid rises around it), a few cm off the bottom,
-// and the dense layer's slow sloshing carries it to and fro at 0.1-0.7 m/s
-// (still so at 10 s; docs/validation.md). The surface waves on either side
-// differ (asymmetric impact): the highest surface at x = 1 m and x = 4 m in
-// the first 1.5 s differ by more than a spacing.
+// spacing (its surface on the wall: no penetration). It then stays down, lying
+// in the dense layer: centre below 0.45 m after 1.5 s. Flat, its centre is at
+// 0.25 m; on a corner at phi from flat, 0.5 sin(phi) + 0.25 cos(phi), 0.45 m
+// at phi = 27 degrees; standing on its short side, 0.5 m or more: the bound
+// tells lying (flat or sloping) from standing. Measured 0.434 m (2026-12-23,
+// at 1.5 s, on a corner at 8 degrees from flat and sinking; 0.364-0.388 m in
+// builds that left it flat). Its motion dies down: over the last second its
+// kinetic energy averages under 5 % of the initial 4727 J/m (measured 0.9 %). It
+// does not come to a full stop: the tank's sloshing rocks it on its corner
+// (4-21 degrees from flat, still 0.12 m/s at 10 s), or, in builds that
+// differed in round-off, carries it lying flat or leaves it flat at rest
+// (docs/validation.md). The surface waves on either side differ (asymmetric
+// impact): the highest surface at x = 1 m and x = 4 m in the first 1.5 s
+// differ by more than a spacing.
 TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   Case c = testing::loadCase("cases/block-two-layer.json");
   const double dx = c.numerics.dx;
