@@ -166,10 +166,10 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // 0.25 m; on a corner at phi from flat, 0.5 sin(phi) + 0.25 cos(phi), 0.45 m
 // at phi = 27 degrees; standing on its short side, 0.5 m or more: the bound
 // tells lying (flat or sloping) from standing. Measured 0.434 m (2026-12-23,
-// at 1.5 s, on a corner at 8 degrees from flat and sinking; 0.364-0.388 m in
-// builds that left it flat). Its motion dies down: over the last second its
-// kinetic energy averages under 5 % of the initial 4727 J/m (measured 0.9 %). It
-// does not come to a full stop: the tank's sloshing rocks it on its corner
+// at 1.5 s: the block, rebounding from its first touch at 1.0 s, is 0.14 m off
+// the bottom, back on it by 1.9 s; 0.364-0.388 m in builds that left it flat). Its motion dies
+// down: over the last second its kinetic energy averages under 5 % of the initial 4727 J/m
+// (measured 0.9 %). It does not come to a full stop: the tank's sloshing rocks it on its corner
 // (4-21 degrees from flat, still 0.12 m/s at 10 s), or, in builds that
 // differed in round-off, carries it lying flat or leaves it flat at rest
 // (docs/validation.md). The surface waves on either side differ (asymmetric

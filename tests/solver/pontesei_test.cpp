@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "solver/test_cases.hpp"
 #include "time/simulation.hpp"
@@ -22,7 +23,32 @@ struct Outcome {
   double slide_ke_20_40 = 0.0, slide_ke_40_60 = 0.0;
   double overtopping = 0.0, front0 = 0.0, front1 = 0.0;
   double slide_mass0 = 0.0, slide_mass1 = 0.0;
+  // At the end: the lake's surface over the valley (the median over 4 m
+  // columns at x = 280-380 m of the highest water particle) and the slide
+  // particles over the valley (x = 240-420 m) within a spacing of it or above.
+  double lake_surface = 0.0;
+  int slide_on_lake = 0;
 };
+
+// The lake's surface and the slide riding it at the end of a run (Outcome).
+void measureTheLake(const ParticleSet& ps, double dx, Outcome& o) {
+  const auto fluid = static_cast<std::uint8_t>(Kind::kFluid);
+  std::vector<double> top(25, -1e9);  // 4 m columns over x = 280-380 m
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const double x = ps.r[0][i], z = ps.r[1][i];
+    if (ps.kind[i] != fluid || ps.material[i] != 0 || x < 280.0 || x >= 380.0) continue;
+    double& t = top[static_cast<std::size_t>((x - 280.0) / 4.0)];
+    t = std::max(t, z);
+  }
+  std::sort(top.begin(), top.end());
+  o.lake_surface = top[top.size() / 2];
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const double x = ps.r[0][i], z = ps.r[1][i];
+    if (ps.kind[i] == fluid && ps.material[i] == 1 && x >= 240.0 && x <= 420.0 &&
+        z >= o.lake_surface - dx)
+      ++o.slide_on_lake;
+  }
+}
 
 Outcome runCase(const char* file) {
   Case c = testing::loadCase(file);
@@ -32,6 +58,7 @@ Outcome runCase(const char* file) {
   SampleRecord rec;
   o.sum = sim.run(rec);
   o.slide_mass1 = testing::materialMass(sim.particles(), 1);
+  measureTheLake(sim.particles(), c.numerics.dx, o);
   int n_20_40 = 0, n_40_60 = 0;
   for (const ProbeSample& s : rec.samples) {
     if (s.runup[0] > o.runup_max) {
@@ -57,12 +84,13 @@ Outcome runCase(const char* file) {
       "%s: max run-up %.1f m at %.1f s; overtopping %.0f m2/m; slide front %.1f -> %.1f m; "
       "slide KE peak %.3g J/m, mean over 20-40 s %.1f %%, over 40-60 s %.1f %%, end %.1f %%; "
       "%lld steps (%lld viscous-limited), %.1f s wall, "
-      "%lld removed; slide mass kept %.2f %%\n",
+      "%lld removed; slide mass kept %.2f %%; lake at %.1f m, %d slide particles on it\n",
       file, o.runup_max, o.runup_time, o.overtopping, o.front0, o.front1, o.slide_ke_peak,
       100.0 * o.slide_ke_20_40 / o.slide_ke_peak, 100.0 * o.slide_ke_40_60 / o.slide_ke_peak,
       100.0 * o.slide_ke_end / o.slide_ke_peak, static_cast<long long>(o.sum.steps),
       static_cast<long long>(o.sum.viscous_limited_steps), o.sum.wall_seconds,
-      static_cast<long long>(o.sum.removed), 100.0 * o.slide_mass1 / o.slide_mass0);
+      static_cast<long long>(o.sum.removed), 100.0 * o.slide_mass1 / o.slide_mass0, o.lake_surface,
+      o.slide_on_lake);
   return o;
 }
 
@@ -97,22 +125,32 @@ TEST(Pontesei, BothFillingsOvertopTheRimTheHigherOneMoreAndTheSlideStopsRunning)
     // 10 s window's maximum did: 9.5 % in 50-60 s against 8.8 % in 30-40 s at
     // 800 m). The slide's mean kinetic energy over 40-60 s is under 10 % of
     // its peak and under 3/4 of its mean over 20-40 s, which holds its run up
-    // the opposite bank and back (measured 4.4 % and 11.3 % of the peak at
-    // 787 m, ratio 0.39; 5.4 % and 10.8 %, 0.50, at 800 m). It is not at rest
-    // at 60 s (the paper: at rest at 47.6 s): runs extended to 150 s stay
-    // below 1 % of the peak only from 111 and 115 s (docs/validation.md).
+    // the opposite bank and back (measured 3.8 % and 11.8 % of the peak at
+    // 787 m, ratio 0.32; 3.9 % and 10.0 %, 0.39, at 800 m; 2026-12-23). It is
+    // not at rest at 60 s (the paper: at rest at 47.6 s): runs extended to
+    // 150 s stay below 1 % of the peak only from 109 and 88 s
+    // (docs/validation.md).
     EXPECT_LT(o->slide_ke_40_60, 0.10 * o->slide_ke_peak);
     EXPECT_LT(o->slide_ke_40_60, 0.75 * o->slide_ke_20_40);
     // A resting deposit must not make the run crawl: the viscous limit of
     // eq. (10) sets dt in under 5 % of the steps (docs/physics.md).
     EXPECT_LT(o->sum.viscous_limited_steps, 0.05 * o->sum.steps);
+    // The slide sinks: at 60 s no slide particle rides the lake's surface
+    // over the valley. Twice as dense as the water, a slide particle thrown
+    // onto the surface is held there by its own pressure against the cut
+    // kernel unless it takes the water's (numerics.lone_particles_take_
+    // ambient_pressure, the default; docs/physics.md "Heavy particles at a
+    // free surface"): measured 0 at both fillings, 47 and 34 without it.
+    // Fewer than 5 leaves room for a particle or two of splash.
+    EXPECT_LT(o->slide_on_lake, 5);
     ++k;
   }
   // The paper's Fig. 9 trend, higher filling, bigger wave: on this section
   // both fillings overtop the 880 m rim, so the maximum run-up is capped by
   // the rim in both and the trend shows in the volume that overtops it
-  // (measured 832 and 884 m2/m, +6 %; 768 and 880 until 2026-12-21; the
-  // margin is not converged in dx, docs/validation.md).
+  // (measured 740 and 792 m2/m, +7 %, 2026-12-23; 832 and 884 with the
+  // density clip, 768 and 880 before 2026-12-21; the margin is not converged
+  // in dx, docs/validation.md).
   EXPECT_GT(high.overtopping, 1.05 * low.overtopping);
 }
 
