@@ -22,6 +22,7 @@
 #include <thread>
 
 #include "api/service.hpp"
+#include "core/build_info.hpp"
 #include "jobs/slurm.hpp"
 
 namespace {
@@ -71,6 +72,7 @@ const char* kUsage =
     "                           Slurm's default; the runner uses the cores it sees)\n"
     "  --slurm-time T           sbatch --time, e.g. 2:00:00 (default: the partition's)\n"
     "  --slurm-commands DIR     take sbatch, squeue and scancel from DIR (default: PATH)\n"
+    "  --version                print the build (version, git commit) and exit\n"
     "  -h, --help               this text\n";
 
 // An exclusive flock on DATA/server.lock for the life of the server; the
@@ -135,6 +137,10 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (a == "--version") {
+      std::printf("slidewave-server %s\n", slidewave::buildId());
       return 0;
     }
     if (i + 1 >= argc) {

@@ -13,7 +13,17 @@ add_library(slidewave_solver
   time/simulation.cpp
   io/h5.cpp
   io/result_file.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp
 )
+# slidewave::buildId() (core/build_info.hpp): regenerated at every build, the
+# file rewritten only when the commit or the checkout's state changes.
+add_custom_target(slidewave_build_info
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp
+          -P ${CMAKE_SOURCE_DIR}/cmake/build_info.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp
+  COMMENT "" VERBATIM)
+add_dependencies(slidewave_solver slidewave_build_info)
 target_include_directories(slidewave_solver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(slidewave_solver SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(slidewave_solver PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX ${HDF5_C_LIBRARIES})

@@ -160,7 +160,15 @@ grpc::Status SimulationServiceImpl::SubmitJob(grpc::ServerContext* ctx,
     // a longer duration (the job's own run checks the result file again). Not
     // asked again of the retry of a request already accepted: its job stands,
     // whatever became of the other one since.
-    if (!req->continue_job().empty() && !store_.hasRequest(principal, req->request_id())) {
+    const std::optional<JobRecord> earlier = store_.findRequest(principal, req->request_id());
+    // The scenario the job records and runs: the options it leaves out set to
+    // this build's defaults, or to those of the job it continues, or, for the
+    // retry of a request already accepted, to those of that job (a server
+    // upgraded in between still answers the retry with its job; a retry that
+    // only leaves out an option the first request set is taken for the same).
+    v1::Scenario scenario = req->scenario();
+    if (earlier) scenario = scenario::continuationOf(earlier->scenario, scenario);
+    if (!req->continue_job().empty() && !earlier) {
       const std::string& from = req->continue_job();
       if (!validId(from, 64))
         return invalid("continue_job: must be a job id, [A-Za-z0-9._-]{1,64}");
@@ -179,6 +187,7 @@ grpc::Status SimulationServiceImpl::SubmitJob(grpc::ServerContext* ctx,
       const bool cancelled = src->state == v1::CANCELLED;
       const std::string differs =
           scenario::extensionDifference(src->scenario, req->scenario(), cancelled);
+      scenario = scenario::continuationOf(src->scenario, scenario);
       if (!differs.empty()) {
         std::string msg = differs;
         std::replace(msg.begin(), msg.end(), '\n', ';');
@@ -193,13 +202,13 @@ grpc::Status SimulationServiceImpl::SubmitJob(grpc::ServerContext* ctx,
     rec.continues = req->continue_job();
     rec.request_id = req->request_id();
     rec.principal = principal;
-    rec.scenario = req->scenario();
+    if (!earlier && req->continue_job().empty()) scenario::pinDefaults(scenario);
+    rec.scenario = scenario;
     rec.priority = req->priority();
     rec.labels = {req->labels().begin(), req->labels().end()};
     rec.created = unixNow();
     // The queue limit never refuses the retry of a request already accepted.
-    if (store_.countQueued(principal) >= limits_.max_queued_per_principal &&
-        !store_.hasRequest(principal, rec.request_id))
+    if (store_.countQueued(principal) >= limits_.max_queued_per_principal && !earlier)
       return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                           "queued jobs: the limit of " +
                               std::to_string(limits_.max_queued_per_principal) +

@@ -18,6 +18,7 @@
 
 #include "build/case_builder.hpp"
 #include "cli/terminal_progress.hpp"
+#include "core/build_info.hpp"
 #include "io/h5.hpp"
 #include "io/result_file.hpp"
 #include "jobs/job_events.hpp"
@@ -50,6 +51,8 @@ const char* kUsage =
     "                 CASE.json is the result's case with a larger numerics.duration\n"
     "                 and nothing else changed; it continues from the result's last\n"
     "                 checkpoint and appends to its series and snapshots\n"
+    "                 (with --resume and --extend, the numerics options CASE.json\n"
+    "                 leaves out are those the result records the run with)\n"
     "  --validate     check the case, print the particle count and the fewest steps\n"
     "                 it can take (eq. (10) with the fluid at rest), then exit\n"
     "  --quiet        no progress line\n"
@@ -60,6 +63,8 @@ const char* kUsage =
     "                 Slurm executor follows\n"
     "  --no-limits    skip the resource limits below (the server's Slurm executor\n"
     "                 passes it: a job it accepted was checked against its own limits)\n"
+    "  --version      print the build (version, git commit) and exit; results\n"
+    "                 record it as slidewave_build\n"
     "  -h, --help     this text\n"
     "\n"
     "A case is refused (exit 2, the field named) beyond 5e6 particles, 1e5 s simulated\n"
@@ -177,6 +182,9 @@ int main(int argc, char** argv) {
     if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
       return 0;
+    } else if (a == "--version") {
+      std::printf("slidewave-run %s\n", slidewave::buildId());
+      return 0;
     } else if (a == "--out") {
       out = value("--out");
     } else if (a == "--threads") {
@@ -264,7 +272,7 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::string json;
+  std::string json, pinned_json;
   auto tr = slidewave::scenario::loadCaseFile(
       case_path, &json,
       no_limits ? slidewave::scenario::Limits::unlimited() : slidewave::scenario::Limits{});
@@ -294,7 +302,28 @@ int main(int argc, char** argv) {
       return 2;
     }
     resume = true;
-    resume_metadata["scenario_json"] = json;
+  }
+  if (resume_if_any && !validate && slidewave::ResultFile::hasCheckpoint(out)) resume = true;
+  // The result records the scenario with this build's defaults written out
+  // (pinDefaults); a continuation runs the stored run's options where the
+  // case file leaves them out, even if this build's defaults are others.
+  {
+    slidewave::v1::Scenario msg;
+    std::string error;
+    slidewave::scenario::parseJson(json, msg, error);  // parsed once already, by loadCaseFile
+    slidewave::v1::Scenario stored;
+    const std::string stored_json =
+        resume && !validate ? slidewave::ResultFile::readRootAttribute(out, "scenario_json")
+                            : std::string();
+    if (!stored_json.empty() && slidewave::scenario::parseJson(stored_json, stored, error) &&
+        stored.ByteSizeLong() > 0)
+      msg = slidewave::scenario::continuationOf(stored, msg);
+    else
+      slidewave::scenario::pinDefaults(msg);
+    tr = slidewave::scenario::translate(
+        msg, no_limits ? slidewave::scenario::Limits::unlimited() : slidewave::scenario::Limits{});
+    if (extend) resume_metadata["scenario_json"] = slidewave::scenario::toJson(msg);
+    pinned_json = slidewave::scenario::toJson(msg);
   }
   if (events) events->setDuration(tr.spec.numerics.t_end);
   try {
@@ -309,7 +338,6 @@ int main(int argc, char** argv) {
       return 0;
     }
     std::unique_ptr<slidewave::ResultFile> file;
-    if (resume_if_any && slidewave::ResultFile::hasCheckpoint(out)) resume = true;
     if (resume) {
       if (!slidewave::ResultFile::hasCheckpoint(out)) {
         std::fprintf(stderr,
@@ -333,6 +361,16 @@ int main(int argc, char** argv) {
         if (events) events->fail("--resume: the case differs from the run's: " + differs);
         return 2;
       }
+      const std::string started = slidewave::ResultFile::readRootAttribute(out, "slidewave_build");
+      if (started != slidewave::buildId())
+        std::fprintf(stderr,
+                     "note: %s was started by %s, this is build %s: the numerics options are "
+                     "the ones it recorded, but a change of the code in between changes the "
+                     "continuation\n",
+                     out.c_str(),
+                     started.empty() ? "a build from before 2026-12-23 (unrecorded)"
+                                     : ("build " + started).c_str(),
+                     slidewave::buildId());
       sim.restore(slidewave::ResultFile::readCheckpoint(out));
       file = std::make_unique<slidewave::ResultFile>(out, sim, slidewave::ResultFile::Resume{},
                                                      resume_metadata);
@@ -344,7 +382,7 @@ int main(int argc, char** argv) {
                      static_cast<long long>(sim.steps()));
     } else {
       file = std::make_unique<slidewave::ResultFile>(
-          out, sim, std::map<std::string, std::string>{{"scenario_json", json}});
+          out, sim, std::map<std::string, std::string>{{"scenario_json", pinned_json}});
     }
     std::signal(SIGINT, onSignal);
     std::signal(SIGTERM, onSignal);

@@ -1,7 +1,6 @@
 #include "jobs/scheduler.hpp"
 
 #include <fcntl.h>
-#include <google/protobuf/util/json_util.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -373,14 +372,8 @@ void Scheduler::runJob(const JobRecord& rec) {
     // The result names its job and records its scenario as a case file would
     // (snake_case, as slidewave-run writes it): a downloaded result then says
     // what it ran (Result.scenario, the site's ground for the deposit).
-    std::string scenario_json;
-    google::protobuf::util::JsonPrintOptions json_options;
-    json_options.preserve_proto_field_names = true;
-    if (!google::protobuf::util::MessageToJsonString(rec.scenario, &scenario_json, json_options)
-             .ok())
-      scenario_json.clear();
-    const std::map<std::string, std::string> metadata{{"job_id", rec.id},
-                                                      {"scenario_json", scenario_json}};
+    const std::map<std::string, std::string> metadata{
+        {"job_id", rec.id}, {"scenario_json", scenario::toJson(rec.scenario)}};
     std::unique_ptr<ResultFile> file;
     if (ResultFile::hasCheckpoint(path)) {
       sim.restore(ResultFile::readCheckpoint(path));

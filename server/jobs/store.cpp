@@ -303,11 +303,15 @@ int Store::countQueued(const std::string& principal) {
   return sqlite3_column_int(q.get(), 0);
 }
 
-bool Store::hasRequest(const std::string& principal, const std::string& request_id) {
+std::optional<JobRecord> Store::findRequest(const std::string& principal,
+                                            const std::string& request_id) {
   std::lock_guard<std::mutex> lock(mu_);
-  Stmt q(db_, "SELECT 1 FROM jobs WHERE principal = ?1 AND request_id = ?2");
+  Stmt q(db_,
+         (std::string("SELECT ") + kColumns + " FROM jobs WHERE principal = ?1 AND request_id = ?2")
+             .c_str());
   q.bind(1, principal).bind(2, request_id);
-  return q.step();
+  if (!q.step()) return std::nullopt;
+  return readRow(q.get());
 }
 
 std::int64_t Store::appendLocked(const std::string& id, v1::JobEvent& ev) {

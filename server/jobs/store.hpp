@@ -71,7 +71,8 @@ class Store {
   std::vector<JobRecord> list(const std::string& principal, v1::JobState state,
                               const std::string& label, std::int64_t after_order, int limit);
   int countQueued(const std::string& principal);
-  bool hasRequest(const std::string& principal, const std::string& request_id);
+  // The job a principal's request id made, if any.
+  std::optional<JobRecord> findRequest(const std::string& principal, const std::string& request_id);
 
   // Appends an event (its seq is assigned here) and returns the seq, after
   // the events queued before it.

@@ -802,7 +802,13 @@ bool parseJson(const std::string& text, v1::Scenario& out, std::string& error) {
 namespace {
 
 // The differing fields of two scenarios, one per line, `description` aside.
-std::string differences(const v1::Scenario& stored, const v1::Scenario& now) {
+// What the options a scenario leaves out mean is this build's: compared
+// pinned, a stored scenario that recorded them (pinDefaults) differs from the
+// case file that leaves them out only where the file sets one otherwise.
+std::string differences(const v1::Scenario& stored_given, const v1::Scenario& now_given) {
+  v1::Scenario stored = stored_given;
+  pinDefaults(stored);
+  const v1::Scenario now = continuationOf(stored_given, now_given);
   google::protobuf::util::MessageDifferencer diff;
   diff.IgnoreField(v1::Scenario::descriptor()->FindFieldByName("description"));
   std::string report;
@@ -816,6 +822,77 @@ std::string differences(const v1::Scenario& stored, const v1::Scenario& now) {
 }
 
 }  // namespace
+
+void pinDefaults(v1::Scenario& s) {
+  const Numerics d;  // the solver's defaults: one source of them
+  v1::Numerics& n = *s.mutable_numerics();
+  if (!n.has_h_over_dx()) n.set_h_over_dx(d.h_over_dx);
+  if (n.kernel() == v1::KERNEL_UNSPECIFIED)
+    n.set_kernel(d.kernel == KernelKind::kCubicSpline ? v1::KERNEL_CUBIC_SPLINE
+                                                      : v1::KERNEL_WENDLAND_C2);
+  if (!n.has_sound_speed_factor()) n.set_sound_speed_factor(d.sound_speed_factor);
+  if (!n.has_alpha()) n.set_alpha(d.alpha);
+  if (!n.has_force_coefficient()) n.set_force_coefficient(d.force_coefficient);
+  if (n.density_diffusion() == v1::DIFFUSION_UNSPECIFIED)
+    n.set_density_diffusion(d.diffusion == DiffusionKind::kNone ? v1::DIFFUSION_NONE
+                            : d.diffusion == DiffusionKind::kMolteniColagrossi
+                                ? v1::DIFFUSION_MOLTENI_COLAGROSSI
+                                : v1::DIFFUSION_FOURTAKAS);
+  if (!n.has_delta()) n.set_delta(d.delta);
+  if (!n.has_laminar_viscosity()) n.set_laminar_viscosity(d.laminar_viscosity);
+  if (!n.has_gravity()) {
+    // + 0.0: the default's -0 horizontal (-9.81 times a unit vector) as 0,
+    // so that the record and a case file writing 0 are the same.
+    n.mutable_gravity()->set_x(d.gravity[0] + 0.0);
+    n.mutable_gravity()->set_z(d.gravity[kVertical] + 0.0);
+  }
+  if (!n.has_max_lost_fraction()) n.set_max_lost_fraction(d.max_lost_fraction);
+  if (!n.has_stretch_below_pressure_floor())
+    n.set_stretch_below_pressure_floor(d.stretch_below_pressure_floor);
+  if (!n.has_lone_particles_take_ambient_pressure())
+    n.set_lone_particles_take_ambient_pressure(d.lone_particles_take_ambient_pressure);
+}
+
+v1::Scenario continuationOf(const v1::Scenario& stored, const v1::Scenario& now) {
+  v1::Scenario out = now;
+  // Every option of Numerics that a scenario may leave out (a field declared
+  // `optional`, or an enum left UNSPECIFIED), by reflection: one added later
+  // is carried over without a change here. (A message field without the
+  // keyword, body_force, means zero when left out: not an option.)
+  const auto* desc = v1::Numerics::descriptor();
+  const auto* refl = v1::Numerics::GetReflection();
+  const v1::Numerics& from = stored.numerics();
+  v1::Numerics* to = out.mutable_numerics();
+  for (int k = 0; k < desc->field_count(); ++k) {
+    const auto* f = desc->field(k);
+    if (f->is_repeated()) continue;
+    const bool enum_unset = f->type() == google::protobuf::FieldDescriptor::TYPE_ENUM &&
+                            refl->GetEnumValue(*to, f) == 0;
+    if (f->has_optional_keyword() ? refl->HasField(*to, f) || !refl->HasField(from, f)
+                                  : !enum_unset || refl->GetEnumValue(from, f) == 0)
+      continue;
+    if (f->type() == google::protobuf::FieldDescriptor::TYPE_MESSAGE)
+      refl->MutableMessage(to, f)->CopyFrom(refl->GetMessage(from, f));
+    else if (f->type() == google::protobuf::FieldDescriptor::TYPE_ENUM)
+      refl->SetEnumValue(to, f, refl->GetEnumValue(from, f));
+    else if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE)
+      refl->SetDouble(to, f, refl->GetDouble(from, f));
+    else if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_BOOL)
+      refl->SetBool(to, f, refl->GetBool(from, f));
+    else if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_INT64)
+      refl->SetInt64(to, f, refl->GetInt64(from, f));
+  }
+  pinDefaults(out);
+  return out;
+}
+
+std::string toJson(const v1::Scenario& s) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions options;
+  options.preserve_proto_field_names = true;
+  if (!google::protobuf::util::MessageToJsonString(s, &out, options).ok()) out.clear();
+  return out;
+}
 
 std::string scenarioDifference(const std::string& stored_json, const std::string& json) {
   v1::Scenario stored, now;

@@ -46,6 +46,27 @@ bool parseJson(const std::string& text, v1::Scenario& out, std::string& error);
 
 Translation translate(const v1::Scenario& s, const Limits& limits = {});
 
+// Sets every option of the scenario's numerics that it leaves out (the
+// fields with presence, the enums left UNSPECIFIED) to this build's default,
+// so that the scenario says what a run of it does: a job's and a result's
+// record, continued or re-run by a later build whose defaults changed, keeps
+// the options it started with (docs/service.md, "Defaults are recorded").
+// translate() gives the same Case for both. numerics.implicit_viscosity left
+// out means "where it pays" (ViscousUpdate::kAuto), a choice of its own: left
+// out.
+void pinDefaults(v1::Scenario& s);
+
+// The scenario a continuation of a run started with `stored` runs: `now` with
+// each numerics option it leaves out taken from `stored`, then pinned. A
+// stored scenario of a build before pinDefaults (options left out) gives this
+// build's defaults.
+v1::Scenario continuationOf(const v1::Scenario& stored, const v1::Scenario& now);
+
+// The proto3 JSON form with the proto's field names (snake_case), as results
+// record their scenario and case files are written; empty if it cannot be
+// printed.
+std::string toJson(const v1::Scenario& s);
+
 // How the case `json` differs from `stored_json`, the case a result file was
 // started with (its `scenario_json`): empty when they are the same scenario
 // (formatting, field order and `description` aside), else the differing

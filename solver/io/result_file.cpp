@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/build_info.hpp"
 #include "kernels/kernels.hpp"
 
 namespace slidewave {
@@ -249,6 +250,7 @@ void ResultFile::create(const Simulation& sim, const std::map<std::string, std::
   h5::setAttr(root, "format", std::string("slidewave-result"));
   h5::setAttr(root, "format_version", kFormatVersion);
   h5::setAttr(root, "dimension", static_cast<std::int64_t>(kDim));
+  h5::setAttr(root, "slidewave_build", std::string(buildId()));
   for (const auto& [k, v] : metadata) h5::setAttr(root, k, v);
   writeParameters(sim);
   h5::openOrCreateGroup(root, "snapshots");
@@ -262,8 +264,22 @@ ResultFile::ResultFile(const std::string& path, const Simulation& sim, Resume,
   resume(sim);  // reads, and drops what came after the checkpoint
   std::uint64_t bytes = seriesBytes();
   for (const auto& [key, value] : metadata) bytes += key.size() + value.size();
-  writing(bytes, [&] {
-    for (const auto& [key, value] : metadata) h5::setAttr(file_.get(), key, value);
+  const std::string build = buildId();
+  writing(bytes + 2 * build.size(), [&] {
+    const hid_t root = file_.get();
+    for (const auto& [key, value] : metadata) h5::setAttr(root, key, value);
+    // Each build other than the one that started the run (slidewave_build;
+    // none in a result from before 2026-12-23) that continues it, once, in
+    // the order they came.
+    const std::string started =
+        h5::hasAttr(root, "slidewave_build") ? h5::attrString(root, "slidewave_build") : "";
+    if (started != build) {
+      std::string others = h5::hasAttr(root, "continued_by_builds")
+                               ? h5::attrString(root, "continued_by_builds")
+                               : "";
+      if (("," + others + ",").find("," + build + ",") == std::string::npos)
+        h5::setAttr(root, "continued_by_builds", others.empty() ? build : others + "," + build);
+    }
     if (h5::exists(file_.get(), "summary")) h5::remove(file_.get(), "summary");
     if (h5::exists(file_.get(), "parameters")) {  // the longer duration of an extension
       h5::Handle g = h5::openGroup(file_.get(), "parameters");

@@ -339,10 +339,21 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
     assert cancelled.progress is None and cancelled.to_dict()["progress"] is None
     assert cancelled.summary.simulated_time < 3.5
     before = c.runup(job.id)
-    # The scenario as the server holds it: a case file that loads as the submitted one.
+    # The scenario as the server holds it: a case file that loads as the submitted one
+    # with the numerics options it left out written out as the server's defaults
+    # (docs/service.md); those cleared, the two are the same.
     p = cli(server, "scenario", job.id, "--out", str(tmp_path / "back.json"))
     assert p.returncode == 0, p.stderr
-    assert as_message(tmp_path / "back.json") == as_message(slow)
+    back, sent = as_message(tmp_path / "back.json"), as_message(slow)
+    assert back != sent and back.numerics.alpha == 0.2 and back.numerics.h_over_dx == 1.5
+    assert back.numerics.lone_particles_take_ambient_pressure
+    for f in ("h_over_dx", "kernel", "sound_speed_factor", "alpha", "force_coefficient",
+              "density_diffusion", "delta", "laminar_viscosity", "gravity", "max_lost_fraction",
+              "stretch_below_pressure_floor", "lone_particles_take_ambient_pressure"):
+        if f not in ("kernel", "density_diffusion"):  # enums: no presence to ask of
+            assert not sent.numerics.HasField(f), f
+        back.numerics.ClearField(f)
+    assert back == sent
     p = cli(server, "continue", job.id, "--duration", "2")
     assert p.returncode == 2 and "must be at least the run's 4 s" in p.stderr, p.stderr
     p = cli(server, "continue", job.id, "--watch", "--json", "--label", "case=finished")

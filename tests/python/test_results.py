@@ -192,6 +192,79 @@ def test_interrupt_then_resume_reaches_the_same_end(run_binary, tmp_path):
         assert np.array_equal(sa.position[ia], sb.position[ib])
 
 
+def test_a_result_records_the_options_its_run_used_and_an_extension_keeps_them(
+        run_binary, tmp_path):
+    # The result records the scenario with every numerics option the case left
+    # out written out as this build's default. A run whose record says
+    # alpha 0.3 (as one of a build with that default would), extended with a
+    # case file that leaves alpha out, runs on at 0.3, not at this build's 0.2:
+    # its steps equal those of a run straight to the end at 0.3 (within the
+    # one step the first run's cut end adds); at 0.2 it would take 1.5 times
+    # as many after 0.05 s (measured: 325 steps to 0.05 s, 667 to 0.1 s; at 0.2, 513 after
+    # 0.05 s, 838 in all).
+    case = json.loads(json.dumps(SMALL_DAMBREAK))
+    case["numerics"].update(duration=0.05, alpha=0.3)
+    first = write_case(tmp_path, case, "first.json")
+    case["numerics"]["duration"] = 0.1
+    straight_case = write_case(tmp_path, case, "straight.json")
+    del case["numerics"]["alpha"]
+    longer = write_case(tmp_path, case, "longer.json")
+    out, straight = tmp_path / "run.h5", tmp_path / "straight.h5"
+    for c, o in ((first, out), (straight_case, straight)):
+        p = subprocess.run([run_binary, c, "--out", o, "--quiet"], capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+    with Result(out) as a:
+        n = a.scenario["numerics"]
+        assert n["alpha"] == 0.3 and n["h_over_dx"] == 1.5 and n["delta"] == 0.1, n
+        assert n["lone_particles_take_ambient_pressure"] is True, n
+        assert n["density_diffusion"] == "DIFFUSION_FOURTAKAS", n
+        assert "implicit_viscosity" not in n, n  # left out: "where it pays", not a default
+        steps_first = a.summary["steps"]
+    p = subprocess.run([run_binary, longer, "--out", out, "--quiet", "--extend"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    with Result(out) as a, Result(straight) as b:
+        assert a.scenario["numerics"]["alpha"] == 0.3
+        assert a.scenario["numerics"]["duration"] == 0.1
+        assert abs(a.summary["steps"] - b.summary["steps"]) <= 1, (a.summary, b.summary)
+        assert b.summary["steps"] - steps_first > 150, (steps_first, b.summary["steps"])
+    # Set otherwise in the case, the option is a difference, named.
+    case["numerics"].update(alpha=0.2, duration=0.2)
+    p = subprocess.run([run_binary, write_case(tmp_path, case, "other.json"), "--out", out,
+                        "--quiet", "--extend"], capture_output=True, text=True)
+    assert p.returncode == 2 and "numerics.alpha" in p.stderr, p.stderr
+
+
+def test_a_result_records_the_build_that_started_it_and_those_that_ran_it_on(
+        run_binary, tmp_path):
+    p = subprocess.run([run_binary, "--version"], capture_output=True, text=True)
+    assert p.returncode == 0 and p.stdout.startswith("slidewave-run 0."), p.stdout
+    build = p.stdout.split()[1]
+    case = json.loads(json.dumps(SMALL_DAMBREAK))
+    case["numerics"]["duration"] = 0.02
+    out = tmp_path / "run.h5"
+    p = subprocess.run([run_binary, write_case(tmp_path, case), "--out", out, "--quiet"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["slidewave_build"].decode() == build
+        assert "continued_by_builds" not in f.attrs
+    # Extended by the same build: nothing to say. Then as if another build had
+    # started it: the continuation says so, and records this build, once.
+    for k, duration in enumerate((0.03, 0.04, 0.05)):
+        if k == 1:
+            with h5py.File(out, "r+") as f:
+                f.attrs["slidewave_build"] = np.bytes_("0.0.1+g0123456789ab")
+        case["numerics"]["duration"] = duration
+        p = subprocess.run([run_binary, write_case(tmp_path, case), "--out", out, "--quiet",
+                            "--extend"], capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+        assert ("was started by build 0.0.1+g0123456789ab" in p.stderr) == (k >= 1), p.stderr
+        with h5py.File(out, "r") as f:
+            got = f.attrs.get("continued_by_builds")
+            assert (got.decode() if got is not None else None) == (build if k >= 1 else None)
+
+
 def test_extend_runs_a_finished_result_on_to_a_longer_duration(run_binary, tmp_path):
     # A run to 0.05 s, extended to 0.12 s, against a run straight to 0.12 s
     # (before the front reaches the far wall, so that nothing chaotic splits

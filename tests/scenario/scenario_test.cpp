@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
 #include <tuple>
 
 #include "build/case_builder.hpp"
@@ -673,6 +676,107 @@ TEST(Scenario, LoneParticlesTakeTheAmbientPressureUnlessTold) {
                    .lone_particles_take_ambient_pressure);
   EXPECT_TRUE(numericsWith(R"("lone_particles_take_ambient_pressure": true)")
                   .lone_particles_take_ambient_pressure);
+}
+
+// The numerics as a run uses them: what pinDefaults must not change.
+std::string numericsOf(const Numerics& n) {
+  std::ostringstream os;
+  os.precision(17);
+  os << n.dx << ' ' << n.h_over_dx << ' ' << static_cast<int>(n.kernel) << ' ' << n.sound_speed
+     << ' ' << n.sound_speed_factor << ' ' << n.alpha << ' ' << n.force_coefficient << ' '
+     << static_cast<int>(n.diffusion) << ' ' << n.delta << ' ' << n.artificial_viscosity << ' '
+     << n.laminar_viscosity << n.spray_at_ambient_pressure << n.stretch_below_pressure_floor
+     << n.lone_particles_take_ambient_pressure << ' ' << static_cast<int>(n.viscous_update) << ' '
+     << n.t_end << ' ' << n.max_steps << ' ' << n.gravity[0] + 0.0 << ' ' << n.gravity[1] << ' '
+     << n.body_force.transpose() << ' ' << n.max_lost_fraction;
+  return os.str();
+}
+
+// pinDefaults writes out every numerics option a scenario may leave out
+// (fields declared optional, enums left UNSPECIFIED; implicit_viscosity's absence
+// is a choice of its own) and changes nothing a run does: for kValid and every
+// case in cases/, the same Case numerics and the same particles.
+TEST(Scenario, PinnedDefaultsWriteOutEveryOptionAndChangeNothing) {
+  std::vector<std::string> texts{kValid};
+  for (const auto& e : std::filesystem::directory_iterator(testing::sourcePath("cases"))) {
+    if (e.path().extension() != ".json") continue;
+    std::ifstream in(e.path());
+    texts.emplace_back(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  ASSERT_GE(texts.size(), 10u);
+  const auto* desc = v1::Numerics::descriptor();
+  const auto* refl = v1::Numerics::GetReflection();
+  for (const std::string& text : texts) {
+    v1::Scenario s;
+    std::string error;
+    ASSERT_TRUE(parseJson(text, s, error)) << error;
+    v1::Scenario pinned = s;
+    pinDefaults(pinned);
+    for (int k = 0; k < desc->field_count(); ++k) {
+      const auto* f = desc->field(k);
+      if (f->name() == "implicit_viscosity") continue;
+      if (f->has_optional_keyword()) {
+        EXPECT_TRUE(refl->HasField(pinned.numerics(), f)) << f->name() << " is left out";
+      } else if (f->type() == google::protobuf::FieldDescriptor::TYPE_ENUM) {
+        EXPECT_NE(refl->GetEnumValue(pinned.numerics(), f), 0) << f->name() << " is UNSPECIFIED";
+      }
+    }
+    EXPECT_EQ(pinned.numerics().has_implicit_viscosity(), s.numerics().has_implicit_viscosity());
+    const Translation a = translate(s), b = translate(pinned);
+    ASSERT_TRUE(a.ok() && b.ok()) << s.name();
+    EXPECT_EQ(numericsOf(a.spec.numerics), numericsOf(b.spec.numerics)) << s.name();
+    EXPECT_EQ(a.spec.regions.size(), b.spec.regions.size()) << s.name();
+    // Pinned twice is pinned once; the record reads back the same.
+    v1::Scenario again = pinned, back;
+    pinDefaults(again);
+    EXPECT_EQ(again.SerializeAsString(), pinned.SerializeAsString());
+    ASSERT_TRUE(parseJson(toJson(pinned), back, error)) << error;
+    EXPECT_EQ(back.SerializeAsString(), pinned.SerializeAsString()) << s.name();
+  }
+}
+
+// A continuation (--resume, --extend, continue_job) runs with the options its
+// run started with where the case leaves them out, not with the defaults of
+// the build that continues it; an option the case sets otherwise is a
+// difference. `stored` stands for a record of a build whose defaults were
+// others (lone particles off, alpha 0.3).
+TEST(Scenario, AContinuationKeepsTheOptionsItsRunStartedWith) {
+  const std::string stored =
+      replaced(kValid, R"("duration": 1)",
+               R"("duration": 1, "alpha": 0.3, "lone_particles_take_ambient_pressure": false)");
+  const std::string longer = replaced(kValid, R"("duration": 1)", R"("duration": 2)");
+  EXPECT_EQ(extensionDifference(stored, longer), "");
+  EXPECT_EQ(scenarioDifference(stored, kValid), "");
+  v1::Scenario st, now;
+  std::string error;
+  ASSERT_TRUE(parseJson(stored, st, error) && parseJson(longer, now, error)) << error;
+  const v1::Scenario run = continuationOf(st, now);
+  EXPECT_EQ(run.numerics().alpha(), 0.3);
+  EXPECT_TRUE(run.numerics().has_lone_particles_take_ambient_pressure());
+  EXPECT_FALSE(run.numerics().lone_particles_take_ambient_pressure());
+  EXPECT_EQ(run.numerics().duration(), 2.0);
+  EXPECT_EQ(run.numerics().h_over_dx(), 1.5);  // left out by both: this build's default
+  const Translation t = translate(run);
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  EXPECT_FALSE(t.spec.numerics.lone_particles_take_ambient_pressure);
+  EXPECT_EQ(t.spec.numerics.alpha, 0.3);
+  // Set otherwise in the case: named.
+  const std::string other = replaced(
+      kValid, R"("duration": 1)", R"("duration": 2, "lone_particles_take_ambient_pressure": true)");
+  const std::string d = extensionDifference(stored, other);
+  EXPECT_NE(d.find("lone_particles_take_ambient_pressure"), std::string::npos) << d;
+  EXPECT_EQ(d.find("alpha"), std::string::npos) << d;
+  // What is not an option is not carried over: a body force left out is none.
+  const std::string forced =
+      replaced(kValid, R"("duration": 1)", R"("duration": 1, "body_force": {"x": 1})");
+  EXPECT_NE(extensionDifference(forced, longer).find("body_force"), std::string::npos);
+  // A record that left its options out (before pinDefaults) and a pinned case
+  // of the same scenario are the same.
+  v1::Scenario pinned;
+  ASSERT_TRUE(parseJson(kValid, pinned, error)) << error;
+  pinDefaults(pinned);
+  EXPECT_EQ(scenarioDifference(kValid, toJson(pinned)), "");
+  EXPECT_EQ(scenarioDifference(toJson(pinned), kValid), "");
 }
 
 TEST(Scenario, RefusesRunsThatNeedMoreStepsThanTheLimit) {

@@ -19,6 +19,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "io/h5.hpp"
+#include "scenario/scenario.hpp"
 #include "server/job_client.hpp"
 #include "server/server_process.hpp"
 #include "solver/test_cases.hpp"
@@ -772,7 +773,14 @@ TEST(Server, ACancelledJobIsFinishedByAnotherFromWhereItStopped) {
     req.set_with_scenario(true);
     ASSERT_TRUE(srv.stub().GetJob(&ctx, req, &with).ok());
   }
-  EXPECT_EQ(with.scenario().SerializeAsString(), sc.SerializeAsString());
+  // ... as submitted, with the numerics options it left out written out as
+  // this build's defaults (scenario::pinDefaults): what the job ran.
+  v1::Scenario pinned = sc;
+  scenario::pinDefaults(pinned);
+  EXPECT_EQ(with.scenario().SerializeAsString(), pinned.SerializeAsString());
+  EXPECT_FALSE(sc.numerics().has_lone_particles_take_ambient_pressure());
+  EXPECT_TRUE(with.scenario().numerics().has_lone_particles_take_ambient_pressure());
+  EXPECT_DOUBLE_EQ(with.scenario().numerics().alpha(), Numerics().alpha);
 
   auto submitOn = [&](const v1::Scenario& s, const std::string& rid, grpc::Status* status) {
     return submitContinuing(srv, s, first.id(), rid, status);
@@ -783,7 +791,11 @@ TEST(Server, ACancelledJobIsFinishedByAnotherFromWhereItStopped) {
   EXPECT_NE(st.error_message().find("numerics.duration: is 5 s, must be at least the run's 10 s"),
             std::string::npos)
       << st.error_message();
-  const v1::Job rest = submitOn(with.scenario(), "rest", &st);
+  // The client sends its scenario as it wrote it (options left out); the
+  // retry of that request with the record's pinned form is the same request.
+  const v1::Job rest = submitOn(sc, "rest", &st);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_EQ(submitOn(with.scenario(), "rest", &st).id(), rest.id());
   ASSERT_TRUE(st.ok()) << st.error_message();
   const auto evs = watch(srv, rest.id());
   const v1::Job done = get(srv, rest.id());
