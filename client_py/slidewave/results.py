@@ -111,6 +111,19 @@ class Result:
         self.close()
 
     @property
+    def build(self) -> str | None:
+        """The build that started the run ("0.1.0+g<commit>", slidewave-run
+        --version); None in a result written before 2026-12-23."""
+        b = self._f.attrs.get("slidewave_build")
+        return None if b is None else _plain(b)
+
+    @property
+    def continued_by_builds(self) -> list[str]:
+        """The other builds that ran it on (--resume, --extend, continue_job), in order."""
+        b = self._f.attrs.get("continued_by_builds")
+        return [] if b is None else [x for x in _plain(b).split(",") if x]
+
+    @property
     def scenario(self) -> dict:
         """The scenario the run was started from (proto3 JSON form)."""
         text = _plain(self._f.attrs.get("scenario_json", "{}"))
@@ -402,6 +415,10 @@ def _summary(r: Result, a: float | None) -> str:
             + (f", {r.summary['ground_returns']} put back from the ground"
                if r.summary.get('ground_returns') else ""))
     out.append(f"  {len(r.time)} probe samples, {r.snapshot_count} snapshots")
+    if r.build or r.continued_by_builds:
+        out.append(f"  written by build {r.build or '(unrecorded: before 2026-12-23)'}"
+                   + (f", run on by {', '.join(r.continued_by_builds)}"
+                      if r.continued_by_builds else ""))
     if a:
         g = 9.81
         T = r.time * math.sqrt(2 * g / a)

@@ -6,6 +6,7 @@ import os
 import resource
 import signal
 import subprocess
+import sys
 import time
 
 import h5py
@@ -263,6 +264,12 @@ def test_a_result_records_the_build_that_started_it_and_those_that_ran_it_on(
         with h5py.File(out, "r") as f:
             got = f.attrs.get("continued_by_builds")
             assert (got.decode() if got is not None else None) == (build if k >= 1 else None)
+    with Result(out) as r:
+        assert r.build == "0.0.1+g0123456789ab" and r.continued_by_builds == [build]
+    p = subprocess.run([sys.executable, "-m", "slidewave", "summary", str(out)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert f"written by build 0.0.1+g0123456789ab, run on by {build}" in p.stdout, p.stdout
 
 
 def test_extend_runs_a_finished_result_on_to_a_longer_duration(run_binary, tmp_path):
