@@ -169,10 +169,11 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // at 1.5 s: the block, rebounding from its first touch at 1.0 s, is 0.14 m off
 // the bottom, back on it by 1.9 s; 0.364-0.388 m in builds that left it flat). Its motion dies
 // down: over the last second its kinetic energy averages under 5 % of the initial 4727 J/m
-// (measured 0.9 %). It does not come to a full stop: the tank's sloshing rocks it on its corner
-// (4-21 degrees from flat, still 0.12 m/s at 10 s), or, in builds that
-// differed in round-off, carries it lying flat or leaves it flat at rest
-// (docs/validation.md). The surface waves on either side differ (asymmetric
+// (measured 0.9 %). It does not come to a full stop by 4 s: the tank's sloshing rocks it on its
+// corner (4-21 degrees from flat, still 0.12 m/s at 10 s; run to 30 s it is nearly at rest
+// there, 7-9 degrees from flat, 1.1 cm/s), or, in builds that differed in round-off or with
+// the spin or alpha nudged by 1 %, carries it floating flat or leaves it flat at rest
+// (docs/validation.md): which end a run reaches is chaotic, so the test asks none of them. The surface waves on either side differ (asymmetric
 // impact): the highest surface at x = 1 m and x = 4 m in the first 1.5 s
 // differ by more than a spacing.
 TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
