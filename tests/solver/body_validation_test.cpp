@@ -173,9 +173,9 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // corner (4-21 degrees from flat, still 0.12 m/s at 10 s; run to 30 s it is nearly at rest
 // there, 7-9 degrees from flat, 1.1 cm/s), or, in builds that differed in round-off or with
 // the spin or alpha nudged by 1 %, carries it floating flat or leaves it flat at rest
-// (docs/validation.md): which end a run reaches is chaotic, so the test asks none of them. The surface waves on either side differ (asymmetric
-// impact): the highest surface at x = 1 m and x = 4 m in the first 1.5 s
-// differ by more than a spacing.
+// (docs/validation.md): which end a run reaches is chaotic, so the test asks none of them.
+// The surface waves on either side differ (asymmetric impact): the highest surface at
+// x = 1 m and x = 4 m in the first 1.5 s differ by more than a spacing.
 TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   Case c = testing::loadCase("cases/block-two-layer.json");
   const double dx = c.numerics.dx;
