@@ -126,7 +126,7 @@ def _job_text(job) -> str:
     if s.steps:
         lines.append(f"  {s.steps} steps, t = {s.simulated_time:.4g} s, wall {s.wall_seconds:.1f} s, "
                      f"{s.fluid_particles} fluid particles ({s.particle_steps_per_second:.3g} "
-                     f"particle-steps/s)")
+                     f"particle-steps/s)" + (f", build {s.build}" if s.build else ""))
         lines.append(f"  front: max {s.max_front:.4f} m at t = {s.max_front_time:.4f} s")
         for k, (ru, t) in enumerate(zip(s.max_runup, s.max_runup_time)):
             still = (f" ({s.runup_still_water_level[k] + ru:.2f} m)"

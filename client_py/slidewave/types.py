@@ -45,6 +45,8 @@ class JobSummary:
     # Per run-up probe, the still-water level it measures from (m a.s.l.):
     # max_runup + this is the elevation reached. Empty from servers before it.
     runup_still_water_level: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # The build that ran it ("0.1.0+g<commit>"); "" from servers before 2026-12-23.
+    build: str = ""
 
     @classmethod
     def from_pb(cls, s) -> "JobSummary":
@@ -54,7 +56,7 @@ class JobSummary:
                    np.array(s.max_runup_time), np.array(s.overtopping), s.ground_returns,
                    np.array(s.peak_kinetic_energy), np.array(s.at_rest_since),
                    list(s.materials), list(s.runup_names), list(s.gauge_names),
-                   list(s.crest_names), np.array(s.runup_still_water_level))
+                   list(s.crest_names), np.array(s.runup_still_water_level), s.build)
 
     def to_dict(self) -> dict:
         d = dict(self.__dict__)

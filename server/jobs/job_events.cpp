@@ -9,6 +9,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "core/build_info.hpp"
+
 namespace slidewave::server {
 namespace {
 
@@ -75,6 +77,7 @@ v1::JobSummary runFields(const RunSummary& sum) {
   js.set_removed_particles(sum.removed);
   js.set_ground_returns(sum.ground_returns);
   js.set_snapshots(sum.snapshots);
+  js.set_build(buildId());
   js.set_particle_steps_per_second(sum.wall_seconds > 0
                                        ? static_cast<double>(sum.fluid_particles) *
                                              static_cast<double>(sum.steps_run) / sum.wall_seconds
@@ -91,6 +94,7 @@ void addRunFields(const v1::JobSummary& run, v1::JobSummary& js) {
   js.set_ground_returns(run.ground_returns());
   js.set_snapshots(run.snapshots());
   js.set_particle_steps_per_second(run.particle_steps_per_second());
+  js.set_build(run.build());
 }
 
 EventFileWriter::EventFileWriter(const std::string& path, double duration) : duration_(duration) {

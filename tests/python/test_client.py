@@ -266,6 +266,10 @@ def test_cli_submit_watch_status_plot_render(server, tmp_path):
     assert job["summary"]["ground_returns"] == 0
     p = cli(server, "status", job["id"])
     assert p.returncode == 0 and "SUCCEEDED" in p.stdout
+    # The build that ran it (slidewave-server --version), in the summary and its text.
+    build = subprocess.run([server.exe, "--version"], capture_output=True,
+                           text=True).stdout.split()[1]
+    assert job["summary"]["build"] == build and f"particle-steps/s), build {build}" in p.stdout
     p = cli(server, "list")
     assert job["id"] in p.stdout
     p = cli(server, "plot", job["id"], "--out", str(tmp_path / "plots"))

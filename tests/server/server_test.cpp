@@ -16,6 +16,7 @@
 #include <thread>
 #include <tuple>
 
+#include "core/build_info.hpp"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "io/h5.hpp"
@@ -610,6 +611,8 @@ TEST(Server, AServerKilledWhileWritingACheckpointStillGetsTheJobRight) {
   watch(srv, clean.id());
   const v1::Job ref = get(srv, clean.id());
   ASSERT_EQ(ref.state(), v1::SUCCEEDED);
+  EXPECT_EQ(ref.summary().build(), buildId());
+  EXPECT_EQ(cut.summary().build(), buildId());
   EXPECT_EQ(cut.summary().steps(), ref.summary().steps());
   EXPECT_EQ(cut.summary().simulated_time(), ref.summary().simulated_time());
   ASSERT_EQ(cut.summary().max_runup_size(), ref.summary().max_runup_size());

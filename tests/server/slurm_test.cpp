@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/build_info.hpp"
 #include "io/h5.hpp"
 #include "io/result_file.hpp"
 #include "jobs/job_events.hpp"
@@ -157,6 +158,7 @@ void expectItEndsLikeALocalJob(ServerProcess& srv, const SlurmDirs& d, const v1:
   ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
   EXPECT_EQ(d.batchJobs(), batch_jobs);
   expectSameResult(done.summary(), localReference(sc));
+  EXPECT_EQ(done.summary().build(), buildId());  // the batch runner's, from its summary line
 }
 
 TEST(Slurm, RunsAJobAsABatchJobWithTheSameResultAndEvents) {
