@@ -166,8 +166,8 @@ grpc::Status SimulationServiceImpl::SubmitJob(grpc::ServerContext* ctx,
     // retry of a request already accepted, to those of that job (a server
     // upgraded in between still answers the retry with its job; a retry that
     // only leaves out an option the first request set is taken for the same).
-    v1::Scenario scenario = req->scenario();
-    if (earlier) scenario = scenario::continuationOf(earlier->scenario, scenario);
+    v1::Scenario recorded = req->scenario();
+    if (earlier) recorded = scenario::continuationOf(earlier->scenario, recorded);
     if (!req->continue_job().empty() && !earlier) {
       const std::string& from = req->continue_job();
       if (!validId(from, 64))
@@ -187,7 +187,7 @@ grpc::Status SimulationServiceImpl::SubmitJob(grpc::ServerContext* ctx,
       const bool cancelled = src->state == v1::CANCELLED;
       const std::string differs =
           scenario::extensionDifference(src->scenario, req->scenario(), cancelled);
-      scenario = scenario::continuationOf(src->scenario, scenario);
+      recorded = scenario::continuationOf(src->scenario, recorded);
       if (!differs.empty()) {
         std::string msg = differs;
         std::replace(msg.begin(), msg.end(), '\n', ';');
@@ -202,8 +202,8 @@ grpc::Status SimulationServiceImpl::SubmitJob(grpc::ServerContext* ctx,
     rec.continues = req->continue_job();
     rec.request_id = req->request_id();
     rec.principal = principal;
-    if (!earlier && req->continue_job().empty()) scenario::pinDefaults(scenario);
-    rec.scenario = scenario;
+    if (!earlier && req->continue_job().empty()) scenario::pinDefaults(recorded);
+    rec.scenario = recorded;
     rec.priority = req->priority();
     rec.labels = {req->labels().begin(), req->labels().end()};
     rec.created = unixNow();

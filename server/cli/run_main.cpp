@@ -362,15 +362,18 @@ int main(int argc, char** argv) {
         return 2;
       }
       const std::string started = slidewave::ResultFile::readRootAttribute(out, "slidewave_build");
-      if (started != slidewave::buildId())
+      if (started.empty())
         std::fprintf(stderr,
-                     "note: %s was started by %s, this is build %s: the numerics options are "
-                     "the ones it recorded, but a change of the code in between changes the "
+                     "note: %s was started by a build from before 2026-12-23, which recorded "
+                     "neither itself nor its defaults: the numerics options its case leaves out "
+                     "take this build's (%s) defaults\n",
+                     out.c_str(), slidewave::buildId());
+      else if (started != slidewave::buildId())
+        std::fprintf(stderr,
+                     "note: %s was started by build %s, this is build %s: the numerics options "
+                     "are the ones it recorded, but a change of the code in between changes the "
                      "continuation\n",
-                     out.c_str(),
-                     started.empty() ? "a build from before 2026-12-23 (unrecorded)"
-                                     : ("build " + started).c_str(),
-                     slidewave::buildId());
+                     out.c_str(), started.c_str(), slidewave::buildId());
       sim.restore(slidewave::ResultFile::readCheckpoint(out));
       file = std::make_unique<slidewave::ResultFile>(out, sim, slidewave::ResultFile::Resume{},
                                                      resume_metadata);

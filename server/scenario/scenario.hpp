@@ -47,10 +47,11 @@ bool parseJson(const std::string& text, v1::Scenario& out, std::string& error);
 Translation translate(const v1::Scenario& s, const Limits& limits = {});
 
 // Sets every option of the scenario's numerics that it leaves out (the
-// fields with presence, the enums left UNSPECIFIED) to this build's default,
-// so that the scenario says what a run of it does: a job's and a result's
-// record, continued or re-run by a later build whose defaults changed, keeps
-// the options it started with (docs/service.md, "Defaults are recorded").
+// fields declared `optional`, the enums left UNSPECIFIED) to this build's
+// default, so that the scenario says what a run of it does: a job's and a
+// result's record, continued by a later build whose defaults changed, keeps
+// the options it started with (docs/output-format.md, "Defaults are
+// recorded").
 // translate() gives the same Case for both. numerics.implicit_viscosity left
 // out means "where it pays" (ViscousUpdate::kAuto), a choice of its own: left
 // out.

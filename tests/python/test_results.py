@@ -270,6 +270,13 @@ def test_a_result_records_the_build_that_started_it_and_those_that_ran_it_on(
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert f"written by build 0.0.1+g0123456789ab, run on by {build}" in p.stdout, p.stdout
+    # A result from before builds were recorded: the note says what the options are.
+    with h5py.File(out, "r+") as f:
+        del f.attrs["slidewave_build"]
+    case["numerics"]["duration"] = 0.06
+    p = subprocess.run([run_binary, write_case(tmp_path, case), "--out", out, "--quiet",
+                        "--extend"], capture_output=True, text=True)
+    assert p.returncode == 0 and "from before 2026-12-23" in p.stderr, p.stderr
 
 
 def test_extend_runs_a_finished_result_on_to_a_longer_duration(run_binary, tmp_path):
