@@ -322,8 +322,13 @@ int main(int argc, char** argv) {
       slidewave::scenario::pinDefaults(msg);
     tr = slidewave::scenario::translate(
         msg, no_limits ? slidewave::scenario::Limits::unlimited() : slidewave::scenario::Limits{});
-    if (extend) resume_metadata["scenario_json"] = slidewave::scenario::toJson(msg);
     pinned_json = slidewave::scenario::toJson(msg);
+    // An extension records its longer case; so does a resume of a result that
+    // records none (the copy a continued batch job starts from: the server
+    // drops the other job's, scheduler.cpp), so that every result says what
+    // it ran.
+    if (extend || (resume && !validate && stored.ByteSizeLong() == 0))
+      resume_metadata["scenario_json"] = pinned_json;
   }
   if (events) events->setDuration(tr.spec.numerics.t_end);
   try {

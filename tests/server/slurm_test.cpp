@@ -18,6 +18,7 @@
 #include "io/h5.hpp"
 #include "io/result_file.hpp"
 #include "jobs/job_events.hpp"
+#include "scenario/scenario.hpp"
 #include "server/job_client.hpp"
 #include "server/server_process.hpp"
 #include "solver/test_cases.hpp"
@@ -221,6 +222,15 @@ void expectTheBatchJobGoesOnFrom(ServerProcess& srv, const SlurmDirs& d, const v
   h5::Handle f = h5::openFile(d.data + "/jobs/" + job.id() + "/result.h5", false);
   h5::Handle series = h5::openGroup(f.get(), "series");
   EXPECT_EQ(h5::read<double>(series.get(), "time"), times);
+  // It records the scenario it ran, the longer one, pinned (the copy it started
+  // from dropped the first job's; before 2026-12-23 it then recorded none).
+  ASSERT_TRUE(h5::hasAttr(f.get(), "scenario_json"));
+  v1::Scenario recorded;
+  std::string error;
+  ASSERT_TRUE(scenario::parseJson(h5::attrString(f.get(), "scenario_json"), recorded, error))
+      << error;
+  EXPECT_EQ(recorded.numerics().duration(), sc.numerics().duration());
+  EXPECT_TRUE(recorded.numerics().has_lone_particles_take_ambient_pressure());
 }
 
 TEST(Slurm, AFinishedBatchJobIsRunOnToALongerDurationByAnother) {
