@@ -196,6 +196,10 @@ grpc::Status SimulationServiceImpl::SubmitJob(grpc::ServerContext* ctx,
                        (cancelled ? "its own or a longer" : "a longer") +
                        " numerics.duration and nothing else changed: " + msg);
       }
+      // Checked against the limits as it will run: with the other job's
+      // options where the request leaves them out (its alpha sets the steps).
+      const auto as_run = scenario::translate(recorded, limits_.scenario);
+      if (!as_run.ok()) return scenarioStatus(as_run.errors);
     }
     JobRecord rec;
     rec.id = newJobId();

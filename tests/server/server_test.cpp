@@ -669,6 +669,31 @@ void expectTheAnswerOfAStraightRun(ServerProcess& srv, const v1::Job& done,
               1e-6 * ref.summary().peak_kinetic_energy(0));
 }
 
+// A continuation is checked against the limits as it will run: with the
+// options of the job it continues where its request leaves them out. The
+// first job's alpha 0.1 takes twice the steps of the default 0.2: a request
+// to run it on that leaves alpha out asks for 1.0 E (E: the fewest steps of
+// the longer case at 0.2), under the server's 1.5 E, but runs 2 E: refused,
+// naming the steps; with a shorter extension (1.4 E as it runs) it goes.
+TEST(Server, AContinuationIsCheckedAgainstTheLimitsWithTheOptionsItRunsWith) {
+  v1::Scenario longer = smallCase(0.3);
+  const double e = static_cast<double>(scenario::estimatedSteps(scenario::translate(longer).spec));
+  ServerProcess srv(dataDir("continue-limits"),
+                    {"--slots", "1", "--max-steps", std::to_string(1.5 * e)});
+  v1::Scenario first_sc = smallCase(0.1);
+  first_sc.mutable_numerics()->set_alpha(0.1);
+  const v1::Job first = submit(srv, first_sc, "first");
+  watch(srv, first.id());
+  ASSERT_EQ(get(srv, first.id()).state(), v1::SUCCEEDED);
+  grpc::Status st;
+  submitContinuing(srv, longer, first.id(), "too-long", &st);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << st.error_message();
+  EXPECT_NE(st.error_message().find("steps"), std::string::npos) << st.error_message();
+  const v1::Job ok = submitContinuing(srv, smallCase(0.21), first.id(), "short-enough", &st);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_EQ(get(srv, ok.id()).continues(), first.id());
+}
+
 TEST(Server, AFinishedJobIsRunOnToALongerDurationByAnother) {
   const std::string dir = dataDir("continue");
   ServerProcess srv(dir, {"--slots", "1"});
