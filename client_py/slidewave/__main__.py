@@ -113,7 +113,13 @@ def _named(names: list, k: int, kind: str) -> str:
     return names[k] if k < len(names) else f"{kind}{k}"
 
 
-def _job_text(job) -> str:
+def _job_text(job, scenario: dict | None = None) -> str:
+    """The job as `status` prints it; with its scenario, a run-up that reached
+    the top of its bank says so (safety.over_the_top)."""
+    from slidewave.safety import bank_tops, over_the_top, over_the_top_text
+
+    tops = bank_tops(scenario) if scenario else []
+    dx = float(scenario.get("numerics", {}).get("dx", 0.0)) if scenario else 0.0
     s = job.summary
     lines = [f"job {job.id} ({job.scenario_name}): {job.state}"
              + (f" - {job.failure_reason}" if job.failure_reason else "")
@@ -131,9 +137,11 @@ def _job_text(job) -> str:
         for k, (ru, t) in enumerate(zip(s.max_runup, s.max_runup_time)):
             still = (f" ({s.runup_still_water_level[k] + ru:.2f} m)"
                      if k < len(s.runup_still_water_level) else "")
+            top = tops[k] if k < len(tops) else None
             lines.append(f"  run-up on {_named(s.runup_names, k, 'bank')}: " + (
                 "dry" if math.isinf(ru) else
-                f"max {ru:.4f} m above still water{still} at t = {t:.4f} s"))
+                f"max {ru:.4f} m above still water{still} at t = {t:.4f} s"
+                + (over_the_top_text(top) if over_the_top(ru, top, dx) else "")))
         for k, o in enumerate(s.overtopping):
             lines.append(f"  overtopping past {_named(s.crest_names, k, 'crest')}: {o:.4g} m2/m")
         for k, g in enumerate(s.max_gauge):
@@ -230,8 +238,9 @@ def _submitted(c, job, args, said: str) -> int:
         return EXIT_OK
     if not args.json:
         print(said, flush=True)
-    job = _follow(c, job.id, args, show_events=args.events)
-    _out(args, job.to_dict(), _job_text(job))
+    _follow(c, job.id, args, show_events=args.events)
+    job, sc = c.with_scenario(job.id)
+    _out(args, job.to_dict(), _job_text(job, sc))
     return _exit_for(job)
 
 
@@ -299,14 +308,15 @@ def cmd_watch(args) -> int:
         for ev in c.watch(args.job, from_seq=args.from_seq):
             print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
         return _exit_for(c.get(args.job))
-    job = _follow(c, args.job, args, show_events=False)
-    print(_job_text(job))
+    _follow(c, args.job, args, show_events=False)
+    job, sc = c.with_scenario(args.job)
+    print(_job_text(job, sc))
     return _exit_for(job)
 
 
 def cmd_status(args) -> int:
-    job = _client(args).get(args.job)
-    _out(args, job.to_dict(), _job_text(job))
+    job, sc = _client(args).with_scenario(args.job)
+    _out(args, job.to_dict(), _job_text(job, sc))
     return EXIT_OK
 
 
@@ -611,8 +621,8 @@ def cmd_run(args) -> int:
     for ev in c.watch(job.id):
         if not args.quiet or ev.kind == "state":
             print(_event_text(ev), flush=True)
-    job = c.get(job.id)
-    print(_job_text(job))
+    job, sc = c.with_scenario(job.id)
+    print(_job_text(job, sc))
     if args.download and job.done:
         c.download(job.id, args.download)
         print(f"  result: {args.download}")

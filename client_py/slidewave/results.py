@@ -20,6 +20,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from slidewave.safety import bank_tops, over_the_top, over_the_top_text
+
 _MARTIN_MOYCE = Path(__file__).resolve().parents[2] / "tests/data/martin_moyce_1952_front.csv"
 
 
@@ -433,13 +435,16 @@ def _summary(r: Result, a: float | None) -> str:
     else:
         out.append(f"  front: max {np.nanmax(r.front):.4g} m")
     banks = [b for b in str(r.parameters.get("runup_banks", "")).split(",") if b]
+    tops, dx = bank_tops(r.scenario), float(r.parameters.get("dx", 0.0))
     for k, name in enumerate(banks):
         col = r.runup[:, k]
         if np.all(np.isinf(col)):
             out.append(f"  run-up on {name}: the bank stayed dry")
         else:
             i = int(np.argmax(col))
-            out.append(f"  run-up on {name}: max {col[i]:.4g} m above still water at t = {r.time[i]:.4g} s")
+            top = tops[k] if k < len(tops) else None
+            out.append(f"  run-up on {name}: max {col[i]:.4g} m above still water at t = {r.time[i]:.4g} s"
+                       + (over_the_top_text(top) if over_the_top(col[i], top, dx) else ""))
     crests = _names(r, "crest_names", r.overtopping.shape[1], "crest")
     for k in range(r.overtopping.shape[1]):
         out.append(f"  overtopping past {crests[k]}: {r.overtopping[-1, k]:.4g} m2/m at the end")

@@ -130,6 +130,21 @@ def bank_tops(scenario: dict) -> list:
     return out
 
 
+def over_the_top(run_up: float, top: float | None, dx: float) -> bool:
+    """Whether a run-up (m above still water) reached the top of its bank, `top`
+    (bank_tops), to half a particle spacing: the probe reads the top of the
+    highest particle, dx/2 over its centre, and water going over the top reads
+    a spacing or so above it. The run-up is then the bank's height, a lower
+    bound of what the wave would reach on a longer bank, not the wave's."""
+    return top is not None and math.isfinite(run_up) and run_up >= top - 0.5 * dx
+
+
+def over_the_top_text(top: float) -> str:
+    """What the texts add to such a run-up (slidewave status, run, summary)."""
+    return (f"; the water reached the top of the bank ({top:.4g} m above still water): "
+            "the run-up is capped there, the wave could run higher on a longer bank")
+
+
 def reached_elevation(summary, scenario: dict) -> float:
     """The elevation the wave reached on the first run-up bank (m a.s.l.): the
     job summary's still-water level of that probe plus its maximum run-up (the

@@ -366,6 +366,13 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
     assert done.state == "SUCCEEDED" and done.continues == job.id
     assert done.labels == {"site": "pontesei-small", "case": "finished"}  # JOB's, then --label
     assert done.summary.simulated_time == 4.0
+    # By 4 s the wave has reached the top of the opposite bank (0.93 m above the
+    # lake; measured 0.945 m at 1.5 s): status says the run-up is capped there.
+    from slidewave.safety import bank_tops, over_the_top
+    (top,) = bank_tops(TINY_RESERVOIR)
+    assert over_the_top(done.summary.max_runup[0], top, 0.05), done.summary.max_runup
+    p = cli(server, "status", done.id)
+    assert "the water reached the top of the bank (0.93 m above still water)" in p.stdout, p.stdout
     after = c.runup(done.id)
     n = len(before.time)
     np.testing.assert_array_equal(after.time[:n], before.time)

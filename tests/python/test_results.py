@@ -468,3 +468,17 @@ def test_the_shepard_sum_is_the_brute_force_sum_and_one_on_the_starting_lattice(
         inner = (x > 2 * h) & (x < 0.1 - 2 * h) & (z > 2 * h) & (z < 0.2 - 2 * h)
         assert inner.sum() > 100
         assert np.all(np.abs(r.shepard(0)[inner] - 1.0) < 0.01)
+
+
+def test_a_run_up_at_the_top_of_its_bank_is_said_to_be_capped_there():
+    # The probe reads the top of the highest particle (dx/2 over its centre):
+    # a run-up within half a spacing of the bank's top, or above it, is the
+    # bank's, a lower bound of the wave's (slidewave status, run, summary).
+    from slidewave.safety import over_the_top, over_the_top_text
+    assert over_the_top(95.8682, 93.0, 2.0)  # Pontesei at 787 m: the 880 m rim
+    assert over_the_top(92.1, 93.0, 2.0)  # half a spacing short of it
+    assert not over_the_top(91.9, 93.0, 2.0)
+    assert not over_the_top(79.2, 100.0, 2.0)  # 1e6 m3 at 780 m (the sweep): below the rim
+    assert not over_the_top(float("-inf"), 93.0, 2.0)  # dry
+    assert not over_the_top(95.0, None, 2.0)  # a bank whose top the scenario does not say
+    assert "top of the bank (93 m above still water)" in over_the_top_text(93.0)
