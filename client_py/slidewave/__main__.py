@@ -561,7 +561,7 @@ def cmd_sweep(args) -> int:
     bar.update_to(sum(done_t.values()))
     bar.close()
 
-    from slidewave.safety import reached_elevation
+    from slidewave.safety import bank_tops, over_the_top, reached_elevation
 
     rows = []
     for combo, jid, _ in jobs:
@@ -570,6 +570,7 @@ def cmd_sweep(args) -> int:
         ru = float(s.max_runup[0]) if s is not None and len(s.max_runup) else None
         if ru is not None and not math.isfinite(ru):
             ru = None
+        tops = bank_tops(scenarios[jid])
         row = dict(zip(names, combo))
         row.update({
             "job": jid,
@@ -581,6 +582,10 @@ def cmd_sweep(args) -> int:
             "max_elevation": (reached_elevation(s, scenarios[jid])
                               if ru is not None and "site" in scenarios[jid] else None),
             "overtopping": float(s.overtopping[0]) if s is not None and len(s.overtopping) else None,
+            # The run-up reached the top of its bank: capped there (safety.over_the_top).
+            "at_bank_top": (over_the_top(ru, tops[0] if tops else None,
+                                         float(scenarios[jid]["numerics"]["dx"]))
+                            if ru is not None else None),
             "wall_seconds": s.wall_seconds if s is not None else None,
         })
         rows.append(row)
@@ -601,11 +606,15 @@ def cmd_sweep(args) -> int:
               + (f"{'reaches':>12}  " if site else "") + f"{'overtop':>8}")
         for r in rows:
             print("  ".join(f"{r[n]:>14.6g}" for n in names) + f"  {r['status']:>10}  "
-                  + (f"{r['max_runup']:>8.2f} m" if r["max_runup"] is not None else f"{'-':>10}")
+                  + (f"{r['max_runup']:>7.2f} m{'*' if r['at_bank_top'] else ' '}"
+                     if r["max_runup"] is not None else f"{'-':>10}")
                   + (f"  {r['max_runup_time']:>5.1f} s" if r["max_runup_time"] is not None else "")
                   + (f"  {r['max_elevation']:>10.2f} m" if r["max_elevation"] is not None
                      else (f"  {'-':>12}" if site else ""))
                   + (f"  {r['overtopping']:>8.3g}" if r["overtopping"] is not None else ""))
+        if any(r["at_bank_top"] for r in rows):
+            print("* the water reached the top of the bank: the run-up is capped there, the wave "
+                  "could run higher on a longer bank (overtop: what went past the crest)")
         print(f"table {table}\nplot  {figure}")
     for jid, e in errors:
         print(f"slidewave: job {jid}: {e}", file=sys.stderr)

@@ -468,6 +468,14 @@ def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     for r in rows:
         assert float(r["max_elevation"]) == float(r["water_level"]) + float(r["max_runup"])
     assert "reaches" in p.stdout
+    # Which run-ups reached the top of the opposite bank (8.8 m: capped there), by
+    # the rule of safety.over_the_top, in the table and starred in the text.
+    from slidewave.safety import over_the_top
+    for r in rows:
+        top = 8.8 - float(r["water_level"])
+        assert r["at_bank_top"] == str(over_the_top(float(r["max_runup"]), top, 0.05)), r
+    capped = [r for r in rows if r["at_bank_top"] == "True"]
+    assert ("* the water reached the top of the bank" in p.stdout) == bool(capped), p.stdout
     assert (tmp_path / "sw" / "sweep.png").stat().st_size > 1000
 
 
