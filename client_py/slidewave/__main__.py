@@ -690,10 +690,11 @@ def _write_safe_level(r, out: Path, search_id: str, args) -> dict:
     with open(table, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["water_level", "max_elevation", "overtopping", "overtopping_particles",
-                    "safe", "job", "status"])
+                    "safe", "job", "status", "capped_at", "undecided"])
         for e in rows:
             w.writerow([e.level, e.elevation, e.overtopping, e.overtopping_particles,
-                        int(e.safe), e.job, e.status])
+                        int(e.safe), e.job, e.status,
+                        "" if e.capped_at is None else e.capped_at, int(e.undecided)])
     title = (f"{search_id}: at or below {args.max_elevation:g} m"
              + (", no overtopping" if args.no_overtopping else ""))
     figure = plots.safe_level_figure(rows, args.max_elevation, r.safe_level, r.unsafe_level,
@@ -705,13 +706,18 @@ def _level_line(e) -> str:
     """One evaluated filling level of safe-level's table."""
     n = e.overtopping_particles
     few = f" ({n:.0f} particle{'' if round(n) == 1 else 's'})" if 0 < n < FEW_PARTICLES else ""
-    return (f"  water level {e.level:9.3f} m: the wave reaches {e.elevation:8.2f} m, "
+    capped = ""
+    if e.capped_at is not None:
+        capped = f", the top of the bank ({e.capped_at:.2f} m)" + (
+            ", below the elevation asked: undecided, counted" if e.undecided else "")
+    return (f"  water level {e.level:9.3f} m: the wave reaches {e.elevation:8.2f} m{capped}, "
             f"overtopping {e.overtopping:8.3g} m2/m{few} -> {'safe' if e.safe else 'UNSAFE'}"
             f"  ({e.job})")
 
 
 def cmd_safe_level(args) -> int:
-    from slidewave.safety import Evaluation, check_search, highest_safe_level, reached_elevation
+    from slidewave.safety import (Evaluation, bank_tops, check_search, highest_safe_level, judge,
+                                  reached_elevation)
     from slidewave.scenario import apply_settings, load, set_path
 
     base = apply_settings(load(args.case), [f"{_path(s.partition('=')[0])}={s.partition('=')[2]}"
@@ -766,10 +772,12 @@ def cmd_safe_level(args) -> int:
             s = job.summary
             elevation = reached_elevation(s, sc)
             over = float(sum(s.overtopping)) if len(s.overtopping) else 0.0
-            safe = elevation <= args.max_elevation and not (args.no_overtopping and over > 0.0)
             dx = float(sc["numerics"]["dx"])
+            ru = float(s.max_runup[0]) if len(s.max_runup) else -math.inf
+            safe, capped_at, undecided = judge(elevation, over, ru, bank_tops(sc)[0], dx,
+                                               args.max_elevation, args.no_overtopping)
             out.append(Evaluation(level, elevation, over, safe, job.id, job.state,
-                                  round(over / (dx * dx), 3)))
+                                  round(over / (dx * dx), 3), capped_at, undecided))
         bar.close()
         if not args.json:
             for e in out:
@@ -794,6 +802,10 @@ def cmd_safe_level(args) -> int:
             why = []
             if first.elevation > args.max_elevation:
                 why.append(f"the wave reaches {first.elevation:.2f} m")
+            if first.undecided:
+                why.append(f"the wave reaches the top of the bank ({first.capped_at:.2f} m), which "
+                           f"ends below {args.max_elevation:g} m: the run cannot show it stays "
+                           "under (let site.ground rise above it to decide)")
             if args.no_overtopping and first.overtopping > 0.0:
                 why.append(f"{first.overtopping:.3g} m2/m pass the crest probes")
             print(f"no safe level: already at {first.level:g} m " + " and ".join(why))

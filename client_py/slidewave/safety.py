@@ -28,6 +28,12 @@ class Evaluation:
     # The overtopping in particles (volume / dx^2): one or two are a thin tongue or
     # spray that the run-up probe, robust to strays, does not read (docs/physics.md).
     overtopping_particles: float = 0.0
+    # Where the run-up reached the top of its bank (over_the_top): the top's
+    # elevation, m a.s.l. (None: below it); and whether that top lies below
+    # max_elevation, so that the run cannot show the wave stays under it
+    # (judge: counted unsafe).
+    capped_at: float | None = None
+    undecided: bool = False
 
 
 @dataclass
@@ -143,6 +149,22 @@ def over_the_top_text(top: float) -> str:
     """What the texts add to such a run-up (slidewave status, run, summary)."""
     return (f"; the water reached the top of the bank ({top:.4g} m above still water): "
             "the run-up is capped there, the wave could run higher on a longer bank")
+
+
+def judge(elevation: float, overtopping: float, run_up: float, top: float | None, dx: float,
+          max_elevation: float, no_overtopping: bool = False):
+    """(safe, capped_at, undecided) for one run of safe-level. Safe: the wave
+    reaches at most max_elevation (and, with no_overtopping, nothing passes a
+    crest). A run-up capped at the top of its bank (over_the_top) says only
+    that the wave got there: where that top lies below max_elevation the run
+    cannot show the wave stays under it, and it counts as unsafe (undecided;
+    the ground profile must reach above max_elevation to decide)."""
+    # elevation = the probe's still water + run_up (reached_elevation)
+    capped_at = elevation - run_up + top if over_the_top(run_up, top, dx) else None
+    undecided = capped_at is not None and capped_at < max_elevation
+    safe = (elevation <= max_elevation and not (no_overtopping and overtopping > 0.0)
+            and not undecided)
+    return safe, capped_at, undecided
 
 
 def reached_elevation(summary, scenario: dict) -> float:

@@ -715,6 +715,21 @@ def test_safe_level_names_a_thin_overtopping_in_particles():
     assert "particle" not in _level_line(dry)
 
 
+def test_safe_level_counts_a_run_up_capped_below_the_elevation_asked_as_unsafe():
+    # Pontesei at 787 m reaches the 880 m rim (run-up 95.87 m, the bank's top 93 m
+    # above the lake): safe against no elevation above the rim, since the section
+    # cannot show the wave stays under one; against 870 m it is unsafe anyway.
+    from slidewave.__main__ import _level_line
+    from slidewave.safety import Evaluation, judge
+    assert judge(882.87, 740.0, 95.87, 93.0, 2.0, 890.0) == (False, 880.0, True)
+    assert judge(882.87, 740.0, 95.87, 93.0, 2.0, 870.0) == (False, 880.0, False)
+    assert judge(866.2, 0.0, 79.2, 100.0, 2.0, 870.0) == (True, None, False)  # 1e6 m3 at 787 m
+    assert judge(866.2, 0.0, 79.2, 100.0, 2.0, 860.0) == (False, None, False)
+    assert judge(787.0, 0.0, float("-inf"), 93.0, 2.0, 800.0) == (True, None, False)  # dry
+    e = Evaluation(787.0, 882.87, 740.0, False, "j", "SUCCEEDED", 185.0, 880.0, True)
+    assert "the top of the bank (880.00 m), below the elevation asked: undecided" in _level_line(e)
+
+
 def test_cli_safe_level_on_a_still_lake(server, tmp_path):
     # No slide: the water on the bank stands at the filling level, so the
     # highest level at or below 8.0 m is 8.0 m to within a particle (dx = 0.05 m)
