@@ -146,8 +146,10 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
   const double ps = sum.wall_seconds > 0.0 ? static_cast<double>(sum.fluid_particles) *
                                                  sum.steps_run / sum.wall_seconds
                                            : 0.0;
-  std::printf("  time        %.4g s simulated in %.2f s wall (%.3g particle-steps/s, %d threads)\n",
-              sum.time, sum.wall_seconds, ps, omp_get_max_threads());
+  const int nt = omp_get_max_threads();
+  std::printf(
+      "  time        %.4g s simulated in %.2f s wall (%.3g particle-steps/s, %d thread%s)\n",
+      sum.time, sum.wall_seconds, ps, nt, nt == 1 ? "" : "s");
   const auto& bodies = sim.bodies();
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const slidewave::BodyState& st = bodies.states()[b];
