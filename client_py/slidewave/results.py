@@ -436,6 +436,8 @@ def _summary(r: Result, a: float | None) -> str:
         out.append(f"  front: max {np.nanmax(r.front):.4g} m")
     banks = [b for b in str(r.parameters.get("runup_banks", "")).split(",") if b]
     tops, dx = bank_tops(r.scenario), float(r.parameters.get("dx", 0.0))
+    # Per run-up probe, its still-water level (absent from files before it).
+    still = np.atleast_1d(r.parameters.get("still_water_level", []))
     for k, name in enumerate(banks):
         col = r.runup[:, k]
         if np.all(np.isinf(col)):
@@ -443,7 +445,9 @@ def _summary(r: Result, a: float | None) -> str:
         else:
             i = int(np.argmax(col))
             top = tops[k] if k < len(tops) else None
-            out.append(f"  run-up on {name}: max {col[i]:.4g} m above still water at t = {r.time[i]:.4g} s"
+            reached = f" ({still[k] + col[i]:.2f} m)" if k < len(still) else ""
+            out.append(f"  run-up on {name}: max {col[i]:.4g} m above still water{reached} "
+                       f"at t = {r.time[i]:.4g} s"
                        + (over_the_top_text(top) if over_the_top(col[i], top, dx) else ""))
     crests = _names(r, "crest_names", r.overtopping.shape[1], "crest")
     for k in range(r.overtopping.shape[1]):

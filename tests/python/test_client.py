@@ -143,7 +143,11 @@ def test_submit_watch_wait_and_arrays_match_the_hdf5_result(server, tmp_path, mo
         assert r.scenario["site"]["water_level"] == TINY_RESERVOIR["site"]["water_level"]
         assert r.scenario["name"] == "tiny-reservoir"
         from slidewave.results import _summary
-        assert "above the ground" in _summary(r, None)
+        text = _summary(r, None)
+        assert "above the ground" in text
+        # The run-up with the elevation it reached: the filling level plus it.
+        peak = float(np.max(r.runup[:, 0]))
+        assert f"max {peak:.4g} m above still water ({7.87 + peak:.2f} m)" in text, text
     # The wave reached the opposite bank.
     assert np.nanmax(np.where(np.isfinite(series.runup[:, 0]), series.runup[:, 0], np.nan)) > 0.05
     # The job's rest fields are the result file's series read the same way:
