@@ -116,7 +116,7 @@ def _named(names: list, k: int, kind: str) -> str:
 def _job_text(job, scenario: dict | None = None) -> str:
     """The job as `status` prints it; with its scenario, a run-up that reached
     the top of its bank says so (safety.over_the_top)."""
-    from slidewave.safety import bank_tops, over_the_top, over_the_top_text
+    from slidewave.safety import bank_tops, capped_text
 
     tops = bank_tops(scenario) if scenario else []
     dx = float(scenario.get("numerics", {}).get("dx", 0.0)) if scenario else 0.0
@@ -141,7 +141,7 @@ def _job_text(job, scenario: dict | None = None) -> str:
             lines.append(f"  run-up on {_named(s.runup_names, k, 'bank')}: " + (
                 "dry" if math.isinf(ru) else
                 f"max {ru:.4f} m above still water{still} at t = {t:.4f} s"
-                + (over_the_top_text(top) if over_the_top(ru, top, dx) else "")))
+                + capped_text(ru, top, dx)))
         for k, o in enumerate(s.overtopping):
             lines.append(f"  overtopping past {_named(s.crest_names, k, 'crest')}: {o:.4g} m2/m")
         for k, g in enumerate(s.max_gauge):

@@ -20,7 +20,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from slidewave.safety import bank_tops, over_the_top, over_the_top_text
+from slidewave.safety import bank_tops, capped_text
 
 _MARTIN_MOYCE = Path(__file__).resolve().parents[2] / "tests/data/martin_moyce_1952_front.csv"
 
@@ -448,7 +448,7 @@ def _summary(r: Result, a: float | None) -> str:
             reached = f" ({still[k] + col[i]:.2f} m)" if k < len(still) else ""
             out.append(f"  run-up on {name}: max {col[i]:.4g} m above still water{reached} "
                        f"at t = {r.time[i]:.4g} s"
-                       + (over_the_top_text(top) if over_the_top(col[i], top, dx) else ""))
+                       + capped_text(col[i], top, dx))
     crests = _names(r, "crest_names", r.overtopping.shape[1], "crest")
     for k in range(r.overtopping.shape[1]):
         out.append(f"  overtopping past {crests[k]}: {r.overtopping[-1, k]:.4g} m2/m at the end")

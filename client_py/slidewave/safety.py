@@ -151,6 +151,11 @@ def over_the_top_text(top: float) -> str:
             "the run-up is capped there, the wave could run higher on a longer bank")
 
 
+def capped_text(run_up: float, top: float | None, dx: float) -> str:
+    """over_the_top_text where the run-up reached the top of its bank, else ""."""
+    return over_the_top_text(top) if over_the_top(run_up, top, dx) else ""
+
+
 def judge(elevation: float, overtopping: float, run_up: float, top: float | None, dx: float,
           max_elevation: float, no_overtopping: bool = False):
     """(safe, capped_at, undecided) for one run of safe-level. Safe: the wave

@@ -274,26 +274,46 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::string json, pinned_json;
-  auto tr = slidewave::scenario::loadCaseFile(
-      case_path, &json,
-      no_limits ? slidewave::scenario::Limits::unlimited() : slidewave::scenario::Limits{});
-  if (!tr.ok()) {
-    const std::string errors = slidewave::scenario::formatErrors(tr.errors);
+  const auto limits =
+      no_limits ? slidewave::scenario::Limits::unlimited() : slidewave::scenario::Limits{};
+  auto invalid = [&](const std::vector<slidewave::scenario::FieldError>& errors) {
+    const std::string text = slidewave::scenario::formatErrors(errors);
     std::fprintf(stderr, "slidewave-run: %s is not a valid case:\n%s", case_path.c_str(),
-                 errors.c_str());
-    if (events) events->fail("invalid scenario: " + errors);
+                 text.c_str());
+    if (events) events->fail("invalid scenario: " + text);
     return 2;
-  }
+  };
+  std::string json;
+  slidewave::v1::Scenario msg;
+  if (const auto errors = slidewave::scenario::readCaseFile(case_path, msg, &json); !errors.empty())
+    return invalid(errors);
+  if (resume_if_any && !validate && slidewave::ResultFile::hasCheckpoint(out)) resume = true;
+  // The scenario the result records (read once): what a continuation
+  // compares the case with and takes the options the case leaves out from.
+  const std::string stored_json =
+      (resume || extend) && !validate
+          ? slidewave::ResultFile::readRootAttribute(out, "scenario_json")
+          : std::string();
+  // The result records the scenario with this build's defaults written out
+  // (pinDefaults); a continuation runs the stored run's options where the
+  // case file leaves them out, even if this build's defaults are others.
+  slidewave::v1::Scenario stored;
+  std::string error;
+  if (!stored_json.empty() && slidewave::scenario::parseJson(stored_json, stored, error) &&
+      stored.ByteSizeLong() > 0)
+    msg = slidewave::scenario::continuationOf(stored, msg);
+  else
+    slidewave::scenario::pinDefaults(msg);
+  const auto tr = slidewave::scenario::translate(msg, limits);
+  if (!tr.ok()) return invalid(tr.errors);
+  const std::string pinned_json = slidewave::scenario::toJson(msg);
   // --extend: the result's own case, run on to a longer duration (its output
   // schedule, the samples' spacing included, comes from the checkpoint).
   std::map<std::string, std::string> resume_metadata;
   if (extend && !validate) {
-    const std::string why =
-        !slidewave::ResultFile::hasCheckpoint(out)
-            ? "it has no complete checkpoint to continue from\n"
-            : slidewave::scenario::extensionDifference(
-                  slidewave::ResultFile::readRootAttribute(out, "scenario_json"), json);
+    const std::string why = !slidewave::ResultFile::hasCheckpoint(out)
+                                ? "it has no complete checkpoint to continue from\n"
+                                : slidewave::scenario::extensionDifference(stored_json, json);
     if (!why.empty()) {
       std::fprintf(stderr,
                    "slidewave-run: --extend: %s cannot be run on with %s:\n%s(--extend takes "
@@ -305,33 +325,12 @@ int main(int argc, char** argv) {
     }
     resume = true;
   }
-  if (resume_if_any && !validate && slidewave::ResultFile::hasCheckpoint(out)) resume = true;
-  // The result records the scenario with this build's defaults written out
-  // (pinDefaults); a continuation runs the stored run's options where the
-  // case file leaves them out, even if this build's defaults are others.
-  {
-    slidewave::v1::Scenario msg;
-    std::string error;
-    slidewave::scenario::parseJson(json, msg, error);  // parsed once already, by loadCaseFile
-    slidewave::v1::Scenario stored;
-    const std::string stored_json =
-        resume && !validate ? slidewave::ResultFile::readRootAttribute(out, "scenario_json")
-                            : std::string();
-    if (!stored_json.empty() && slidewave::scenario::parseJson(stored_json, stored, error) &&
-        stored.ByteSizeLong() > 0)
-      msg = slidewave::scenario::continuationOf(stored, msg);
-    else
-      slidewave::scenario::pinDefaults(msg);
-    tr = slidewave::scenario::translate(
-        msg, no_limits ? slidewave::scenario::Limits::unlimited() : slidewave::scenario::Limits{});
-    pinned_json = slidewave::scenario::toJson(msg);
-    // An extension records its longer case; so does a resume of a result that
-    // records none (the copy a continued batch job starts from: the server
-    // drops the other job's, scheduler.cpp), so that every result says what
-    // it ran.
-    if (extend || (resume && !validate && stored.ByteSizeLong() == 0))
-      resume_metadata["scenario_json"] = pinned_json;
-  }
+  // An extension records its longer case; so does a resume of a result that
+  // records none (the copy a continued batch job starts from: the server
+  // drops the other job's, scheduler.cpp), so that every result says what it
+  // ran.
+  if (extend || (resume && !validate && stored.ByteSizeLong() == 0))
+    resume_metadata["scenario_json"] = pinned_json;
   if (events) events->setDuration(tr.spec.numerics.t_end);
   try {
     slidewave::Simulation sim(tr.spec);
@@ -354,11 +353,10 @@ int main(int argc, char** argv) {
         if (events) events->fail("--resume: the result file has no complete checkpoint");
         return 2;
       }
-      const std::string stored = slidewave::ResultFile::readRootAttribute(out, "scenario_json");
       const std::string differs =
-          extend ? std::string() : slidewave::scenario::scenarioDifference(stored, json);
+          extend ? std::string() : slidewave::scenario::scenarioDifference(stored_json, json);
       if (!differs.empty()) {
-        const bool longer = slidewave::scenario::extensionDifference(stored, json).empty();
+        const bool longer = slidewave::scenario::extensionDifference(stored_json, json).empty();
         std::fprintf(stderr,
                      "slidewave-run: --resume: %s is not the case %s was started with; its "
                      "checkpoint would continue another run:\n%s(%s)\n",

@@ -1459,25 +1459,25 @@ std::string formatErrors(const std::vector<FieldError>& errors) {
   return out;
 }
 
-Translation loadCaseFile(const std::string& path, std::string* json_text, const Limits& limits) {
+std::vector<FieldError> readCaseFile(const std::string& path, v1::Scenario& out,
+                                     std::string* json_text) {
   std::ifstream in(path);
-  if (!in) {
-    Translation t;
-    t.errors.push_back({"file", "cannot read '" + path + "'"});
-    return t;
-  }
+  if (!in) return {{"file", "cannot read '" + path + "'"}};
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string text = ss.str();
   if (json_text) *json_text = text;
-  v1::Scenario msg;
   std::string error;
-  if (!parseJson(text, msg, error)) {
-    Translation t;
-    t.errors.push_back({"file", "'" + path + "' is not a valid Scenario in JSON form: " + error});
-    return t;
-  }
-  return translate(msg, limits);
+  if (!parseJson(text, out, error))
+    return {{"file", "'" + path + "' is not a valid Scenario in JSON form: " + error}};
+  return {};
+}
+
+Translation loadCaseFile(const std::string& path, std::string* json_text, const Limits& limits) {
+  v1::Scenario msg;
+  Translation t;
+  t.errors = readCaseFile(path, msg, json_text);
+  return t.ok() ? translate(msg, limits) : t;
 }
 
 }  // namespace slidewave::scenario

@@ -108,8 +108,12 @@ ProbeInfo probeInfo(const v1::Scenario& s);
 // One line per error: "field: message".
 std::string formatErrors(const std::vector<FieldError>& errors);
 
-// Reads and translates a case file; I/O and parse errors come back as a
-// FieldError on the field "file".
+// Reads a case file into `out` (its text into json_text); I/O and parse
+// errors come back as a FieldError on the field "file".
+std::vector<FieldError> readCaseFile(const std::string& path, v1::Scenario& out,
+                                     std::string* json_text = nullptr);
+
+// Reads and translates a case file (readCaseFile, then translate).
 Translation loadCaseFile(const std::string& path, std::string* json_text = nullptr,
                          const Limits& limits = {});
 
