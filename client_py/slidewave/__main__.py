@@ -133,7 +133,8 @@ def _job_text(job, scenario: dict | None = None) -> str:
         lines.append(f"  {s.steps} steps, t = {s.simulated_time:.4g} s, wall {s.wall_seconds:.1f} s, "
                      f"{s.fluid_particles} fluid particles ({s.particle_steps_per_second:.3g} "
                      f"particle-steps/s)" + (f", build {s.build}" if s.build else ""))
-        lines.append(f"  front: max {s.max_front:.4f} m at t = {s.max_front_time:.4f} s")
+        lines.append(f"  front: farthest at x = {s.max_front:.4f} m at t = {s.max_front_time:.4f} s"
+                     + (" (the slide runs towards -x)" if s.front_towards_negative else ""))
         for k, (ru, t) in enumerate(zip(s.max_runup, s.max_runup_time)):
             still = (f" ({s.runup_still_water_level[k] + ru:.2f} m)"
                      if k < len(s.runup_still_water_level) else "")

@@ -113,6 +113,22 @@ class Result:
         self.close()
 
     @property
+    def front_towards_negative(self) -> bool:
+        """Whether the front series follows a slide running towards -x (it is
+        then the slide's smallest x, and its farthest the series' minimum);
+        False in files before 2026-12-23, third session, which do not say."""
+        return bool(int(self.parameters.get("front_towards_negative", 0)))
+
+    def farthest_front(self) -> tuple[float, float]:
+        """(x, t) of the front's farthest position: the series' largest x, or
+        its smallest for a slide running towards -x; NaN without samples."""
+        f = np.where(np.isfinite(self.front), self.front, np.nan)
+        if not np.isfinite(f).any():
+            return math.nan, math.nan
+        i = int(np.nanargmin(f) if self.front_towards_negative else np.nanargmax(f))
+        return float(f[i]), float(self.time[i])
+
+    @property
     def build(self) -> str | None:
         """The build that started the run ("0.1.0+g<commit>", slidewave-run
         --version); None in a result written before 2026-12-23."""
@@ -433,7 +449,9 @@ def _summary(r: Result, a: float | None) -> str:
             z = float(np.interp(Tm, T, Z))
             out.append(f"  {Tm:6.3f}  {Zm:7.3f}  {z:7.3f}  {100 * (z - Zm) / Zm:+5.1f}%")
     else:
-        out.append(f"  front: max {np.nanmax(r.front):.4g} m")
+        x, t = r.farthest_front()
+        out.append(f"  front: farthest at x = {x:.4g} m at t = {t:.4g} s"
+                   + (" (the slide runs towards -x)" if r.front_towards_negative else ""))
     banks = [b for b in str(r.parameters.get("runup_banks", "")).split(",") if b]
     tops, dx = bank_tops(r.scenario), float(r.parameters.get("dx", 0.0))
     # Per run-up probe, its still-water level (absent from files before it).

@@ -47,6 +47,9 @@ class JobSummary:
     runup_still_water_level: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # The build that ran it ("0.1.0+g<commit>"); "" from servers before 2026-12-23.
     build: str = ""
+    # The front follows a slide running towards -x: max_front is then the
+    # smallest x it reached (False from servers before 2026-12-23, third session).
+    front_towards_negative: bool = False
 
     @classmethod
     def from_pb(cls, s) -> "JobSummary":
@@ -56,7 +59,8 @@ class JobSummary:
                    np.array(s.max_runup_time), np.array(s.overtopping), s.ground_returns,
                    np.array(s.peak_kinetic_energy), np.array(s.at_rest_since),
                    list(s.materials), list(s.runup_names), list(s.gauge_names),
-                   list(s.crest_names), np.array(s.runup_still_water_level), s.build)
+                   list(s.crest_names), np.array(s.runup_still_water_level), s.build,
+                   s.front_towards_negative)
 
     def to_dict(self) -> dict:
         d = dict(self.__dict__)

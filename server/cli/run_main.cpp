@@ -2,6 +2,7 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cmath>
@@ -11,6 +12,7 @@
 #include <cstring>
 #include <exception>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -115,6 +117,85 @@ void restLines(const slidewave::Simulation& sim, const std::string& out) {
   }
 }
 
+// What the probes measured, over the result's whole series (a resumed or
+// extended run's earlier samples included), in the words of `slidewave
+// summary` (client_py/slidewave/results.py): each run-up's maximum and the
+// elevation it reached, flagged where it reached the top of its bank (the
+// run-up is then the bank's height, not the wave's: safety.over_the_top, to
+// half a spacing); each crest's overtopping at the end; each gauge's highest
+// surface; the front's farthest position.
+void measuredLines(const slidewave::Simulation& sim, const std::string& out) {
+  namespace h5 = slidewave::h5;
+  const slidewave::ProbeSettings& pr = sim.spec().probes;
+  std::vector<double> t, front, runup, over, gauges;
+  try {
+    h5::Handle f = h5::openFile(out, false);
+    h5::Handle s = h5::openGroup(f.get(), "series");
+    t = h5::read<double>(s.get(), "time");
+    front = h5::read<double>(s.get(), "front");
+    if (!pr.runup.empty()) runup = h5::read<double>(s.get(), "runup");
+    if (!pr.crests.empty()) over = h5::read<double>(s.get(), "overtopping");
+    if (!pr.gauge_x.empty()) gauges = h5::read<double>(s.get(), "gauges");
+  } catch (const std::exception&) {
+    return;  // the summary goes on without it
+  }
+  const std::size_t T = t.size();
+  if (T == 0) return;
+  // The farthest the front got: its largest x, or its smallest for a slide
+  // running towards -x (the probe's direction, docs/output-format.md).
+  std::size_t at = T;
+  for (std::size_t k = 0; k < T && front.size() == T; ++k)
+    if (std::isfinite(front[k]) &&
+        (at == T || (pr.front_negative ? front[k] < front[at] : front[k] > front[at])))
+      at = k;
+  if (at < T)
+    std::printf("  front       farthest at x = %.4g m at t = %.4g s%s\n", front[at], t[at],
+                pr.front_negative ? " (the slide runs towards -x)" : "");
+  const double dx = sim.spec().numerics.dx;
+  const std::size_t B = pr.runup.size();
+  for (std::size_t b = 0; b < B && runup.size() == T * B; ++b) {
+    const slidewave::RunupBank& bank = pr.runup[b];
+    std::size_t i = T;
+    for (std::size_t k = 0; k < T; ++k)
+      if (std::isfinite(runup[k * B + b]) && (i == T || runup[k * B + b] > runup[i * B + b])) i = k;
+    if (i == T) {
+      std::printf("  run-up      %s: the bank stayed dry\n", bank.name.c_str());
+      continue;
+    }
+    const double r = runup[i * B + b];
+    std::printf("  run-up      %s: max %.4g m above still water (%.2f m) at t = %.4g s",
+                bank.name.c_str(), r, bank.still_water_level + r, t[i]);
+    double top = -std::numeric_limits<double>::infinity();
+    for (const slidewave::Vec& p : bank.line) top = std::max(top, p[slidewave::kVertical]);
+    top -= bank.still_water_level;
+    if (!bank.line.empty() && r >= top - 0.5 * dx)
+      std::printf(
+          "; the water reached the top of the bank (%.4g m above still water): the "
+          "run-up is capped there, the wave could run higher on a longer bank",
+          top);
+    std::printf("\n");
+  }
+  const std::size_t C = pr.crests.size();
+  for (std::size_t c = 0; c < C && over.size() == T * C; ++c)
+    std::printf("  overtopping %s: %.4g m2/m at the end\n", pr.crests[c].name.c_str(),
+                over[(T - 1) * C + c]);
+  const std::size_t G = pr.gauge_x.size();
+  for (std::size_t g = 0; g < G && gauges.size() == T * G; ++g) {
+    const std::string name = g < pr.gauge_names.size() && !pr.gauge_names[g].empty()
+                                 ? pr.gauge_names[g]
+                                 : "gauge" + std::to_string(g);
+    std::size_t i = T;
+    for (std::size_t k = 0; k < T; ++k)
+      if (std::isfinite(gauges[k * G + g]) && (i == T || gauges[k * G + g] > gauges[i * G + g]))
+        i = k;
+    if (i == T)
+      std::printf("  gauge       %s (x = %.4g m): dry\n", name.c_str(), pr.gauge_x[g]);
+    else
+      std::printf("  gauge       %s (x = %.4g m): max elevation %.4g m at t = %.4g s\n",
+                  name.c_str(), pr.gauge_x[g], gauges[i * G + g], t[i]);
+  }
+}
+
 void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary& sum,
                   const std::string& out) {
   using slidewave::runStatusName;
@@ -156,6 +237,7 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
     std::printf("  body        %s: at (%.4g, %.4g) m, angle %.4g rad, speed %.3g m/s\n",
                 bodies.info()[b].name.c_str(), st.x[0], st.x[1], st.angle, st.v.norm());
   }
+  measuredLines(sim, out);
   restLines(sim, out);
   std::printf("  result      %s (%d snapshots)\n", out.c_str(), sum.snapshots);
 }

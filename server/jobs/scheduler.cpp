@@ -112,8 +112,10 @@ bool isFullDisk(const std::error_code& e) {
 }
 
 // Maxima over every sample event of the job, so that a job resumed after a
-// restart still reports the maxima of its whole history.
-void summarizeSamples(Store& store, const JobRecord& rec, v1::JobSummary& js) {
+// restart still reports the maxima of its whole history. The front's farthest
+// is its smallest x where the probe follows a slide running towards -x
+// (front_negative, the Case's probes.front_negative).
+void summarizeSamples(Store& store, const JobRecord& rec, bool front_negative, v1::JobSummary& js) {
   const std::string& id = rec.id;
   js.clear_max_gauge();
   js.clear_max_runup();
@@ -121,7 +123,8 @@ void summarizeSamples(Store& store, const JobRecord& rec, v1::JobSummary& js) {
   js.clear_overtopping();
   js.clear_peak_kinetic_energy();
   js.clear_at_rest_since();
-  js.set_max_front(-std::numeric_limits<double>::infinity());
+  js.set_front_towards_negative(front_negative);
+  js.set_max_front((front_negative ? 1.0 : -1.0) * std::numeric_limits<double>::infinity());
   std::vector<RestTracker> rest;
   store.forEachEvent(id, [&](const v1::JobEvent& ev) {
     if (!ev.has_sample()) return;
@@ -129,7 +132,7 @@ void summarizeSamples(Store& store, const JobRecord& rec, v1::JobSummary& js) {
     if (rest.size() < static_cast<std::size_t>(s.kinetic_energy_size()))
       rest.resize(s.kinetic_energy_size());
     for (int m = 0; m < s.kinetic_energy_size(); ++m) rest[m].add(s.time(), s.kinetic_energy(m));
-    if (s.front() > js.max_front()) {
+    if (front_negative ? s.front() < js.max_front() : s.front() > js.max_front()) {
       js.set_max_front(s.front());
       js.set_max_front_time(s.time());
     }
@@ -397,7 +400,7 @@ void Scheduler::runJob(const JobRecord& rec) {
     file->finish(sum);
     store_.flushEvents(rec.id);  // the samples below are read back from the store
     v1::JobSummary js = rec.summary;
-    summarizeSamples(store_, rec, js);
+    summarizeSamples(store_, rec, spec.probes.front_negative, js);
     addRunFields(runFields(sum), js);
     if (opts_.metrics)
       opts_.metrics->jobEnded(
@@ -525,7 +528,7 @@ void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::ato
   v1::JobSummary js = rec.summary;
   try {
     store_.flushEvents(rec.id);
-    summarizeSamples(store_, rec, js);
+    summarizeSamples(store_, rec, scenario::translate(rec.scenario).spec.probes.front_negative, js);
     const v1::JobSummary& run = out.run;
     addRunFields(run, js);
     if (opts_.metrics && run.steps() > 0)

@@ -451,6 +451,10 @@ void ResultFile::writeParameters(const Simulation& sim) {
   h5::setAttr(g.get(), "crest_names", crest_names);
   h5::setAttr(g.get(), "still_water_level", swl);
   h5::setAttr(g.get(), "crest_x", crest_x);
+  // 1 where the front probe follows a slide running towards -x (its series is
+  // then the slide's smallest x, and its farthest is the series' minimum).
+  h5::setAttr(g.get(), "front_towards_negative",
+              static_cast<std::int64_t>(c.probes.front_negative ? 1 : 0));
   std::string names;
   for (const Material& m : c.materials) names += (names.empty() ? "" : ",") + m.name;
   h5::setAttr(g.get(), "materials", names);

@@ -789,6 +789,59 @@ def run_tiny_reservoir(run_binary, tmp_path, duration: float):
     return out, p.stdout
 
 
+def mirrored_reservoir():
+    """TINY_RESERVOIR mirrored about x = 2.8 m: the slide on the right bank,
+    running towards -x, the run-up measured on the left bank."""
+    c = copy.deepcopy(TINY_RESERVOIR)
+    c["name"] = "tiny-reservoir-mirrored"
+    c["site"]["ground"] = [{"x": round(5.6 - p["x"], 9), "z": p["z"]}
+                           for p in reversed(TINY_RESERVOIR["site"]["ground"])]
+    c["site"]["banks"] = [{"name": "opposite_bank", "first_point": 0, "last_point": 1},
+                          {"name": "slide_bank", "first_point": 2, "last_point": 3}]
+    c["probes"] = {"runup": [{"bank": "opposite_bank"}],
+                   "crests": [{"x": 0.05, "downstream_negative": True}]}
+    return c
+
+
+@pytest.mark.parametrize("mirrored", [False, True])
+def test_slidewave_run_prints_what_the_probes_measured(run_binary, tmp_path, mirrored):
+    # slidewave-run's summary names each probe's maximum as `slidewave summary`
+    # does, from the result's series: the run-up (and the elevation reached,
+    # and whether it is the top of its bank), the overtopping at the end, the
+    # front's farthest position (its smallest x for a slide running towards -x;
+    # until 2026-12-23 `slidewave summary` printed the series' largest, for such
+    # a slide its start).
+    case = mirrored_reservoir() if mirrored else copy.deepcopy(TINY_RESERVOIR)
+    case["numerics"]["duration"] = 0.6
+    path, out = tmp_path / "case.json", tmp_path / "case.h5"
+    path.write_text(json.dumps(case))
+    p = subprocess.run([run_binary, path, "--out", out, "--quiet"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    lines = {ln.split()[0]: ln for ln in p.stdout.splitlines() if ln.startswith("  ")}
+    with Result(out) as r:
+        assert r.front_towards_negative == mirrored
+        x, t = r.farthest_front()
+        want = r.front.min() if mirrored else r.front.max()
+        assert x == want and t == r.time[int(np.argmin(r.front) if mirrored else np.argmax(r.front))]
+        if mirrored:
+            assert x < r.front[0] - 0.5  # it ran 1 m towards -x (measured 3.5 -> 2.49 m by 0.5 s)
+        else:
+            assert x > r.front[0] + 0.5
+        i = int(np.argmax(r.runup[:, 0]))
+        ru, still = r.runup[i, 0], float(np.atleast_1d(r.parameters["still_water_level"])[0])
+        over = r.overtopping[-1, 0]
+        summary = _summary(r, None)
+    side = " (the slide runs towards -x)" if mirrored else ""
+    assert lines["front"] == f"  front       farthest at x = {x:.4g} m at t = {t:.4g} s{side}"
+    assert f"  front: farthest at x = {x:.4g} m at t = {t:.4g} s{side}" in summary.splitlines()
+    assert lines["run-up"].startswith(
+        f"  run-up      opposite_bank: max {ru:.4g} m above still water ({still + ru:.2f} m) "
+        f"at t = {r.time[i]:.4g} s"), lines["run-up"]
+    # The bank ends 0.93 m above the lake: capped where the run-up got there.
+    assert ("the run-up is capped there" in lines["run-up"]) == (ru >= 0.93 - 0.025)
+    assert lines["overtopping"] == f"  overtopping crest0: {over:.4g} m2/m at the end"
+
+
 def test_the_deposit_profile_is_the_last_snapshot_column_by_column(run_binary, tmp_path):
     # The file's /deposit, read by Result.deposit, is by its definition the top
     # (centre + dx/2) of each material's fluid particles per column of width dx

@@ -32,6 +32,34 @@ inline v1::Scenario smallCase(double duration = 0.3) {
   return s;
 }
 
+// A small reservoir whose slide lies on the right bank and runs towards -x
+// (the front probe then follows its smallest x), the run-up measured on the
+// left bank.
+inline v1::Scenario slideTowardsMinusXCase(double duration = 0.5) {
+  v1::Scenario s;
+  const std::string json = R"({
+    "name": "slide towards -x",
+    "materials": [
+      {"name": "water", "density": 1000, "terrain_condition": "WALL_FREE_SLIP"},
+      {"name": "slide", "density": 2000, "terrain_condition": "WALL_NO_SLIP",
+       "rheology": {"model": "RHEOLOGY_HERSCHEL_BULKLEY", "yield_stress": 15, "consistency": 1}}],
+    "site": {"ground": [{"x": 0, "z": 8.8}, {"x": 2.2, "z": 7.3}, {"x": 2.6, "z": 7.3},
+                        {"x": 5.6, "z": 9.0}],
+             "water_level": 7.87,
+             "banks": [{"name": "left", "first_point": 0, "last_point": 1},
+                       {"name": "right", "first_point": 2, "last_point": 3}]},
+    "landslides": [{"material": "slide",
+                    "layer": {"bank": "right", "z_bottom": 7.9, "z_top": 8.9, "volume": 0.6,
+                              "width": 1}}],
+    "numerics": {"dx": 0.05, "duration": 0.5},
+    "output": {"probe_interval": 0.02},
+    "probes": {"runup": [{"bank": "left"}]}
+  })";
+  EXPECT_TRUE(google::protobuf::util::JsonStringToMessage(json, &s).ok());
+  s.mutable_numerics()->set_duration(duration);
+  return s;
+}
+
 inline v1::Job submit(ServerProcess& srv, const v1::Scenario& sc, const std::string& request_id,
                       grpc::Status* status = nullptr, int priority = 0) {
   grpc::ClientContext ctx;

@@ -49,6 +49,33 @@ void expectConsecutive(const std::vector<v1::JobEvent>& evs, std::int64_t first)
     ASSERT_EQ(evs[k].seq(), first + static_cast<std::int64_t>(k)) << "gap or duplicate at " << k;
 }
 
+// A slide running towards -x: the summary's front is the smallest x of the
+// samples (the farthest the slide got), not its start, and says so. Before
+// 2026-12-23 (third session) it was the largest: the layer's top at its start.
+TEST(Server, TheFrontOfASlideRunningTowardsMinusXIsItsSmallestX) {
+  ServerProcess srv(dataDir("front-minus-x"));
+  const v1::Job job = submit(srv, testing::slideTowardsMinusXCase(), "minus-x");
+  double first = std::nan(""), lowest = 1e300, lowest_t = -1.0;
+  for (const auto& ev : watch(srv, job.id()))
+    if (ev.has_sample()) {
+      if (std::isnan(first)) first = ev.sample().front();
+      if (ev.sample().front() < lowest) {
+        lowest = ev.sample().front();
+        lowest_t = ev.sample().time();
+      }
+    }
+  const v1::Job done = get(srv, job.id());
+  ASSERT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_TRUE(done.summary().front_towards_negative());
+  EXPECT_EQ(done.summary().max_front(), lowest);
+  EXPECT_EQ(done.summary().max_front_time(), lowest_t);
+  EXPECT_LT(lowest, first - 0.5);  // it moved (measured 3.5 -> 2.49 m in 0.5 s)
+  // A front towards +x says so too (the default).
+  const v1::Job plus = submit(srv, smallCase(0.05), "plus-x");
+  watch(srv, plus.id());
+  EXPECT_FALSE(get(srv, plus.id()).summary().front_towards_negative());
+}
+
 TEST(Server, RunsAJobAndStreamsItsWholeHistory) {
   ServerProcess srv(dataDir("run"));
   const v1::Job job = submit(srv, smallCase(), "run-1");

@@ -124,8 +124,9 @@ void expectOnceAndInOrder(const std::vector<v1::JobEvent>& evs) {
 // Slurm runs must equal to the bit (results do not depend on the thread
 // count or on a restart from a checkpoint).
 v1::JobSummary localReference(const v1::Scenario& sc) {
-  static std::map<double, v1::JobSummary> cache;
-  auto it = cache.find(sc.numerics().duration());
+  static std::map<std::string, v1::JobSummary> cache;
+  const std::string key = sc.SerializeAsString();
+  auto it = cache.find(key);
   if (it != cache.end()) return it->second;
   const std::string dir = testing::tempPath("slurm-local-reference");
   std::filesystem::remove_all(dir);
@@ -134,13 +135,14 @@ v1::JobSummary localReference(const v1::Scenario& sc) {
   watch(srv, job.id());
   const v1::Job done = get(srv, job.id());
   EXPECT_EQ(done.state(), v1::SUCCEEDED);
-  return cache[sc.numerics().duration()] = done.summary();
+  return cache[key] = done.summary();
 }
 
 void expectSameResult(const v1::JobSummary& got, const v1::JobSummary& ref) {
   EXPECT_EQ(got.steps(), ref.steps());
   EXPECT_EQ(got.simulated_time(), ref.simulated_time());
   EXPECT_EQ(got.max_front(), ref.max_front());
+  EXPECT_EQ(got.front_towards_negative(), ref.front_towards_negative());
   ASSERT_EQ(got.max_runup_size(), ref.max_runup_size());
   for (int k = 0; k < ref.max_runup_size(); ++k) EXPECT_EQ(got.max_runup(k), ref.max_runup(k));
   ASSERT_EQ(got.max_gauge_size(), ref.max_gauge_size());
@@ -192,6 +194,17 @@ TEST(Slurm, RunsAJobAsABatchJobWithTheSameResultAndEvents) {
   h5::Handle series = h5::openGroup(f.get(), "series");
   EXPECT_EQ(h5::read<double>(series.get(), "time"), times);
   EXPECT_EQ(evs.back().state().state(), v1::SUCCEEDED);
+}
+
+// The front of a slide running towards -x: the batch job's summary is the
+// local one (its smallest x, flagged), from the scenario the server holds.
+TEST(Slurm, TheFrontOfASlideRunningTowardsMinusXIsALocalJobs) {
+  SlurmDirs d("front-minus-x");
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  const v1::Scenario sc = testing::slideTowardsMinusXCase(0.3);
+  const v1::Job job = submit(srv, sc, "minus-x");
+  expectItEndsLikeALocalJob(srv, d, job, sc, 1);
+  EXPECT_TRUE(get(srv, job.id()).summary().front_towards_negative());
 }
 
 // continue_job on Slurm: the second batch job resumes the copy of the first
