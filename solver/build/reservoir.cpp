@@ -55,28 +55,44 @@ std::vector<Vec> waterPolygon(const std::vector<Vec>& ground, double level, std:
 std::vector<Vec> bankStretch(const std::vector<Vec>& ground, int first, int last, double z_bottom,
                              double z_top, std::string& error) {
   std::vector<Vec> bank(ground.begin() + first, ground.begin() + last + 1);
-  const bool rising = bank.back()[kVertical] > bank.front()[kVertical];
-  for (std::size_t i = 1; i < bank.size(); ++i) {
-    const double dz = bank[i][kVertical] - bank[i - 1][kVertical];
-    if (dz == 0.0 || (dz > 0.0) != rising) {
-      error = "the bank must rise or fall monotonically (a slope); it does not between points " +
-              std::to_string(first + i - 1) + " and " + std::to_string(first + i);
-      return {};
-    }
+  const double z0 = bank.front()[kVertical], z1 = bank.back()[kVertical];
+  if (z0 == z1) {
+    error = "the bank's ends are both at " + num(z0) + " m: it is not a slope";
+    return {};
   }
-  const double zlo = std::min(bank.front()[kVertical], bank.back()[kVertical]);
-  const double zhi = std::max(bank.front()[kVertical], bank.back()[kVertical]);
+  const bool rising = z1 > z0;
+  const double zlo = std::min(z0, z1), zhi = std::max(z0, z1);
   if (z_bottom < zlo || z_top > zhi) {
     error = "the bank spans z in [" + num(zlo) + ", " + num(zhi) + "] m; the layer needs [" +
             num(z_bottom) + ", " + num(z_top) + "]";
     return {};
+  }
+  // Only the part of the bank between the layer's elevations must be a slope
+  // (rise or fall monotonically): a surveyed bank may have a bench, a road or
+  // a bump below or above the slide (since 2026-12-23, third session; before,
+  // the whole bank had to). Every segment that reaches into the open band
+  // (z_bottom, z_top) must then go the bank's way; a bank that goes back into
+  // the band (a dip or a bump within it) leaves the layer undefined.
+  for (std::size_t i = 1; i < bank.size(); ++i) {
+    const double za = bank[i - 1][kVertical], zb = bank[i][kVertical];
+    if (std::max(za, zb) <= z_bottom || std::min(za, zb) >= z_top) continue;
+    if (za == zb || (zb > za) != rising) {
+      error = "between z_bottom (" + num(z_bottom) + " m) and z_top (" + num(z_top) +
+              " m) the bank must rise or fall monotonically (a slope); it does not between "
+              "points " +
+              std::to_string(first + i - 1) + " and " + std::to_string(first + i) +
+              " (draw the slide as a polygon instead)";
+      return {};
+    }
   }
   // Walk the bank from its low end, keep what lies between the elevations.
   if (!rising) std::reverse(bank.begin(), bank.end());
   std::vector<Vec> out;
   for (std::size_t i = 0; i + 1 < bank.size(); ++i) {
     const Vec a = bank[i], b = bank[i + 1];
-    if (b[kVertical] <= z_bottom || a[kVertical] >= z_top) continue;
+    if (std::max(a[kVertical], b[kVertical]) <= z_bottom ||
+        std::min(a[kVertical], b[kVertical]) >= z_top)
+      continue;
     if (out.empty()) out.push_back(a[kVertical] < z_bottom ? crossing(a, b, z_bottom) : a);
     out.push_back(b[kVertical] > z_top ? crossing(a, b, z_top) : b);
   }

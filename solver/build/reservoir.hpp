@@ -16,8 +16,9 @@ namespace slidewave {
 std::vector<Vec> waterPolygon(const std::vector<Vec>& ground, double level, std::string& error);
 
 // The stretch of the polyline ground[first..last] between elevations z_bottom
-// and z_top, in the ground's order. Empty, with `error` set, when the bank
-// does not span both elevations or is not monotonic in z.
+// and z_top, in the ground's order. Empty, with `error` set, when the bank's
+// ends do not span both elevations or the bank is not monotonic in z between
+// them (outside that band it may do anything).
 std::vector<Vec> bankStretch(const std::vector<Vec>& ground, int first, int last, double z_bottom,
                              double z_top, std::string& error);
 

@@ -916,6 +916,56 @@ TEST(Site, SlopeLayerMatchesTheRequestedAreaWithinOnePercent) {
   for (WallKind w : c.domain.walls) EXPECT_EQ(w, WallKind::kOpen);
 }
 
+// A surveyed bank need be a slope only between the layer's elevations: a
+// bump above z_top (the crest's rocks) and a flat bench below z_bottom (a
+// road) are taken, and the layer still has the requested area; a dip within
+// the band is refused naming its points. Until 2026-12-23 (third session)
+// the whole bank had to rise or fall monotonically and the first case was
+// refused ("between points 1 and 2").
+TEST(Site, ALayerNeedsASlopeOnlyBetweenItsElevations) {
+  auto withBank = [](const std::string& ground, int last) {
+    std::string j = site(ground, 787, kLayer);
+    const std::string from = R"("last_point": 1)";
+    j.replace(j.find(from), from.size(), R"("last_point": )" + std::to_string(last));
+    return j;
+  };
+  const char* rough =
+      R"([{"x": 0, "z": 900}, {"x": 15, "z": 892}, {"x": 25, "z": 894}, {"x": 100, "z": 850},
+          {"x": 200, "z": 785}, {"x": 230, "z": 785}, {"x": 300, "z": 730}, {"x": 340, "z": 730},
+          {"x": 560, "z": 880}])";
+  const Translation t = fromJson(withBank(rough, 6));
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  const BuiltCase b = buildCase(t.spec);
+  double slide = 0.0, lowest = 1e9, highest = -1e9;
+  for (std::size_t i = 0; i < b.particles.size(); ++i) {
+    if (b.particles.kind[i] != 0 || b.particles.material[i] != 1) continue;
+    slide += t.spec.numerics.dx * t.spec.numerics.dx;
+    lowest = std::min(lowest, b.particles.r[kVertical][i]);
+    highest = std::max(highest, b.particles.r[kVertical][i]);
+  }
+  EXPECT_NEAR(slide, 6000.0, 60.0);  // 1 %, as on the straight bank
+  // The layer lies on the stretch between 790 and 890 m (x = 16.3 to 198.5 m):
+  // its lowest particle within a spacing above 790 m, none above the top of
+  // the layer's thickness over 890 m.
+  EXPECT_GT(lowest, 790.0 - 2.0);
+  EXPECT_LT(lowest, 790.0 + 2.0 * 2.0);
+  EXPECT_LT(highest, 890.0 + 6000.0 / 180.0 + 2.0);
+  EXPECT_FALSE(t.spec.probes.front_negative);
+  // A dip between 790 and 890 m: no single slope to lay the layer on.
+  const char* dip =
+      R"([{"x": 0, "z": 900}, {"x": 100, "z": 840}, {"x": 120, "z": 845}, {"x": 300, "z": 730},
+          {"x": 340, "z": 730}, {"x": 560, "z": 880}])";
+  const Translation d = fromJson(withBank(dip, 3));
+  EXPECT_TRUE(hasError(d, "landslides[0].layer", "between points 1 and 2"))
+      << formatErrors(d.errors);
+  EXPECT_TRUE(hasError(d, "landslides[0].layer", "polygon")) << formatErrors(d.errors);
+  // A bank whose ends are level is no slope.
+  const char* level =
+      R"([{"x": 0, "z": 900}, {"x": 100, "z": 800}, {"x": 200, "z": 900}, {"x": 300, "z": 730},
+          {"x": 340, "z": 730}, {"x": 560, "z": 880}])";
+  EXPECT_TRUE(hasError(fromJson(withBank(level, 2)), "landslides[0].layer", "not a slope"));
+}
+
 TEST(Site, InvalidSitesNameTheField) {
   EXPECT_TRUE(hasError(fromJson(site(kGround, 720, kLayer)), "site.water_level", "floor"));
   EXPECT_TRUE(hasError(fromJson(site(kGround, 885, kLayer)), "site.water_level", "rim"));
