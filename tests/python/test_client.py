@@ -914,17 +914,25 @@ def test_slidewave_run_says_since_when_each_material_rests(run_binary, tmp_path)
             assert f"from t = {t[above + 1]:.4g} s" in line, line
 
 
-def test_fuzz_cases_sends_mutated_cases_to_a_server_that_answers_every_one(server):
+def test_fuzz_cases_sends_mutated_cases_to_a_server_that_answers_every_one(server, tmp_path):
     # scripts/fuzz-cases --server, started on an interpreter that cannot see
     # grpcio (-S: it must re-run itself on .venv/bin/python): a dozen mutated
     # cases validated, submitted, retried, cancelled or run; the server answers
     # each and lives on. With no server at the address it fails, saying so.
+    # Its work directory goes under TMPDIR, and is removed when nothing is kept.
     script = str(ROOT / "scripts" / "fuzz-cases")
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = dict(os.environ, TMPDIR=str(tmp))
     p = subprocess.run([sys.executable, "-S", script, "--seed", "9", "--count", "12", "--server",
-                        server.address], capture_output=True, text=True, timeout=600)
+                        server.address], capture_output=True, text=True, timeout=600, env=env)
     assert p.returncode == 0, p.stdout + p.stderr
+    assert not list(tmp.iterdir())
     assert "the server answered every one" in p.stdout and "FAILED" not in p.stdout, p.stdout
     assert Client(server.address).list()  # it accepted some, and still answers
     p = subprocess.run([sys.executable, "-S", script, "--count", "3", "--server",
-                        f"127.0.0.1:{free_port()}"], capture_output=True, text=True, timeout=120)
+                        f"127.0.0.1:{free_port()}"], capture_output=True, text=True, timeout=120,
+                       env=env)
     assert p.returncode == 1 and "stopped answering" in p.stdout, p.stdout + p.stderr
+    kept = list(tmp.glob("slidewave-fuzz-server-*/case-0.json"))
+    assert len(kept) == 1 and str(kept[0]) in p.stdout  # the case it stopped at, kept

@@ -2,6 +2,7 @@
 numerics are right."""
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -98,3 +99,19 @@ def test_block_statics_finds_no_sloping_rest_for_the_block_case(tmp_path):
                         "--json"], capture_output=True, text=True, cwd=ROOT)
     out = json.loads(p.stdout)
     assert not out["flat_floats"] and out["upright_stands"]
+
+
+def test_fuzz_cases_validates_mutated_cases_and_leaves_nothing_behind(tmp_path):
+    # scripts/fuzz-cases without --server: mutated case files through
+    # `slidewave-run --validate`; every one is answered (exit 0, 1 or 2, in
+    # time), nothing is reported, and its work directory (under TMPDIR) is gone.
+    # In a log the progress is a line every 50 cases, not one line of \r.
+    if not (ROOT / "build" / "server" / "slidewave-run").exists():
+        pytest.fail("build/server/slidewave-run is missing: run scripts/setup")
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "fuzz-cases"), "--seed", "11",
+                        "--count", "50"], capture_output=True, text=True, timeout=600, env=env)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert p.stdout.strip().endswith("fuzz-cases: 50 cases, 0 reported"), p.stdout
+    assert p.stderr.splitlines() == ["50/50 cases, 0 reported"] and "\r" not in p.stderr, p.stderr
+    assert not list(tmp_path.iterdir())
