@@ -168,15 +168,28 @@ LayerFit fitLayer(const Case& c, const std::vector<Vec>& stretch, double area) {
   double lo = 0.0, hi = 2.0 * area / len + 4.0 * dx;
   while (count(hi) < target && hi < 1e3 * (area / len + dx)) hi *= 2.0;
   // The count is a non-decreasing step function of the thickness: bisect
-  // to the first thickness that reaches the target, to 1e-4 dx.
+  // to the step that reaches the target, to 1e-4 dx, and keep the first
+  // count at or above it; unless that misses the target by more than 1 % and
+  // the count just below is nearer. Where the layer's top runs along a
+  // lattice direction several points enter at once (a layer of 1.05e7 m3 on
+  // a 1000 m front at dx = 8 m, on a bank of slope 1.1, was refused with 166
+  // points for a target of 164, +1.2 %, while 163, -0.6 %, was just below;
+  // a filling-level sweep moves the lattice with the level, and one such
+  // level stopped the whole sweep). Layers the first count fitted keep it,
+  // and with it the particles of runs made before (2026-12-23, third session).
   while (hi - lo > 1e-4 * dx) {
     const double mid = 0.5 * (lo + hi);
     (count(mid) >= target ? hi : lo) = mid;
   }
+  const long above = count(hi), below = lo > 0.0 ? count(lo) : 0;
+  const bool take_below =
+      static_cast<double>(above - target) > 0.01 * static_cast<double>(target) &&
+      target - below < above - target;
+  const double t = take_below ? lo : hi;
   LayerFit fit;
-  fit.thickness = hi;
-  fit.polygon = layerPolygon(stretch, hi);
-  fit.particles = count(hi);
+  fit.thickness = t;
+  fit.polygon = layerPolygon(stretch, t);
+  fit.particles = take_below ? below : above;
   fit.area = static_cast<double>(fit.particles) * dx * dx;
   return fit;
 }

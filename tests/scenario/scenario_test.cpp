@@ -966,6 +966,29 @@ TEST(Site, ALayerNeedsASlopeOnlyBetweenItsElevations) {
   EXPECT_TRUE(hasError(fromJson(withBank(level, 2)), "landslides[0].layer", "not a slope"));
 }
 
+// The layer's thickness is fitted to the nearer of the two lattice counts
+// around the target: on a bank of slope 1.1 at dx = 8 m the layer's top runs
+// near a lattice diagonal and points enter three at a time. 1.05e7 m3 on a
+// 1000 m front (164 particles of 64 m2) was refused before 2026-12-23 (third
+// session): the first count at or above the target was 166 (+1.2 %); 163
+// (-0.6 %) is taken now.
+TEST(Site, ALayerTakesTheNearerLatticeCountAroundItsArea) {
+  const char* gorge =
+      R"([{"x": 0, "z": 1000}, {"x": 400, "z": 560}, {"x": 440, "z": 560}, {"x": 700, "z": 900}])";
+  std::string j = site(gorge, 700,
+                       R"({"bank": "left", "z_bottom": 700, "z_top": 950, "volume": 1.05e7,
+                           "width": 1000})");
+  j.replace(j.find(R"("dx": 2)"), 7, R"("dx": 8)");
+  const Translation t = fromJson(j);
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  const BuiltCase b = buildCase(t.spec);
+  long slide = 0;
+  for (std::size_t i = 0; i < b.particles.size(); ++i)
+    slide += b.particles.kind[i] == 0 && b.particles.material[i] == 1;
+  EXPECT_EQ(slide, 163);  // the target 164 is not on the lattice; 166 is the next count up
+  EXPECT_LE(std::abs(slide * 64.0 - 10500.0), 0.01 * 10500.0);
+}
+
 TEST(Site, InvalidSitesNameTheField) {
   EXPECT_TRUE(hasError(fromJson(site(kGround, 720, kLayer)), "site.water_level", "floor"));
   EXPECT_TRUE(hasError(fromJson(site(kGround, 885, kLayer)), "site.water_level", "rim"));
