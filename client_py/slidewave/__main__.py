@@ -519,11 +519,32 @@ def cmd_sweep(args) -> int:
         if not args.json:
             print(line, flush=True)
 
+    cases = []
     for combo in grid:
         sc = json.loads(json.dumps(base))
         for n, v in zip(names, combo):
             set_path(sc, _path(n), v)
         sc["name"] = f"{base.get('name', 'case')}-" + "-".join(f"{n}{v:g}" for n, v in zip(names, combo))
+        cases.append((combo, sc))
+    # Every run is checked before any is submitted: a grid point the server
+    # refuses (a slide too small for the spacing, a level above a rim) is named
+    # with what is wrong, and nothing runs. Before 2026-12-23 (third session)
+    # the sweep stopped at the first such point with the server's message
+    # alone, the runs before it submitted and left running.
+    invalid = []
+    for combo, sc in cases:
+        v = c.validate(sc)
+        if not v.valid:
+            invalid.append((combo, v.violations))
+    if invalid:
+        print(f"slidewave sweep: {len(invalid)} of {len(cases)} runs are not valid scenarios; "
+              "nothing was submitted:", file=sys.stderr)
+        for combo, violations in invalid:
+            where = ", ".join(f"{n}={v:g}" for n, v in zip(names, combo))
+            for field, why in violations:
+                print(f"  {where}: {field}: {why}", file=sys.stderr)
+        return EXIT_INPUT
+    for combo, sc in cases:
         rid = f"{sweep_id}-" + "-".join(f"{v:g}" for v in combo)
         rid = rid[:64].replace("+", "")
         job = c.submit(sc, request_id=rid, labels={"sweep": sweep_id})
@@ -749,7 +770,21 @@ def cmd_safe_level(args) -> int:
         sc["name"] = f"{base.get('name', 'case')}-level{level:.6g}"
         return sc
 
+    class LevelRefused(Exception):
+        """A level of the search the server refuses as a scenario."""
+
     def evaluate(levels: list[float]) -> list[Evaluation]:
+        # Every level of the batch is checked before any is submitted (a level
+        # above a rim, a slide layer the lattice at that level cannot match):
+        # the search stops naming the level and what is wrong, with none of the
+        # batch left running. Before 2026-12-23 (third session) it stopped at
+        # the submission with the server's message alone.
+        refused = []
+        for level in levels:
+            v = c.validate(scenario_at(level))
+            refused += [f"  water_level={level:.6g}: {f}: {why}" for f, why in v.violations]
+        if refused:
+            raise LevelRefused("\n".join(refused))
         # All at once: a server with several slots runs them side by side.
         runs = []
         for level in levels:
@@ -791,6 +826,10 @@ def cmd_safe_level(args) -> int:
               + f", to {args.tolerance:g} m", flush=True)
     try:
         r = highest_safe_level(evaluate, lo, hi, args.tolerance, args.max_elevation, args.grid)
+    except LevelRefused as e:
+        print(f"slidewave safe-level: the server refuses the scenario at these levels; the "
+              f"search stopped, no run of them was submitted:\n{e}", file=sys.stderr)
+        return EXIT_INPUT
     except RuntimeError as e:
         print(f"slidewave: {e}", file=sys.stderr)
         return EXIT_JOB_FAILED

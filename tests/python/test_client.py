@@ -483,6 +483,29 @@ def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     assert (tmp_path / "sw" / "sweep.png").stat().st_size > 1000
 
 
+def test_a_sweep_with_an_invalid_run_names_it_and_submits_nothing(server, tmp_path):
+    # The grid's runs are checked before any is submitted: a level above the
+    # rims (9.0 and 8.8 m) and a slide too small for the spacing are named by
+    # their grid values with the server's reason, exit 2, and no job of the
+    # sweep exists. Before 2026-12-23 (third session) the sweep stopped at the
+    # first bad run with the server's message alone, the runs before it left
+    # running.
+    case = tmp_path / "case.json"
+    case.write_text(json.dumps(TINY_RESERVOIR))
+    p = cli(server, "sweep", str(case), "--vary", "water_level=7.8,9.5",
+            "--vary", "slide.volume=0.6,0.1", "--name", "bad-grid", "--out", str(tmp_path / "sw"))
+    assert p.returncode == 2, p.stderr + p.stdout
+    err = p.stderr.splitlines()
+    assert err[0] == ("slidewave sweep: 3 of 4 runs are not valid scenarios; nothing was "
+                      "submitted:"), p.stderr
+    assert any(ln.startswith("  water_level=9.5, slide.volume=0.6: scenario.site.water_level: ")
+               and "rim" in ln for ln in err), p.stderr
+    assert any(ln.startswith("  water_level=7.8, slide.volume=0.1: scenario.landslides[0].layer"
+                             ".volume: ") for ln in err), p.stderr
+    assert not any(ln.startswith("  water_level=7.8, slide.volume=0.6") for ln in err)
+    assert Client(server.address).list(label="sweep=bad-grid") == []
+
+
 def test_sweep_rerun_finishes_the_runs_that_were_cancelled(server, tmp_path):
     # One run of a two-run sweep is cancelled halfway (the sweep reports it
     # CANCELLED, exit 1); rerunning the sweep under its name reuses the
@@ -732,6 +755,24 @@ def test_safe_level_counts_a_run_up_capped_below_the_elevation_asked_as_unsafe()
     assert judge(787.0, 0.0, float("-inf"), 93.0, 2.0, 800.0) == (True, None, False)  # dry
     e = Evaluation(787.0, 882.87, 740.0, False, "j", "SUCCEEDED", 185.0, 880.0, True)
     assert "the top of the bank (880.00 m), below the elevation asked: undecided" in _level_line(e)
+
+
+def test_safe_level_names_a_level_the_server_refuses_and_submits_none_of_its_batch(server,
+                                                                                    tmp_path):
+    # --between reaching above the rims (8.8 and 9.0 m): the first pass's levels
+    # are checked before any is submitted; the search stops naming the level
+    # and the reason, exit 2, with no job of it.
+    case = copy.deepcopy(TINY_RESERVOIR)
+    path = tmp_path / "case.json"
+    path.write_text(json.dumps(case))
+    p = cli(server, "safe-level", str(path), "--between", "7.6:9.2", "--max-elevation", "8.5",
+            "--name", "above-rim", "--no-progress")
+    assert p.returncode == 2, p.stderr + p.stdout
+    assert "the server refuses the scenario at these levels" in p.stderr, p.stderr
+    assert "  water_level=9.2: scenario.site.water_level: is 9.2 m, above the left rim" in \
+        p.stderr, p.stderr
+    assert "water_level=7.6" not in p.stderr and "water_level=8.4" not in p.stderr
+    assert Client(server.address).list(label="safe-level=above-rim") == []
 
 
 def test_cli_safe_level_on_a_still_lake(server, tmp_path):
