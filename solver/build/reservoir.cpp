@@ -39,6 +39,13 @@ std::vector<Vec> waterPolygon(const std::vector<Vec>& ground, double level, std:
   while (l > 0 && ground[l - 1][kVertical] < level) --l;
   std::size_t r = deepest;
   while (r + 1 < n && ground[r + 1][kVertical] < level) ++r;
+  if (l == 0 && r + 1 == n) {  // both: say both, and the lower, which bounds the level
+    const double zl = ground[0][kVertical], zr = ground[n - 1][kVertical];
+    error = "is " + num(level) + " m, above both rims of the ground (left " + num(zl) +
+            " m, right " + num(zr) + " m): it must be below the lower, " + num(std::min(zl, zr)) +
+            " m";
+    return {};
+  }
   if (l == 0 || r + 1 == n) {
     const bool left = l == 0;
     error = "is " + num(level) + " m, above the " + std::string(left ? "left" : "right") +

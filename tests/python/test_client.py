@@ -769,8 +769,8 @@ def test_safe_level_names_a_level_the_server_refuses_and_submits_none_of_its_bat
             "--name", "above-rim", "--no-progress")
     assert p.returncode == 2, p.stderr + p.stdout
     assert "the server refuses the scenario at these levels" in p.stderr, p.stderr
-    assert "  water_level=9.2: scenario.site.water_level: is 9.2 m, above the left rim" in \
-        p.stderr, p.stderr
+    assert ("  water_level=9.2: scenario.site.water_level: is 9.2 m, above both rims of the "
+            "ground (left 9 m, right 8.8 m): it must be below the lower, 8.8 m") in p.stderr, p.stderr
     assert "water_level=7.6" not in p.stderr and "water_level=8.4" not in p.stderr
     assert Client(server.address).list(label="safe-level=above-rim") == []
 

@@ -991,7 +991,13 @@ TEST(Site, ALayerTakesTheNearerLatticeCountAroundItsArea) {
 
 TEST(Site, InvalidSitesNameTheField) {
   EXPECT_TRUE(hasError(fromJson(site(kGround, 720, kLayer)), "site.water_level", "floor"));
-  EXPECT_TRUE(hasError(fromJson(site(kGround, 885, kLayer)), "site.water_level", "rim"));
+  EXPECT_TRUE(hasError(fromJson(site(kGround, 885, kLayer)), "site.water_level",
+                       "is 885 m, above the right rim of the ground at 880 m"));
+  // Above both rims: both named, and the lower, which bounds the level (before
+  // 2026-12-23, third session, only the left one was named).
+  EXPECT_TRUE(hasError(fromJson(site(kGround, 905, kLayer)), "site.water_level",
+                       "is 905 m, above both rims of the ground (left 900 m, right 880 m): it "
+                       "must be below the lower, 880 m"));
   const char* crossing =
       R"([{"x": 0, "z": 900}, {"x": 300, "z": 730}, {"x": 100, "z": 700}, {"x": 200, "z": 950}])";
   EXPECT_TRUE(hasError(fromJson(site(crossing, 787, kLayer)), "site.ground", "intersects"));
