@@ -482,3 +482,49 @@ def test_a_run_up_at_the_top_of_its_bank_is_said_to_be_capped_there():
     assert not over_the_top(float("-inf"), 93.0, 2.0)  # dry
     assert not over_the_top(95.0, None, 2.0)  # a bank whose top the scenario does not say
     assert "top of the bank (93 m above still water)" in over_the_top_text(93.0)
+
+
+def test_paraview_reads_the_result_and_renders_its_last_snapshot(run_binary, tmp_path):
+    # ParaView 5.11, as an analyst opens a result: Debian's pvpython (installed
+    # by scripts/setup) under xvfb-run on a headless machine, XDMFReader on the
+    # .xdmf written beside the HDF5 (tests/python/paraview_read.py). It sees
+    # every snapshot at its time, as an unstructured grid of one vertex cell
+    # per particle carrying every particle array, the positions those of the
+    # HDF5 file to the bit; and it renders the last one (not a blank image).
+    # Before 2026-12-23 (third session) this was checked by hand only
+    # (docs/output-format.md).
+    import shutil
+
+    from matplotlib.image import imread
+
+    pvpython, xvfb = shutil.which("pvpython"), shutil.which("xvfb-run")
+    if not pvpython or not xvfb:
+        pytest.fail("pvpython or xvfb-run is missing: run scripts/setup (it installs ParaView)")
+    out = tmp_path / "run.h5"
+    p = subprocess.run([run_binary, write_case(tmp_path, SMALL_DAMBREAK), "--out", out, "--quiet"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    png = tmp_path / "last.png"
+    helper = os.path.join(os.path.dirname(__file__), "paraview_read.py")
+    pv = subprocess.run([xvfb, "-a", "-s", "-screen 0 1280x1024x24 -noreset", pvpython, helper,
+                         str(tmp_path / "run.xdmf"), str(png)],
+                        capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert pv.returncode == 0, pv.stdout[-2000:] + pv.stderr[-2000:]
+    seen = json.loads(pv.stdout.strip().splitlines()[-1])
+    with Result(out) as r:
+        snaps = [r.snapshot(i) for i in range(r.snapshot_count)]
+    assert len(snaps) == 5  # every 0.05 s of 0.2 s
+    assert seen["times"] == [s.time for s in snaps]
+    for s, v in zip(snaps, seen["steps"]):
+        n = len(s.position)
+        assert v["type"] == "vtkUnstructuredGrid" and v["points"] == n and v["cells"] == n
+        assert v["arrays"] == {"velocity": 3, "density": 1, "pressure": 1, "mass": 1,
+                               "material": 1, "kind": 1, "id": 1}
+        assert v["position"] == [list(s.position[k]) for k in (0, n // 2, n - 1)]
+        assert v["material"] == [int(s.material[k]) for k in (0, n // 2, n - 1)]
+    assert seen["steps"][-1]["position"] != seen["steps"][0]["position"]  # the column fell
+    image = imread(png)[..., :3]
+    assert image.shape[:2] == (320, 480)
+    background = image[0, 0]
+    drawn = np.any(np.abs(image - background) > 0.05, axis=-1)
+    assert 0.005 < drawn.mean() < 0.5, drawn.mean()  # the particles, and not only them
