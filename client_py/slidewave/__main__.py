@@ -7,13 +7,15 @@
   slidewave scenario JOB [--out CASE.json]                     the scenario a job runs
   slidewave validate CASE.json [--set ...]                     check it without running
   slidewave watch JOB | status JOB | list | cancel JOB | delete JOB
-  slidewave download JOB [--out FILE]                          the HDF5 result, checksum verified
+  slidewave download JOB [--out FILE]                          the HDF5 result, checksum verified,
+                                                               and its XDMF for ParaView
   slidewave plot JOB [--out DIR]                               run-up curve and snapshots as PNG
   slidewave render JOB --out frames/ [--colour material|speed] snapshots as PNG frames
   slidewave sweep CASE.json --vary water_level=780:800:5 --vary slide.volume=2e6,3e6
   slidewave safe-level CASE.json --between 740:800 --max-elevation 880   highest safe filling
   slidewave run CASE.json [--download FILE]                    submit, follow, summarise
   slidewave summary RESULT.h5                                  summarise a result file
+  slidewave xdmf RESULT.h5                                     its XDMF for ParaView (after a rename)
   slidewave impulse --speed 58 --thickness 12 --volume 2.2e5 --width 100 --depth 80 --angle 40 --density 1700
                                                                Heller & Hager's empirical wave (no server)
 
@@ -350,9 +352,26 @@ def cmd_delete(args) -> int:
     return EXIT_OK
 
 
+def cmd_xdmf(args) -> int:
+    from slidewave.results import Result, write_xdmf
+
+    try:
+        with Result(args.file) as r:  # a file that is not a slidewave result is refused here
+            n = r.snapshot_count
+        out = write_xdmf(args.file)
+    except (OSError, KeyError, ValueError) as e:
+        print(f"slidewave xdmf: {args.file}: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    _out(args, {"path": str(args.file), "xdmf": str(out), "snapshots": n},
+         f"{out} ({n} snapshots of {args.file})")
+    return EXIT_OK
+
+
 def cmd_download(args) -> int:
     out = _client(args).download(args.job, Path(args.out or f"{args.job}.h5"))
-    _out(args, {"job": args.job, "path": str(out)}, f"{out}")
+    xdmf = out.with_suffix(".xdmf")
+    _out(args, {"job": args.job, "path": str(out), "xdmf": str(xdmf)},
+         f"{out}\n{xdmf} (ParaView: the snapshots as a time series)")
     return EXIT_OK
 
 
@@ -939,10 +958,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE", help="write it to FILE instead of printing it")
     p = add("delete", cmd_delete, "remove a finished job and its results")
     p.add_argument("job")
-    p = add("download", cmd_download, "the job's HDF5 result, checksum verified")
+    p = add("download", cmd_download, "the job's HDF5 result, checksum verified, and the XDMF "
+            "file beside it through which ParaView reads its snapshots")
     p.add_argument("job")
     p.add_argument("--out", metavar="FILE", help="default: JOB.h5; a directory gets JOB.h5 in it, "
-                   "missing parent directories are made")
+                   "missing parent directories are made; FILE.xdmf is written beside it")
     p = add("plot", cmd_plot, "run-up curve, rigid-body trajectories (if any) and four snapshots as PNG files")
     p.add_argument("job")
     p.add_argument("--out", metavar="DIR", help="default: JOB-plots/")
@@ -991,6 +1011,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--martin-moyce", metavar="A", type=float,
                    help="compare the front with Martin & Moyce (1952) for a column of width A (m)")
     p.set_defaults(fn=None)
+    p = sub.add_parser(
+        "xdmf", help="(re)write the XDMF file beside a result file, through which ParaView "
+                     "reads its snapshots (after a rename; no server)",
+        description="Writes RESULT.xdmf beside RESULT.h5, as slidewave-run writes it: ParaView "
+                    "opens it and reads the snapshots as a time series. The XDMF file points into "
+                    "the HDF5 file by its name, so a renamed or moved result needs a new one.")
+    p.add_argument("file", metavar="RESULT.h5")
+    p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    p.set_defaults(fn=cmd_xdmf)
     p = sub.add_parser(
         "impulse", help="Heller & Hager's empirical 2D impulse wave for a slide (no server)",
         description="The maximum wave of a slide entering still water by Heller & Hager's 2D "

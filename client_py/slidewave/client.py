@@ -238,11 +238,15 @@ class Client:
             out[name] = a
         return out
 
-    def download(self, job_id: str, path: str | Path) -> Path:
+    def download(self, job_id: str, path: str | Path, xdmf: bool = True) -> Path:
         """The job's HDF5 result, checked against the server's SHA-256; the
         file is written to a temporary name and renamed when it checks out
         (nothing is left behind when it does not). A directory as `path` gets
-        JOB_ID.h5 in it; missing parent directories are made. Returns the
+        JOB_ID.h5 in it; missing parent directories are made. With `xdmf`
+        (the default) the XDMF file through which ParaView reads its
+        snapshots is written beside it (results.write_xdmf: FILE.xdmf, as
+        slidewave-run writes it; before 2026-12-23, third session, a download
+        came without it and ParaView could not open it). Returns the HDF5
         file's path."""
         path = Path(path)
         if path.is_dir():
@@ -262,6 +266,10 @@ class Client:
                 raise ChecksumMismatch("DATA_LOSS",
                                        f"{path}: SHA-256 {h.hexdigest()} != server's {sha}")
             tmp.replace(path)
+            if xdmf:
+                from slidewave.results import write_xdmf  # h5py only where it is needed
+
+                write_xdmf(path)
         except grpc.RpcError as e:
             tmp.unlink(missing_ok=True)
             raise from_rpc(e) from None

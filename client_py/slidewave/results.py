@@ -250,6 +250,68 @@ class Result:
         )
 
 
+# The particle arrays of a snapshot as the XDMF file gives them to ParaView:
+# (name, number type, precision in bytes, components), in the order of the
+# C++ writer (solver/io/result_file.cpp, ResultFile::writeXdmf).
+_XDMF_ARRAYS = [("velocity", "Float", 8, 2), ("density", "Float", 8, 1),
+                ("pressure", "Float", 8, 1), ("mass", "Float", 8, 1),
+                ("material", "Int", 4, 1), ("kind", "Int", 4, 1), ("id", "Int", 8, 1)]
+
+
+def xdmf_text(path: str | Path) -> str:
+    """The XDMF file through which ParaView reads the snapshots of the result
+    file `path` as a time series, the text slidewave-run writes beside it
+    (every snapshot in order at its time, one Polyvertex grid per snapshot,
+    pointing into the HDF5 file by its base name, docs/output-format.md)."""
+    path = Path(path)
+    h5name = path.name
+    lines = ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', ' <Domain>',
+             '  <Grid Name="particles" GridType="Collection" CollectionType="Temporal">']
+
+    def item(group: str, name: str, count: int, kind: str, precision: int, comps: int) -> str:
+        dims = f"{count} {comps}" if comps > 1 else f"{count}"
+        return (f'      <DataItem Dimensions="{dims}" NumberType="{kind}" Precision="{precision}" '
+                f'Format="HDF">{h5name}:/{group}/{name}</DataItem>')
+
+    with h5py.File(path, "r") as f:
+        for key in sorted(f.get("snapshots", {})):
+            g = f["snapshots"][key]
+            group, count, index = f"snapshots/{key}", int(g.attrs["count"]), int(key)
+            lines += [f'   <Grid Name="step{index}" GridType="Uniform">',
+                      f'    <Time Value="{float(g.attrs["time"]):.17g}"/>',
+                      f'    <Topology TopologyType="Polyvertex" NumberOfElements="{count}" '
+                      'NodesPerElement="1"/>',
+                      '    <Geometry GeometryType="XY">',
+                      item(group, "position", count, "Float", 8, 2),
+                      '    </Geometry>']
+            for name, kind, precision, comps in _XDMF_ARRAYS:
+                lines += [f'    <Attribute Name="{name}" AttributeType='
+                          f'"{"Vector" if comps > 1 else "Scalar"}" Center="Node">',
+                          item(group, name, count, kind, precision, comps),
+                          '    </Attribute>']
+            lines.append('   </Grid>')
+    lines += ['  </Grid>', ' </Domain>', '</Xdmf>']
+    return "\n".join(lines) + "\n"
+
+
+def write_xdmf(path: str | Path) -> Path:
+    """Writes xdmf_text(path) beside the result file (its name with .xdmf for
+    its extension, as slidewave-run names it), through a temporary file and a
+    rename; returns the XDMF file's path. For a result downloaded from a
+    server (Client.download writes it) or renamed: the XDMF points into the
+    HDF5 file by its name."""
+    path = Path(path)
+    out = path.with_suffix(".xdmf")
+    tmp = out.with_name(out.name + ".tmp")
+    try:
+        tmp.write_text(xdmf_text(path))
+        tmp.replace(out)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return out
+
+
 def _plain(v):
     if isinstance(v, bytes):
         return v.decode()

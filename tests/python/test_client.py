@@ -113,9 +113,17 @@ def test_submit_watch_wait_and_arrays_match_the_hdf5_result(server, tmp_path, mo
     assert [j.id for j in c.list(label="site=test")] == [job.id]
 
     out = c.download(job.id, tmp_path / "r.h5")
+    # With it the XDMF file ParaView opens: the server's own (slidewave's C++
+    # writer) to the byte, pointing into the downloaded file by its name.
+    served = (server.data / "jobs" / job.id / "result.xdmf").read_text()
+    assert "result.h5:/snapshots/000000/position" in served
+    assert (tmp_path / "r.xdmf").read_text() == served.replace(">result.h5:/", ">r.h5:/")
     # A directory gets JOB.h5 in it (the whole file was written to DIR.part
     # and then failed to replace the directory); missing parents are made.
     assert c.download(job.id, tmp_path) == tmp_path / f"{job.id}.h5"
+    assert (tmp_path / f"{job.id}.xdmf").exists()
+    c.download(job.id, tmp_path / "bare.h5", xdmf=False)
+    assert not (tmp_path / "bare.xdmf").exists()
     assert c.download(job.id, tmp_path / "a" / "b" / "r.h5").read_bytes() == out.read_bytes()
     # A write that fails at the end leaves neither the file nor its .part.
     def refuse(self, target):
@@ -126,6 +134,7 @@ def test_submit_watch_wait_and_arrays_match_the_hdf5_result(server, tmp_path, mo
         with pytest.raises(OSError):
             c.download(job.id, tmp_path / "full.h5")
     assert not (tmp_path / "full.h5").exists() and not (tmp_path / "full.h5.part").exists()
+    assert not (tmp_path / "full.xdmf").exists()
     series = c.runup(job.id)
     snap = c.snapshot(job.id, -1)
     with h5py.File(out, "r") as f:

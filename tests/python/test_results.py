@@ -528,3 +528,28 @@ def test_paraview_reads_the_result_and_renders_its_last_snapshot(run_binary, tmp
     background = image[0, 0]
     drawn = np.any(np.abs(image - background) > 0.05, axis=-1)
     assert 0.005 < drawn.mean() < 0.5, drawn.mean()  # the particles, and not only them
+
+
+def test_slidewave_xdmf_rewrites_the_xdmf_of_a_renamed_result(result_file, tmp_path):
+    # The XDMF file points into the HDF5 file by its name: a renamed result
+    # gets a new one from `slidewave xdmf`, the text slidewave-run wrote (its
+    # C++ writer) with the new name, byte for byte; anything but a slidewave
+    # result is refused naming the file (exit 2), and no XDMF is left.
+    import shutil
+
+    renamed = tmp_path / "renamed.h5"
+    shutil.copy(result_file, renamed)
+    p = subprocess.run([sys.executable, "-m", "slidewave", "xdmf", str(renamed)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith(f"{tmp_path / 'renamed.xdmf'} (5 snapshots of {renamed})"), p.stdout
+    written = result_file.with_suffix(".xdmf").read_text()
+    name = result_file.name
+    assert f">{name}:/snapshots/000004/id<" in written
+    assert (tmp_path / "renamed.xdmf").read_text() == written.replace(f">{name}:/", ">renamed.h5:/")
+    case = tmp_path / "case.json"
+    case.write_text("{}")
+    p = subprocess.run([sys.executable, "-m", "slidewave", "xdmf", str(case)],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and p.stderr.startswith(f"slidewave xdmf: {case}: "), p.stderr
+    assert not (tmp_path / "case.xdmf").exists()
