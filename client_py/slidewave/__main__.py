@@ -16,6 +16,7 @@
   slidewave run CASE.json [--download FILE]                    submit, follow, summarise
   slidewave summary RESULT.h5                                  summarise a result file
   slidewave xdmf RESULT.h5                                     its XDMF for ParaView (after a rename)
+  slidewave series RESULT.h5 [--out FILE.csv]                  its probe time series as CSV
   slidewave impulse --speed 58 --thickness 12 --volume 2.2e5 --width 100 --depth 80 --angle 40 --density 1700
                                                                Heller & Hager's empirical wave (no server)
 
@@ -364,6 +365,25 @@ def cmd_xdmf(args) -> int:
         return EXIT_INPUT
     _out(args, {"path": str(args.file), "xdmf": str(out), "snapshots": n},
          f"{out} ({n} snapshots of {args.file})")
+    return EXIT_OK
+
+
+def cmd_series(args) -> int:
+    from slidewave.results import Result, write_series_csv
+
+    out = Path(args.out) if args.out else Path(args.file).with_suffix(".csv")
+    if out.suffix.lower() != ".csv":  # `--out case.json` would replace the case file
+        print(f"slidewave series: --out {out}: must end in .csv", file=sys.stderr)
+        return EXIT_INPUT
+    try:
+        with Result(args.file) as r:
+            write_series_csv(r, out)
+            samples = len(r.time)
+    except (OSError, KeyError, ValueError) as e:
+        print(f"slidewave series: {args.file}: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    _out(args, {"path": str(args.file), "csv": str(out), "samples": samples},
+         f"{out} ({samples} samples of {args.file})")
     return EXIT_OK
 
 
@@ -1020,6 +1040,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", metavar="RESULT.h5")
     p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
     p.set_defaults(fn=cmd_xdmf)
+    p = sub.add_parser(
+        "series", help="a result's probe time series as a CSV table (no server)",
+        description="Writes the probe time series of a result file as CSV, one row per sample: "
+                    "time_s, step, dt_s, front_m, 'gauge NAME m' per gauge (empty where dry), "
+                    "'runup NAME m' per run-up probe (above its still water; empty while the "
+                    "bank is dry), 'overtopping NAME m2/m' per crest, 'kinetic_energy NAME J/m' "
+                    "per material, removed. Numbers are the file's doubles to the bit.")
+    p.add_argument("file", metavar="RESULT.h5")
+    p.add_argument("--out", metavar="FILE.csv", help="default: RESULT.csv beside the result")
+    p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    p.set_defaults(fn=cmd_series)
     p = sub.add_parser(
         "impulse", help="Heller & Hager's empirical 2D impulse wave for a slide (no server)",
         description="The maximum wave of a slide entering still water by Heller & Hager's 2D "

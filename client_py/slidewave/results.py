@@ -555,6 +555,52 @@ def _summary(r: Result, a: float | None) -> str:
     return "\n".join(out)
 
 
+def series_table(r: Result) -> tuple[list[str], np.ndarray]:
+    """The result's probe time series as one table: (column names, array of
+    shape (samples, columns)). Columns: time_s, step, dt_s, front_m, then per
+    gauge "gauge <name> m" (free-surface elevation; NaN where dry), per run-up
+    probe "runup <name> m" (above its still water; -inf while the bank is
+    dry), per crest "overtopping <name> m2/m", per material "kinetic_energy
+    <name> J/m", removed (particles so far)."""
+    cols = [("time_s", r.time), ("step", r.step), ("dt_s", r.dt), ("front_m", r.front)]
+    gauges = _names(r, "gauge_names", r.gauges.shape[1] if r.gauges.ndim == 2 else 0, "gauge")
+    cols += [(f"gauge {n} m", r.gauges[:, k]) for k, n in enumerate(gauges)]
+    banks = [b for b in str(r.parameters.get("runup_banks", "")).split(",") if b]
+    if len(banks) != r.runup.shape[1]:
+        banks = [f"bank{k}" for k in range(r.runup.shape[1])]
+    cols += [(f"runup {n} m", r.runup[:, k]) for k, n in enumerate(banks)]
+    crests = _names(r, "crest_names", r.overtopping.shape[1], "crest")
+    cols += [(f"overtopping {n} m2/m", r.overtopping[:, k]) for k, n in enumerate(crests)]
+    ke = r.kinetic_energy if r.kinetic_energy.ndim == 2 else r.kinetic_energy[:, None]
+    mats = [m for m in str(r.parameters.get("materials", "")).split(",") if m]
+    if len(mats) != ke.shape[1]:
+        mats = [f"material{k}" for k in range(ke.shape[1])]
+    cols += [(f"kinetic_energy {n} J/m", ke[:, k]) for k, n in enumerate(mats)]
+    cols.append(("removed", r.removed))
+    return [n for n, _ in cols], np.column_stack([np.asarray(c, dtype=float) for _, c in cols])
+
+
+def write_series_csv(r: Result, path: str | Path) -> Path:
+    """series_table as CSV, for a spreadsheet: a header row, one row per probe
+    sample, numbers in Python's shortest round-trip form (the file's doubles
+    to the bit), step and removed as integers; NaN and infinities (a dry
+    gauge or bank) as empty cells."""
+    import csv
+
+    names, table = series_table(r)
+    path = Path(path)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(names)
+        counts = [k for k, n in enumerate(names) if n in ("step", "removed")]
+        for row in table:
+            cells = [repr(float(v)) if math.isfinite(v) else "" for v in row]
+            for k in counts:
+                cells[k] = str(int(row[k]))
+            w.writerow(cells)
+    return path
+
+
 def _names(r, attribute: str, count: int, kind: str) -> list[str]:
     """Probe names from a parameters attribute; files written before names had none."""
     names = [n for n in str(r.parameters.get(attribute, "")).split(",") if n]

@@ -553,3 +553,36 @@ def test_slidewave_xdmf_rewrites_the_xdmf_of_a_renamed_result(result_file, tmp_p
                        capture_output=True, text=True)
     assert p.returncode == 2 and p.stderr.startswith(f"slidewave xdmf: {case}: "), p.stderr
     assert not (tmp_path / "case.xdmf").exists()
+
+
+def test_slidewave_series_writes_the_probe_series_as_csv(result_file, tmp_path):
+    # `slidewave series RESULT.h5 --out FILE.csv`: one row per probe sample,
+    # the file's doubles to the bit (shortest round-trip text), the probes
+    # under their names, a dry gauge as an empty cell; an --out that is not a
+    # .csv is refused before anything is written (it would replace a case file).
+    import csv
+
+    out = tmp_path / "s.csv"
+    p = subprocess.run([sys.executable, "-m", "slidewave", "series", str(result_file), "--out",
+                        str(out)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.reader(open(out)))
+    assert rows[0] == ["time_s", "step", "dt_s", "front_m", "gauge back m", "gauge gauge1 m",
+                       "overtopping weir m2/m", "kinetic_energy water J/m", "removed"]
+    with Result(result_file) as r:
+        assert len(rows) == 1 + len(r.time)
+        assert p.stdout.startswith(f"{out} ({len(r.time)} samples of {result_file})")
+        want = [r.time, r.step, r.dt, r.front, r.gauges[:, 0], r.gauges[:, 1],
+                r.overtopping[:, 0], r.kinetic_energy[:, 0], r.removed]
+    for k, column in enumerate(want):
+        got = np.array([float(row[k]) if row[k] else np.nan for row in rows[1:]])
+        np.testing.assert_array_equal(got, np.asarray(column, dtype=float))
+    assert all(row[1].isdigit() for row in rows[1:])  # the step as an integer
+    # The far gauge is dry at the start (the column stands at x < 0.1 m): empty there.
+    assert rows[1][5] == ""
+    case = tmp_path / "case.json"
+    case.write_text("{}")
+    p = subprocess.run([sys.executable, "-m", "slidewave", "series", str(result_file), "--out",
+                        str(case)], capture_output=True, text=True)
+    assert p.returncode == 2 and "--out" in p.stderr and "must end in .csv" in p.stderr
+    assert case.read_text() == "{}"
