@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -64,6 +65,21 @@ class Checker {
 };
 
 Vec toVec(const v1::Point& p) { return Vec(p.x(), p.z()); }
+
+// The x of the valley floor of a ground profile: the middle of its lowest
+// stretch (the points at its lowest elevation and the segments between them,
+// from the first to the last such point).
+double valleyFloorX(const std::vector<Vec>& ground) {
+  double zmin = std::numeric_limits<double>::infinity();
+  for (const Vec& p : ground) zmin = std::min(zmin, p[kVertical]);
+  double first = std::numeric_limits<double>::quiet_NaN(), last = first;
+  for (const Vec& p : ground)
+    if (p[kVertical] == zmin) {
+      if (std::isnan(first)) first = p[0];
+      last = p[0];
+    }
+  return 0.5 * (first + last);
+}
 
 // A side of the domain. WALL_CONTROLLED_SLIP (a terrain condition) and
 // values this build does not know (a newer client's, sent in binary) are
@@ -400,6 +416,19 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
       }
       if (!over) continue;
       area += 0.5 * std::abs(signedArea2(reg.polygon));
+      if (c.probes.front_material < 0) {
+        // The front of the first slide (as for a layer, below; before
+        // 2026-12-23, third session, a polygon slide's front followed every
+        // fluid towards +x: the water's, not the slide's). Its way is that of
+        // its initial velocity, or without one towards the valley floor (the
+        // middle of the lowest stretch of ground) from its centroid.
+        c.probes.front_material = reg.material;
+        double cx = 0.0;
+        for (const Vec& p : reg.polygon) cx += p[0];
+        cx /= static_cast<double>(reg.polygon.size());
+        c.probes.front_negative =
+            reg.velocity[0] != 0.0 ? reg.velocity[0] < 0.0 : cx > valleyFloorX(ground);
+      }
     } else if (ls.has_layer()) {
       const v1::SlopeLayer& l = ls.layer();
       const std::string fl = f + ".layer";

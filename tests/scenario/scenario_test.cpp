@@ -989,6 +989,45 @@ TEST(Site, ALayerTakesTheNearerLatticeCountAroundItsArea) {
   EXPECT_LE(std::abs(slide * 64.0 - 10500.0), 0.01 * 10500.0);
 }
 
+// The front probe follows the first slide, a polygon as well as a layer:
+// its material, towards its initial velocity, or without one from its
+// centroid towards the valley floor (the middle of the lowest stretch).
+// Before 2026-12-23 (third session) a polygon slide left the front on every
+// fluid towards +x: the water's front.
+TEST(Site, TheFrontFollowsAPolygonSlideItsWay) {
+  auto withPolygon = [](const std::string& polygon, const std::string& velocity) {
+    std::string j = site(kGround, 787, kLayer);
+    const std::string from = R"("layer": )" + std::string(kLayer);
+    j.replace(j.find(from), from.size(),
+              R"("polygon": {"vertices": )" + polygon + "}" +
+                  (velocity.empty() ? "" : R"(, "velocity": )" + velocity));
+    return j;
+  };
+  // On the right bank (the floor is x = 300 to 340 m, its middle 320 m), at rest.
+  const char* right =
+      R"([{"x": 500, "z": 860}, {"x": 480, "z": 846}, {"x": 470, "z": 860}, {"x": 490, "z": 875}])";
+  Translation t = fromJson(withPolygon(right, ""));
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  EXPECT_EQ(t.spec.probes.front_material, 1);
+  EXPECT_TRUE(t.spec.probes.front_negative);
+  // The same slide thrown towards +x (up its own bank): its velocity says.
+  t = fromJson(withPolygon(right, R"({"x": 5, "z": 0})"));
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  EXPECT_FALSE(t.spec.probes.front_negative);
+  // On the left bank, at rest: towards +x.
+  const char* left =
+      R"([{"x": 100, "z": 844}, {"x": 120, "z": 833}, {"x": 130, "z": 850}, {"x": 110, "z": 860}])";
+  t = fromJson(withPolygon(left, ""));
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  EXPECT_EQ(t.spec.probes.front_material, 1);
+  EXPECT_FALSE(t.spec.probes.front_negative);
+  // The flume's slide (a polygon launched down its ramp towards +x).
+  const Translation flume = loadCaseFile(testing::sourcePath("cases/impulse-flume.json"));
+  ASSERT_TRUE(flume.ok()) << formatErrors(flume.errors);
+  EXPECT_EQ(flume.spec.probes.front_material, 1);
+  EXPECT_FALSE(flume.spec.probes.front_negative);
+}
+
 TEST(Site, InvalidSitesNameTheField) {
   EXPECT_TRUE(hasError(fromJson(site(kGround, 720, kLayer)), "site.water_level", "floor"));
   EXPECT_TRUE(hasError(fromJson(site(kGround, 885, kLayer)), "site.water_level",
