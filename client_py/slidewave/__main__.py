@@ -550,7 +550,6 @@ def cmd_sweep(args) -> int:
     c = _client(args)
     sweep_id = args.name or f"sweep-{uuid.uuid4().hex[:8]}"
     out = Path(args.out or sweep_id)
-    out.mkdir(parents=True, exist_ok=True)
     jobs = []
     scenarios = {}  # by job id
 
@@ -570,11 +569,12 @@ def cmd_sweep(args) -> int:
     # with what is wrong, and nothing runs. Before 2026-12-23 (third session)
     # the sweep stopped at the first such point with the server's message
     # alone, the runs before it submitted and left running.
-    invalid = []
+    invalid, plan = [], []
     for combo, sc in cases:
         v = c.validate(sc)
         if not v.valid:
             invalid.append((combo, v.violations))
+        plan.append((combo, v))
     if invalid:
         print(f"slidewave sweep: {len(invalid)} of {len(cases)} runs are not valid scenarios; "
               "nothing was submitted:", file=sys.stderr)
@@ -583,6 +583,24 @@ def cmd_sweep(args) -> int:
             for field, why in violations:
                 print(f"  {where}: {field}: {why}", file=sys.stderr)
         return EXIT_INPUT
+    if args.dry_run:
+        # The plan, checked by the server, and nothing submitted.
+        runs = [dict(zip(names, combo), fluid_particles=v.fluid_particles,
+                     estimated_steps=v.estimated_steps) for combo, v in plan]
+        total = sum(r["fluid_particles"] * r["estimated_steps"] for r in runs)
+        if args.json:
+            print(json.dumps({"sweep": sweep_id, "runs": runs, "particle_steps_at_least": total},
+                             indent=2))
+        else:
+            print(f"sweep {sweep_id}: {len(runs)} runs, all valid (dry run: nothing submitted)")
+            print("  ".join(f"{n:>14}" for n in names) + f"  {'particles':>10}  {'steps >=':>10}")
+            for r in runs:
+                print("  ".join(f"{r[n]:>14.6g}" for n in names)
+                      + f"  {r['fluid_particles']:>10}  {r['estimated_steps']:>10}")
+            print(f"at least {total:.3g} particle-steps in all (steps: eq. (10) with the fluid at "
+                  "rest; a run takes more as the flow speeds up)")
+        return EXIT_OK
+    out.mkdir(parents=True, exist_ok=True)
     for combo, sc in cases:
         rid = f"{sweep_id}-" + "-".join(f"{v:g}" for v in combo)
         rid = rid[:64].replace("+", "")
@@ -1000,6 +1018,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", help="sweep id, also the jobs' 'sweep' label; rerunning with the "
                                   "same id reuses the runs that ended and finishes the "
                                   "cancelled ones (default: random)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check every run with the server and print the plan (particles and "
+                        "the fewest steps of each run); submit nothing")
     p = add("safe-level", cmd_safe_level,
             "the highest filling level whose wave stays at or below an elevation (grid, then "
             "bisection)")

@@ -513,6 +513,35 @@ def test_a_sweep_with_an_invalid_run_names_it_and_submits_nothing(server, tmp_pa
                              ".volume: ") for ln in err), p.stderr
     assert not any(ln.startswith("  water_level=7.8, slide.volume=0.6") for ln in err)
     assert Client(server.address).list(label="sweep=bad-grid") == []
+    assert not (tmp_path / "sw").exists()  # nor its output directory
+
+
+def test_a_sweep_dry_run_prints_the_checked_plan_and_submits_nothing(server, tmp_path):
+    # --dry-run: every run checked by the server, its particles and fewest
+    # steps as ValidateScenario gives them, the total; no job, no directory.
+    case = tmp_path / "case.json"
+    case.write_text(json.dumps(TINY_RESERVOIR))
+    p = cli(server, "sweep", str(case), "--vary", "water_level=7.8,7.95", "--vary",
+            "slide.volume=0.5,0.6", "--name", "dry", "--out", str(tmp_path / "sw"), "--dry-run",
+            "--json")
+    assert p.returncode == 0, p.stderr + p.stdout
+    plan = json.loads(p.stdout)
+    c = Client(server.address)
+    want = []
+    for level in (7.8, 7.95):
+        for volume in (0.5, 0.6):
+            sc = copy.deepcopy(TINY_RESERVOIR)
+            sc["site"]["water_level"] = level
+            sc["landslides"][0]["layer"]["volume"] = volume
+            v = c.validate(sc)
+            want.append({"water_level": level, "slide.volume": volume,
+                         "fluid_particles": v.fluid_particles, "estimated_steps": v.estimated_steps})
+    assert plan["runs"] == want
+    assert plan["particle_steps_at_least"] == sum(r["fluid_particles"] * r["estimated_steps"]
+                                                  for r in want)
+    assert c.list(label="sweep=dry") == [] and not (tmp_path / "sw").exists()
+    p = cli(server, "sweep", str(case), "--vary", "water_level=7.8,7.95", "--dry-run")
+    assert p.returncode == 0 and "2 runs, all valid (dry run: nothing submitted)" in p.stdout
 
 
 def test_sweep_rerun_finishes_the_runs_that_were_cancelled(server, tmp_path):
