@@ -2,10 +2,12 @@
 #   docker build -f deploy/Dockerfile -t slidewave .
 FROM debian:12 AS build
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      build-essential cmake pkg-config libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev \
+      build-essential cmake pkg-config git libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev \
       protobuf-compiler libeigen3-dev libhdf5-dev libsqlite3-dev libssl-dev prometheus-cpp-dev libgtest-dev \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
+# .dockerignore keeps a local build/ out (its CMakeCache.txt names another path);
+# .git comes in, and git above, so that the binaries record their commit.
 COPY . .
 RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DSLIDEWAVE_BUILD_TESTS=OFF \
       -DSLIDEWAVE_BUILD_BENCH=OFF \
