@@ -588,9 +588,16 @@ def cmd_sweep(args) -> int:
         runs = [dict(zip(names, combo), fluid_particles=v.fluid_particles,
                      estimated_steps=v.estimated_steps) for combo, v in plan]
         total = sum(r["fluid_particles"] * r["estimated_steps"] for r in runs)
+        # The compute it takes at the rate this server ran your last finished
+        # jobs (their particle-steps per second, the median of up to 10).
+        rates = [j.summary.particle_steps_per_second for j in c.list(state="SUCCEEDED")[-10:]
+                 if j.summary.particle_steps_per_second > 0]
+        rate = float(sorted(rates)[len(rates) // 2]) if rates else None
+        seconds = total / rate if rate else None
         if args.json:
-            print(json.dumps({"sweep": sweep_id, "runs": runs, "particle_steps_at_least": total},
-                             indent=2))
+            print(json.dumps({"sweep": sweep_id, "runs": runs, "particle_steps_at_least": total,
+                              "rate_of_recent_jobs": rate, "recent_jobs": len(rates),
+                              "compute_seconds_at_least": seconds}, indent=2))
         else:
             print(f"sweep {sweep_id}: {len(runs)} runs, all valid (dry run: nothing submitted)")
             print("  ".join(f"{n:>14}" for n in names) + f"  {'particles':>10}  {'steps >=':>10}")
@@ -599,6 +606,11 @@ def cmd_sweep(args) -> int:
                       + f"  {r['fluid_particles']:>10}  {r['estimated_steps']:>10}")
             print(f"at least {total:.3g} particle-steps in all (steps: eq. (10) with the fluid at "
                   "rest; a run takes more as the flow speeds up)")
+            if seconds is not None:
+                print(f"at least {seconds / 60:.3g} min of compute at {rate:.3g} particle-steps/s, "
+                      f"the median rate of your last {len(rates)} finished job"
+                      f"{'s' if len(rates) > 1 else ''} here (runs side by side in several "
+                      "slots share the cores: about the sweep's wall time)")
         return EXIT_OK
     out.mkdir(parents=True, exist_ok=True)
     for combo, sc in cases:

@@ -539,6 +539,17 @@ def test_a_sweep_dry_run_prints_the_checked_plan_and_submits_nothing(server, tmp
     assert plan["runs"] == want
     assert plan["particle_steps_at_least"] == sum(r["fluid_particles"] * r["estimated_steps"]
                                                   for r in want)
+    # The compute at the median rate of this client's last finished jobs.
+    done = [j for j in c.list(state="SUCCEEDED")][-10:]
+    rates = sorted(j.summary.particle_steps_per_second for j in done
+                   if j.summary.particle_steps_per_second > 0)
+    assert plan["recent_jobs"] == len(rates)
+    if rates:
+        assert plan["rate_of_recent_jobs"] == rates[len(rates) // 2]
+        assert plan["compute_seconds_at_least"] == plan["particle_steps_at_least"] / \
+            rates[len(rates) // 2]
+    else:
+        assert plan["rate_of_recent_jobs"] is None and plan["compute_seconds_at_least"] is None
     assert c.list(label="sweep=dry") == [] and not (tmp_path / "sw").exists()
     p = cli(server, "sweep", str(case), "--vary", "water_level=7.8,7.95", "--dry-run")
     assert p.returncode == 0 and "2 runs, all valid (dry run: nothing submitted)" in p.stdout
