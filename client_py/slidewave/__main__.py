@@ -353,38 +353,47 @@ def cmd_delete(args) -> int:
     return EXIT_OK
 
 
-def cmd_xdmf(args) -> int:
-    from slidewave.results import Result, write_xdmf
+def _result_command(args, name: str, work) -> int:
+    """Opens args.file as a result file, runs work(result) -> (JSON object,
+    text) and prints it; a file that is not a readable slidewave result is
+    exit 2, named (slidewave xdmf, series)."""
+    from slidewave.results import Result
 
     try:
-        with Result(args.file) as r:  # a file that is not a slidewave result is refused here
-            n = r.snapshot_count
-        out = write_xdmf(args.file)
+        with Result(args.file) as r:
+            obj, text = work(r)
     except (OSError, KeyError, ValueError) as e:
-        print(f"slidewave xdmf: {args.file}: {e}", file=sys.stderr)
+        print(f"slidewave {name}: {args.file}: {e}", file=sys.stderr)
         return EXIT_INPUT
-    _out(args, {"path": str(args.file), "xdmf": str(out), "snapshots": n},
-         f"{out} ({n} snapshots of {args.file})")
+    _out(args, obj, text)
     return EXIT_OK
 
 
+def cmd_xdmf(args) -> int:
+    from slidewave.results import write_xdmf
+
+    def work(r):
+        n, out = r.snapshot_count, write_xdmf(args.file)
+        return ({"path": str(args.file), "xdmf": str(out), "snapshots": n},
+                f"{out} ({n} snapshots of {args.file})")
+
+    return _result_command(args, "xdmf", work)
+
+
 def cmd_series(args) -> int:
-    from slidewave.results import Result, write_series_csv
+    from slidewave.results import write_series_csv
 
     out = Path(args.out) if args.out else Path(args.file).with_suffix(".csv")
     if out.suffix.lower() != ".csv":  # `--out case.json` would replace the case file
         print(f"slidewave series: --out {out}: must end in .csv", file=sys.stderr)
         return EXIT_INPUT
-    try:
-        with Result(args.file) as r:
-            write_series_csv(r, out)
-            samples = len(r.time)
-    except (OSError, KeyError, ValueError) as e:
-        print(f"slidewave series: {args.file}: {e}", file=sys.stderr)
-        return EXIT_INPUT
-    _out(args, {"path": str(args.file), "csv": str(out), "samples": samples},
-         f"{out} ({samples} samples of {args.file})")
-    return EXIT_OK
+
+    def work(r):
+        write_series_csv(r, out)
+        return ({"path": str(args.file), "csv": str(out), "samples": len(r.time)},
+                f"{out} ({len(r.time)} samples of {args.file})")
+
+    return _result_command(args, "series", work)
 
 
 def cmd_download(args) -> int:
@@ -1064,26 +1073,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--martin-moyce", metavar="A", type=float,
                    help="compare the front with Martin & Moyce (1952) for a column of width A (m)")
     p.set_defaults(fn=None)
-    p = sub.add_parser(
-        "xdmf", help="(re)write the XDMF file beside a result file, through which ParaView "
-                     "reads its snapshots (after a rename; no server)",
-        description="Writes RESULT.xdmf beside RESULT.h5, as slidewave-run writes it: ParaView "
-                    "opens it and reads the snapshots as a time series. The XDMF file points into "
-                    "the HDF5 file by its name, so a renamed or moved result needs a new one.")
-    p.add_argument("file", metavar="RESULT.h5")
-    p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
-    p.set_defaults(fn=cmd_xdmf)
-    p = sub.add_parser(
-        "series", help="a result's probe time series as a CSV table (no server)",
-        description="Writes the probe time series of a result file as CSV, one row per sample: "
+    def on_a_result(name, fn, help_, description):  # a command on a result file, no server
+        p = sub.add_parser(name, help=help_, description=description)
+        p.add_argument("file", metavar="RESULT.h5")
+        p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+        p.set_defaults(fn=fn)
+        return p
+
+    on_a_result("xdmf", cmd_xdmf,
+                "(re)write the XDMF file beside a result file, through which ParaView reads its "
+                "snapshots (after a rename; no server)",
+                "Writes RESULT.xdmf beside RESULT.h5, as slidewave-run writes it: ParaView opens "
+                "it and reads the snapshots as a time series. The XDMF file points into the HDF5 "
+                "file by its name, so a renamed or moved result needs a new one.")
+    p = on_a_result("series", cmd_series,
+                    "a result's probe time series as a CSV table (no server)",
+                    "Writes the probe time series of a result file as CSV, one row per sample: "
                     "time_s, step, dt_s, front_m, 'gauge NAME m' per gauge (empty where dry), "
                     "'runup NAME m' per run-up probe (above its still water; empty while the "
                     "bank is dry), 'overtopping NAME m2/m' per crest, 'kinetic_energy NAME J/m' "
                     "per material, removed. Numbers are the file's doubles to the bit.")
-    p.add_argument("file", metavar="RESULT.h5")
     p.add_argument("--out", metavar="FILE.csv", help="default: RESULT.csv beside the result")
-    p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
-    p.set_defaults(fn=cmd_series)
     p = sub.add_parser(
         "impulse", help="Heller & Hager's empirical 2D impulse wave for a slide (no server)",
         description="The maximum wave of a slide entering still water by Heller & Hager's 2D "
