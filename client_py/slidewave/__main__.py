@@ -116,10 +116,33 @@ def _named(names: list, k: int, kind: str) -> str:
     return names[k] if k < len(names) else f"{kind}{k}"
 
 
+def _probe_lines(s, tops: list, dx: float, prefix: str = "") -> list[str]:
+    """The probe maxima of a job summary (or of a running job's so_far) as
+    `status` prints them: each run-up (capped at the top of its bank where it
+    got there), each crest's overtopping, each gauge's highest surface."""
+    from slidewave.safety import capped_text
+
+    lines = []
+    for k, (ru, t) in enumerate(zip(s.max_runup, s.max_runup_time)):
+        still = (f" ({s.runup_still_water_level[k] + ru:.2f} m)"
+                 if k < len(s.runup_still_water_level) else "")
+        top = tops[k] if k < len(tops) else None
+        lines.append(f"  {prefix}run-up on {_named(s.runup_names, k, 'bank')}: " + (
+            "dry" if math.isinf(ru) else
+            f"max {ru:.4f} m above still water{still} at t = {t:.4f} s"
+            + capped_text(ru, top, dx)))
+    for k, o in enumerate(s.overtopping):
+        lines.append(f"  {prefix}overtopping past {_named(s.crest_names, k, 'crest')}: {o:.4g} m2/m")
+    for k, g in enumerate(s.max_gauge):
+        lines.append(f"  {prefix}{_named(s.gauge_names, k, 'gauge')} (gauge): "
+                     + ("dry" if math.isnan(g) else f"max elevation {g:.4f} m"))
+    return lines
+
+
 def _job_text(job, scenario: dict | None = None) -> str:
     """The job as `status` prints it; with its scenario, a run-up that reached
     the top of its bank says so (safety.over_the_top)."""
-    from slidewave.safety import bank_tops, capped_text
+    from slidewave.safety import bank_tops
 
     tops = bank_tops(scenario) if scenario else []
     dx = float(scenario.get("numerics", {}).get("dx", 0.0)) if scenario else 0.0
@@ -132,25 +155,16 @@ def _job_text(job, scenario: dict | None = None) -> str:
         lines.append(f"  t = {p.simulated_time:.4g} of {p.duration:.4g} s ({100 * p.fraction:.0f} %), "
                      f"step {p.step}, dt {p.dt:.3g} s, wall {p.wall_seconds:.1f} s, "
                      f"about {p.eta_seconds:.0f} s to go, {p.threads} threads")
+    so = job.so_far if job.state == "RUNNING" else None
+    if so is not None:  # the maxima so far of a running job (Job.so_far)
+        lines += _probe_lines(so, tops, dx, "so far, ")
     if s.steps:
         lines.append(f"  {s.steps} steps, t = {s.simulated_time:.4g} s, wall {s.wall_seconds:.1f} s, "
                      f"{s.fluid_particles} fluid particles ({s.particle_steps_per_second:.3g} "
                      f"particle-steps/s)" + (f", build {s.build}" if s.build else ""))
         lines.append(f"  front: farthest at x = {s.max_front:.4f} m at t = {s.max_front_time:.4f} s"
                      + (" (the slide runs towards -x)" if s.front_towards_negative else ""))
-        for k, (ru, t) in enumerate(zip(s.max_runup, s.max_runup_time)):
-            still = (f" ({s.runup_still_water_level[k] + ru:.2f} m)"
-                     if k < len(s.runup_still_water_level) else "")
-            top = tops[k] if k < len(tops) else None
-            lines.append(f"  run-up on {_named(s.runup_names, k, 'bank')}: " + (
-                "dry" if math.isinf(ru) else
-                f"max {ru:.4f} m above still water{still} at t = {t:.4f} s"
-                + capped_text(ru, top, dx)))
-        for k, o in enumerate(s.overtopping):
-            lines.append(f"  overtopping past {_named(s.crest_names, k, 'crest')}: {o:.4g} m2/m")
-        for k, g in enumerate(s.max_gauge):
-            lines.append(f"  {_named(s.gauge_names, k, 'gauge')} (gauge): "
-                         + ("dry" if math.isnan(g) else f"max elevation {g:.4f} m"))
+        lines += _probe_lines(s, tops, dx)
         for k, (peak, since) in enumerate(zip(s.peak_kinetic_energy, s.at_rest_since)):
             name = s.materials[k] if k < len(s.materials) else f"material {k}"
             lines.append(f"  {name}: kinetic energy peak {peak:.3g} J/m; " + (

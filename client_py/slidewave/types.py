@@ -95,6 +95,11 @@ class Job:
     # A RUNNING job's latest progress report (None before its first since the
     # server started, and once it has ended).
     progress: Progress | None = None
+    # A RUNNING job's probe maxima so far (max_runup, max_runup_time,
+    # max_gauge, overtopping, with the probes' names): None before its first
+    # sample, once it has ended (its summary has them), and from servers
+    # before 2026-12-23 (third session).
+    so_far: JobSummary | None = None
 
     @property
     def done(self) -> bool:
@@ -105,12 +110,14 @@ class Job:
         return cls(j.id, STATES.get(j.state, str(j.state)), j.scenario_name, j.request_id,
                    j.priority, dict(j.labels), j.create_time, j.start_time, j.end_time,
                    j.failure_reason, j.last_seq, JobSummary.from_pb(j.summary), j.continues,
-                   Progress.from_pb(j.progress) if j.HasField("progress") else None)
+                   Progress.from_pb(j.progress) if j.HasField("progress") else None,
+                   JobSummary.from_pb(j.so_far) if j.HasField("so_far") else None)
 
     def to_dict(self) -> dict:
-        d = {k: v for k, v in self.__dict__.items() if k not in ("summary", "progress")}
+        d = {k: v for k, v in self.__dict__.items() if k not in ("summary", "progress", "so_far")}
         d["summary"] = self.summary.to_dict()
         d["progress"] = dict(self.progress.__dict__) if self.progress else None
+        d["so_far"] = self.so_far.to_dict() if self.so_far else None
         return d
 
 

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "core/build_info.hpp"
+#include "scenario/scenario.hpp"
 
 namespace slidewave::server {
 namespace {
@@ -83,6 +84,63 @@ v1::JobSummary runFields(const RunSummary& sum) {
                                              static_cast<double>(sum.steps_run) / sum.wall_seconds
                                        : 0.0);
   return js;
+}
+
+void startMaxima(v1::JobSummary& js, const bool* front_negative) {
+  js.clear_max_gauge();
+  js.clear_max_runup();
+  js.clear_max_runup_time();
+  js.clear_overtopping();
+  js.clear_max_front();
+  js.clear_max_front_time();
+  js.clear_front_towards_negative();
+  if (front_negative) {
+    js.set_front_towards_negative(*front_negative);
+    js.set_max_front((*front_negative ? 1.0 : -1.0) * std::numeric_limits<double>::infinity());
+  }
+}
+
+void foldSample(const v1::SampleEvent& s, const bool* front_negative, v1::JobSummary& js) {
+  if (front_negative &&
+      (*front_negative ? s.front() < js.max_front() : s.front() > js.max_front())) {
+    js.set_max_front(s.front());
+    js.set_max_front_time(s.time());
+  }
+  while (js.max_gauge_size() < s.gauges_size())
+    js.add_max_gauge(std::numeric_limits<double>::quiet_NaN());
+  for (int g = 0; g < s.gauges_size(); ++g) {
+    const double cur = js.max_gauge(g), v = s.gauges(g);
+    if (std::isfinite(v) && (!std::isfinite(cur) || v > cur)) js.set_max_gauge(g, v);
+  }
+  while (js.max_runup_size() < s.runup_size()) {
+    js.add_max_runup(-std::numeric_limits<double>::infinity());
+    js.add_max_runup_time(0.0);
+  }
+  for (int b = 0; b < s.runup_size(); ++b) {
+    if (s.runup(b) > js.max_runup(b)) {
+      js.set_max_runup(b, s.runup(b));
+      js.set_max_runup_time(b, s.time());
+    }
+  }
+  js.clear_overtopping();
+  for (double o : s.overtopping()) js.add_overtopping(o);
+}
+
+void nameProbes(const v1::Scenario& sc, v1::JobSummary& js) {
+  const scenario::ProbeInfo names = scenario::probeInfo(sc);
+  js.clear_runup_names();
+  js.clear_runup_still_water_level();
+  js.clear_gauge_names();
+  js.clear_crest_names();
+  if (static_cast<int>(names.runup.size()) == js.max_runup_size())
+    for (std::size_t b = 0; b < names.runup.size(); ++b) {
+      js.add_runup_names(names.runup[b]);
+      js.add_runup_still_water_level(names.runup_still_water[b]);
+    }
+  if (static_cast<int>(names.gauges.size()) == js.max_gauge_size())
+    for (const std::string& n : names.gauges) js.add_gauge_names(n);
+  if (static_cast<int>(names.crests.size()) == js.overtopping_size())
+    for (const std::string& n : names.crests) js.add_crest_names(n);
 }
 
 void addRunFields(const v1::JobSummary& run, v1::JobSummary& js) {

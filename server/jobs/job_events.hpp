@@ -25,6 +25,18 @@ v1::JobSummary runFields(const RunSummary& sum);
 // job's summary, adding its wall time to the runs before.
 void addRunFields(const v1::JobSummary& run, v1::JobSummary& js);
 
+// The probe maxima of a job's samples, one sample at a time (the job
+// summary's, and a running job's so far, Job.so_far): startMaxima clears
+// them; foldSample takes one sample into the run-up per bank (its largest and
+// when), the gauges' highest surface, the overtopping of the latest sample
+// and, given the front's way (front_negative: a slide running towards -x,
+// its farthest the smallest x), the front's farthest and when.
+void startMaxima(v1::JobSummary& js, const bool* front_negative);
+void foldSample(const v1::SampleEvent& s, const bool* front_negative, v1::JobSummary& js);
+// The probes' names and the run-up probes' still-water levels, where their
+// numbers match the maxima's (a job with no sample yet has none).
+void nameProbes(const v1::Scenario& sc, v1::JobSummary& js);
+
 // Since when a sampled quantity (a material's kinetic energy) has stayed
 // below `share` of its peak, fed the samples in time order: the time of the
 // first sample after the last one at or above share x peak, NaN while the

@@ -116,44 +116,17 @@ bool isFullDisk(const std::error_code& e) {
 // is its smallest x where the probe follows a slide running towards -x
 // (front_negative, the Case's probes.front_negative).
 void summarizeSamples(Store& store, const JobRecord& rec, bool front_negative, v1::JobSummary& js) {
-  const std::string& id = rec.id;
-  js.clear_max_gauge();
-  js.clear_max_runup();
-  js.clear_max_runup_time();
-  js.clear_overtopping();
   js.clear_peak_kinetic_energy();
   js.clear_at_rest_since();
-  js.set_front_towards_negative(front_negative);
-  js.set_max_front((front_negative ? 1.0 : -1.0) * std::numeric_limits<double>::infinity());
+  startMaxima(js, &front_negative);
   std::vector<RestTracker> rest;
-  store.forEachEvent(id, [&](const v1::JobEvent& ev) {
+  store.forEachEvent(rec.id, [&](const v1::JobEvent& ev) {
     if (!ev.has_sample()) return;
     const v1::SampleEvent& s = ev.sample();
     if (rest.size() < static_cast<std::size_t>(s.kinetic_energy_size()))
       rest.resize(s.kinetic_energy_size());
     for (int m = 0; m < s.kinetic_energy_size(); ++m) rest[m].add(s.time(), s.kinetic_energy(m));
-    if (front_negative ? s.front() < js.max_front() : s.front() > js.max_front()) {
-      js.set_max_front(s.front());
-      js.set_max_front_time(s.time());
-    }
-    while (js.max_gauge_size() < s.gauges_size())
-      js.add_max_gauge(std::numeric_limits<double>::quiet_NaN());
-    for (int g = 0; g < s.gauges_size(); ++g) {
-      const double cur = js.max_gauge(g), v = s.gauges(g);
-      if (std::isfinite(v) && (!std::isfinite(cur) || v > cur)) js.set_max_gauge(g, v);
-    }
-    while (js.max_runup_size() < s.runup_size()) {
-      js.add_max_runup(-std::numeric_limits<double>::infinity());
-      js.add_max_runup_time(0.0);
-    }
-    for (int b = 0; b < s.runup_size(); ++b) {
-      if (s.runup(b) > js.max_runup(b)) {
-        js.set_max_runup(b, s.runup(b));
-        js.set_max_runup_time(b, s.time());
-      }
-    }
-    js.clear_overtopping();
-    for (double o : s.overtopping()) js.add_overtopping(o);
+    foldSample(s, &front_negative, js);
   });
   js.clear_materials();
   for (const RestTracker& r : rest) {
@@ -162,21 +135,7 @@ void summarizeSamples(Store& store, const JobRecord& rec, bool front_negative, v
   }
   if (rec.scenario.materials_size() == static_cast<int>(rest.size()))
     for (const auto& m : rec.scenario.materials()) js.add_materials(m.name());
-  // Names only where they match the series (a job with no sample yet has none).
-  const scenario::ProbeInfo names = scenario::probeInfo(rec.scenario);
-  js.clear_runup_names();
-  js.clear_runup_still_water_level();
-  js.clear_gauge_names();
-  js.clear_crest_names();
-  if (static_cast<int>(names.runup.size()) == js.max_runup_size())
-    for (std::size_t b = 0; b < names.runup.size(); ++b) {
-      js.add_runup_names(names.runup[b]);
-      js.add_runup_still_water_level(names.runup_still_water[b]);
-    }
-  if (static_cast<int>(names.gauges.size()) == js.max_gauge_size())
-    for (const std::string& n : names.gauges) js.add_gauge_names(n);
-  if (static_cast<int>(names.crests.size()) == js.overtopping_size())
-    for (const std::string& n : names.crests) js.add_crest_names(n);
+  nameProbes(rec.scenario, js);
 }
 
 }  // namespace

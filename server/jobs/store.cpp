@@ -2,6 +2,8 @@
 
 #include <chrono>
 
+#include "jobs/job_events.hpp"
+
 namespace slidewave::server {
 namespace {
 
@@ -85,6 +87,7 @@ v1::Job JobRecord::toProto() const {
   j.set_last_seq(last_seq);
   j.set_continues(continues);
   if (progress && state == v1::RUNNING) *j.mutable_progress() = *progress;
+  if (so_far && state == v1::RUNNING) *j.mutable_so_far() = *so_far;
   return j;
 }
 
@@ -222,6 +225,10 @@ JobRecord Store::readRow(sqlite3_stmt* st) {
   r.continues = text(st, 14);
   if (const auto it = progress_.find(r.id); it != progress_.end() && r.state == v1::RUNNING)
     r.progress = it->second;
+  if (const auto it = so_far_.find(r.id); it != so_far_.end() && r.state == v1::RUNNING) {
+    r.so_far = it->second;
+    nameProbes(r.scenario, *r.so_far);
+  }
   return r;
 }
 
@@ -327,13 +334,36 @@ std::int64_t Store::appendLocked(const std::string& id, v1::JobEvent& ev) {
     Stmt u(db_, "UPDATE jobs SET state = ?2 WHERE id = ?1");
     u.bind(1, id).bind(2, static_cast<std::int64_t>(ev.state().state()));
     u.step();
-    if (ev.state().state() != v1::RUNNING) progress_.erase(id);
+    if (ev.state().state() != v1::RUNNING) {
+      progress_.erase(id);
+      so_far_.erase(id);
+    }
   }
   if (ev.has_progress()) progress_[id] = ev.progress();
   Stmt e(db_, "INSERT INTO events (job_id, seq, data) VALUES (?1, ?2, ?3)");
   e.bind(1, id).bind(2, seq).blob(3, ev.SerializeAsString());
   e.step();
+  // Maxima are idempotent: a sample the first scan already read (this one)
+  // or one appended again changes nothing.
+  if (ev.has_sample()) foldSoFarLocked(id, ev.sample());
   return seq;
+}
+
+void Store::foldSoFarLocked(const std::string& id, const v1::SampleEvent& s) {
+  auto it = so_far_.find(id);
+  if (it == so_far_.end()) {
+    v1::JobSummary js;
+    startMaxima(js, nullptr);
+    Stmt q(db_, "SELECT data FROM events WHERE job_id = ?1 ORDER BY seq");
+    q.bind(1, id);
+    while (q.step()) {
+      v1::JobEvent ev;
+      ev.ParseFromString(text(q.get(), 0));
+      if (ev.has_sample()) foldSample(ev.sample(), nullptr, js);
+    }
+    it = so_far_.emplace(id, std::move(js)).first;
+  }
+  foldSample(s, nullptr, it->second);
 }
 
 std::int64_t Store::copyRunEvents(const std::string& from, const std::string& to) {
@@ -429,6 +459,7 @@ void Store::remove(const std::string& id) {
     return 0;
   });
   progress_.erase(id);
+  so_far_.erase(id);
 }
 
 }  // namespace slidewave::server

@@ -41,6 +41,9 @@ struct JobRecord {
   // A RUNNING job's latest progress event, kept in memory by the store (so
   // none for a job that has not reported since the server started).
   std::optional<v1::ProgressEvent> progress;
+  // A RUNNING job's probe maxima so far (Job.so_far), kept by the store from
+  // the sample events it appends; none before the job's first sample.
+  std::optional<v1::JobSummary> so_far;
 
   bool terminal() const {
     return state == v1::SUCCEEDED || state == v1::FAILED || state == v1::CANCELLED;
@@ -127,6 +130,13 @@ class Store {
   sqlite3* db_ = nullptr;
   // Each RUNNING job's latest progress event (with mu_ held): Job.progress.
   std::map<std::string, v1::ProgressEvent> progress_;
+  // Each job's probe maxima over its sample events (with mu_ held):
+  // Job.so_far. Made at the first sample a job appends since the server
+  // started, from the samples its log already holds (a run resumed after a
+  // restart, a continue_job's copy), then one sample at a time; dropped when
+  // the job leaves RUNNING (it runs again: made again) or is removed.
+  std::map<std::string, v1::JobSummary> so_far_;
+  void foldSoFarLocked(const std::string& id, const v1::SampleEvent& s);
 
   struct Queued {
     std::string id;

@@ -464,6 +464,52 @@ def test_cli_is_quiet_when_its_reader_goes_away(server, tmp_path):
     assert p.wait(60) == 141 and err == "", err
 
 
+def test_status_of_a_running_job_gives_its_maxima_so_far(server, tmp_path):
+    # Job.so_far: a RUNNING job's run-up, overtopping and gauges so far, those
+    # of its samples up to last_seq; `slidewave status` prints them ("so far,
+    # run-up on ...") before the job has ended. Before 2026-12-23 (third
+    # session) status gave a running job's progress only.
+    c = Client(server.address)
+    case = copy.deepcopy(TINY_RESERVOIR)
+    case["numerics"]["duration"] = 30.0  # minutes of wall time: it runs while we look
+    job = c.submit(case, request_id="so-far")
+    try:
+        now = None
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            now = c.get(job.id)
+            if (now.state == "RUNNING" and now.so_far is not None and len(now.so_far.max_runup)
+                    and np.isfinite(now.so_far.max_runup[0])):
+                break
+            time.sleep(0.2)
+        assert now.state == "RUNNING" and now.so_far is not None, now
+        samples, last = [], now.last_seq
+        for ev in c.watch(job.id):
+            if ev.kind == "sample":
+                samples.append(ev.sample)
+            if ev.seq >= last:
+                break
+        runup = np.array([s.runup[0] for s in samples])
+        k = int(np.argmax(runup))
+        assert now.so_far.max_runup[0] == runup[k]
+        assert now.so_far.max_runup_time[0] == samples[k].time
+        assert list(now.so_far.overtopping) == list(samples[-1].overtopping)
+        assert now.so_far.runup_names == ["opposite_bank"] and now.so_far.crest_names == ["crest0"]
+        assert now.so_far.steps == 0 and not len(now.summary.max_runup)
+        p = cli(server, "status", job.id)
+        assert p.returncode == 0, p.stderr
+        lines = [ln for ln in p.stdout.splitlines() if ln.startswith("  so far, run-up on ")]
+        assert len(lines) == 1 and lines[0].startswith(
+            "  so far, run-up on opposite_bank: max "), p.stdout
+        assert "  so far, overtopping past crest0: " in p.stdout
+        assert json.loads(cli(server, "status", job.id, "--json").stdout)["so_far"] is not None
+    finally:
+        c.cancel(job.id)
+    done = c.wait(job.id, timeout=120)
+    assert done.state == "CANCELLED" and done.so_far is None
+    assert "so far" not in cli(server, "status", job.id).stdout
+
+
 def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     case = tmp_path / "case.json"
     case.write_text(json.dumps(TINY_RESERVOIR))

@@ -76,19 +76,44 @@ inline v1::Job submit(ServerProcess& srv, const v1::Scenario& sc, const std::str
   return job;
 }
 
-inline std::vector<v1::JobEvent> watch(ServerProcess& srv, const std::string& id,
-                                       std::int64_t from = 0) {
+// Reads the job's events from WatchJob, from sequence number `from`, handing
+// each to `more` until it returns false (the stream is then cancelled) or
+// the stream ends with the job; the stream's status (OK when cut short).
+template <class Fn>
+grpc::Status readEvents(ServerProcess& srv, const std::string& id, std::int64_t from, Fn&& more) {
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
   v1::WatchJobRequest req;
   req.set_job_id(id);
   req.set_from_seq(from);
   auto reader = srv.stub().WatchJob(&ctx, req);
-  std::vector<v1::JobEvent> out;
   v1::JobEvent ev;
-  while (reader->Read(&ev)) out.push_back(ev);
+  bool cut = false;
+  while (!cut && reader->Read(&ev)) cut = !more(ev);
+  if (cut) ctx.TryCancel();
   const grpc::Status st = reader->Finish();
+  return cut ? grpc::Status::OK : st;
+}
+
+inline std::vector<v1::JobEvent> watch(ServerProcess& srv, const std::string& id,
+                                       std::int64_t from = 0) {
+  std::vector<v1::JobEvent> out;
+  const grpc::Status st = readEvents(srv, id, from, [&](const v1::JobEvent& ev) {
+    out.push_back(ev);
+    return true;
+  });
   EXPECT_TRUE(st.ok()) << st.error_message();
+  return out;
+}
+
+// The job's events up to sequence number `last` (a running job's so far).
+inline std::vector<v1::JobEvent> eventsUpTo(ServerProcess& srv, const std::string& id,
+                                            std::int64_t last) {
+  std::vector<v1::JobEvent> out;
+  readEvents(srv, id, 0, [&](const v1::JobEvent& ev) {
+    out.push_back(ev);
+    return ev.seq() < last;
+  });
   return out;
 }
 
@@ -139,20 +164,15 @@ inline v1::Job submitContinuing(ServerProcess& srv, const v1::Scenario& sc, cons
 // the cancel was asked (not if the job ended first).
 inline std::vector<v1::SampleEvent> cancelAtSample(ServerProcess& srv, const std::string& id,
                                                    double t, bool* cancelled) {
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
-  v1::WatchJobRequest req;
-  req.set_job_id(id);
-  auto reader = srv.stub().WatchJob(&ctx, req);
   std::vector<v1::SampleEvent> samples;
-  v1::JobEvent ev;
   *cancelled = false;
-  while (reader->Read(&ev)) {
-    if (!ev.has_sample()) continue;
+  const grpc::Status st = readEvents(srv, id, 0, [&](const v1::JobEvent& ev) {
+    if (!ev.has_sample()) return true;
     samples.push_back(ev.sample());
     if (!*cancelled && ev.sample().time() >= t) *cancelled = cancelJob(srv, id);
-  }
-  EXPECT_TRUE(reader->Finish().ok());
+    return true;
+  });
+  EXPECT_TRUE(st.ok());
   return samples;
 }
 

@@ -30,6 +30,7 @@ namespace {
 
 using testing::cancelAtSample;
 using testing::cancelJob;
+using testing::eventsUpTo;
 using testing::get;
 using testing::ServerProcess;
 using testing::smallCase;
@@ -610,6 +611,70 @@ TEST(Server, AKilledServerLosesNoJobAndNoEvent) {
   EXPECT_TRUE(requeued);
   watch(srv, waiting.id());
   EXPECT_EQ(get(srv, waiting.id()).state(), v1::SUCCEEDED);
+}
+
+// The far wall's run-up maximum and its time over the samples of `evs`.
+std::pair<double, double> runupMax(const std::vector<v1::JobEvent>& evs) {
+  double best = -std::numeric_limits<double>::infinity(), at = 0.0;
+  for (const auto& ev : evs)
+    if (ev.has_sample() && ev.sample().runup(0) > best) {
+      best = ev.sample().runup(0);
+      at = ev.sample().time();
+    }
+  return {best, at};
+}
+
+// A RUNNING job's maxima so far (Job.so_far): those of every sample in its
+// log up to its last_seq, to the bit; across a kill and restart of the
+// server too, whose store starts with none in memory and reads the samples
+// of the job's first run back (the maximum stays the first run's). Before
+// 2026-12-23 (third session) a running job had no maxima until it ended.
+TEST(Server, ARunningJobsMaximaSoFarAreThoseOfItsWholeLog) {
+  ServerProcess srv(dataDir("so-far"), {"--slots", "1"});
+  const v1::Job job = submit(srv, smallCase(10.0), "so-far");
+  ASSERT_EQ(waitState(srv, job.id(), v1::RUNNING, 20), v1::RUNNING);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  v1::Job now = get(srv, job.id());
+  ASSERT_EQ(now.state(), v1::RUNNING) << "it ended before it was looked at";
+  ASSERT_TRUE(now.has_so_far());
+  auto evs = eventsUpTo(srv, job.id(), now.last_seq());
+  ASSERT_EQ(static_cast<std::int64_t>(evs.size()), now.last_seq());
+  const auto [first, first_t] = runupMax(evs);
+  ASSERT_EQ(now.so_far().max_runup_size(), 1);
+  EXPECT_EQ(now.so_far().max_runup(0), first);
+  EXPECT_EQ(now.so_far().max_runup_time(0), first_t);
+  ASSERT_EQ(now.so_far().runup_names_size(), 1);
+  EXPECT_EQ(now.so_far().runup_names(0), "far wall");
+  EXPECT_EQ(now.so_far().steps(), 0);  // not a summary: the finished job's has them
+  EXPECT_FALSE(now.summary().max_runup_size());
+
+  srv.restart();  // kill -9, then the same data directory: the job runs again
+  double resumed_from = -1.0;
+  for (int k = 0; k < 600 && resumed_from < 0.0; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    now = get(srv, job.id());
+    if (now.state() != v1::RUNNING || !now.has_so_far()) continue;
+    evs = eventsUpTo(srv, job.id(), now.last_seq());
+    bool requeued = false;
+    for (const auto& ev : evs) {
+      if (ev.has_state() && ev.state().state() == v1::QUEUED &&
+          ev.state().reason().find("restarted") != std::string::npos)
+        requeued = true;
+      if (requeued && ev.has_sample()) {
+        resumed_from = ev.sample().time();
+        break;
+      }
+    }
+  }
+  ASSERT_GT(resumed_from, 0.0) << "no sample of the second run seen while it ran";
+  const auto [all, all_t] = runupMax(evs);
+  EXPECT_EQ(now.so_far().max_runup(0), all);
+  EXPECT_EQ(now.so_far().max_runup_time(0), all_t);
+  EXPECT_LT(all_t, resumed_from);  // the first run's maximum, read back from the log
+  watch(srv, job.id());
+  const v1::Job done = get(srv, job.id());
+  EXPECT_EQ(done.state(), v1::SUCCEEDED);
+  EXPECT_FALSE(done.has_so_far());  // ended: its summary has the maxima
 }
 
 // A crash in the middle of writing a checkpoint (the test hook ends the
