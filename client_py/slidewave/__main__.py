@@ -76,9 +76,16 @@ class Bar:
 
                 self._tqdm = tqdm(total=total, desc=desc, unit="s", file=sys.stderr,
                                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} s "
-                                             "[{elapsed}<{remaining}]")
+                                             "[{elapsed}<{remaining}{postfix}]")
             except ImportError:
                 self.desc = desc
+        self.extra = ""
+
+    def note(self, text: str) -> None:
+        """A note after the bar (the run-up so far), shown from the next update."""
+        if self._tqdm is not None:
+            self._tqdm.set_postfix_str(text, refresh=False)
+        self.extra = text
 
     def update_to(self, n: float) -> None:
         if not self.enabled:
@@ -87,8 +94,8 @@ class Bar:
         if self._tqdm is not None:
             self._tqdm.update(n - self.n)
         else:
-            print(f"\r{self.desc}: {100 * n / self.total if self.total else 100:5.1f} %", end="",
-                  file=sys.stderr, flush=True)
+            print(f"\r{self.desc}: {100 * n / self.total if self.total else 100:5.1f} %"
+                  + (f", {self.extra}" if self.extra else ""), end="", file=sys.stderr, flush=True)
         self.n = n
 
     def close(self) -> None:
@@ -208,9 +215,10 @@ def _event_dict(ev) -> dict:
 
 
 def _follow(c, job_id: str, args, show_events: bool = False) -> object:
-    """Follows a job with a progress bar (simulated time over total) and
+    """Follows a job with a progress bar (simulated time over total; after
+    it the highest run-up so far on the first bank, from the samples) and
     returns the final Job."""
-    bar = None
+    bar, runup = None, -math.inf
     for ev in c.watch(job_id):
         if args.json and show_events:
             print(json.dumps(_event_dict(ev)), flush=True)
@@ -219,7 +227,13 @@ def _follow(c, job_id: str, args, show_events: bool = False) -> object:
         if ev.kind == "progress":
             if bar is None:
                 bar = Bar(ev.progress.duration, f"job {job_id[:8]}", enabled=not args.no_progress)
+                if math.isfinite(runup):
+                    bar.note(f"run-up so far {runup:.2f} m")
             bar.update_to(ev.progress.simulated_time)
+        elif ev.kind == "sample" and len(ev.sample.runup) and ev.sample.runup[0] > runup:
+            runup = float(ev.sample.runup[0])
+            if bar is not None and math.isfinite(runup):
+                bar.note(f"run-up so far {runup:.2f} m")
         elif ev.kind == "state" and ev.state.state in ("SUCCEEDED",) and bar is not None:
             bar.update_to(bar.total)
     if bar is not None:
@@ -343,15 +357,17 @@ def cmd_list(args) -> int:
     if args.json:
         print(json.dumps([j.to_dict() for j in jobs], indent=2))
         return EXIT_OK
-    print(f"{'job':<34} {'state':<10} {'scenario':<24} {'progress':>13} {'max run-up':>11}")
+    print(f"{'job':<34} {'state':<10} {'scenario':<24} {'progress':>13} {'max run-up':>17}")
     for j in jobs:
         s = j.summary
-        ru = s.max_runup[0] if len(s.max_runup) and math.isfinite(s.max_runup[0]) else None
-        # A running job: how far it has got of its duration.
+        # A running job: how far it has got of its duration, and its run-up so far.
+        so = j.so_far if j.state == "RUNNING" and j.so_far is not None else None
+        m = (so or s).max_runup
+        ru = f"{m[0]:.2f} m" if len(m) and math.isfinite(m[0]) else "-"
         t = (f"{j.progress.simulated_time:.3g}/{j.progress.duration:.3g} s" if j.progress is not None
              else f"{s.simulated_time:.3g} s")
         print(f"{j.id:<34} {j.state:<10} {j.scenario_name[:24]:<24} "
-              f"{t:>13} {('-' if ru is None else f'{ru:.2f} m'):>11}")
+              f"{t:>13} {ru + (' so far' if so is not None and ru != '-' else ''):>17}")
     return EXIT_OK
 
 

@@ -60,3 +60,45 @@ def test_summary_refuses_a_martin_moyce_width_that_is_not_positive(width, tmp_pa
                           "--martin-moyce", width], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert f"--martin-moyce {width}: the column width A must be a positive number" in out.stderr
+
+
+def test_the_progress_bar_shows_the_highest_run_up_so_far(monkeypatch):
+    # slidewave watch / submit --watch / run: after the bar, the highest
+    # run-up on the first bank among the samples seen so far (a lower later
+    # sample leaves it; a dry bank shows none), with and without tqdm.
+    import io
+
+    import numpy as np
+
+    import slidewave.__main__ as cli
+    from slidewave.types import Event, Progress, Sample, StateChange
+
+    def sample(seq, t, ru):
+        return Event(seq, 0.0, "sample", sample=Sample(t, seq, 0.0, np.zeros(0), np.zeros(1),
+                                                       np.array([ru]), np.zeros(0)))
+
+    events = [Event(1, 0.0, "state", state=StateChange("RUNNING")),
+              sample(2, 0.0, -np.inf), sample(3, 0.1, 2.5),
+              Event(4, 0.0, "progress", progress=Progress(10, 0.1, 1.0, 0.01, 0.1, 1.0)),
+              sample(5, 0.2, 1.0),
+              Event(6, 0.0, "progress", progress=Progress(20, 0.2, 1.0, 0.01, 0.2, 1.0)),
+              Event(7, 0.0, "state", state=StateChange("SUCCEEDED"))]
+
+    class Fake:
+        def watch(self, job_id):
+            return iter(events)
+
+        def get(self, job_id):
+            return "done"
+
+    class Args:
+        json, no_progress = False, False
+
+    for tqdm_present in (True, False):
+        if not tqdm_present:
+            monkeypatch.setitem(sys.modules, "tqdm", None)  # import tqdm fails
+        err = io.StringIO()
+        monkeypatch.setattr(sys, "stderr", err)
+        assert cli._follow(Fake(), "j123456789", Args()) == "done"
+        text = err.getvalue()
+        assert "run-up so far 2.50 m" in text and "run-up so far 1.00 m" not in text, text

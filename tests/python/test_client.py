@@ -503,6 +503,9 @@ def test_status_of_a_running_job_gives_its_maxima_so_far(server, tmp_path):
             "  so far, run-up on opposite_bank: max "), p.stdout
         assert "  so far, overtopping past crest0: " in p.stdout
         assert json.loads(cli(server, "status", job.id, "--json").stdout)["so_far"] is not None
+        # `slidewave list`: the running job's run-up so far in its column.
+        row = [ln for ln in cli(server, "list").stdout.splitlines() if ln.startswith(job.id)]
+        assert len(row) == 1 and row[0].endswith(" m so far"), row
     finally:
         c.cancel(job.id)
     done = c.wait(job.id, timeout=120)
