@@ -763,8 +763,8 @@ def cmd_run(args) -> int:
     job, sc = c.with_scenario(job.id)
     print(_job_text(job, sc))
     if args.download and job.done:
-        c.download(job.id, args.download)
-        print(f"  result: {args.download}")
+        out = c.download(job.id, args.download)
+        print(f"  result: {out} (ParaView: {out.with_suffix('.xdmf')})")
     return _exit_for(job)
 
 
