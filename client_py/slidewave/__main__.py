@@ -881,6 +881,15 @@ def cmd_safe_level(args) -> int:
     class LevelRefused(Exception):
         """A level of the search the server refuses as a scenario."""
 
+    def check_level(level: float):
+        """The server's Validation of the scenario at `level`; LevelRefused
+        naming the level and each violation if it is not valid."""
+        v = c.validate(scenario_at(level))
+        if not v.valid:
+            raise LevelRefused("\n".join(f"  water_level={level:.6g}: {f}: {why}"
+                                         for f, why in v.violations))
+        return v
+
     def evaluate(levels: list[float]) -> list[Evaluation]:
         # Every level of the batch is checked before any is submitted (a level
         # above a rim, a slide layer the lattice at that level cannot match):
@@ -889,8 +898,10 @@ def cmd_safe_level(args) -> int:
         # the submission with the server's message alone.
         refused = []
         for level in levels:
-            v = c.validate(scenario_at(level))
-            refused += [f"  water_level={level:.6g}: {f}: {why}" for f, why in v.violations]
+            try:
+                check_level(level)
+            except LevelRefused as e:
+                refused.append(str(e))
         if refused:
             raise LevelRefused("\n".join(refused))
         # All at once: a server with several slots runs them side by side.
@@ -928,6 +939,37 @@ def cmd_safe_level(args) -> int:
                 print(_level_line(e), flush=True)
         return out
 
+    if args.dry_run:
+        # The grid's levels checked by the server, and the most runs the search takes.
+        from slidewave.safety import grid_levels, most_bisection_runs
+
+        levels = grid_levels(lo, hi, args.grid)
+        checked, refused = [], []
+        for lv in levels:
+            try:
+                checked.append((lv, check_level(lv)))
+            except LevelRefused as e:
+                refused.append(str(e))
+        if refused:
+            print("slidewave safe-level: the server refuses the scenario at these levels:\n"
+                  + "\n".join(refused), file=sys.stderr)
+            return EXIT_INPUT
+        more = most_bisection_runs(lo, hi, args.grid, args.tolerance)
+        total = sum(v.fluid_particles * v.estimated_steps for _, v in checked)
+        plan = {"search": search_id, "grid": [{"water_level": lv, "fluid_particles": v.fluid_particles,
+                                               "estimated_steps": v.estimated_steps}
+                                              for lv, v in checked],
+                "bisection_runs_at_most": more, "grid_particle_steps_at_least": total}
+        if args.json:
+            print(json.dumps(plan, indent=2))
+        else:
+            print(f"{search_id}: dry run, nothing submitted: {len(levels)} levels first, all valid, "
+                  f"then at most {more} more (bisection to {args.tolerance:g} m)")
+            for lv, v in checked:
+                print(f"  water level {lv:10.3f} m: {v.fluid_particles} particles, at least "
+                      f"{v.estimated_steps} steps")
+            print(f"the first pass: at least {total:.3g} particle-steps")
+        return EXIT_OK
     if not args.json:
         print(f"{search_id}: highest water level in [{lo}, {hi}] m with the wave at or below "
               f"{args.max_elevation:g} m" + (" and no overtopping" if args.no_overtopping else "")
@@ -1086,6 +1128,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", type=int, default=5, metavar="N",
                    help="levels of the first, coarse pass, ends included (default 5); they "
                         "show whether the run-up grows with the filling")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check the first pass's levels with the server and print the plan (their "
+                        "particles and fewest steps, the most bisection runs after); submit nothing")
     p.add_argument("--no-overtopping", action="store_true",
                    help="also unsafe if any water passes a crest probe")
     p.add_argument("--name", help="search id, also the jobs' 'safe-level' label; rerunning with "

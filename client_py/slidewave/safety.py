@@ -78,6 +78,28 @@ def check_search(lo: float, hi: float, tolerance: float, grid: int) -> None:
         raise ValueError(f"--grid {grid}: must be from 2 (lo and hi) to {MAX_GRID} levels")
 
 
+def grid_levels(lo: float, hi: float, grid: int) -> list[float]:
+    """The first pass of highest_safe_level: `grid` levels from lo to hi, ends included."""
+    return [lo + (hi - lo) * k / (grid - 1) for k in range(grid)]
+
+
+def most_bisection_runs(lo: float, hi: float, grid: int, tolerance: float) -> int:
+    """The most runs the bisection after the grid can take: the halvings of
+    the widest grid interval until it is within `tolerance`, counted as
+    highest_safe_level's loop counts them (in floating point: 7.6 to 8.4 m in
+    5 levels gives intervals of 0.20000000000000018 m, three halvings to
+    within 0.05 m, not two)."""
+    levels = grid_levels(lo, hi, grid)
+    most = 0
+    for a, b in zip(levels, levels[1:]):
+        n = 0
+        while b - a > tolerance:
+            b = 0.5 * (a + b)
+            n += 1
+        most = max(most, n)
+    return most
+
+
 def highest_safe_level(evaluate: Callable[[list[float]], list[Evaluation]], lo: float, hi: float,
                        tolerance: float, max_elevation: float = math.nan,
                        grid: int = 5) -> SafeLevelSearch:
@@ -92,8 +114,7 @@ def highest_safe_level(evaluate: Callable[[list[float]], list[Evaluation]], lo: 
     is False."""
     check_search(lo, hi, tolerance, grid)
     out = SafeLevelSearch(lo, hi, max_elevation, tolerance)
-    levels = [lo + (hi - lo) * k / (grid - 1) for k in range(grid)]
-    out.evaluations.extend(evaluate(levels))
+    out.evaluations.extend(evaluate(grid_levels(lo, hi, grid)))
     unsafe = sorted(e.level for e in out.evaluations if not e.safe)
     if not unsafe:
         out.safe_level = hi

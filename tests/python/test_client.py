@@ -873,6 +873,34 @@ def test_safe_level_names_a_level_the_server_refuses_and_submits_none_of_its_bat
     assert Client(server.address).list(label="safe-level=above-rim") == []
 
 
+def test_safe_level_dry_run_prints_the_checked_first_pass_and_submits_nothing(server, tmp_path):
+    # --dry-run: the grid's levels checked by the server (particles, fewest
+    # steps), the most bisection runs after them (a grid interval of 0.2 m
+    # halved until within 0.05 m: 3 in floating point, the interval being
+    # 0.20000000000000018 m), and no job. The real search of the same range
+    # takes no more (test_cli_safe_level_on_a_still_lake's evaluations).
+    path = tmp_path / "case.json"
+    path.write_text(json.dumps(TINY_RESERVOIR))
+    p = cli(server, "safe-level", str(path), "--between", "7.6:8.4", "--max-elevation", "8.5",
+            "--tolerance", "0.05", "--name", "dry-level", "--dry-run", "--json")
+    assert p.returncode == 0, p.stderr + p.stdout
+    plan = json.loads(p.stdout)
+    c = Client(server.address)
+    assert [g["water_level"] for g in plan["grid"]] == [7.6, 7.8, 8.0, 8.2, 8.4]
+    for g in plan["grid"]:
+        sc = copy.deepcopy(TINY_RESERVOIR)
+        sc["site"]["water_level"] = g["water_level"]
+        v = c.validate(sc)
+        assert (g["fluid_particles"], g["estimated_steps"]) == (v.fluid_particles, v.estimated_steps)
+    assert plan["bisection_runs_at_most"] == 3
+    from slidewave.safety import Evaluation, highest_safe_level
+    for threshold in (7.61, 7.75, 7.95, 8.13, 8.39):  # a synthetic wave: safe below it
+        runs = highest_safe_level(lambda levels: [Evaluation(lv, lv, 0.0, lv < threshold, "", "")
+                                                  for lv in levels], 7.6, 8.4, 0.05, 8.5, 5)
+        assert len(runs.evaluations) - 5 <= 3
+    assert c.list(label="safe-level=dry-level") == []
+
+
 def test_cli_safe_level_on_a_still_lake(server, tmp_path):
     # No slide: the water on the bank stands at the filling level, so the
     # highest level at or below 8.0 m is 8.0 m to within a particle (dx = 0.05 m)
