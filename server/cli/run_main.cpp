@@ -91,21 +91,38 @@ std::string defaultOut(const std::string& case_path) {
   return stem + ".h5";
 }
 
-// With two materials or more: since when each has stayed below 1 % of its
-// peak kinetic energy, from the result's whole series (a resumed or extended
-// run's earlier samples included), as the job summary's at_rest_since.
-void restLines(const slidewave::Simulation& sim, const std::string& out) {
-  const auto& mats = sim.spec().materials;
-  if (mats.size() < 2) return;
-  std::vector<double> t, ke;
+// The result's probe series, read once for the summary's lines (its whole
+// history: a resumed or extended run's earlier samples included); empty where
+// the file cannot be read, and the summary goes on without them.
+struct Series {
+  std::vector<double> t, ke, front, runup, over, gauges;
+};
+Series readSeries(const slidewave::Simulation& sim, const std::string& out) {
+  namespace h5 = slidewave::h5;
+  const slidewave::ProbeSettings& pr = sim.spec().probes;
+  Series r;
   try {
-    slidewave::h5::Handle f = slidewave::h5::openFile(out, false);
-    slidewave::h5::Handle s = slidewave::h5::openGroup(f.get(), "series");
-    t = slidewave::h5::read<double>(s.get(), "time");
-    ke = slidewave::h5::read<double>(s.get(), "kinetic_energy");
+    h5::Handle f = h5::openFile(out, false);
+    h5::Handle s = h5::openGroup(f.get(), "series");
+    r.t = h5::read<double>(s.get(), "time");
+    r.ke = h5::read<double>(s.get(), "kinetic_energy");
+    r.front = h5::read<double>(s.get(), "front");
+    if (!pr.runup.empty()) r.runup = h5::read<double>(s.get(), "runup");
+    if (!pr.crests.empty()) r.over = h5::read<double>(s.get(), "overtopping");
+    if (!pr.gauge_x.empty()) r.gauges = h5::read<double>(s.get(), "gauges");
   } catch (const std::exception&) {
-    return;  // the summary goes on without it
+    return {};
   }
+  return r;
+}
+
+// With two materials or more: since when each has stayed below 1 % of its
+// peak kinetic energy, from the result's whole series, as the job summary's
+// at_rest_since.
+void restLines(const slidewave::Simulation& sim, const Series& series) {
+  const auto& mats = sim.spec().materials;
+  const std::vector<double>&t = series.t, &ke = series.ke;
+  if (mats.size() < 2) return;
   if (t.empty() || ke.size() != t.size() * mats.size()) return;
   for (std::size_t m = 0; m < mats.size(); ++m) {
     slidewave::server::RestTracker r;
@@ -126,21 +143,10 @@ void restLines(const slidewave::Simulation& sim, const std::string& out) {
 // run-up is then the bank's height, not the wave's: safety.over_the_top, to
 // half a spacing); each crest's overtopping at the end; each gauge's highest
 // surface; the front's farthest position.
-void measuredLines(const slidewave::Simulation& sim, const std::string& out) {
-  namespace h5 = slidewave::h5;
+void measuredLines(const slidewave::Simulation& sim, const Series& series) {
   const slidewave::ProbeSettings& pr = sim.spec().probes;
-  std::vector<double> t, front, runup, over, gauges;
-  try {
-    h5::Handle f = h5::openFile(out, false);
-    h5::Handle s = h5::openGroup(f.get(), "series");
-    t = h5::read<double>(s.get(), "time");
-    front = h5::read<double>(s.get(), "front");
-    if (!pr.runup.empty()) runup = h5::read<double>(s.get(), "runup");
-    if (!pr.crests.empty()) over = h5::read<double>(s.get(), "overtopping");
-    if (!pr.gauge_x.empty()) gauges = h5::read<double>(s.get(), "gauges");
-  } catch (const std::exception&) {
-    return;  // the summary goes on without it
-  }
+  const std::vector<double>&t = series.t, &front = series.front, &runup = series.runup,
+        &over = series.over, &gauges = series.gauges;
   const std::size_t T = t.size();
   if (T == 0) return;
   // The farthest the front got: its largest x, or its smallest for a slide
@@ -239,8 +245,9 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
     std::printf("  body        %s: at (%.4g, %.4g) m, angle %.4g rad, speed %.3g m/s\n",
                 bodies.info()[b].name.c_str(), st.x[0], st.x[1], st.angle, st.v.norm());
   }
-  measuredLines(sim, out);
-  restLines(sim, out);
+  const Series series = readSeries(sim, out);
+  measuredLines(sim, series);
+  restLines(sim, series);
   std::printf("  result      %s (%d snapshots)\n", out.c_str(), sum.snapshots);
 }
 

@@ -316,7 +316,7 @@ void Scheduler::runJob(const JobRecord& rec) {
     }
   }
   if (opts_.slurm.enabled) {
-    runOnSlurm(rec, spec.numerics.t_end, *cancel);
+    runOnSlurm(rec, spec, *cancel);
     return;
   }
   // Server jobs checkpoint 20 times per run unless the scenario says
@@ -463,11 +463,12 @@ void Scheduler::requeueAfterDiskTrouble(const std::string& id, const std::string
             which + " (" + what + "); the job resumes from its last checkpoint when it can");
 }
 
-void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::atomic<bool>& cancel) {
+void Scheduler::runOnSlurm(const JobRecord& rec, const Case& spec,
+                           const std::atomic<bool>& cancel) {
   v1::Scenario sc = rec.scenario;
   // As in-process jobs: 20 checkpoints per run unless the scenario says otherwise.
   if (sc.output().checkpoint_interval() <= 0.0)
-    sc.mutable_output()->set_checkpoint_interval(duration / 20);
+    sc.mutable_output()->set_checkpoint_interval(spec.numerics.t_end / 20);
   SlurmOutcome out;
   try {
     SlurmJob job(opts_.slurm, slurm_queue_, store_, opts_.jobs_dir + "/" + rec.id, rec.id);
@@ -487,7 +488,7 @@ void Scheduler::runOnSlurm(const JobRecord& rec, double duration, const std::ato
   v1::JobSummary js = rec.summary;
   try {
     store_.flushEvents(rec.id);
-    summarizeSamples(store_, rec, scenario::translate(rec.scenario).spec.probes.front_negative, js);
+    summarizeSamples(store_, rec, spec.probes.front_negative, js);
     const v1::JobSummary& run = out.run;
     addRunFields(run, js);
     if (opts_.metrics && run.steps() > 0)

@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/case.hpp"
 #include "jobs/slurm.hpp"
 #include "jobs/store.hpp"
 #include "metrics/metrics.hpp"
@@ -75,7 +76,8 @@ class Scheduler {
   // snapshot notices into its log and a copy of its result as its own, each
   // once (a server stopped halfway finds what it did).
   void startFromTheJobItContinues(const JobRecord& rec);
-  void runOnSlurm(const JobRecord& rec, double duration, const std::atomic<bool>& cancel);
+  // spec: the job's translated scenario (its duration, the front's way).
+  void runOnSlurm(const JobRecord& rec, const Case& spec, const std::atomic<bool>& cancel);
   void recordEnd(const std::string& id, v1::JobState state, const std::string& reason,
                  const v1::JobSummary* summary = nullptr);
   static void storeTrouble(const std::string& what);  // logs a failed store write
