@@ -225,9 +225,11 @@ JobRecord Store::readRow(sqlite3_stmt* st) {
   r.continues = text(st, 14);
   if (const auto it = progress_.find(r.id); it != progress_.end() && r.state == v1::RUNNING)
     r.progress = it->second;
-  if (const auto it = so_far_.find(r.id); it != so_far_.end() && r.state == v1::RUNNING) {
-    r.so_far = it->second;
-    nameProbes(r.scenario, *r.so_far);
+  if (r.state == v1::RUNNING) {
+    if (const v1::JobSummary* js = soFarLocked(r.id)) {
+      r.so_far = *js;
+      nameProbes(r.scenario, *r.so_far);
+    }
   }
   return r;
 }
@@ -349,21 +351,27 @@ std::int64_t Store::appendLocked(const std::string& id, v1::JobEvent& ev) {
   return seq;
 }
 
-void Store::foldSoFarLocked(const std::string& id, const v1::SampleEvent& s) {
-  auto it = so_far_.find(id);
-  if (it == so_far_.end()) {
-    v1::JobSummary js;
-    startMaxima(js, nullptr);
-    Stmt q(db_, "SELECT data FROM events WHERE job_id = ?1 ORDER BY seq");
-    q.bind(1, id);
-    while (q.step()) {
-      v1::JobEvent ev;
-      ev.ParseFromString(text(q.get(), 0));
-      if (ev.has_sample()) foldSample(ev.sample(), nullptr, js);
-    }
-    it = so_far_.emplace(id, std::move(js)).first;
+v1::JobSummary* Store::soFarLocked(const std::string& id) {
+  if (auto it = so_far_.find(id); it != so_far_.end()) return &it->second;
+  v1::JobSummary js;
+  startMaxima(js, nullptr);
+  bool any = false;
+  Stmt q(db_, "SELECT data FROM events WHERE job_id = ?1 ORDER BY seq");
+  q.bind(1, id);
+  while (q.step()) {
+    v1::JobEvent ev;
+    ev.ParseFromString(text(q.get(), 0));
+    if (!ev.has_sample()) continue;
+    foldSample(ev.sample(), nullptr, js);
+    any = true;
   }
-  foldSample(s, nullptr, it->second);
+  return any ? &so_far_.emplace(id, std::move(js)).first->second : nullptr;
+}
+
+void Store::foldSoFarLocked(const std::string& id, const v1::SampleEvent& s) {
+  // The sample is in the log already: a first read folds it, and again below
+  // changes nothing.
+  if (v1::JobSummary* js = soFarLocked(id)) foldSample(s, nullptr, *js);
 }
 
 std::int64_t Store::copyRunEvents(const std::string& from, const std::string& to) {

@@ -131,11 +131,13 @@ class Store {
   // Each RUNNING job's latest progress event (with mu_ held): Job.progress.
   std::map<std::string, v1::ProgressEvent> progress_;
   // Each job's probe maxima over its sample events (with mu_ held):
-  // Job.so_far. Made at the first sample a job appends since the server
-  // started, from the samples its log already holds (a run resumed after a
-  // restart, a continue_job's copy), then one sample at a time; dropped when
-  // the job leaves RUNNING (it runs again: made again) or is removed.
+  // Job.so_far. Made from the samples its log holds when a running job is
+  // first read or appends a sample since the server started (a run resumed
+  // after a restart, a continue_job's copy), then one sample at a time;
+  // dropped when the job leaves RUNNING (it runs again: made again) or is
+  // removed. soFarLocked: the job's, made if its log has a sample, else null.
   std::map<std::string, v1::JobSummary> so_far_;
+  v1::JobSummary* soFarLocked(const std::string& id);
   void foldSoFarLocked(const std::string& id, const v1::SampleEvent& s);
 
   struct Queued {

@@ -246,5 +246,51 @@ TEST(JobSummary, CarriesTheRunsRemovedAndGroundReturnedParticles) {
   EXPECT_EQ(job.ground_returns(), 7);
 }
 
+// A running job's maxima so far (Job.so_far) come from its whole log: kept
+// as samples are appended, and after a restart (a new Store on the same
+// file) read back from the log when the job is first read, before it logs a
+// sample again. None for a job with no sample, or one that has ended.
+TEST(Store, ARunningJobsMaximaSoFarComeFromItsWholeLog) {
+  const std::string path = freshDb("so-far");
+  auto runup = [](int k, double r) {
+    v1::JobEvent ev = sample(k);
+    ev.mutable_sample()->add_runup(r);
+    return ev;
+  };
+  auto state = [](v1::JobState st) {
+    v1::JobEvent ev;
+    ev.mutable_state()->set_state(st);
+    return ev;
+  };
+  std::string id;
+  {
+    Store store(path);
+    id = newJob(store, "so-far");
+    store.appendEvent(id, state(v1::RUNNING));
+    EXPECT_FALSE(store.get(id)->so_far.has_value());  // no sample yet
+    store.appendEvent(id, runup(1, 0.5));
+    store.appendEvent(id, runup(2, 2.5));
+    store.appendEvent(id, runup(3, 1.0));
+    const auto so = store.get(id)->so_far;
+    ASSERT_TRUE(so.has_value());
+    EXPECT_EQ(so->max_runup(0), 2.5);
+    EXPECT_EQ(so->max_runup_time(0), 2.0);
+  }
+  {
+    Store store(path);  // the server restarted: nothing in memory
+    auto so = store.get(id)->so_far;
+    ASSERT_TRUE(so.has_value()) << "not read back from the log";
+    EXPECT_EQ(so->max_runup(0), 2.5);
+    EXPECT_EQ(so->max_runup_time(0), 2.0);
+    store.appendEvent(id, runup(4, 3.0));  // one higher, then one that repeats a sample
+    store.appendEvent(id, runup(3, 1.0));
+    so = store.get(id)->so_far;
+    EXPECT_EQ(so->max_runup(0), 3.0);
+    EXPECT_EQ(so->max_runup_time(0), 4.0);
+    store.appendEvent(id, state(v1::SUCCEEDED));
+    EXPECT_FALSE(store.get(id)->so_far.has_value());
+  }
+}
+
 }  // namespace
 }  // namespace slidewave::server
