@@ -98,6 +98,13 @@ class Bar:
                   + (f", {self.extra}" if self.extra else ""), end="", file=sys.stderr, flush=True)
         self.n = n
 
+    def say(self, text: str) -> None:
+        """A line on stderr above the bar (or on its own without one)."""
+        if self._tqdm is not None:
+            self._tqdm.write(text, file=sys.stderr)
+        else:
+            print(("\n" if self.enabled and self.n else "") + text, file=sys.stderr, flush=True)
+
     def close(self) -> None:
         if not self.enabled:
             return
@@ -157,6 +164,8 @@ def _job_text(job, scenario: dict | None = None) -> str:
     lines = [f"job {job.id} ({job.scenario_name}): {job.state}"
              + (f" - {job.failure_reason}" if job.failure_reason else "")
              + (f" (continues job {job.continues})" if job.continues else "")]
+    if job.waiting:
+        lines.append(f"  waiting: {job.waiting}")
     p = job.progress
     if p is not None:
         lines.append(f"  t = {p.simulated_time:.4g} of {p.duration:.4g} s ({100 * p.fraction:.0f} %), "
@@ -236,6 +245,11 @@ def _follow(c, job_id: str, args, show_events: bool = False) -> object:
                 bar.note(f"run-up so far {runup:.2f} m")
         elif ev.kind == "state" and ev.state.state in ("SUCCEEDED",) and bar is not None:
             bar.update_to(bar.total)
+        elif (ev.kind == "state" and ev.state.state == "QUEUED" and ev.state.reason
+              and bar is not None and not show_events):
+            # Back in the queue after it ran (a full disk, a server stopping):
+            # why, since its progress starts again from its last checkpoint.
+            bar.say(f"job {job_id}: back in the queue: {ev.state.reason}")
     if bar is not None:
         bar.close()
     return c.get(job_id)
@@ -265,6 +279,8 @@ def cmd_submit(args) -> int:
 
 def _submitted(c, job, args, said: str) -> int:
     """Says that `job` was queued; with --watch follows it to its end."""
+    if job.waiting and not args.json:
+        print(f"slidewave: job {job.id} waits: {job.waiting}", file=sys.stderr)
     if not args.watch:
         _out(args, job.to_dict(), said)
         return EXIT_OK
@@ -366,8 +382,12 @@ def cmd_list(args) -> int:
         ru = f"{m[0]:.2f} m" if len(m) and math.isfinite(m[0]) else "-"
         t = (f"{j.progress.simulated_time:.3g}/{j.progress.duration:.3g} s" if j.progress is not None
              else f"{s.simulated_time:.3g} s")
-        print(f"{j.id:<34} {j.state:<10} {j.scenario_name[:24]:<24} "
+        state = j.state + ("*" if j.waiting else "")
+        print(f"{j.id:<34} {state:<10} {j.scenario_name[:24]:<24} "
               f"{t:>13} {ru + (' so far' if so is not None and ru != '-' else ''):>17}")
+    # Why the starred jobs wait (a full data directory on the server), once each.
+    for text in dict.fromkeys(j.waiting for j in jobs if j.waiting):
+        print(f"* {text}")
     return EXIT_OK
 
 

@@ -100,6 +100,11 @@ class Job:
     # sample, once it has ended (its summary has them), and from servers
     # before 2026-12-23 (third session).
     so_far: JobSummary | None = None
+    # Why the server holds the job back beyond its place in the queue: a
+    # full data directory (QUEUED), or a stopped job whose end its store
+    # cannot record yet (RUNNING); "" otherwise, and from servers before
+    # 2026-12-24.
+    waiting: str = ""
 
     @property
     def done(self) -> bool:
@@ -111,7 +116,8 @@ class Job:
                    j.priority, dict(j.labels), j.create_time, j.start_time, j.end_time,
                    j.failure_reason, j.last_seq, JobSummary.from_pb(j.summary), j.continues,
                    Progress.from_pb(j.progress) if j.HasField("progress") else None,
-                   JobSummary.from_pb(j.so_far) if j.HasField("so_far") else None)
+                   JobSummary.from_pb(j.so_far) if j.HasField("so_far") else None,
+                   j.waiting)
 
     def to_dict(self) -> dict:
         d = {k: v for k, v in self.__dict__.items() if k not in ("summary", "progress", "so_far")}

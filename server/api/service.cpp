@@ -229,7 +229,7 @@ grpc::Status SimulationServiceImpl::SubmitJob(grpc::ServerContext* ctx,
       case Store::Insert::kExisting:
         break;
     }
-    *out = rec.toProto();
+    *out = jobProto(rec);
     return grpc::Status::OK;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "slidewave-server: the job store failed: %s (a submission)\n", e.what());
@@ -266,11 +266,17 @@ grpc::Status SimulationServiceImpl::ValidateScenario(grpc::ServerContext* ctx,
   return grpc::Status::OK;
 }
 
+v1::Job SimulationServiceImpl::jobProto(const JobRecord& rec) {
+  v1::Job job = rec.toProto();
+  job.set_waiting(scheduler_.waiting(rec));
+  return job;
+}
+
 grpc::Status SimulationServiceImpl::GetJob(grpc::ServerContext* ctx, const v1::GetJobRequest* req,
                                            v1::Job* out) {
   JobRecord rec;
   if (auto st = ownJob(ctx, req->job_id(), rec); !st.ok()) return st;
-  *out = rec.toProto();
+  *out = jobProto(rec);
   if (req->with_scenario()) *out->mutable_scenario() = rec.scenario;
   return grpc::Status::OK;
 }
@@ -292,7 +298,7 @@ grpc::Status SimulationServiceImpl::ListJobs(grpc::ServerContext* ctx,
   auto jobs = store_.list(principal, req->state(), req->label(), after, size + 1);
   const bool more = static_cast<int>(jobs.size()) > size;
   if (more) jobs.resize(size);
-  for (const auto& j : jobs) *out->add_jobs() = j.toProto();
+  for (const auto& j : jobs) *out->add_jobs() = jobProto(j);
   if (more) out->set_next_page_token(std::to_string(jobs.back().order));
   return grpc::Status::OK;
 }
@@ -305,7 +311,7 @@ grpc::Status SimulationServiceImpl::CancelJob(grpc::ServerContext* ctx,
     return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
                         "job " + rec.id + " has already ended");
   scheduler_.cancel(rec.id);
-  *out = store_.get(rec.id)->toProto();
+  *out = jobProto(*store_.get(rec.id));
   return grpc::Status::OK;
 }
 

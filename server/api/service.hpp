@@ -46,6 +46,8 @@ class SimulationServiceImpl final : public v1::SimulationService::Service {
   // The caller's job, or NOT_FOUND (also for another principal's job, so
   // that ids of others' jobs are not even confirmed).
   grpc::Status ownJob(grpc::ServerContext* ctx, const std::string& id, JobRecord& rec) const;
+  // The record as the API gives it, with what the scheduler knows of why it waits.
+  v1::Job jobProto(const JobRecord& rec);
 
   Store& store_;
   Scheduler& scheduler_;

@@ -30,6 +30,26 @@ constexpr std::chrono::seconds kStoreRetryDelay{5};
 // The same for a Slurm batch job stopped by a full disk: each try is a new
 // batch job (an sbatch, a place in the cluster's queue), so fewer of them.
 constexpr std::chrono::seconds kBatchRetryDelay{30};
+// Each further stop in a row doubles the delay, up to this.
+constexpr std::chrono::seconds kMaxRetryDelay{300};
+// How often waiting workers look at the data directory's free space.
+constexpr std::chrono::seconds kRoomCheckInterval{5};
+// Room for the store's events on top of what a failed write asked for.
+constexpr std::uint64_t kStoreRoom = 1 << 20;
+
+// "220 kB", "1.3 MB", "12 GB": free space for people.
+std::string bytesText(std::uint64_t b) {
+  const char* units[] = {"bytes", "kB", "MB", "GB", "TB"};
+  double v = static_cast<double>(b);
+  int u = 0;
+  while (v >= 1000 && u < 4) {
+    v /= 1000;
+    ++u;
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, u == 0 || v >= 10 ? "%.0f %s" : "%.1f %s", v, units[u]);
+  return buf;
+}
 
 // Appends every solver notification as a job event and keeps the summary.
 class JobObserver : public Observer {
@@ -235,6 +255,10 @@ void Scheduler::worker(int) {
       std::unique_lock<std::mutex> lock(mu_);
       while (true) {
         if (stopping_) return;
+        if (!roomToStartLocked()) {
+          cv_.wait_for(lock, kRoomCheckInterval);
+          continue;
+        }
         if (std::chrono::steady_clock::now() < store_retry_at_) {
           cv_.wait_until(lock, store_retry_at_);
           continue;
@@ -269,8 +293,78 @@ void Scheduler::worker(int) {
   }
 }
 
+// The same failure again within a minute is counted, not printed: a store
+// on a full disk is tried every second or two, for as long as it stays full.
 void Scheduler::storeTrouble(const std::string& what) {
-  std::fprintf(stderr, "slidewave-server: the job store failed: %s\n", what.c_str());
+  static std::mutex mu;
+  static std::string last;
+  static std::chrono::steady_clock::time_point last_at;
+  static int unsaid = 0;
+  std::lock_guard<std::mutex> lock(mu);
+  const auto now = std::chrono::steady_clock::now();
+  if (what == last && now - last_at < std::chrono::minutes(1)) {
+    ++unsaid;
+    return;
+  }
+  std::string again;
+  if (what == last && unsaid > 0)
+    again = " (" + std::to_string(unsaid) + " times more in the last minute)";
+  std::fprintf(stderr, "slidewave-server: the job store failed: %s%s\n", what.c_str(),
+               again.c_str());
+  last = what;
+  last_at = now;
+  unsaid = 0;
+}
+
+bool Scheduler::roomToStartLocked() {
+  if (room_wanted_ == 0) return true;
+  const std::uint64_t free = h5::freeBytes(opts_.jobs_dir);
+  room_free_ = free;
+  if (free < room_wanted_) {
+    if (!room_short_)
+      std::fprintf(stderr,
+                   "slidewave-server: %s has %s free, less than the %s a job stopped by the "
+                   "full disk needs: queued jobs wait until there is room (looked at every %d s)\n",
+                   opts_.jobs_dir.c_str(), bytesText(free).c_str(), bytesText(room_wanted_).c_str(),
+                   static_cast<int>(kRoomCheckInterval.count()));
+    room_short_ = true;
+    return false;
+  }
+  if (room_short_) {
+    std::fprintf(stderr, "slidewave-server: %s has room again (%s free): queued jobs go on\n",
+                 opts_.jobs_dir.c_str(), bytesText(free).c_str());
+    store_retry_at_ = {};  // the disk was full, and is no more: no back-off to sit out
+  }
+  room_wanted_ = 0;
+  room_short_ = false;
+  return true;
+}
+
+std::string Scheduler::waiting(const JobRecord& rec) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (rec.state == v1::RUNNING) {
+    auto it = unrecorded_.find(rec.id);
+    if (it == unrecorded_.end()) return "";
+    return "it has stopped, but the job store cannot record its end yet (" + it->second +
+           "); tried again every 2 s";
+  }
+  if (rec.state != v1::QUEUED) return "";
+  if (room_short_)
+    return "the server's data directory has " + bytesText(room_free_) + " free, less than the " +
+           bytesText(room_wanted_) + " a job stopped by the full disk needs (" + disk_stop_ +
+           "): queued jobs start when there is room";
+  const auto now = std::chrono::steady_clock::now();
+  if (now < store_retry_at_ && !disk_stop_.empty()) {
+    const auto s = std::chrono::duration_cast<std::chrono::seconds>(store_retry_at_ - now).count();
+    return "a job was stopped by a full disk (" + disk_stop_ + "): queued jobs start again in " +
+           std::to_string(s + 1) + " s";
+  }
+  return "";
+}
+
+bool Scheduler::waitingForRoom() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return room_short_;
 }
 
 // The end of a job must reach the store. If it cannot be written (a full
@@ -279,15 +373,29 @@ void Scheduler::storeTrouble(const std::string& what) {
 // re-queued when the server starts again, so it is never lost.
 void Scheduler::recordEnd(const std::string& id, v1::JobState state, const std::string& reason,
                           const v1::JobSummary* summary) {
+  int failed = 0;
   for (;;) {
     try {
       store_.transition(id, state, reason, summary);
+      if (failed > 0) {
+        std::fprintf(
+            stderr, "slidewave-server: recorded the end of job %s (%s) after %d failed %s\n",
+            id.c_str(), v1::JobState_Name(state).c_str(), failed, failed == 1 ? "try" : "tries");
+        std::lock_guard<std::mutex> lock(mu_);
+        unrecorded_.erase(id);
+      }
       return;
     } catch (const std::exception& e) {
+      ++failed;
       storeTrouble(std::string(e.what()) + " (recording the end of job " + id + ")");
+      std::lock_guard<std::mutex> lock(mu_);
+      unrecorded_[id] = e.what();
     }
     std::unique_lock<std::mutex> lock(mu_);
-    if (cv_.wait_for(lock, std::chrono::seconds(2), [&] { return stopping_.load(); })) return;
+    if (cv_.wait_for(lock, std::chrono::seconds(2), [&] { return stopping_.load(); })) {
+      unrecorded_.erase(id);  // the next server re-queues it (still RUNNING in the store)
+      return;
+    }
   }
 }
 
@@ -385,6 +493,7 @@ void Scheduler::runJob(const JobRecord& rec) {
                            : "cancelled; partial results kept";
     }
     summary = js;
+    diskWorked();
   } catch (...) {
     std::string what;
     if (!requeuedForRoom(rec.id, what))
@@ -392,6 +501,12 @@ void Scheduler::runJob(const JobRecord& rec) {
     return;
   }
   recordEnd(rec.id, end, reason, &summary);
+}
+
+void Scheduler::diskWorked() {
+  std::lock_guard<std::mutex> lock(mu_);
+  disk_stops_ = 0;
+  disk_stop_.clear();
 }
 
 bool Scheduler::requeuedForRoom(const std::string& id, std::string& what, const char* copy_failed) {
@@ -405,7 +520,8 @@ bool Scheduler::requeuedForRoom(const std::string& id, std::string& what, const 
   } catch (const h5::NoSpace& e) {
     // The same for its result file; the file's checkpoint marked complete
     // came after a flush that succeeded, so resuming from it is safe.
-    requeueAfterDiskTrouble(id, "the result file could not be written", e.what(), kStoreRetryDelay);
+    requeueAfterDiskTrouble(id, "the result file could not be written", e.what(), kStoreRetryDelay,
+                            e.need());
     return true;
   } catch (const std::system_error& e) {
     if (copy_failed && isFullDisk(e.code())) {
@@ -452,13 +568,22 @@ void Scheduler::startFromTheJobItContinues(const JobRecord& rec) {
 }
 
 void Scheduler::requeueAfterDiskTrouble(const std::string& id, const std::string& which,
-                                        const std::string& what, std::chrono::seconds delay) {
-  std::fprintf(stderr, "slidewave-server: %s: %s (job %s goes back to the queue)\n", which.c_str(),
-               what.c_str(), id.c_str());
+                                        const std::string& what, std::chrono::seconds delay,
+                                        std::uint64_t need) {
+  std::chrono::seconds wait = delay;
   {
     std::lock_guard<std::mutex> lock(mu_);
-    store_retry_at_ = std::max(store_retry_at_, std::chrono::steady_clock::now() + delay);
+    for (int k = 0; k < disk_stops_ && wait < kMaxRetryDelay; ++k) wait *= 2;
+    wait = std::min(wait, kMaxRetryDelay);
+    ++disk_stops_;
+    store_retry_at_ = std::max(store_retry_at_, std::chrono::steady_clock::now() + wait);
+    room_wanted_ = std::max(room_wanted_, need + kStoreRoom);
+    disk_stop_ = which + ": " + what;
   }
+  std::fprintf(stderr,
+               "slidewave-server: %s: %s (job %s goes back to the queue; jobs start again in "
+               "%d s at the earliest)\n",
+               which.c_str(), what.c_str(), id.c_str(), static_cast<int>(wait.count()));
   recordEnd(id, v1::QUEUED,
             which + " (" + what + "); the job resumes from its last checkpoint when it can");
 }
@@ -481,8 +606,11 @@ void Scheduler::runOnSlurm(const JobRecord& rec, const Case& spec,
   // the store and the next server re-attaches to it (start()).
   if (out.detached) return;
   if (out.state == v1::QUEUED) {  // its batch job stopped for a full disk
-    requeueAfterDiskTrouble(rec.id, "the batch job's result file could not be written", out.reason,
-                            kBatchRetryDelay);
+    requeueAfterDiskTrouble(rec.id,
+                            out.died_on_a_full_disk
+                                ? "the batch job ended on a nearly full disk"
+                                : "the batch job's result file could not be written",
+                            out.reason, kBatchRetryDelay);
     return;
   }
   v1::JobSummary js = rec.summary;
@@ -503,6 +631,7 @@ void Scheduler::runOnSlurm(const JobRecord& rec, const Case& spec,
   } catch (const std::exception& e) {
     storeTrouble(e.what());
   }
+  diskWorked();
   recordEnd(rec.id, out.state, out.reason, &js);
 }
 

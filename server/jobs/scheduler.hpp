@@ -65,6 +65,13 @@ class Scheduler {
   void drain();
 
   std::string resultPath(const std::string& id) const;
+  // Why a job is held back, for Job.waiting: a QUEUED job while the data
+  // directory lacks the room a job stopped by a full disk needs, or while the
+  // back-off after such a stop runs; a RUNNING job whose end the store cannot
+  // record yet. Empty otherwise.
+  std::string waiting(const JobRecord& rec);
+  // Whether queued jobs wait for room on the data directory now (a metric).
+  bool waitingForRoom();
   // The threads a running job should use now (SchedulerOptions::threads_per_job).
   int threadsPerJob() const;
 
@@ -83,9 +90,18 @@ class Scheduler {
   static void storeTrouble(const std::string& what);  // logs a failed store write
   // A job stopped because the store or its result file could not be written
   // (`which`; a full disk) goes back to the queue, and no worker takes a job
-  // before the back-off `delay` has passed (5 s; 30 s for a batch job).
+  // before the back-off has passed: `delay` (5 s; 30 s for a batch job),
+  // doubled for each such stop in a row up to 5 min, and until the data
+  // directory has the `need` bytes the failed write asked for (where known)
+  // plus 1 MiB for the store. A job that ends otherwise resets the back-off.
   void requeueAfterDiskTrouble(const std::string& id, const std::string& which,
-                               const std::string& what, std::chrono::seconds delay);
+                               const std::string& what, std::chrono::seconds delay,
+                               std::uint64_t need = 0);
+  // With mu_ held: whether a worker may take a job now as far as room on the
+  // data directory goes (checks it, logs when the answer changes).
+  bool roomToStartLocked();
+  // A job ran to its end (not stopped by a full disk): the back-off restarts.
+  void diskWorked();
   // Called in a catch block: a full job store or result file requeues the job
   // (requeueAfterDiskTrouble) and gives true; with `copy_failed`, so does a
   // full disk met copying a file (said as `copy_failed`). Else false and
@@ -101,6 +117,16 @@ class Scheduler {
   std::atomic<bool> stopping_{false};  // set under mu_; the Slurm follower reads it without
   std::atomic<bool> draining_{false};
   std::chrono::steady_clock::time_point store_retry_at_{};  // under mu_
+  // Under mu_: after a full disk stopped a job, the free bytes the data
+  // directory needs before a job starts (0: none asked), whether the last
+  // check found less (and how much), the stops in a row and the last one's
+  // words; the jobs whose end the store could not record yet, with its error.
+  std::uint64_t room_wanted_ = 0;
+  bool room_short_ = false;
+  std::uint64_t room_free_ = 0;
+  int disk_stops_ = 0;
+  std::string disk_stop_;
+  std::map<std::string, std::string> unrecorded_;
   std::map<std::string, std::shared_ptr<std::atomic<bool>>> running_;
   std::atomic<int> running_count_{0};  // running_.size(), read without the lock
   int cores_ = 1;

@@ -16,12 +16,17 @@
 #include <sstream>
 #include <thread>
 
+#include "io/h5.hpp"
 #include "jobs/job_events.hpp"
 
 extern char** environ;
 
 namespace slidewave::server {
 namespace {
+
+// A batch job that dies without a word on a file system with less room than
+// this is taken for one the full disk stopped (SlurmOutcome).
+constexpr std::uint64_t kNearlyFull = 1 << 20;
 
 std::string quoted(const std::string& s) { return "'" + s + "'"; }  // no ' in s (checked)
 
@@ -379,6 +384,20 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
     }
     if (with_state && out.state != v1::CANCELLED) return true;
     const std::string last = tail("slurm.out");
+    if (!with_state) {
+      // Too full a disk even for the runner's QUEUED line: the job waits for
+      // room as one that said so would, and no attempt is spent on it.
+      const std::uint64_t free = h5::freeBytes(dir_);
+      if (free < kNearlyFull) {
+        out.state = v1::QUEUED;
+        out.died_on_a_full_disk = true;
+        out.reason = "batch job " + batch_ + " ended without its last lines while " + dir_ +
+                     " had " + std::to_string(free) + " bytes free (slurm.out: " + last + ")";
+        std::error_code e;
+        std::filesystem::remove(dir_ + "/slurm.job", e);
+        return true;
+      }
+    }
     if (attempts_ >= opts_.max_attempts) {
       out.state = v1::FAILED;
       out.reason = "batch job " + batch_ + " ended without finishing, " +

@@ -48,6 +48,10 @@ struct SlurmOutcome {
   // batch job resumes from the result file's checkpoint.
   v1::JobState state = v1::FAILED;
   std::string reason;
+  // With QUEUED: the batch job ended without its last lines while the data
+  // directory had under 1 MiB free (the runner could not say why): taken for
+  // a full disk rather than for a lost node (no attempt counted).
+  bool died_on_a_full_disk = false;
   // The last runner's summary line (steps, times, particles), with
   // wall_seconds the sum over every batch job of the job that wrote one.
   v1::JobSummary run;

@@ -28,6 +28,13 @@ Metrics::Metrics(const std::string& address)
                .Help("Particle-steps per second of the last finished run")
                .Register(*registry_)
                .Add({});
+  room_ = &prometheus::BuildGauge()
+               .Name("slidewave_waiting_for_room")
+               .Help(
+                   "1 while queued jobs wait for free space on the data directory, after a "
+                   "full disk stopped a job")
+               .Register(*registry_)
+               .Add({});
   exposer_->RegisterCollectable(registry_);
 }
 
@@ -44,7 +51,8 @@ void Metrics::jobEnded(double duration_s, double particle_steps, double wall_s) 
   if (wall_s > 0) rate_->Set(particle_steps / wall_s);
 }
 
-void Metrics::refresh(Store& store) {
+void Metrics::refresh(Store& store, bool waiting_for_room) {
+  room_->Set(waiting_for_room ? 1 : 0);
   for (v1::JobState s : {v1::QUEUED, v1::RUNNING, v1::SUCCEEDED, v1::FAILED, v1::CANCELLED})
     jobs_->Add({{"state", v1::JobState_Name(s)}})
         .Set(static_cast<double>(store.jobsInState(s).size()));

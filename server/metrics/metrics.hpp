@@ -22,8 +22,9 @@ class Metrics {
 
   void jobStarted(double queue_wait_s);
   void jobEnded(double duration_s, double particle_steps, double wall_s);
-  // Refreshes the per-state job gauges from the store.
-  void refresh(Store& store);
+  // Refreshes the per-state job gauges from the store, and whether queued
+  // jobs wait for room on the data directory (Scheduler::waitingForRoom).
+  void refresh(Store& store, bool waiting_for_room);
 
  private:
   std::shared_ptr<prometheus::Registry> registry_;
@@ -33,6 +34,7 @@ class Metrics {
   prometheus::Histogram* duration_ = nullptr;
   prometheus::Counter* particle_steps_ = nullptr;
   prometheus::Gauge* rate_ = nullptr;
+  prometheus::Gauge* room_ = nullptr;
 };
 
 }  // namespace slidewave::server

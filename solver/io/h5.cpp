@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -46,6 +47,20 @@ int systemErrorOnStack() {
 }
 
 }  // namespace
+
+std::uint64_t freeBytes(const std::string& dir) {
+  if (const char* v = std::getenv("SLIDEWAVE_FAILPOINT")) {
+    const std::string hook(v), prefix = "free-bytes:";
+    if (hook.rfind(prefix, 0) == 0) {
+      std::ifstream in(hook.substr(prefix.size()));
+      double bytes = 0;
+      if (in >> bytes) return bytes <= 0 ? 0 : static_cast<std::uint64_t>(bytes);
+    }
+  }
+  struct statvfs fs {};
+  if (statvfs(dir.c_str(), &fs) != 0) return UINT64_MAX;
+  return static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize;
+}
 
 void throwSystemError(const std::string& what, int err) {
   std::string msg = what + ": " + std::strerror(err);

@@ -20,8 +20,19 @@ class Error : public std::runtime_error {
 // its last complete checkpoint once there is room.
 class NoSpace : public Error {
  public:
-  using Error::Error;
+  // `need`: the bytes of room the write asked for, where known (else 0).
+  explicit NoSpace(const std::string& what, std::uint64_t need = 0) : Error(what), need_(need) {}
+  std::uint64_t need() const { return need_; }
+
+ private:
+  std::uint64_t need_;
 };
+
+// The bytes an unprivileged writer may still put on the file system of `dir`
+// (statvfs f_bavail x f_frsize); the largest number when it cannot be read.
+// Test hook: SLIDEWAVE_FAILPOINT=free-bytes:FILE reads the number from FILE
+// instead (while FILE exists), so that a test can fill and free a disk.
+std::uint64_t freeBytes(const std::string& dir);
 
 // Throws `what: strerror(err)`, as NoSpace for the errors of a full disk.
 [[noreturn]] void throwSystemError(const std::string& what, int err);

@@ -1,7 +1,6 @@
 #include "io/result_file.hpp"
 
 #include <sys/resource.h>
-#include <sys/statvfs.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -96,17 +95,16 @@ void checkRoom(const std::string& path, std::uint64_t size, std::uint64_t bytes)
   if (getrlimit(RLIMIT_FSIZE, &lim) == 0 && lim.rlim_cur != RLIM_INFINITY &&
       size + need > lim.rlim_cur)
     throw h5::NoSpace(path + ": no room for " + std::to_string(need) +
-                      " more bytes: the process may not write a file over " +
-                      std::to_string(lim.rlim_cur) + " bytes");
+                          " more bytes: the process may not write a file over " +
+                          std::to_string(lim.rlim_cur) + " bytes",
+                      need);
   std::filesystem::path dir = std::filesystem::path(path).parent_path();
   if (dir.empty()) dir = ".";
-  struct statvfs fs {};
-  if (statvfs(dir.c_str(), &fs) == 0) {
-    const std::uint64_t free = static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize;
-    if (free < need)
-      throw h5::NoSpace(path + ": no room for " + std::to_string(need) +
-                        " more bytes: " + std::to_string(free) + " free on its file system");
-  }
+  const std::uint64_t free = h5::freeBytes(dir.string());
+  if (free < need)
+    throw h5::NoSpace(path + ": no room for " + std::to_string(need) +
+                          " more bytes: " + std::to_string(free) + " free on its file system",
+                      need);
 }
 
 void writeParticles(hid_t g, const ParticleSet& ps) {

@@ -58,8 +58,8 @@ class Server:
     """slidewave-server on 127.0.0.1 with its own data directory; can be
     killed and restarted on the same port and data."""
 
-    def __init__(self, exe: Path, data: Path, tokens: Path | None = None):
-        self.exe, self.data, self.tokens = exe, data, tokens
+    def __init__(self, exe: Path, data: Path, tokens: Path | None = None, env: dict | None = None):
+        self.exe, self.data, self.tokens, self.env = exe, data, tokens, env
         self.port = free_port()
         self.address = f"127.0.0.1:{self.port}"
         self.proc = None
@@ -69,7 +69,8 @@ class Server:
         cmd = [str(self.exe), "--listen", self.address, "--metrics", "off", "--data", str(self.data)]
         if self.tokens:
             cmd += ["--tokens", str(self.tokens)]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                                     env=dict(os.environ, **(self.env or {})))
         line = self.proc.stdout.readline()
         assert "listening on" in line, line
 
@@ -1103,3 +1104,54 @@ def test_fuzz_cases_sends_mutated_cases_to_a_server_that_answers_every_one(serve
     assert p.returncode == 1 and "stopped answering" in p.stdout, p.stdout + p.stderr
     kept = list(tmp.glob("slidewave-fuzz-server-*/case-0.json"))
     assert len(kept) == 1 and str(kept[0]) in p.stdout  # the case it stopped at, kept
+
+
+def test_status_list_submit_and_watch_say_why_jobs_wait_on_a_full_disk(run_binary, tmp_path):
+    # The server's data directory reads as having the free space in a file
+    # (SLIDEWAVE_FAILPOINT=free-bytes, a test hook of the server): ample while
+    # the job runs, then 100 kB, so that its next snapshot does not fit.
+    free = tmp_path / "free-bytes"
+    free.write_text("1e12\n")
+    srv = Server(run_binary.parent / "slidewave-server", tmp_path / "data",
+                 env={"SLIDEWAVE_FAILPOINT": f"free-bytes:{free}"})
+    try:
+        c = Client(srv.address)
+        c.wait_ready(10)
+        sc = apply_settings(copy.deepcopy(TINY_RESERVOIR), ["numerics.duration=20"])
+        job = c.submit(sc, request_id="fills")
+        watcher = subprocess.Popen([sys.executable, "-m", "slidewave", "watch", job.id,
+                                    "--server", srv.address], stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        deadline = time.time() + 60
+        while c.get(job.id).progress is None and time.time() < deadline:
+            time.sleep(0.1)
+        assert c.get(job.id).progress is not None, "the job never reported progress"
+        free.write_text("100000\n")
+        while not c.get(job.id).waiting and time.time() < deadline:
+            time.sleep(0.1)
+        held = c.get(job.id)
+        assert held.state == "QUEUED", (held.state, held.failure_reason)
+        assert held.waiting.startswith("the server's data directory has 100 kB free"), held.waiting
+
+        status = cli(srv, "status", job.id)
+        assert status.returncode == 0, status.stderr
+        assert f"\n  waiting: {held.waiting}\n" in status.stdout, status.stdout
+        assert json.loads(cli(srv, "status", job.id, "--json").stdout)["waiting"] == held.waiting
+        case = tmp_path / "tiny.json"
+        case.write_text(json.dumps(TINY_RESERVOIR))
+        sub = cli(srv, "submit", str(case))
+        assert sub.returncode == 0, sub.stderr
+        assert "waits: the server's data directory has 100 kB free" in sub.stderr, sub.stderr
+        listed = cli(srv, "list").stdout.splitlines()
+        assert sum(" QUEUED* " in line for line in listed) == 2, listed
+        assert listed[-1] == f"* {held.waiting}", listed  # said once, for both
+
+        free.write_text("1e12\n")
+        out, err = watcher.communicate(timeout=300)
+        assert watcher.returncode == 0, err
+        # The watch said why the job's progress started again.
+        assert f"job {job.id}: back in the queue: the result file could not be written" in err, err
+        done = c.get(job.id)
+        assert done.state == "SUCCEEDED" and done.waiting == ""
+    finally:
+        srv.stop()

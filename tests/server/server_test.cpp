@@ -1040,7 +1040,12 @@ TEST(Server, AFullDiskStopsNoServerAndLosesNoJob) {
       << "the store never filled: the test did not test";
   std::this_thread::sleep_for(std::chrono::seconds(3));
   ASSERT_TRUE(srv.alive()) << "the server ended";
-  EXPECT_EQ(get(srv, job.id()).id(), job.id());  // still answering
+  const v1::Job stuck = get(srv, job.id());  // still answering
+  EXPECT_EQ(stuck.id(), job.id());
+  // Stopped by the full store, which cannot record that either: it says so.
+  EXPECT_EQ(stuck.state(), v1::RUNNING);
+  EXPECT_NE(stuck.waiting().find("the job store cannot record its end yet"), std::string::npos)
+      << stuck.waiting();
   srv.setFileSizeLimit(0);
   srv.restart();
   const auto evs = watch(srv, job.id());
@@ -1402,6 +1407,120 @@ TEST(Server, ExportsPrometheusMetrics) {
   EXPECT_NE(text.find("slidewave_queue_wait_seconds_count 1"), std::string::npos) << text;
   EXPECT_NE(text.find("slidewave_job_duration_seconds_count 1"), std::string::npos);
   EXPECT_NE(text.find("slidewave_particle_steps_total"), std::string::npos);
+}
+
+// The events of a job so far (WatchJob follows a job to its end: cut short).
+std::vector<v1::JobEvent> eventsSoFar(ServerProcess& srv, const std::string& id) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(300));
+  v1::WatchJobRequest req;
+  req.set_job_id(id);
+  auto reader = srv.stub().WatchJob(&ctx, req);
+  std::vector<v1::JobEvent> out;
+  v1::JobEvent ev;
+  while (reader->Read(&ev)) out.push_back(ev);
+  reader->Finish();
+  return out;
+}
+
+int countStates(const std::vector<v1::JobEvent>& evs, v1::JobState state) {
+  return static_cast<int>(std::count_if(evs.begin(), evs.end(), [&](const v1::JobEvent& ev) {
+    return ev.has_state() && ev.state().state() == state;
+  }));
+}
+
+// A full data directory (its free space read from a file the test writes,
+// SLIDEWAVE_FAILPOINT=free-bytes): the job whose result file does not fit
+// goes back to the queue once, and then the queue waits for room without
+// starting it again and again: its log stays as it is (before 2026-12-24 a
+// RUNNING and a QUEUED event every 5 s, and a server log line each, for as
+// long as the disk stayed full), GetJob, ListJobs and SubmitJob say why
+// (Job.waiting), the metric slidewave_waiting_for_room is 1; once there is
+// room the job runs to its end and nothing waits.
+TEST(Server, QueuedJobsWaitForRoomOnAFullDiskWithoutRetryingEachFewSeconds) {
+  const std::string dir = dataDir("wait-for-room");
+  std::filesystem::create_directories(dir);
+  const std::string free_file = dir + "-free-bytes";
+  std::ofstream(free_file) << "100000\n";
+  ServerProcess srv(dir, {"--slots", "1"}, nullptr,
+                    {"SLIDEWAVE_FAILPOINT=free-bytes:" + free_file});
+  const v1::Job job = submit(srv, smallCase(0.05), "no-room");
+  v1::Job held;
+  for (int k = 0; k < 100; ++k) {
+    held = get(srv, job.id());
+    if (held.state() == v1::QUEUED && !held.waiting().empty()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(held.state(), v1::QUEUED) << held.failure_reason();
+  EXPECT_NE(held.waiting().find("the server's data directory has 100 kB free"), std::string::npos)
+      << held.waiting();
+  EXPECT_NE(held.waiting().find("no room for"), std::string::npos) << held.waiting();
+  EXPECT_NE(held.waiting().find("queued jobs start when there is room"), std::string::npos);
+  const std::int64_t seq = held.last_seq();
+  // Past the first back-off (5 s) and a look at the free space (every 5 s).
+  std::this_thread::sleep_for(std::chrono::seconds(7));
+  const v1::Job still = get(srv, job.id());
+  EXPECT_EQ(still.state(), v1::QUEUED);
+  EXPECT_EQ(still.last_seq(), seq) << "the job was started again without room";
+  EXPECT_EQ(countStates(eventsSoFar(srv, job.id()), v1::RUNNING), 1);
+  const v1::Job other = submit(srv, smallCase(0.05), "meanwhile");
+  EXPECT_EQ(other.waiting(), held.waiting());
+  {
+    grpc::ClientContext ctx;
+    v1::ListJobsRequest req;
+    v1::ListJobsResponse resp;
+    ASSERT_TRUE(srv.stub().ListJobs(&ctx, req, &resp).ok());
+    ASSERT_EQ(resp.jobs_size(), 2);
+    for (const auto& j : resp.jobs()) EXPECT_EQ(j.waiting(), held.waiting()) << j.id();
+  }
+  std::string text;
+  for (int k = 0; k < 30; ++k) {  // the gauges refresh once a second
+    text = httpGet(srv.metricsPort(), "/metrics");
+    if (text.find("slidewave_waiting_for_room 1") != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_NE(text.find("slidewave_waiting_for_room 1"), std::string::npos) << text;
+
+  std::ofstream(free_file) << "1e12\n";
+  const auto evs = watch(srv, job.id());
+  expectConsecutive(evs, 1);
+  EXPECT_EQ(countStates(evs, v1::RUNNING), 2);  // the run the disk stopped, and the one after
+  const v1::Job done = get(srv, job.id());
+  EXPECT_EQ(done.state(), v1::SUCCEEDED) << done.failure_reason();
+  EXPECT_EQ(done.waiting(), "");
+  watch(srv, other.id());
+  EXPECT_EQ(get(srv, other.id()).state(), v1::SUCCEEDED);
+  std::filesystem::remove(free_file);
+}
+
+// Where the free space looks ample but writes still fail (here a limit on
+// the size of a file the server writes; a quota would be the same), each
+// further stop in a row doubles the wait before a job starts again, 5 s,
+// then 10 s, ... up to 5 min, and Job.waiting says how long is left.
+TEST(Server, AJobStoppedByAFullDiskAgainAndAgainWaitsLongerEachTime) {
+  const std::string dir = dataDir("backoff");
+  ServerProcess srv(dir, {"--slots", "1"});
+  restartWithFileSizeLimit(srv, 240 * 1024);  // the result needs 256 KiB of room to begin
+  const v1::Job job = submit(srv, smallCase(0.05), "never-fits");
+  std::vector<v1::JobEvent> evs;
+  for (int k = 0; k < 150 && countStates(evs, v1::QUEUED) < 3; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    evs = eventsSoFar(srv, job.id());
+  }
+  // Queued at submission, then back after the first and the second try.
+  ASSERT_EQ(countStates(evs, v1::QUEUED), 3) << "the job did not meet the limit twice";
+  const v1::Job held = get(srv, job.id());
+  ASSERT_EQ(held.state(), v1::QUEUED);
+  const std::string said = "queued jobs start again in ";
+  const auto at = held.waiting().find(said);
+  ASSERT_NE(at, std::string::npos) << held.waiting();
+  const int left = std::stoi(held.waiting().substr(at + said.size()));
+  EXPECT_GT(left, 5) << held.waiting();  // the second wait: 10 s, not 5 s again
+  EXPECT_LE(left, 11) << held.waiting();
+  EXPECT_NE(held.waiting().find("the process may not write a file over"), std::string::npos);
+  srv.liftFileSizeLimit();
+  watch(srv, job.id());
+  EXPECT_EQ(get(srv, job.id()).state(), v1::SUCCEEDED);
 }
 
 }  // namespace

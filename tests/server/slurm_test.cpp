@@ -420,6 +420,47 @@ TEST(Slurm, ABatchJobThatDiesIsSubmittedAgainAndResumes) {
   EXPECT_NE(out.find("resuming"), std::string::npos) << out;
 }
 
+// A batch job that dies without its last lines on a disk too full even for
+// them (the free space read from a file the test writes,
+// SLIDEWAVE_FAILPOINT=free-bytes) is taken for one the full disk stopped: the
+// job goes back to the queue and waits for room, no batch job submitted and
+// no attempt spent meanwhile, then resumes. Before 2026-12-24 it was taken
+// for a lost node and submitted again at once, three times, then FAILED.
+TEST(Slurm, ABatchJobThatDiesOnANearlyFullDiskWaitsForRoom) {
+  SlurmDirs d("dies-full");
+  const std::string free_file = d.slurm + "-free-bytes";
+  std::ofstream(free_file) << "1e12\n";
+  std::vector<std::string> env = d.env();
+  env.push_back("SLIDEWAVE_FAILPOINT=free-bytes:" + free_file);
+  ServerProcess srv(d.data, d.args(), nullptr, env);
+  const v1::Scenario sc = smallCase(6.0);  // seconds on one core: still running when disrupted
+  const v1::Job job = submit(srv, sc, "dies-on-a-full-disk");
+  ASSERT_TRUE(waitSamples(srv, job.id(), 45, 40));
+  ASSERT_EQ(kill(-d.batchPid(101), SIGKILL), 0);
+  std::ofstream(free_file) << "100000\n";
+  v1::Job held;
+  for (int k = 0; k < 300; ++k) {
+    held = get(srv, job.id());
+    if (held.state() == v1::QUEUED && !held.waiting().empty()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(held.state(), v1::QUEUED) << held.failure_reason();
+  EXPECT_NE(held.waiting().find("has 100 kB free"), std::string::npos) << held.waiting();
+  EXPECT_NE(held.waiting().find("ended without its last lines"), std::string::npos)
+      << held.waiting();
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  EXPECT_EQ(d.batchJobs(), 1) << "a batch job was submitted to a full disk";
+  std::ofstream(free_file) << "1e12\n";
+  expectItEndsLikeALocalJob(srv, d, job, sc, 2);
+  const auto evs = watch(srv, job.id());
+  EXPECT_TRUE(std::any_of(evs.begin(), evs.end(), [](const v1::JobEvent& ev) {
+    return ev.has_state() && ev.state().state() == v1::QUEUED &&
+           ev.state().reason().find("the batch job ended on a nearly full disk") !=
+               std::string::npos;
+  })) << "no QUEUED event saying why";
+  std::filesystem::remove(free_file);
+}
+
 // A batch job whose result file fills the disk (here: a limit on the size of
 // any file the server and its batch jobs write) stops before the write and
 // says so (a QUEUED line, exit 75): the job goes back to the queue, as an
