@@ -13,6 +13,7 @@
   slidewave render JOB --out frames/ [--colour material|speed] snapshots as PNG frames
   slidewave sweep CASE.json --vary water_level=780:800:5 --vary slide.volume=2e6,3e6
   slidewave safe-level CASE.json --between 740:800 --max-elevation 880   highest safe filling
+  slidewave safe-level ... --confirm-dx 1                      and the answer run again finer
   slidewave run CASE.json [--download FILE]                    submit, follow, summarise
   slidewave summary RESULT.h5                                  summarise a result file
   slidewave xdmf RESULT.h5                                     its XDMF for ParaView (after a rename)
@@ -23,7 +24,8 @@
 Every command takes --json for machine-readable output. Exit codes: 0 done
 (a job SUCCEEDED), 1 a job FAILED or was CANCELLED, 2 invalid input (case
 file, scenario, server limit), 3 server unavailable or other server error,
-4 authentication, 5 no such job, 6 conflict, 7 checksum mismatch, 130
+4 authentication, 5 no such job, 6 conflict, 7 checksum mismatch, 8 safe-level
+--confirm-dx found the answer unsafe at the finer spacing, 130
 interrupted, 141 stdout closed by its reader (`| head`). The server address comes from --server or $SLIDEWAVE_SERVER
 (default 127.0.0.1:50051), a token from --token or $SLIDEWAVE_TOKEN.
 """
@@ -43,6 +45,7 @@ import uuid
 from pathlib import Path
 
 EXIT_OK, EXIT_JOB_FAILED, EXIT_INPUT = 0, 1, 2
+EXIT_UNCONFIRMED = 8  # safe-level --confirm-dx: the answer is unsafe at the finer spacing
 EXIT_PIPE = 141  # stdout closed by its reader: the shell's code for SIGPIPE
 
 # Short names for --vary and --set in reservoir scenarios.
@@ -892,23 +895,49 @@ def cmd_safe_level(args) -> int:
     c = _client(args)
     search_id = args.name or f"safe-{uuid.uuid4().hex[:8]}"
 
-    def scenario_at(level: float) -> dict:
+    base_dx = float(base.get("numerics", {}).get("dx", 0.0))
+    confirm_dx = args.confirm_dx
+    if confirm_dx is not None and not (0.0 < confirm_dx < base_dx):
+        raise ValueError(f"--confirm-dx {confirm_dx:g}: must be a spacing below the case's "
+                         f"numerics.dx ({base_dx:g} m), in m")
+
+    def scenario_at(level: float, dx: float | None = None) -> dict:
         sc = json.loads(json.dumps(base))
         set_path(sc, "site.water_level", level)
         sc["name"] = f"{base.get('name', 'case')}-level{level:.6g}"
+        if dx is not None:  # the confirmation run (--confirm-dx)
+            set_path(sc, "numerics.dx", dx)
+            sc["name"] += f"-dx{dx:g}"
         return sc
 
     class LevelRefused(Exception):
         """A level of the search the server refuses as a scenario."""
 
-    def check_level(level: float):
-        """The server's Validation of the scenario at `level`; LevelRefused
-        naming the level and each violation if it is not valid."""
-        v = c.validate(scenario_at(level))
+    def check_level(level: float, dx: float | None = None):
+        """The server's Validation of the scenario at `level` (and spacing
+        `dx`); LevelRefused naming the level and each violation if it is not
+        valid."""
+        v = c.validate(scenario_at(level, dx))
         if not v.valid:
-            raise LevelRefused("\n".join(f"  water_level={level:.6g}: {f}: {why}"
-                                         for f, why in v.violations))
+            at = f"water_level={level:.6g}" + (f", --confirm-dx {dx:g}" if dx is not None else "")
+            raise LevelRefused("\n".join(f"  {at}: {f}: {why}" for f, why in v.violations))
         return v
+
+    def check_confirmation():
+        """The confirmation run checked at both ends of the range, before the
+        search: a spacing the server refuses (too many particles, a slide
+        layer the finer lattice cannot match) stops it before any run."""
+        if confirm_dx is None:
+            return []
+        refused, checked = [], []
+        for level in (lo, hi):
+            try:
+                checked.append((level, check_level(level, confirm_dx)))
+            except LevelRefused as e:
+                refused.append(str(e))
+        if refused:
+            raise LevelRefused("\n".join(refused))
+        return checked
 
     def evaluate(levels: list[float]) -> list[Evaluation]:
         # Every level of the batch is checked before any is submitted (a level
@@ -924,11 +953,15 @@ def cmd_safe_level(args) -> int:
                 refused.append(str(e))
         if refused:
             raise LevelRefused("\n".join(refused))
+        return run_levels(levels)
+
+    def run_levels(levels: list[float], dx: float | None = None) -> list[Evaluation]:
         # All at once: a server with several slots runs them side by side.
         runs = []
         for level in levels:
-            sc = scenario_at(level)
-            rid = f"{search_id}-{level:.9g}"[:64].replace("+", "")
+            sc = scenario_at(level, dx)
+            rid = (f"{search_id}-{level:.9g}" if dx is None else
+                   f"{search_id}-dx{dx:g}-{level:.9g}")[:64].replace("+", "")
             job = c.submit(sc, request_id=rid, labels={"safe-level": search_id})
             job = _finished_if_cancelled(c, job, sc, rid, {"safe-level": search_id},
                                          lambda line: None if args.json else print(line, flush=True))
@@ -947,12 +980,12 @@ def cmd_safe_level(args) -> int:
             s = job.summary
             elevation = reached_elevation(s, sc)
             over = float(sum(s.overtopping)) if len(s.overtopping) else 0.0
-            dx = float(sc["numerics"]["dx"])
+            spacing = float(sc["numerics"]["dx"])
             ru = float(s.max_runup[0]) if len(s.max_runup) else -math.inf
-            safe, capped_at, undecided = judge(elevation, over, ru, bank_tops(sc)[0], dx,
+            safe, capped_at, undecided = judge(elevation, over, ru, bank_tops(sc)[0], spacing,
                                                args.max_elevation, args.no_overtopping)
             out.append(Evaluation(level, elevation, over, safe, job.id, job.state,
-                                  round(over / (dx * dx), 3), capped_at, undecided))
+                                  round(over / (spacing * spacing), 3), capped_at, undecided))
         bar.close()
         if not args.json:
             for e in out:
@@ -970,6 +1003,10 @@ def cmd_safe_level(args) -> int:
                 checked.append((lv, check_level(lv)))
             except LevelRefused as e:
                 refused.append(str(e))
+        try:
+            confirming = check_confirmation()
+        except LevelRefused as e:
+            refused.append(str(e))
         if refused:
             print("slidewave safe-level: the server refuses the scenario at these levels:\n"
                   + "\n".join(refused), file=sys.stderr)
@@ -980,6 +1017,10 @@ def cmd_safe_level(args) -> int:
                                                "estimated_steps": v.estimated_steps}
                                               for lv, v in checked],
                 "bisection_runs_at_most": more, "grid_particle_steps_at_least": total}
+        if confirming:  # the larger of the two ends: the finer run costs at most this
+            lv, v = max(confirming, key=lambda x: x[1].fluid_particles * x[1].estimated_steps)
+            plan["confirmation"] = {"dx": confirm_dx, "fluid_particles_at_most": v.fluid_particles,
+                                    "estimated_steps": v.estimated_steps}
         if args.json:
             print(json.dumps(plan, indent=2))
         else:
@@ -989,13 +1030,26 @@ def cmd_safe_level(args) -> int:
                 print(f"  water level {lv:10.3f} m: {v.fluid_particles} particles, at least "
                       f"{v.estimated_steps} steps")
             print(f"the first pass: at least {total:.3g} particle-steps")
+            if confirming:
+                cf = plan["confirmation"]
+                print(f"then one run at the answer with dx = {confirm_dx:g} m: at most "
+                      f"{cf['fluid_particles_at_most']} particles, at least {cf['estimated_steps']} "
+                      f"steps ({cf['fluid_particles_at_most'] * cf['estimated_steps']:.3g} "
+                      "particle-steps)")
         return EXIT_OK
     if not args.json:
         print(f"{search_id}: highest water level in [{lo}, {hi}] m with the wave at or below "
               f"{args.max_elevation:g} m" + (" and no overtopping" if args.no_overtopping else "")
               + f", to {args.tolerance:g} m", flush=True)
+    confirmation = None
     try:
+        check_confirmation()
         r = highest_safe_level(evaluate, lo, hi, args.tolerance, args.max_elevation, args.grid)
+        if confirm_dx is not None and r.safe_level is not None:
+            if not args.json:
+                print(f"confirming {r.safe_level:.3f} m at dx = {confirm_dx:g} m (the search ran "
+                      f"at {base_dx:g} m):", flush=True)
+            (confirmation,) = run_levels([r.safe_level], confirm_dx)
     except LevelRefused as e:
         print(f"slidewave safe-level: the server refuses the scenario at these levels; the "
               f"search stopped, no run of them was submitted:\n{e}", file=sys.stderr)
@@ -1005,7 +1059,10 @@ def cmd_safe_level(args) -> int:
         return EXIT_JOB_FAILED
     files = _write_safe_level(r, out_dir, search_id, args) if out_dir is not None else {}
     if args.json:
-        print(json.dumps(dict(r.to_dict(), search=search_id, **files), indent=2))
+        extra = {}
+        if confirmation is not None:
+            extra["confirmation"] = dict(confirmation.__dict__, dx=confirm_dx)
+        print(json.dumps(dict(r.to_dict(), search=search_id, **files, **extra), indent=2))
     else:
         if r.safe_level is None:
             first = min(r.evaluations, key=lambda e: e.level)
@@ -1037,6 +1094,23 @@ def cmd_safe_level(args) -> int:
             print("warning: a safe level lies above an unsafe one in the grid: the run-up does "
                   "not grow steadily with the filling here; the answer is the highest safe level "
                   "below the lowest unsafe one", file=sys.stderr)
+        if confirmation is not None:
+            if confirmation.safe:
+                print(f"confirmed at dx = {confirm_dx:g} m: the wave reaches "
+                      f"{confirmation.elevation:.2f} m at {r.safe_level:.3f} m "
+                      f"({args.max_elevation - confirmation.elevation:.2f} m below the limit)")
+            else:
+                print(f"NOT confirmed at dx = {confirm_dx:g} m: at {r.safe_level:.3f} m the wave "
+                      f"reaches {confirmation.elevation:.2f} m"
+                      + (f" and {confirmation.overtopping:.3g} m2/m pass the crest probes"
+                         if args.no_overtopping and confirmation.overtopping > 0 else "")
+                      + f": the answer depends on the resolution; search again at the finer "
+                      f"spacing, e.g. --set numerics.dx={confirm_dx:g} --between "
+                      f"{lo:g}:{r.safe_level:.6g}")
+        elif confirm_dx is not None:
+            print("nothing to confirm (no safe level)")
+    if confirmation is not None and not confirmation.safe:
+        return EXIT_UNCONFIRMED
     return EXIT_OK
 
 
@@ -1159,6 +1233,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR",
                    help="also write safe-level.csv (every run) and safe-level.png (elevation "
                         "reached against filling level, the limit and the answer) here")
+    p.add_argument("--confirm-dx", type=float, metavar="DX",
+                   help="then run the answer again at this finer spacing (m, below the case's "
+                        "numerics.dx) and say whether it is still safe; exit 8 if not (the "
+                        "run-up grows as dx falls: docs/validation.md)")
     p = add("run", cmd_run, "submit a case, stream its events, print the summary")
     case_args(p)
     p.add_argument("--download", metavar="FILE", help="save the HDF5 result here")

@@ -1155,3 +1155,57 @@ def test_status_list_submit_and_watch_say_why_jobs_wait_on_a_full_disk(run_binar
         assert done.state == "SUCCEEDED" and done.waiting == ""
     finally:
         srv.stop()
+
+
+def test_safe_level_confirm_dx_runs_the_answer_again_finer_and_says_whether_it_holds(server,
+                                                                                      tmp_path):
+    # The tiny reservoir's slide: the search at dx = 0.05 m finds 7.4625 m safe
+    # (the wave reaches 8.46 m against a limit of 8.6 m), but at 0.025 m the
+    # same filling's wave reaches the top of the bank (8.8 m): the run-up
+    # grows as dx falls, as at Pontesei (docs/validation.md). --confirm-dx
+    # says so, exit 8, and names the search to run at the finer spacing.
+    path = tmp_path / "case.json"
+    path.write_text(json.dumps(TINY_RESERVOIR))
+    args = ["safe-level", str(path), "--between", "7.4:8.4", "--max-elevation", "8.6",
+            "--tolerance", "0.1", "--confirm-dx", "0.025", "--name", "confirm", "--no-progress"]
+    p = cli(server, *args)
+    assert p.returncode == 8, p.stderr + p.stdout
+    assert "highest safe water level: 7.463 m" in p.stdout, p.stdout
+    assert "confirming 7.463 m at dx = 0.025 m (the search ran at 0.05 m):" in p.stdout
+    assert ("NOT confirmed at dx = 0.025 m: at 7.463 m the wave reaches 8.80 m: the answer "
+            "depends on the resolution; search again at the finer spacing, e.g. --set "
+            "numerics.dx=0.025 --between 7.4:7.4625") in p.stdout, p.stdout
+    r = json.loads(cli(server, *args, "--json").stdout)  # the same runs, reused
+    cf = r["confirmation"]
+    assert cf["dx"] == 0.025 and cf["level"] == r["safe_level"] == 7.4625 and not cf["safe"]
+    assert cf["elevation"] > 8.6 > max(e["elevation"] for e in r["evaluations"]
+                                       if e["level"] <= r["safe_level"])
+    c = Client(server.address)
+    job, sc = c.with_scenario(cf["job"])
+    assert sc["numerics"]["dx"] == 0.025 and sc["site"]["water_level"] == 7.4625
+    assert len(c.list(label="safe-level=confirm")) == 7 + 1  # the search's runs and the finer one
+
+    # A still lake reads its own level at any spacing: confirmed, exit 0.
+    lake = copy.deepcopy(TINY_RESERVOIR)
+    del lake["landslides"]
+    lake["numerics"]["duration"] = 0.2
+    path.write_text(json.dumps(lake))
+    p = cli(server, "safe-level", str(path), "--between", "7.6:8.4", "--max-elevation", "8.0",
+            "--tolerance", "0.05", "--confirm-dx", "0.025", "--name", "lake-confirm",
+            "--no-progress")
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert ("confirmed at dx = 0.025 m: the wave reaches 7.95 m at 7.950 m (0.05 m below the "
+            "limit)") in p.stdout, p.stdout
+    # The plan says what the finer run costs; a spacing not below the case's is refused.
+    p = cli(server, "safe-level", str(path), "--between", "7.6:8.4", "--max-elevation", "8.0",
+            "--confirm-dx", "0.025", "--dry-run", "--json")
+    assert p.returncode == 0, p.stderr
+    plan = json.loads(p.stdout)["confirmation"]
+    v = c.validate(dict(lake, site=dict(lake["site"], water_level=8.4),
+                        numerics=dict(lake["numerics"], dx=0.025)))
+    assert plan == {"dx": 0.025, "fluid_particles_at_most": v.fluid_particles,
+                    "estimated_steps": v.estimated_steps}
+    p = cli(server, "safe-level", str(path), "--between", "7.6:8.4", "--max-elevation", "8.0",
+            "--confirm-dx", "0.05")
+    assert p.returncode == 2
+    assert "--confirm-dx 0.05: must be a spacing below the case's numerics.dx (0.05 m)" in p.stderr
