@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -171,6 +172,30 @@ Handle createFile(const std::string& path) {
 }
 
 void flush(hid_t file) { check(H5Fflush(file, H5F_SCOPE_GLOBAL), "write to disk"); }
+
+namespace {
+std::atomic<std::uint64_t> g_syncs{0};
+}
+
+void sync(hid_t file) {
+  flush(file);
+  void* handle = nullptr;
+  check(H5Fget_vfd_handle(file, H5P_DEFAULT, &handle), "find the file's descriptor");
+  if (handle == nullptr) throw Error("HDF5: the file has no descriptor to sync");
+  if (::fsync(*static_cast<int*>(handle)) != 0) throwSystemError("HDF5: sync to disk", errno);
+  ++g_syncs;
+}
+
+std::uint64_t syncCount() { return g_syncs.load(); }
+
+void syncDirectory(const std::string& dir) {
+  const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd < 0) throwSystemError("open " + dir, errno);
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0) throwSystemError("sync " + dir, err);
+}
 
 Handle openFile(const std::string& path, bool writable) {
   quietErrors();

@@ -34,6 +34,15 @@ class NoSpace : public Error {
 // instead (while FILE exists), so that a test can fill and free a disk.
 std::uint64_t freeBytes(const std::string& dir);
 
+// flush (below), then fsync: what was written before is on the disk, also after a
+// power cut or a crash of the machine, and comes before what follows (a
+// checkpoint's data before its mark of completion). `file` is a file id.
+void sync(hid_t file);
+// The syncs this process has made (for tests).
+std::uint64_t syncCount();
+// fsync of a directory, so that a file created in it stays after a power cut.
+void syncDirectory(const std::string& dir);
+
 // Throws `what: strerror(err)`, as NoSpace for the errors of a full disk.
 [[noreturn]] void throwSystemError(const std::string& what, int err);
 
@@ -88,9 +97,10 @@ inline hid_t nativeType<std::uint64_t>() {
 }
 
 Handle createFile(const std::string& path);  // truncates
-// Writes everything buffered for `file` to disk; throws (NoSpace when the
-// disk is full) if any of it could not be written. Every mark that says
-// "what came before is on disk" must come after one of these.
+// Writes everything buffered for `file` to the operating system (a crash of
+// the process then loses none of it; a power cut may: sync); throws (NoSpace
+// when the disk is full) if any of it could not be written. Every mark that
+// says "what came before is on disk" must come after a sync.
 void flush(hid_t file);
 // Whether another program holds HDF5's lock (flock) on the file at `path`:
 // a run writing it, or a reader. False when there is no such file.

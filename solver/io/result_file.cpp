@@ -253,7 +253,8 @@ void ResultFile::create(const Simulation& sim, const std::map<std::string, std::
   writeParameters(sim);
   h5::openOrCreateGroup(root, "snapshots");
   flushSeries();
-  h5::flush(root);
+  h5::sync(root);
+  h5::syncDirectory(std::filesystem::path(path_).parent_path().string());  // the new file's name
 }
 
 ResultFile::ResultFile(const std::string& path, const Simulation& sim, Resume,
@@ -615,7 +616,7 @@ void ResultFile::writeCheckpoint(const Checkpoint& ck) {
   const int slot = ck_slot_ < 0 ? 0 : 1 - ck_slot_;  // the other one
   h5::Handle g = h5::openOrCreateGroup(file_.get(), kCheckpointSlots[slot]);
   h5::setAttr(g.get(), "complete", std::int64_t{0});
-  h5::flush(file_.get());
+  h5::sync(file_.get());  // the slot is marked incomplete before it is overwritten
   writeParticles(g.get(), ck.particles);
   if (failHalfwayThroughCheckpoint(checkpoints_written_)) {
     h5::flush(file_.get());
@@ -644,9 +645,9 @@ void ResultFile::writeCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "removed_beyond", ck.removed_beyond);
   h5::setAttr(g.get(), "last_sample_step", ck.last_sample_step);
   h5::setAttr(g.get(), "last_snapshot_step", ck.last_snapshot_step);
-  h5::flush(file_.get());
-  h5::setAttr(g.get(), "complete", std::int64_t{1});
-  h5::flush(file_.get());
+  h5::sync(file_.get());  // the data on the disk before the mark: a power cut leaves
+  h5::setAttr(g.get(), "complete", std::int64_t{1});  // either slot whole
+  h5::sync(file_.get());
   ck_slot_ = slot;
   ++checkpoints_written_;
 }
@@ -684,7 +685,7 @@ void ResultFile::writeEnd(const RunSummary& sum) {
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(sum.removed));
   h5::setAttr(g.get(), "reflected", static_cast<std::int64_t>(sum.reflected));
   h5::setAttr(g.get(), "ground_returns", static_cast<std::int64_t>(sum.ground_returns));
-  h5::flush(file_.get());
+  h5::sync(file_.get());  // on the disk before the job is recorded SUCCEEDED
 }
 
 void ResultFile::writeXdmf() const {

@@ -98,6 +98,38 @@ TEST(ResultFile, IsReadBackWithTheSameContent) {
 // each: no deposit in their columns), a line of 5 at 1.1 dx (its ends have 2
 // neighbours, the others 3 or 4: the middle three count), and a wall particle
 // above the block (not fluid).
+// What a resumed run or the server relies on is on the disk, not only handed
+// to the operating system: the file when it is made (and its name in its
+// directory), each checkpoint's slot marked incomplete before it is
+// overwritten, its data before its mark of completion, the mark, and the end
+// of the run before the server records it SUCCEEDED. A power cut then leaves
+// one complete checkpoint. Before 2026-12-24 these were HDF5 flushes alone,
+// which a crash of the process survives but a crash of the machine need not.
+TEST(ResultFile, SyncsTheFileToTheDiskAtEachCheckpointAndAtTheEnd) {
+  struct Checkpoints : Observer {
+    int n = 0;
+    void onCheckpoint(const Checkpoint&) override { ++n; }
+  } cps;
+  Case c = testing::damBreak(0.1, 0.2, 0.4, 0.01, 0.1);
+  c.output.snapshot_interval = 0.05;
+  c.output.checkpoint_interval = 0.03;
+  const std::string path = testing::tempPath("synced.h5");
+  Simulation sim(c);
+  const std::uint64_t before = h5::syncCount();
+  ResultFile file(path, sim, {{"scenario_json", "{}"}});
+  EXPECT_EQ(h5::syncCount() - before, 1u);
+  ObserverList obs;
+  obs.add(&file);
+  obs.add(&cps);
+  const RunSummary sum = sim.run(obs);
+  ASSERT_EQ(sum.status, RunStatus::kCompleted);
+  ASSERT_GE(cps.n, 3);  // 0.03, 0.06, 0.09 s (and the end's)
+  EXPECT_EQ(h5::syncCount() - before, 1u + 3u * cps.n);
+  file.finish(sum);
+  EXPECT_EQ(h5::syncCount() - before, 2u + 3u * cps.n);
+  EXPECT_TRUE(ResultFile::hasCheckpoint(path));
+}
+
 TEST(ResultFile, TheDepositLeavesOutParticlesWithFewerThanThreeOfTheirOwnNearby) {
   Case c = testing::damBreak(0.1, 0.2, 0.4, 0.01, 0.1);
   const std::string path = testing::tempPath("deposit.h5");
