@@ -226,12 +226,35 @@ def _event_dict(ev) -> dict:
     return d
 
 
+def _reconnecting(say=None):
+    """watch()'s on_reconnect for the command line: a line on stderr when
+    the server goes away and one a minute while it stays away; one for all
+    the runs a sweep follows when they lose it together."""
+    said = [-math.inf]
+
+    def note(why: str, away: float) -> None:
+        from slidewave.client import RECONNECT_FOR
+
+        now = time.monotonic()
+        if now - said[0] < (10.0 if away == 0.0 else 60.0):
+            return
+        said[0] = now
+        text = (f"slidewave: lost the server ({why}); reconnecting, for up to "
+                f"{RECONNECT_FOR:.0f} s" if away == 0.0 else
+                f"slidewave: the server is still away after {away:.0f} s; reconnecting")
+        (say or (lambda t: print(t, file=sys.stderr, flush=True)))(text)
+
+    return note
+
+
 def _follow(c, job_id: str, args, show_events: bool = False) -> object:
     """Follows a job with a progress bar (simulated time over total; after
     it the highest run-up so far on the first bank, from the samples) and
     returns the final Job."""
     bar, runup = None, -math.inf
-    for ev in c.watch(job_id):
+    for ev in c.watch(job_id, on_reconnect=_reconnecting(lambda t: bar.say(t) if bar is not None
+                                                          else print(t, file=sys.stderr,
+                                                                     flush=True))):
         if args.json and show_events:
             print(json.dumps(_event_dict(ev)), flush=True)
         elif show_events and (ev.kind != "progress"):
@@ -356,7 +379,7 @@ def cmd_validate(args) -> int:
 def cmd_watch(args) -> int:
     c = _client(args)
     if args.json or args.events:
-        for ev in c.watch(args.job, from_seq=args.from_seq):
+        for ev in c.watch(args.job, from_seq=args.from_seq, on_reconnect=_reconnecting()):
             print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
         return _exit_for(c.get(args.job))
     _follow(c, args.job, args, show_events=False)
@@ -691,10 +714,15 @@ def cmd_sweep(args) -> int:
     errors = []
     bar = Bar(sum(d for *_, d in jobs), f"sweep {sweep_id}", enabled=not args.no_progress)
     lock = threading.Lock()
+    told = _reconnecting(bar.say)  # said once for all the runs followed
+
+    def reconnecting(why: str, away: float) -> None:
+        with lock:
+            told(why, away)
 
     def follow(jid: str, duration: float) -> None:
         try:
-            for ev in c.watch(jid):
+            for ev in c.watch(jid, on_reconnect=reconnecting):
                 if ev.kind == "progress":
                     with lock:
                         done_t[jid] = ev.progress.simulated_time
@@ -780,7 +808,7 @@ def cmd_run(args) -> int:
     c.wait_ready(30)
     job = c.submit(_load_case(args))
     print(f"submitted {args.case} as job {job.id}", flush=True)
-    for ev in c.watch(job.id):
+    for ev in c.watch(job.id, on_reconnect=_reconnecting()):
         if not args.quiet or ev.kind == "state":
             print(_event_text(ev), flush=True)
     job, sc = c.with_scenario(job.id)
@@ -968,9 +996,11 @@ def cmd_safe_level(args) -> int:
             runs.append((level, sc, job, float(sc["numerics"]["duration"])))
         bar = Bar(sum(r[3] for r in runs), f"{len(levels)} run{'s' if len(levels) > 1 else ''}",
                   enabled=not args.no_progress)
+        told = _reconnecting(bar.say)
         out, done = [], 0.0
         for level, sc, job, duration in runs:
-            job = c.wait(job.id, progress=lambda p: bar.update_to(done + p.simulated_time))
+            job = c.wait(job.id, progress=lambda p: bar.update_to(done + p.simulated_time),
+                         on_reconnect=told)
             done += duration
             bar.update_to(done)
             if job.state != "SUCCEEDED":

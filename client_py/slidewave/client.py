@@ -32,6 +32,11 @@ from slidewave.types import BodySeries, Event, Job, Progress, RunupSeries, Valid
 from slidewave.v1 import service_pb2, service_pb2_grpc
 
 TERMINAL = {service_pb2.SUCCEEDED, service_pb2.FAILED, service_pb2.CANCELLED}
+# How long watch() (and wait(), sweep, safe-level) keeps reconnecting to a
+# server that went away (restarted, upgraded, the network down), s; and how
+# long a stream must have been open for its loss to count as a new one.
+RECONNECT_FOR = 300.0
+STREAM_LIVED = 10.0
 SNAPSHOT_FIELDS = ("position", "velocity", "density", "pressure", "mass", "material", "kind", "id")
 
 
@@ -149,35 +154,54 @@ class Client:
                 return jobs
 
     # Following a job.
-    def watch(self, job_id: str, from_seq: int = 0, retries: int = 8) -> Iterator[Event]:
+    def watch(self, job_id: str, from_seq: int = 0, reconnect_for: float = RECONNECT_FOR,
+              on_reconnect: Callable[[str, float], None] | None = None) -> Iterator[Event]:
         """Every event from from_seq to the end of the job, each exactly once.
-        When the connection drops (or the server restarts) it reconnects,
-        with backoff, and resumes after the last sequence number it yielded."""
+        When the connection drops (or the server restarts) it reconnects, with
+        backoff (at most 5 s between tries), for up to `reconnect_for` seconds
+        of the server being away, and resumes after the last sequence number
+        it yielded; `on_reconnect(why, seconds_away)` is called before each
+        try (the command line says so on stderr). Raises ServerUnavailable
+        when the server stays away longer. (Before 2026-12-24: 8 tries, about
+        27 s, after which a sweep or safe-level search of hours stopped.)"""
         nxt = from_seq
         failures = 0
+        lost_at = None  # when the server went away (None: connected)
         while True:
+            tried_at = time.monotonic()
             try:
                 for ev in self.stub.WatchJob(service_pb2.WatchJobRequest(job_id=job_id, from_seq=nxt),
                                              metadata=self._md):
                     if ev.seq < nxt:
                         continue  # already yielded before a reconnect
                     nxt = ev.seq + 1
-                    failures = 0
+                    failures, lost_at = 0, None
                     yield Event.from_pb(ev)
                 return
             except grpc.RpcError as e:
                 if e.code() not in (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.CANCELLED,
-                                    grpc.StatusCode.UNKNOWN) or failures >= retries:
+                                    grpc.StatusCode.UNKNOWN):
+                    raise from_rpc(e) from None
+                now = time.monotonic()
+                if lost_at is None or now - tried_at > STREAM_LIVED:
+                    # A new loss: the stream before it had been open for a while
+                    # (a quiet job, queued or between progress reports).
+                    failures, lost_at = 0, now
+                if now - lost_at > reconnect_for:
                     raise from_rpc(e) from None
                 failures += 1
+                if on_reconnect is not None:
+                    on_reconnect(f"{e.code().name}: {e.details()}", now - lost_at)
                 time.sleep(min(0.25 * 2 ** failures, 5.0))
 
     def wait(self, job_id: str, timeout: float | None = None,
-             progress: Callable[[Progress], None] | None = None) -> Job:
+             progress: Callable[[Progress], None] | None = None,
+             on_reconnect: Callable[[str, float], None] | None = None) -> Job:
         """Follows the job to its end and returns it; `progress` is called
-        with each progress event. Raises TimeoutError after `timeout` s."""
+        with each progress event, `on_reconnect` as for watch(). Raises
+        TimeoutError after `timeout` s."""
         start = time.monotonic()
-        for ev in self.watch(job_id):
+        for ev in self.watch(job_id, on_reconnect=on_reconnect):
             if ev.progress and progress:
                 progress(ev.progress)
             if timeout is not None and time.monotonic() - start > timeout:

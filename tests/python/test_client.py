@@ -1209,3 +1209,44 @@ def test_safe_level_confirm_dx_runs_the_answer_again_finer_and_says_whether_it_h
             "--confirm-dx", "0.05")
     assert p.returncode == 2
     assert "--confirm-dx 0.05: must be a spacing below the case's numerics.dx (0.05 m)" in p.stderr
+
+
+def test_watch_waits_for_a_server_away_longer_than_half_a_minute_and_says_so(server):
+    # A server down for 32 s (a restart, an upgrade): `slidewave watch` keeps
+    # reconnecting (for up to 300 s), says once on stderr that it lost the
+    # server, and follows the job to its end. Before 2026-12-24 it gave up
+    # after 8 tries, about 27 s, and so did sweep and safe-level, which wait
+    # on their runs the same way.
+    c = Client(server.address)
+    c.wait_ready(10)
+    slow = copy.deepcopy(TINY_RESERVOIR)
+    set_path(slow, "numerics.duration", 6.0)
+    set_path(slow, "output.checkpoint_interval", 0.5)
+    job = c.submit(slow)
+    p = subprocess.Popen([sys.executable, "-m", "slidewave", "watch", job.id, "--server",
+                          server.address], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, cwd=ROOT)
+    deadline = time.time() + 60
+    while c.get(job.id).progress is None and time.time() < deadline:
+        time.sleep(0.1)
+    server.kill()
+    time.sleep(32)
+    server.start()
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert err.count("slidewave: lost the server (UNAVAILABLE") == 1, err
+    assert "reconnecting, for up to 300 s" in err, err
+    assert f"job {job.id} (tiny-reservoir): SUCCEEDED" in out, out
+    assert c.get(job.id).state == "SUCCEEDED"
+
+    # The library's window is a parameter: past it, ServerUnavailable, with
+    # on_reconnect told before each try how long the server has been away.
+    from slidewave.errors import ServerUnavailable
+
+    server.kill()
+    aways = []
+    with pytest.raises(ServerUnavailable):
+        for _ in c.watch(job.id, reconnect_for=1.0, on_reconnect=lambda why, s: aways.append(s)):
+            pass
+    assert aways[0] == 0.0 and aways == sorted(aways) and 0.4 < aways[-1] <= 1.0
+    server.start()
