@@ -120,8 +120,11 @@ class Bar:
 def _client(args):
     from slidewave.client import Client
 
-    return Client(args.server, token=args.token or os.environ.get("SLIDEWAVE_TOKEN"),
-                  tls=args.tls)
+    c = Client(args.server, token=args.token or os.environ.get("SLIDEWAVE_TOKEN"), tls=args.tls)
+    # Once reached, the server going away (a restart) is ridden out and said
+    # on stderr; a server never reached is an error at once (exit 3).
+    c.on_reconnect = _reconnecting()
+    return c
 
 
 def _out(args, obj, text: str) -> None:

@@ -37,6 +37,9 @@ TERMINAL = {service_pb2.SUCCEEDED, service_pb2.FAILED, service_pb2.CANCELLED}
 # long a stream must have been open for its loss to count as a new one.
 RECONNECT_FOR = 300.0
 STREAM_LIVED = 10.0
+# The same for a client that has not reached the server yet (a mistyped
+# address, a server not started): it says so soon.
+FIRST_CONTACT = 10.0
 SNAPSHOT_FIELDS = ("position", "velocity", "density", "pressure", "mass", "material", "kind", "id")
 
 
@@ -59,6 +62,13 @@ class Client:
         self.target = target
         self.stub = service_pb2_grpc.SimulationServiceStub(self.channel)
         self._md = [("authorization", f"Bearer {token}")] if token else []
+        # Once it has reached the server, a client rides out the server going
+        # away for up to reconnect_for s: watch() and wait(), and the calls
+        # that are safe to repeat (get, list, validate, submit with its
+        # request id); on_reconnect(why, seconds_away) is told of each try.
+        self.reconnect_for = RECONNECT_FOR
+        self.on_reconnect: Callable[[str, float], None] | None = None
+        self._reached = False
 
     def close(self) -> None:
         self.channel.close()
@@ -69,11 +79,24 @@ class Client:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def _call(self, rpc, request):
-        try:
-            return rpc(request, metadata=self._md)
-        except grpc.RpcError as e:
-            raise from_rpc(e) from None
+    def _call(self, rpc, request, repeatable: bool = False):
+        lost_at, tries = None, 0
+        while True:
+            try:
+                out = rpc(request, metadata=self._md)
+                self._reached = True
+                return out
+            except grpc.RpcError as e:
+                if not (repeatable and self._reached and e.code() == grpc.StatusCode.UNAVAILABLE):
+                    raise from_rpc(e) from None
+                now = time.monotonic()
+                lost_at = now if lost_at is None else lost_at
+                if now - lost_at > self.reconnect_for:
+                    raise from_rpc(e) from None
+                tries += 1
+                if self.on_reconnect is not None:
+                    self.on_reconnect(f"{e.code().name}: {e.details()}", now - lost_at)
+                time.sleep(min(0.25 * 2 ** tries, 5.0))
 
     def wait_ready(self, timeout: float = 30.0) -> None:
         """Blocks until the server answers, or raises ServerUnavailable."""
@@ -96,12 +119,12 @@ class Client:
                                            request_id=request_id or uuid.uuid4().hex,
                                            labels=labels or {}, priority=priority,
                                            continue_job=continue_job)
-        return Job.from_pb(self._call(self.stub.SubmitJob, req))
+        return Job.from_pb(self._call(self.stub.SubmitJob, req, repeatable=True))
 
     def with_scenario(self, job_id: str) -> tuple[Job, dict]:
         """The job, and its scenario as a dict in case-file form (one call)."""
         j = self._call(self.stub.GetJob,
-                       service_pb2.GetJobRequest(job_id=job_id, with_scenario=True))
+                       service_pb2.GetJobRequest(job_id=job_id, with_scenario=True), True)
         return Job.from_pb(j), json_format.MessageToDict(j.scenario,
                                                          preserving_proto_field_name=True)
 
@@ -126,12 +149,13 @@ class Client:
     def validate(self, scenario) -> Validation:
         """Dry run: the violations, or the particle count and estimates."""
         r = self._call(self.stub.ValidateScenario,
-                       service_pb2.ValidateScenarioRequest(scenario=as_message(scenario)))
+                       service_pb2.ValidateScenarioRequest(scenario=as_message(scenario)), True)
         return Validation(r.valid, [(v.field, v.description) for v in r.violations],
                           r.fluid_particles, r.estimated_steps, r.estimated_memory_bytes)
 
     def get(self, job_id: str) -> Job:
-        return Job.from_pb(self._call(self.stub.GetJob, service_pb2.GetJobRequest(job_id=job_id)))
+        return Job.from_pb(self._call(self.stub.GetJob, service_pb2.GetJobRequest(job_id=job_id),
+                                      True))
 
     def cancel(self, job_id: str) -> Job:
         return Job.from_pb(self._call(self.stub.CancelJob, service_pb2.CancelJobRequest(job_id=job_id)))
@@ -147,26 +171,32 @@ class Client:
         jobs, token = [], ""
         while True:
             r = self._call(self.stub.ListJobs, service_pb2.ListJobsRequest(
-                page_token=token, state=code, label=label))
+                page_token=token, state=code, label=label), True)
             jobs.extend(Job.from_pb(j) for j in r.jobs)
             token = r.next_page_token
             if not token:
                 return jobs
 
     # Following a job.
-    def watch(self, job_id: str, from_seq: int = 0, reconnect_for: float = RECONNECT_FOR,
+    def watch(self, job_id: str, from_seq: int = 0, reconnect_for: float | None = None,
               on_reconnect: Callable[[str, float], None] | None = None) -> Iterator[Event]:
         """Every event from from_seq to the end of the job, each exactly once.
         When the connection drops (or the server restarts) it reconnects, with
         backoff (at most 5 s between tries), for up to `reconnect_for` seconds
-        of the server being away, and resumes after the last sequence number
-        it yielded; `on_reconnect(why, seconds_away)` is called before each
-        try (the command line says so on stderr). Raises ServerUnavailable
-        when the server stays away longer. (Before 2026-12-24: 8 tries, about
-        27 s, after which a sweep or safe-level search of hours stopped.)"""
+        of the server being away (default: the client's, 300 s; FIRST_CONTACT,
+        10 s, before the client has reached the server at all), and resumes
+        after the last sequence number it yielded; `on_reconnect(why,
+        seconds_away)` (default: the client's) is called before each try (the
+        command line says so on stderr). Raises ServerUnavailable when the
+        server stays away longer. (Before 2026-12-24: 8 tries, about 27 s,
+        after which a sweep or safe-level search of hours stopped.)"""
+        if reconnect_for is None:
+            reconnect_for = self.reconnect_for
         nxt = from_seq
         failures = 0
         lost_at = None  # when the server went away (None: connected)
+        if on_reconnect is None:
+            on_reconnect = self.on_reconnect
         while True:
             tried_at = time.monotonic()
             try:
@@ -176,6 +206,7 @@ class Client:
                         continue  # already yielded before a reconnect
                     nxt = ev.seq + 1
                     failures, lost_at = 0, None
+                    self._reached = True
                     yield Event.from_pb(ev)
                 return
             except grpc.RpcError as e:
@@ -187,10 +218,11 @@ class Client:
                     # A new loss: the stream before it had been open for a while
                     # (a quiet job, queued or between progress reports).
                     failures, lost_at = 0, now
-                if now - lost_at > reconnect_for:
+                if now - lost_at > (reconnect_for if self._reached else
+                                    min(reconnect_for, FIRST_CONTACT)):
                     raise from_rpc(e) from None
                 failures += 1
-                if on_reconnect is not None:
+                if on_reconnect is not None and self._reached:
                     on_reconnect(f"{e.code().name}: {e.details()}", now - lost_at)
                 time.sleep(min(0.25 * 2 ** failures, 5.0))
 

@@ -1223,24 +1223,28 @@ def test_watch_waits_for_a_server_away_longer_than_half_a_minute_and_says_so(ser
     set_path(slow, "numerics.duration", 6.0)
     set_path(slow, "output.checkpoint_interval", 0.5)
     job = c.submit(slow)
-    p = subprocess.Popen([sys.executable, "-m", "slidewave", "watch", job.id, "--server",
-                          server.address], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, cwd=ROOT)
-    deadline = time.time() + 60
-    while c.get(job.id).progress is None and time.time() < deadline:
-        time.sleep(0.1)
+    p = subprocess.Popen([sys.executable, "-m", "slidewave", "watch", job.id, "--events",
+                          "--server", server.address], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    first = p.stdout.readline()  # it has reached the server (a client that never has
+    assert "state QUEUED" in first, first  # gives up after 10 s: FIRST_CONTACT)
     server.kill()
     time.sleep(32)
     server.start()
-    out, err = p.communicate(timeout=300)
+    # (Not communicate(): it would pass over what readline has buffered.)
+    out, err = p.stdout.read(), p.stderr.read()  # a few lines on stderr: no deadlock
+    p.wait(timeout=300)
     assert p.returncode == 0, err
     assert err.count("slidewave: lost the server (UNAVAILABLE") == 1, err
     assert "reconnecting, for up to 300 s" in err, err
-    assert f"job {job.id} (tiny-reservoir): SUCCEEDED" in out, out
+    assert "state SUCCEEDED" in out.splitlines()[-1], out
+    seqs = [int(line[1:6]) for line in [first] + out.splitlines()]
+    assert seqs == list(range(1, len(seqs) + 1))  # every event once across the outage
     assert c.get(job.id).state == "SUCCEEDED"
 
     # The library's window is a parameter: past it, ServerUnavailable, with
     # on_reconnect told before each try how long the server has been away.
+    # A client that never reached its server says so within FIRST_CONTACT.
     from slidewave.errors import ServerUnavailable
 
     server.kill()
@@ -1249,4 +1253,12 @@ def test_watch_waits_for_a_server_away_longer_than_half_a_minute_and_says_so(ser
         for _ in c.watch(job.id, reconnect_for=1.0, on_reconnect=lambda why, s: aways.append(s)):
             pass
     assert aways[0] == 0.0 and aways == sorted(aways) and 0.4 < aways[-1] <= 1.0
+    fresh = Client(server.address)
+    fresh.on_reconnect = lambda why, s: aways.append(-1)
+    t0 = time.monotonic()
+    with pytest.raises(ServerUnavailable):
+        fresh.get(job.id)  # not repeated: never reached
+    with pytest.raises(ServerUnavailable):
+        list(fresh.watch(job.id))
+    assert time.monotonic() - t0 < 20 and -1 not in aways
     server.start()
