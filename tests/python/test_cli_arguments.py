@@ -85,7 +85,7 @@ def test_the_progress_bar_shows_the_highest_run_up_so_far(monkeypatch):
               Event(7, 0.0, "state", state=StateChange("SUCCEEDED"))]
 
     class Fake:
-        def watch(self, job_id):
+        def watch(self, job_id, **kwargs):  # on_reconnect
             return iter(events)
 
         def get(self, job_id):
