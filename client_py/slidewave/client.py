@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 import uuid
 from pathlib import Path
@@ -30,6 +31,10 @@ from slidewave.errors import ChecksumMismatch, ServerUnavailable, from_rpc
 from slidewave.scenario import as_message, load_scenario  # noqa: F401 (re-exported)
 from slidewave.types import BodySeries, Event, Job, Progress, RunupSeries, Validation, snapshots_in
 from slidewave.v1 import service_pb2, service_pb2_grpc
+
+class _Restart(Exception):
+    """A resumed download found another file (its size changed): from the start."""
+
 
 TERMINAL = {service_pb2.SUCCEEDED, service_pb2.FAILED, service_pb2.CANCELLED}
 # How long watch() (and wait(), sweep, safe-level) keeps reconnecting to a
@@ -309,18 +314,13 @@ class Client:
             path = path / f"{job_id}.h5"
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".part")
-        h = hashlib.sha256()
-        sha = ""
         try:
             with open(tmp, "wb") as f:
-                for chunk in self.stub.DownloadResult(
-                        service_pb2.DownloadResultRequest(job_id=job_id), metadata=self._md):
-                    f.write(chunk.data)
-                    h.update(chunk.data)
-                    sha = chunk.sha256 or sha
-            if sha and h.hexdigest() != sha:
-                raise ChecksumMismatch("DATA_LOSS",
-                                       f"{path}: SHA-256 {h.hexdigest()} != server's {sha}")
+                sha, ours = self._download_into(job_id, f)
+                f.flush()
+                os.fsync(f.fileno())  # on the disk before it takes the file's name
+            if sha and ours != sha:
+                raise ChecksumMismatch("DATA_LOSS", f"{path}: SHA-256 {ours} != server's {sha}")
             tmp.replace(path)
             if xdmf:
                 from slidewave.results import write_xdmf  # h5py only where it is needed
@@ -333,6 +333,52 @@ class Client:
             tmp.unlink(missing_ok=True)
             raise
         return path
+
+    def _download_into(self, job_id: str, f) -> tuple[str, str]:
+        """Writes the result's bytes to `f`; returns the server's SHA-256 and
+        that of the bytes written. A stream that breaks off (the server restarting, the
+        network) is resumed from the bytes already written (DownloadResult's
+        offset) within the client's reconnect window, from the start if the
+        file's size changed meanwhile."""
+        have, total, sha = 0, None, ""
+        h = hashlib.sha256()
+        lost_at, tries, restarts = None, 0, 0
+        while True:
+            try:
+                for chunk in self.stub.DownloadResult(
+                        service_pb2.DownloadResultRequest(job_id=job_id, offset=have),
+                        metadata=self._md):
+                    if total is None:
+                        total = chunk.total_size
+                    elif chunk.total_size != total or chunk.offset != have:
+                        raise _Restart()  # another file than the one begun: start again
+                    f.write(chunk.data)
+                    h.update(chunk.data)
+                    have += len(chunk.data)
+                    sha = chunk.sha256 or sha
+                    lost_at, tries = None, 0
+                    self._reached = True
+                return sha, h.hexdigest()
+            except _Restart:
+                restarts += 1
+                if restarts > 3:
+                    raise ChecksumMismatch("DATA_LOSS", f"job {job_id}'s result changed size "
+                                           "three times while it was downloaded") from None
+                f.seek(0)
+                f.truncate()
+                h = hashlib.sha256()
+                have, total = 0, None
+            except grpc.RpcError as e:
+                if not (self._reached and e.code() == grpc.StatusCode.UNAVAILABLE):
+                    raise
+                now = time.monotonic()
+                lost_at = now if lost_at is None else lost_at
+                if now - lost_at > self.reconnect_for:
+                    raise
+                tries += 1
+                if self.on_reconnect is not None:
+                    self.on_reconnect(f"{e.code().name}: {e.details()}", now - lost_at)
+                time.sleep(min(0.25 * 2 ** tries, 5.0))
 
 
 def job_json(job: Job) -> str:

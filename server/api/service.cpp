@@ -369,11 +369,18 @@ grpc::Status SimulationServiceImpl::DownloadResult(grpc::ServerContext* ctx,
   std::error_code ec;
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) return grpc::Status(grpc::StatusCode::NOT_FOUND, "job " + rec.id + " has no result file");
+  const auto total = static_cast<std::int64_t>(size);
+  if (req->offset() < 0 || req->offset() > total)
+    return grpc::Status(grpc::StatusCode::OUT_OF_RANGE,
+                        "offset: is " + std::to_string(req->offset()) + ", must be in [0, " +
+                            std::to_string(total) + "] (the size of job " + rec.id +
+                            "'s result, bytes)");
   const std::string sha = hexSha256(path);
   std::ifstream in(path, std::ios::binary);
+  in.seekg(req->offset());
   constexpr std::size_t kChunk = 1 << 20;  // well under the 4 MiB message limit
   std::string buf(kChunk, '\0');
-  std::int64_t offset = 0;
+  std::int64_t offset = req->offset();
   while (true) {
     in.read(buf.data(), kChunk);
     const auto n = static_cast<std::size_t>(in.gcount());

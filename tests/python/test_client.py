@@ -13,6 +13,7 @@ import threading
 import time
 from pathlib import Path
 
+import grpc
 import h5py
 import numpy as np
 import pytest
@@ -1262,3 +1263,48 @@ def test_watch_waits_for_a_server_away_longer_than_half_a_minute_and_says_so(ser
         list(fresh.watch(job.id))
     assert time.monotonic() - t0 < 20 and -1 not in aways
     server.start()
+
+
+def test_a_download_that_breaks_off_resumes_from_the_bytes_it_has(server, tmp_path):
+    # A result of several 1 MiB chunks, and a stream that breaks off after
+    # its first (as when the server restarts or the network drops): the
+    # client asks again from the bytes it has (DownloadResult's offset) and
+    # the file is the server's to the byte, its SHA-256 checked whole.
+    c = Client(server.address)
+    c.wait_ready(10)
+    big = apply_settings(copy.deepcopy(TINY_RESERVOIR), ["output.snapshot_interval=0.005"])
+    job = c.wait(c.submit(big).id, timeout=300)
+    served = (server.data / "jobs" / job.id / "result.h5").read_bytes()
+    assert len(served) > 3 * 2 ** 20, len(served)
+    real, offsets = c.stub.DownloadResult, []
+
+    class Dropped(grpc.RpcError):
+        def code(self):
+            return grpc.StatusCode.UNAVAILABLE
+
+        def details(self):
+            return "the test broke the stream"
+
+    def flaky(req, metadata=None):
+        offsets.append(req.offset)
+        for k, chunk in enumerate(real(req, metadata=metadata)):
+            yield chunk
+            if len(offsets) == 1 and k == 0:
+                raise Dropped()
+
+    told = []
+    c.stub.DownloadResult = flaky
+    c.on_reconnect = lambda why, away: told.append(why)
+    out = c.download(job.id, tmp_path / "r.h5")
+    assert out.read_bytes() == served
+    assert offsets == [0, 2 ** 20]  # the second request from the first chunk's end
+    assert told == ["UNAVAILABLE: the test broke the stream"]
+    assert not (tmp_path / "r.h5.part").exists()
+    # An offset past the end is the server's OUT_OF_RANGE, naming the field.
+    from slidewave.v1 import service_pb2
+
+    with pytest.raises(grpc.RpcError) as e:
+        list(real(service_pb2.DownloadResultRequest(job_id=job.id, offset=len(served) + 1)))
+    assert e.value.code() == grpc.StatusCode.OUT_OF_RANGE
+    assert e.value.details().startswith(f"offset: is {len(served) + 1}, must be in [0, "
+                                        f"{len(served)}]"), e.value.details()

@@ -143,6 +143,44 @@ TEST(Server, RunsAJobAndStreamsItsWholeHistory) {
   ASSERT_TRUE(reader->Finish().ok());
   EXPECT_EQ(bytes, total);
   EXPECT_EQ(sha.size(), 64u);
+  {
+    // From an offset (a download resumed): the file's bytes from there on,
+    // the SHA-256 still the whole file's; at the end, one empty last chunk.
+    std::ifstream in(
+        slidewave::testing::tempPath("server-run") + "/jobs/" + job.id() + "/result.h5",
+        std::ios::binary);
+    const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_EQ(static_cast<std::int64_t>(file.size()), total);
+    for (const std::int64_t from : {total / 3, total}) {
+      grpc::ClientContext octx;
+      dr.set_offset(from);
+      auto r = srv.stub().DownloadResult(&octx, dr);
+      std::string got, last_sha;
+      std::int64_t first_offset = -1;
+      while (r->Read(&chunk)) {
+        if (first_offset < 0) first_offset = chunk.offset();
+        got += chunk.data();
+        last_sha = chunk.sha256();
+      }
+      ASSERT_TRUE(r->Finish().ok()) << from;
+      EXPECT_EQ(first_offset, from);
+      EXPECT_TRUE(got == file.substr(from)) << from;
+      EXPECT_EQ(last_sha, sha) << from;
+    }
+    for (const std::int64_t bad_offset : {total + 1, std::int64_t{-1}}) {
+      grpc::ClientContext octx;
+      dr.set_offset(bad_offset);
+      auto r = srv.stub().DownloadResult(&octx, dr);
+      while (r->Read(&chunk)) {
+      }
+      const grpc::Status st = r->Finish();
+      EXPECT_EQ(st.error_code(), grpc::StatusCode::OUT_OF_RANGE) << bad_offset;
+      EXPECT_NE(st.error_message().find("offset: is " + std::to_string(bad_offset) +
+                                        ", must be in [0, " + std::to_string(total) + "]"),
+                std::string::npos)
+          << st.error_message();
+    }
+  }
 
   // The last snapshot's positions, in chunks that add up to count x 2.
   grpc::ClientContext sctx;
