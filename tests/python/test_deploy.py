@@ -159,3 +159,44 @@ def test_the_runtime_image_installs_every_library_the_binaries_load():
     missing = {p: lib for p, lib in needed.items() if p not in have}
     assert not missing, f"the runtime stage does not install: {missing}"
     assert len(needed) > 10  # ldd was read (grpc, protobuf, hdf5, sqlite, ...)
+
+
+def test_the_alerting_rules_parse_and_name_only_metrics_the_server_exports(tmp_path):
+    # deploy/prometheus-rules.yaml: each rule has what Prometheus needs, and
+    # every slidewave_* metric its expression names is in a running server's
+    # /metrics (a renamed metric would leave an alert that never fires).
+    import socket
+    import urllib.request
+
+    rules = yaml.safe_load((DEPLOY / "prometheus-rules.yaml").read_text())
+    (group,) = rules["groups"]
+    named = set()
+    for r in group["rules"]:
+        assert set(r) <= {"alert", "expr", "for", "labels", "annotations"}, r
+        assert r["alert"].startswith("Slidewave") and r["expr"].strip(), r
+        assert r["labels"]["severity"] in ("critical", "warning"), r
+        assert r["annotations"]["summary"] and r["annotations"]["description"], r
+        assert "for" not in r or re.fullmatch(r"\d+[smh]", r["for"]), r
+        named |= set(re.findall(r"\bslidewave_[a-z_]+", r["expr"]))
+    assert {"slidewave_waiting_for_room", "slidewave_jobs"} <= named
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    srv = subprocess.Popen([SERVER, "--listen", "127.0.0.1:0", "--metrics", f"127.0.0.1:{port}",
+                            "--data", str(tmp_path / "data")], stdout=subprocess.PIPE,
+                           stderr=subprocess.DEVNULL, text=True)
+    try:
+        assert "listening on" in srv.stdout.readline()
+        import time
+
+        for _ in range(50):  # the job gauges come with the first refresh, within a second
+            text = urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics",
+                                          timeout=10).read().decode()
+            if "slidewave_jobs{" in text:
+                break
+            time.sleep(0.1)
+    finally:
+        srv.terminate()
+        srv.wait(timeout=60)
+    exported = set(re.findall(r"^(slidewave_[a-z_]+)", text, re.M))
+    assert named <= exported, named - exported
