@@ -170,6 +170,10 @@ def _job_text(job, scenario: dict | None = None) -> str:
     lines = [f"job {job.id} ({job.scenario_name}): {job.state}"
              + (f" - {job.failure_reason}" if job.failure_reason else "")
              + (f" (continues job {job.continues})" if job.continues else "")]
+    if job.state == "QUEUED":
+        n = job.queue_position
+        lines.append("  queued: next to start" if n == 0 else
+                     f"  queued: {n} job{'s' if n > 1 else ''} start before it")
     if job.waiting:
         lines.append(f"  waiting: {job.waiting}")
     p = job.progress
@@ -410,7 +414,8 @@ def cmd_list(args) -> int:
         m = (so or s).max_runup
         ru = f"{m[0]:.2f} m" if len(m) and math.isfinite(m[0]) else "-"
         t = (f"{j.progress.simulated_time:.3g}/{j.progress.duration:.3g} s" if j.progress is not None
-             else f"{s.simulated_time:.3g} s")
+             else ("next" if j.queue_position == 0 else f"{j.queue_position} ahead")
+             if j.state == "QUEUED" else f"{s.simulated_time:.3g} s")
         state = j.state + ("*" if j.waiting else "")
         print(f"{j.id:<34} {state:<10} {j.scenario_name[:24]:<24} "
               f"{t:>13} {ru + (' so far' if so is not None and ru != '-' else ''):>17}")

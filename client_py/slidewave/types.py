@@ -105,6 +105,9 @@ class Job:
     # cannot record yet (RUNNING); "" otherwise, and from servers before
     # 2026-12-24.
     waiting: str = ""
+    # A QUEUED job: how many queued jobs (any client's) start before it (0:
+    # it is next); 0 otherwise, and from servers before 2026-12-24.
+    queue_position: int = 0
 
     @property
     def done(self) -> bool:
@@ -117,7 +120,7 @@ class Job:
                    j.failure_reason, j.last_seq, JobSummary.from_pb(j.summary), j.continues,
                    Progress.from_pb(j.progress) if j.HasField("progress") else None,
                    JobSummary.from_pb(j.so_far) if j.HasField("so_far") else None,
-                   j.waiting)
+                   j.waiting, j.queue_position)
 
     def to_dict(self) -> dict:
         d = {k: v for k, v in self.__dict__.items() if k not in ("summary", "progress", "so_far")}

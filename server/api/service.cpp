@@ -266,9 +266,16 @@ grpc::Status SimulationServiceImpl::ValidateScenario(grpc::ServerContext* ctx,
   return grpc::Status::OK;
 }
 
-v1::Job SimulationServiceImpl::jobProto(const JobRecord& rec) {
+v1::Job SimulationServiceImpl::jobProto(const JobRecord& rec,
+                                        const std::vector<std::string>* queue) {
   v1::Job job = rec.toProto();
   job.set_waiting(scheduler_.waiting(rec));
+  if (rec.state == v1::QUEUED) {
+    std::vector<std::string> own;
+    if (queue == nullptr) queue = &(own = store_.queueOrder());
+    const auto it = std::find(queue->begin(), queue->end(), rec.id);
+    if (it != queue->end()) job.set_queue_position(static_cast<int>(it - queue->begin()));
+  }
   return job;
 }
 
@@ -298,7 +305,8 @@ grpc::Status SimulationServiceImpl::ListJobs(grpc::ServerContext* ctx,
   auto jobs = store_.list(principal, req->state(), req->label(), after, size + 1);
   const bool more = static_cast<int>(jobs.size()) > size;
   if (more) jobs.resize(size);
-  for (const auto& j : jobs) *out->add_jobs() = jobProto(j);
+  const std::vector<std::string> queue = store_.queueOrder();  // once for the page
+  for (const auto& j : jobs) *out->add_jobs() = jobProto(j, &queue);
   if (more) out->set_next_page_token(std::to_string(jobs.back().order));
   return grpc::Status::OK;
 }

@@ -3,6 +3,7 @@
 // Handlers validate everything they are given and answer with a status code;
 // nothing a client sends can stop the server.
 #include <string>
+#include <vector>
 
 #include "auth/tokens.hpp"
 #include "jobs/scheduler.hpp"
@@ -47,7 +48,8 @@ class SimulationServiceImpl final : public v1::SimulationService::Service {
   // that ids of others' jobs are not even confirmed).
   grpc::Status ownJob(grpc::ServerContext* ctx, const std::string& id, JobRecord& rec) const;
   // The record as the API gives it, with what the scheduler knows of why it waits.
-  v1::Job jobProto(const JobRecord& rec);
+  // `queue`: Store::queueOrder(), when the caller has it (ListJobs).
+  v1::Job jobProto(const JobRecord& rec, const std::vector<std::string>* queue = nullptr);
 
   Store& store_;
   Scheduler& scheduler_;

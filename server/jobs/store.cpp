@@ -446,6 +446,14 @@ std::optional<JobRecord> Store::nextQueued() {
   return readRow(q.get());
 }
 
+std::vector<std::string> Store::queueOrder() {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt q(db_, "SELECT id FROM jobs WHERE state = 1 ORDER BY priority DESC, rowid ASC");
+  std::vector<std::string> out;
+  while (q.step()) out.push_back(text(q.get(), 0));
+  return out;
+}
+
 std::vector<std::string> Store::jobsInState(v1::JobState state) {
   std::lock_guard<std::mutex> lock(mu_);
   Stmt q(db_, "SELECT id FROM jobs WHERE state = ?1 ORDER BY rowid");

@@ -114,6 +114,8 @@ class Store {
   // The queued job to run next: highest priority, then oldest.
   std::optional<JobRecord> nextQueued();
   std::vector<std::string> jobsInState(v1::JobState state);
+  // The queued jobs in the order the workers take them (nextQueued).
+  std::vector<std::string> queueOrder();
   void remove(const std::string& id);
 
  private:

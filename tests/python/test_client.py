@@ -1137,6 +1137,7 @@ def test_status_list_submit_and_watch_say_why_jobs_wait_on_a_full_disk(run_binar
         status = cli(srv, "status", job.id)
         assert status.returncode == 0, status.stderr
         assert f"\n  waiting: {held.waiting}\n" in status.stdout, status.stdout
+        assert "\n  queued: next to start\n" in status.stdout, status.stdout
         assert json.loads(cli(srv, "status", job.id, "--json").stdout)["waiting"] == held.waiting
         case = tmp_path / "tiny.json"
         case.write_text(json.dumps(TINY_RESERVOIR))
@@ -1145,6 +1146,11 @@ def test_status_list_submit_and_watch_say_why_jobs_wait_on_a_full_disk(run_binar
         assert "waits: the server's data directory has 100 kB free" in sub.stderr, sub.stderr
         listed = cli(srv, "list").stdout.splitlines()
         assert sum(" QUEUED* " in line for line in listed) == 2, listed
+        # Their places in the queue: the stopped job first, then the new one.
+        rows = {line.split()[0]: line for line in listed[1:-1]}
+        assert rows[job.id].split()[3] == "next", listed
+        assert " 1 ahead " in [r for k, r in rows.items() if k != job.id][0], listed
+        assert c.get(job.id).queue_position == 0
         assert listed[-1] == f"* {held.waiting}", listed  # said once, for both
 
         free.write_text("1e12\n")

@@ -1447,6 +1447,45 @@ TEST(Server, ExportsPrometheusMetrics) {
   EXPECT_NE(text.find("slidewave_particle_steps_total"), std::string::npos);
 }
 
+// A queued job knows its place: how many queued jobs the one slot takes
+// before it, by priority and then submission (0: next), in GetJob, ListJobs
+// and SubmitJob's answer; the running job and finished ones say 0.
+TEST(Server, AQueuedJobKnowsHowManyJobsStartBeforeIt) {
+  ServerProcess srv(dataDir("queue-position"), {"--slots", "1"});
+  const v1::Job running = submit(srv, smallCase(60.0), "long");
+  for (int k = 0; k < 100 && get(srv, running.id()).state() != v1::RUNNING; ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_EQ(get(srv, running.id()).state(), v1::RUNNING);
+  const v1::Job b = submit(srv, smallCase(0.05), "b");
+  EXPECT_EQ(b.queue_position(), 0);
+  const v1::Job c = submit(srv, smallCase(0.05), "c");
+  EXPECT_EQ(c.queue_position(), 1);
+  const v1::Job urgent = submit(srv, smallCase(0.05), "urgent", nullptr, 5);
+  EXPECT_EQ(urgent.queue_position(), 0);  // higher priority: taken first
+  EXPECT_EQ(get(srv, b.id()).queue_position(), 1);
+  EXPECT_EQ(get(srv, c.id()).queue_position(), 2);
+  EXPECT_EQ(get(srv, running.id()).queue_position(), 0);
+  {
+    grpc::ClientContext ctx;
+    v1::ListJobsRequest req;
+    v1::ListJobsResponse resp;
+    ASSERT_TRUE(srv.stub().ListJobs(&ctx, req, &resp).ok());
+    std::map<std::string, int> at;
+    for (const auto& j : resp.jobs()) at[j.id()] = j.queue_position();
+    EXPECT_EQ(at[urgent.id()], 0);
+    EXPECT_EQ(at[b.id()], 1);
+    EXPECT_EQ(at[c.id()], 2);
+  }
+  grpc::ClientContext ctx;
+  v1::CancelJobRequest creq;
+  creq.set_job_id(urgent.id());
+  v1::Job cancelled;
+  ASSERT_TRUE(srv.stub().CancelJob(&ctx, creq, &cancelled).ok());
+  EXPECT_EQ(cancelled.queue_position(), 0);
+  EXPECT_EQ(get(srv, b.id()).queue_position(), 0);  // next again
+  EXPECT_EQ(get(srv, c.id()).queue_position(), 1);
+}
+
 // The events of a job so far (WatchJob follows a job to its end: cut short).
 std::vector<v1::JobEvent> eventsSoFar(ServerProcess& srv, const std::string& id) {
   grpc::ClientContext ctx;
