@@ -191,13 +191,19 @@ def test_submit_watch_wait_and_arrays_match_the_hdf5_result(server, tmp_path, mo
         c.get(job.id)
 
 
-def test_watch_survives_a_server_restart_and_yields_every_seq_once(server):
+def submit_slow(server):
+    """A client and a tiny-reservoir job of 6 s (several seconds of wall time,
+    checkpoints every 0.5 s): still running when the test disrupts it."""
     c = Client(server.address)
     c.wait_ready(10)
     slow = copy.deepcopy(TINY_RESERVOIR)
     set_path(slow, "numerics.duration", 6.0)
     set_path(slow, "output.checkpoint_interval", 0.5)
-    job = c.submit(slow)
+    return c, c.submit(slow)
+
+
+def test_watch_survives_a_server_restart_and_yields_every_seq_once(server):
+    c, job = submit_slow(server)
     seqs = []
     restarted = threading.Event()
 
@@ -1224,12 +1230,7 @@ def test_watch_waits_for_a_server_away_longer_than_half_a_minute_and_says_so(ser
     # server, and follows the job to its end. Before 2026-12-24 it gave up
     # after 8 tries, about 27 s, and so did sweep and safe-level, which wait
     # on their runs the same way.
-    c = Client(server.address)
-    c.wait_ready(10)
-    slow = copy.deepcopy(TINY_RESERVOIR)
-    set_path(slow, "numerics.duration", 6.0)
-    set_path(slow, "output.checkpoint_interval", 0.5)
-    job = c.submit(slow)
+    c, job = submit_slow(server)
     p = subprocess.Popen([sys.executable, "-m", "slidewave", "watch", job.id, "--events",
                           "--server", server.address], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, cwd=ROOT)

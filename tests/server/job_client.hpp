@@ -4,6 +4,7 @@
 #include <google/protobuf/util/json_util.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <string>
 #include <thread>
@@ -124,6 +125,18 @@ inline v1::Job get(ServerProcess& srv, const std::string& id) {
   v1::Job job;
   EXPECT_TRUE(srv.stub().GetJob(&ctx, req, &job).ok());
   return job;
+}
+
+// The job's events so far (WatchJob would follow it to its end).
+inline std::vector<v1::JobEvent> eventsSoFar(ServerProcess& srv, const std::string& id) {
+  return eventsUpTo(srv, id, get(srv, id).last_seq());
+}
+
+// How many of `evs` are state changes to `state`.
+inline int countStates(const std::vector<v1::JobEvent>& evs, v1::JobState state) {
+  return static_cast<int>(std::count_if(evs.begin(), evs.end(), [&](const v1::JobEvent& ev) {
+    return ev.has_state() && ev.state().state() == state;
+  }));
 }
 
 inline bool cancelJob(ServerProcess& srv, const std::string& id) {

@@ -37,6 +37,8 @@ using testing::smallCase;
 using testing::submit;
 using testing::submitContinuing;
 using testing::waitState;
+using testing::countStates;
+using testing::eventsSoFar;
 using testing::watch;
 
 std::string dataDir(const std::string& name) {
@@ -1175,22 +1177,10 @@ TEST(Server, AContinuationThatCannotCopyItsResultWaitsForRoom) {
   req.set_continue_job(first.id());
   v1::Job job;
   ASSERT_TRUE(srv.stub().SubmitJob(&ctx, req, &job).ok());
-  // The events so far (WatchJob follows a job to its end: cut short).
-  auto eventsSoFar = [&] {
-    grpc::ClientContext wctx;
-    wctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(300));
-    v1::WatchJobRequest wreq;
-    wreq.set_job_id(job.id());
-    auto reader = srv.stub().WatchJob(&wctx, wreq);
-    std::vector<v1::JobEvent> out;
-    v1::JobEvent ev;
-    while (reader->Read(&ev)) out.push_back(ev);
-    reader->Finish();
-    return out;
-  };
+
   bool said = false;
   for (int k = 0; k < 50 && !said; ++k) {
-    for (const auto& ev : eventsSoFar())
+    for (const auto& ev : eventsSoFar(srv, job.id()))
       said = said || (ev.has_state() && ev.state().state() == v1::QUEUED &&
                       ev.state().reason().find("could not be copied") != std::string::npos);
   }
@@ -1484,26 +1474,6 @@ TEST(Server, AQueuedJobKnowsHowManyJobsStartBeforeIt) {
   EXPECT_EQ(cancelled.queue_position(), 0);
   EXPECT_EQ(get(srv, b.id()).queue_position(), 0);  // next again
   EXPECT_EQ(get(srv, c.id()).queue_position(), 1);
-}
-
-// The events of a job so far (WatchJob follows a job to its end: cut short).
-std::vector<v1::JobEvent> eventsSoFar(ServerProcess& srv, const std::string& id) {
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(300));
-  v1::WatchJobRequest req;
-  req.set_job_id(id);
-  auto reader = srv.stub().WatchJob(&ctx, req);
-  std::vector<v1::JobEvent> out;
-  v1::JobEvent ev;
-  while (reader->Read(&ev)) out.push_back(ev);
-  reader->Finish();
-  return out;
-}
-
-int countStates(const std::vector<v1::JobEvent>& evs, v1::JobState state) {
-  return static_cast<int>(std::count_if(evs.begin(), evs.end(), [&](const v1::JobEvent& ev) {
-    return ev.has_state() && ev.state().state() == state;
-  }));
 }
 
 // A full data directory (its free space read from a file the test writes,
