@@ -36,6 +36,37 @@ class _Restart(Exception):
     """A resumed download found another file (its size changed): from the start."""
 
 
+class _Away:
+    """The server going away as a retry loop sees it (watch, the calls that
+    are safe to repeat, a download): after each failed try, `retry` sleeps
+    before the next one (backoff to 5 s) or raises when the server has been
+    away longer than `window`; `back` when it answers again."""
+
+    def __init__(self, client: "Client", window: float, on_reconnect=None):
+        self.client, self.window = client, window
+        self.on_reconnect = on_reconnect if on_reconnect is not None else client.on_reconnect
+        self.lost_at, self.tries = None, 0
+
+    def back(self) -> None:
+        self.lost_at, self.tries = None, 0
+        self.client._reached = True
+
+    def retry(self, e: grpc.RpcError, codes=(grpc.StatusCode.UNAVAILABLE,),
+              new_loss: bool = False) -> None:
+        if e.code() not in codes:
+            raise from_rpc(e) from None
+        now = time.monotonic()
+        if self.lost_at is None or new_loss:
+            self.lost_at, self.tries = now, 0
+        window = self.window if self.client._reached else min(self.window, FIRST_CONTACT)
+        if now - self.lost_at > window:
+            raise from_rpc(e) from None
+        self.tries += 1
+        if self.on_reconnect is not None and self.client._reached:
+            self.on_reconnect(f"{e.code().name}: {e.details()}", now - self.lost_at)
+        time.sleep(min(0.25 * 2 ** self.tries, 5.0))
+
+
 TERMINAL = {service_pb2.SUCCEEDED, service_pb2.FAILED, service_pb2.CANCELLED}
 # How long watch() (and wait(), sweep, safe-level) keeps reconnecting to a
 # server that went away (restarted, upgraded, the network down), s; and how
@@ -85,23 +116,18 @@ class Client:
         self.close()
 
     def _call(self, rpc, request, repeatable: bool = False):
-        lost_at, tries = None, 0
+        # Repeated only once the server has been reached: a server never
+        # reached is an error at once.
+        away = _Away(self, self.reconnect_for)
         while True:
             try:
                 out = rpc(request, metadata=self._md)
-                self._reached = True
+                away.back()
                 return out
             except grpc.RpcError as e:
-                if not (repeatable and self._reached and e.code() == grpc.StatusCode.UNAVAILABLE):
+                if not (repeatable and self._reached):
                     raise from_rpc(e) from None
-                now = time.monotonic()
-                lost_at = now if lost_at is None else lost_at
-                if now - lost_at > self.reconnect_for:
-                    raise from_rpc(e) from None
-                tries += 1
-                if self.on_reconnect is not None:
-                    self.on_reconnect(f"{e.code().name}: {e.details()}", now - lost_at)
-                time.sleep(min(0.25 * 2 ** tries, 5.0))
+                away.retry(e)
 
     def wait_ready(self, timeout: float = 30.0) -> None:
         """Blocks until the server answers, or raises ServerUnavailable."""
@@ -195,13 +221,9 @@ class Client:
         command line says so on stderr). Raises ServerUnavailable when the
         server stays away longer. (Before 2026-12-24: 8 tries, about 27 s,
         after which a sweep or safe-level search of hours stopped.)"""
-        if reconnect_for is None:
-            reconnect_for = self.reconnect_for
+        away = _Away(self, self.reconnect_for if reconnect_for is None else reconnect_for,
+                     on_reconnect)
         nxt = from_seq
-        failures = 0
-        lost_at = None  # when the server went away (None: connected)
-        if on_reconnect is None:
-            on_reconnect = self.on_reconnect
         while True:
             tried_at = time.monotonic()
             try:
@@ -210,26 +232,15 @@ class Client:
                     if ev.seq < nxt:
                         continue  # already yielded before a reconnect
                     nxt = ev.seq + 1
-                    failures, lost_at = 0, None
-                    self._reached = True
+                    away.back()
                     yield Event.from_pb(ev)
                 return
             except grpc.RpcError as e:
-                if e.code() not in (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.CANCELLED,
-                                    grpc.StatusCode.UNKNOWN):
-                    raise from_rpc(e) from None
-                now = time.monotonic()
-                if lost_at is None or now - tried_at > STREAM_LIVED:
-                    # A new loss: the stream before it had been open for a while
-                    # (a quiet job, queued or between progress reports).
-                    failures, lost_at = 0, now
-                if now - lost_at > (reconnect_for if self._reached else
-                                    min(reconnect_for, FIRST_CONTACT)):
-                    raise from_rpc(e) from None
-                failures += 1
-                if on_reconnect is not None and self._reached:
-                    on_reconnect(f"{e.code().name}: {e.details()}", now - lost_at)
-                time.sleep(min(0.25 * 2 ** failures, 5.0))
+                # A stream open for a while before it broke (a quiet job,
+                # queued or between progress reports): a new loss.
+                away.retry(e, (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.CANCELLED,
+                               grpc.StatusCode.UNKNOWN),
+                           new_loss=time.monotonic() - tried_at > STREAM_LIVED)
 
     def wait(self, job_id: str, timeout: float | None = None,
              progress: Callable[[Progress], None] | None = None,
@@ -336,13 +347,13 @@ class Client:
 
     def _download_into(self, job_id: str, f) -> tuple[str, str]:
         """Writes the result's bytes to `f`; returns the server's SHA-256 and
-        that of the bytes written. A stream that breaks off (the server restarting, the
-        network) is resumed from the bytes already written (DownloadResult's
-        offset) within the client's reconnect window, from the start if the
-        file's size changed meanwhile."""
+        that of the bytes written. A stream that breaks off (the server
+        restarting, the network) is resumed from the bytes already written
+        (DownloadResult's offset) within the client's reconnect window, from
+        the start if the file's size changed meanwhile."""
         have, total, sha = 0, None, ""
         h = hashlib.sha256()
-        lost_at, tries, restarts = None, 0, 0
+        away, restarts = _Away(self, self.reconnect_for), 0
         while True:
             try:
                 for chunk in self.stub.DownloadResult(
@@ -356,8 +367,7 @@ class Client:
                     h.update(chunk.data)
                     have += len(chunk.data)
                     sha = chunk.sha256 or sha
-                    lost_at, tries = None, 0
-                    self._reached = True
+                    away.back()
                 return sha, h.hexdigest()
             except _Restart:
                 restarts += 1
@@ -369,16 +379,9 @@ class Client:
                 h = hashlib.sha256()
                 have, total = 0, None
             except grpc.RpcError as e:
-                if not (self._reached and e.code() == grpc.StatusCode.UNAVAILABLE):
-                    raise
-                now = time.monotonic()
-                lost_at = now if lost_at is None else lost_at
-                if now - lost_at > self.reconnect_for:
-                    raise
-                tries += 1
-                if self.on_reconnect is not None:
-                    self.on_reconnect(f"{e.code().name}: {e.details()}", now - lost_at)
-                time.sleep(min(0.25 * 2 ** tries, 5.0))
+                if not self._reached:
+                    raise from_rpc(e) from None
+                away.retry(e)
 
 
 def job_json(job: Job) -> str:
