@@ -159,6 +159,19 @@ inline v1::JobState waitState(ServerProcess& srv, const std::string& id, v1::Job
   return st;
 }
 
+// Polls the job until it is QUEUED with a reason to wait (Job.waiting), for
+// at most `s` seconds; returns it as last read.
+inline v1::Job waitHeld(ServerProcess& srv, const std::string& id, double s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(s);
+  v1::Job job;
+  while (std::chrono::steady_clock::now() < end) {
+    job = get(srv, id);
+    if (job.state() == v1::QUEUED && !job.waiting().empty()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return job;
+}
+
 // Submits `sc` as a job that continues job `from` (continue_job).
 inline v1::Job submitContinuing(ServerProcess& srv, const v1::Scenario& sc, const std::string& from,
                                 const std::string& request_id, grpc::Status* status) {

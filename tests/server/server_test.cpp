@@ -30,15 +30,16 @@ namespace {
 
 using testing::cancelAtSample;
 using testing::cancelJob;
+using testing::countStates;
+using testing::eventsSoFar;
 using testing::eventsUpTo;
 using testing::get;
 using testing::ServerProcess;
 using testing::smallCase;
 using testing::submit;
 using testing::submitContinuing;
+using testing::waitHeld;
 using testing::waitState;
-using testing::countStates;
-using testing::eventsSoFar;
 using testing::watch;
 
 std::string dataDir(const std::string& name) {
@@ -1492,12 +1493,7 @@ TEST(Server, QueuedJobsWaitForRoomOnAFullDiskWithoutRetryingEachFewSeconds) {
   ServerProcess srv(dir, {"--slots", "1"}, nullptr,
                     {"SLIDEWAVE_FAILPOINT=free-bytes:" + free_file});
   const v1::Job job = submit(srv, smallCase(0.05), "no-room");
-  v1::Job held;
-  for (int k = 0; k < 100; ++k) {
-    held = get(srv, job.id());
-    if (held.state() == v1::QUEUED && !held.waiting().empty()) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  const v1::Job held = waitHeld(srv, job.id(), 10);
   ASSERT_EQ(held.state(), v1::QUEUED) << held.failure_reason();
   EXPECT_NE(held.waiting().find("the server's data directory has 100 kB free"), std::string::npos)
       << held.waiting();

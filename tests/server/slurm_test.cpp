@@ -33,6 +33,7 @@ using testing::ServerProcess;
 using testing::smallCase;
 using testing::submit;
 using testing::submitContinuing;
+using testing::waitHeld;
 using testing::watch;
 
 // A data directory and a stand-in Slurm state directory; every batch job
@@ -438,12 +439,7 @@ TEST(Slurm, ABatchJobThatDiesOnANearlyFullDiskWaitsForRoom) {
   ASSERT_TRUE(waitSamples(srv, job.id(), 45, 40));
   ASSERT_EQ(kill(-d.batchPid(101), SIGKILL), 0);
   std::ofstream(free_file) << "100000\n";
-  v1::Job held;
-  for (int k = 0; k < 300; ++k) {
-    held = get(srv, job.id());
-    if (held.state() == v1::QUEUED && !held.waiting().empty()) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  const v1::Job held = waitHeld(srv, job.id(), 30);
   ASSERT_EQ(held.state(), v1::QUEUED) << held.failure_reason();
   EXPECT_NE(held.waiting().find("has 100 kB free"), std::string::npos) << held.waiting();
   EXPECT_NE(held.waiting().find("ended without its last lines"), std::string::npos)
