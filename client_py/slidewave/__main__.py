@@ -386,7 +386,7 @@ def cmd_validate(args) -> int:
 def cmd_watch(args) -> int:
     c = _client(args)
     if args.json or args.events:
-        for ev in c.watch(args.job, from_seq=args.from_seq, on_reconnect=_reconnecting()):
+        for ev in c.watch(args.job, from_seq=args.from_seq):  # _client's on_reconnect
             print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
         return _exit_for(c.get(args.job))
     _follow(c, args.job, args, show_events=False)
@@ -816,7 +816,7 @@ def cmd_run(args) -> int:
     c.wait_ready(30)
     job = c.submit(_load_case(args))
     print(f"submitted {args.case} as job {job.id}", flush=True)
-    for ev in c.watch(job.id, on_reconnect=_reconnecting()):
+    for ev in c.watch(job.id):  # _client's on_reconnect says a lost server
         if not args.quiet or ev.kind == "state":
             print(_event_text(ev), flush=True)
     job, sc = c.with_scenario(job.id)
