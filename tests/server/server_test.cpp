@@ -1046,11 +1046,20 @@ void restartWithFileSizeLimit(ServerProcess& srv, rlim_t bytes) {
   srv.start();
 }
 
-// A job of 0.6 s whose 1,200 probe samples fill a 512 KiB job store, and
+// A job of 4 s whose 8,000 probe samples fill a 512 KiB job store, and
 // submissions until one is refused (the store full): false if none was.
+// The samples alone are 600 kB in the store (75 bytes each, before their keys
+// and index), so the store fills during the run however the writer batches
+// them; the result file is written only at its start and end (no snapshot or
+// checkpoint between), so it is the store that stops the job. (With 0.6 s,
+// 1,200 samples, the store filled only through the pages of many small
+// commits: on a loaded machine the writer batched more, the run reached its
+// end first, and the result file's last write met the limit instead.)
 bool submitUntilTheStoreIsFull(ServerProcess& srv, v1::Job& job) {
-  v1::Scenario sc = smallCase(0.6);
+  v1::Scenario sc = smallCase(4);
   sc.mutable_output()->set_probe_interval(0.0005);
+  sc.mutable_output()->set_snapshot_interval(0);
+  sc.mutable_output()->set_checkpoint_interval(0);
   job = submit(srv, sc, "fills");
   for (int k = 0; k < 240; ++k) {
     std::this_thread::sleep_for(std::chrono::milliseconds(250));
