@@ -43,8 +43,21 @@ groups:
           summary: "slidewave on {{ $labels.instance }}: jobs queued, none running"
           description: >-
             {{ $value }} jobs have been queued for 15 minutes with no job running
-            and no full disk to explain it. With --executor slurm: are the batch
-            jobs pending in the cluster (squeue)? Else see the server's log.
+            and no full disk to explain it. See the server's log.
+
+      - alert: SlidewaveSlurmJobsPending
+        expr: slidewave_slurm_pending_jobs > 0
+        for: 1h
+        labels:
+          severity: warning
+        annotations:
+          summary: "slidewave on {{ $labels.instance }}: batch jobs pending in Slurm for an hour"
+          description: >-
+            {{ $value }} running jobs (--executor slurm) have batch jobs that Slurm
+            has not started for an hour. `slidewave list` stars them (RUNNING*) and
+            says Slurm's reason under the table: a busy cluster (Resources,
+            Priority) clears by itself; PartitionTimeLimit or BadConstraints do not
+            (change --slurm-time or --slurm-cpus, or the partition).
 
       - alert: SlidewaveJobsFailing
         expr: delta(slidewave_jobs{state="FAILED"}[30m]) > 0

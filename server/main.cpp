@@ -320,7 +320,8 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
     for (int tick = 0; !g_stop; ++tick) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      if (metrics && tick % 10 == 0) metrics->refresh(store, scheduler.waitingForRoom());
+      if (metrics && tick % 10 == 0)
+        metrics->refresh(store, scheduler.waitingForRoom(), scheduler.pendingInSlurm());
     }
 
     std::printf("slidewave-server: draining\n");

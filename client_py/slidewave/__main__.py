@@ -254,35 +254,81 @@ def _reconnecting(say=None):
     return note
 
 
+# How often a followed job is asked why it waits (_say_waiting), and how
+# often the same reason is said again while it stays.
+WAITING_POLL = 5.0
+WAITING_REPEAT = 600.0
+
+
+def _say_waiting(c, job_id: str, say, every: float = WAITING_POLL):
+    """While a job is followed, asks for it every `every` s and says why the
+    server holds it back (Job.waiting: a full data directory, a Slurm batch
+    job that Slurm has not started) when that changes, and again every
+    WAITING_REPEAT s while it stays: the job's event stream is silent then.
+    Returns a function that stops it."""
+    import re
+
+    stop = threading.Event()
+
+    def run() -> None:
+        said, said_at = "", -math.inf
+        while not stop.wait(every):
+            try:
+                why = c.get(job_id, retry=False).waiting
+            except Exception:  # the watch says when the server is away
+                continue
+            # The same reason with other numbers in it (seconds, bytes) is
+            # not news.
+            key = re.sub(r"[0-9][0-9.]*", "#", re.sub(r"\(for [^)]*\)", "", why))
+            now = time.monotonic()
+            if why and (key != said or now - said_at >= WAITING_REPEAT) and not stop.is_set():
+                say(f"slidewave: job {job_id} waits: {why}")
+                said_at = now
+            said = key
+
+    threading.Thread(target=run, name="slidewave-waiting", daemon=True).start()
+    return stop.set
+
+
 def _follow(c, job_id: str, args, show_events: bool = False) -> object:
     """Follows a job with a progress bar (simulated time over total; after
     it the highest run-up so far on the first bank, from the samples) and
-    returns the final Job."""
+    returns the final Job. Why the job waits, while it does, goes to stderr."""
     bar, runup = None, -math.inf
-    for ev in c.watch(job_id, on_reconnect=_reconnecting(lambda t: bar.say(t) if bar is not None
-                                                          else print(t, file=sys.stderr,
-                                                                     flush=True))):
-        if args.json and show_events:
-            print(json.dumps(_event_dict(ev)), flush=True)
-        elif show_events and (ev.kind != "progress"):
-            print(_event_text(ev), flush=True)
-        if ev.kind == "progress":
-            if bar is None:
-                bar = Bar(ev.progress.duration, f"job {job_id[:8]}", enabled=not args.no_progress)
-                if math.isfinite(runup):
+
+    def say(text: str) -> None:
+        if bar is not None:
+            bar.say(text)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    stop_saying = _say_waiting(c, job_id, say)
+    try:
+        for ev in c.watch(job_id, on_reconnect=_reconnecting(say)):
+            if args.json and show_events:
+                print(json.dumps(_event_dict(ev)), flush=True)
+            elif show_events and (ev.kind != "progress"):
+                print(_event_text(ev), flush=True)
+            if ev.kind == "progress":
+                if bar is None:
+                    bar = Bar(ev.progress.duration, f"job {job_id[:8]}",
+                              enabled=not args.no_progress)
+                    if math.isfinite(runup):
+                        bar.note(f"run-up so far {runup:.2f} m")
+                bar.update_to(ev.progress.simulated_time)
+            elif ev.kind == "sample" and len(ev.sample.runup) and ev.sample.runup[0] > runup:
+                runup = float(ev.sample.runup[0])
+                if bar is not None and math.isfinite(runup):
                     bar.note(f"run-up so far {runup:.2f} m")
-            bar.update_to(ev.progress.simulated_time)
-        elif ev.kind == "sample" and len(ev.sample.runup) and ev.sample.runup[0] > runup:
-            runup = float(ev.sample.runup[0])
-            if bar is not None and math.isfinite(runup):
-                bar.note(f"run-up so far {runup:.2f} m")
-        elif ev.kind == "state" and ev.state.state in ("SUCCEEDED",) and bar is not None:
-            bar.update_to(bar.total)
-        elif (ev.kind == "state" and ev.state.state == "QUEUED" and ev.state.reason
-              and bar is not None and not show_events):
-            # Back in the queue after it ran (a full disk, a server stopping):
-            # why, since its progress starts again from its last checkpoint.
-            bar.say(f"job {job_id}: back in the queue: {ev.state.reason}")
+            elif ev.kind == "state" and ev.state.state in ("SUCCEEDED",) and bar is not None:
+                bar.update_to(bar.total)
+            elif (ev.kind == "state" and ev.state.state == "QUEUED" and ev.state.reason
+                  and bar is not None and not show_events):
+                # Back in the queue after it ran (a full disk, a server stopping):
+                # why, since its progress starts again from its last checkpoint.
+                bar.say(f"job {job_id}: back in the queue: {ev.state.reason}")
+    finally:
+        stop_saying()
     if bar is not None:
         bar.close()
     return c.get(job_id)

@@ -184,9 +184,11 @@ class Client:
         return Validation(r.valid, [(v.field, v.description) for v in r.violations],
                           r.fluid_particles, r.estimated_steps, r.estimated_memory_bytes)
 
-    def get(self, job_id: str) -> Job:
+    def get(self, job_id: str, retry: bool = True) -> Job:
+        """The job; retry=False: an error at once when the server is away
+        (no reconnecting)."""
         return Job.from_pb(self._call(self.stub.GetJob, service_pb2.GetJobRequest(job_id=job_id),
-                                      True))
+                                      retry))
 
     def cancel(self, job_id: str) -> Job:
         return Job.from_pb(self._call(self.stub.CancelJob, service_pb2.CancelJobRequest(job_id=job_id)))

@@ -341,12 +341,16 @@ bool Scheduler::roomToStartLocked() {
 }
 
 std::string Scheduler::waiting(const JobRecord& rec) {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::unique_lock<std::mutex> lock(mu_);
   if (rec.state == v1::RUNNING) {
     auto it = unrecorded_.find(rec.id);
-    if (it == unrecorded_.end()) return "";
-    return "it has stopped, but the job store cannot record its end yet (" + it->second +
-           "); tried again every 2 s";
+    if (it != unrecorded_.end())
+      return "it has stopped, but the job store cannot record its end yet (" + it->second +
+             "); tried again every 2 s";
+    lock.unlock();
+    // Submitted to Slurm, which has not started it (a busy cluster, a
+    // request it cannot meet): why, in Slurm's words, from the last squeue.
+    return opts_.slurm.enabled ? slurm_queue_.waiting(rec.id) : "";
   }
   if (rec.state != v1::QUEUED) return "";
   if (room_short_)
@@ -366,6 +370,8 @@ bool Scheduler::waitingForRoom() {
   std::lock_guard<std::mutex> lock(mu_);
   return room_short_;
 }
+
+int Scheduler::pendingInSlurm() { return opts_.slurm.enabled ? slurm_queue_.pending() : 0; }
 
 // The end of a job must reach the store. If it cannot be written (a full
 // disk), the attempt is repeated every few seconds, holding the slot, until

@@ -68,10 +68,13 @@ class Scheduler {
   // Why a job is held back, for Job.waiting: a QUEUED job while the data
   // directory lacks the room a job stopped by a full disk needs, or while the
   // back-off after such a stop runs; a RUNNING job whose end the store cannot
-  // record yet. Empty otherwise.
+  // record yet, or (--executor slurm) whose batch job Slurm lists PENDING,
+  // with Slurm's reason. Empty otherwise.
   std::string waiting(const JobRecord& rec);
   // Whether queued jobs wait for room on the data directory now (a metric).
   bool waitingForRoom();
+  // RUNNING jobs whose batch job Slurm has not started (a metric; 0 without Slurm).
+  int pendingInSlurm();
   // The threads a running job should use now (SchedulerOptions::threads_per_job).
   int threadsPerJob() const;
 

@@ -174,6 +174,7 @@ bool SlurmJob::submit(const v1::Scenario& scenario, std::string& why) {
     return false;
   }
   batch_ = first;
+  queue_.follow(id_, batch_);
   ++attempts_;
   // Test hook: SLIDEWAVE_FAILPOINT=sbatch ends the server (exit 86) between
   // the submission and its record, as a crash there would.
@@ -202,7 +203,7 @@ SlurmQueue::Alive SlurmQueue::state(const std::string& batch) {
     // An answer from a call that began at most max_age before this question
     // (also one still running when it was asked).
     const auto it = answer_.find(batch);
-    if (it != answer_.end() && answered_ + max_age_ >= asked) return it->second;
+    if (it != answer_.end() && answered_ + max_age_ >= asked) return it->second.alive;
     if (!running_) break;
     done_.wait(lock);  // another thread's call: its answer may hold this id
   }
@@ -218,11 +219,11 @@ SlurmQueue::Alive SlurmQueue::state(const std::string& batch) {
     list += (list.empty() ? "" : ",") + it->first;
     ++it;
   }
-  std::map<std::string, Alive> answer;
-  for (const auto& [id, when] : asked_) answer[id] = Alive::kNo;  // not listed: left the queue
+  std::map<std::string, Answer> answer;
+  for (const auto& [id, when] : asked_) answer[id] = Answer{};  // not listed: left the queue
   lock.unlock();
   std::string out;
-  const int rc = runCommand({squeue_, "-h", "-j", list, "-o", "%i %T"}, out);
+  const int rc = runCommand({squeue_, "-h", "-j", list, "-o", "%i %T %r"}, out);
   if (rc == 0) {
     static const char* kEnded[] = {"COMPLETED",     "FAILED",    "CANCELLED",
                                    "TIMEOUT",       "NODE_FAIL", "PREEMPTED",
@@ -231,26 +232,122 @@ SlurmQueue::Alive SlurmQueue::state(const std::string& batch) {
     std::string line;
     while (std::getline(in, line)) {
       std::istringstream fields(line);
-      std::string id, state;
+      std::string id, state, reason;
       if (!(fields >> id >> state)) continue;
+      std::getline(fields >> std::ws, reason);  // the rest: it may hold spaces
       const auto a = answer.find(id);
       if (a == answer.end()) continue;
-      a->second = Alive::kYes;  // PENDING, RUNNING, COMPLETING, SUSPENDED, ...
+      a->second = {Alive::kYes, state, reason};  // PENDING, RUNNING, COMPLETING, SUSPENDED, ...
       for (const char* e : kEnded)
-        if (state == e) a->second = Alive::kNo;
+        if (state == e) a->second.alive = Alive::kNo;
     }
   } else if (out.find("Invalid job id") == std::string::npos) {
     // The controller down, or any other failure: no answer, and no job is
     // given up for it. ("Invalid job id": none of them is known any more.)
-    for (auto& [id, a] : answer) a = Alive::kUnknown;
+    for (auto& [id, a] : answer) a.alive = Alive::kUnknown;
   }
   lock.lock();
   answer_ = std::move(answer);
   answered_ = began;
+  for (const auto& [id, a] : answer_) {
+    if (a.state == "PENDING")
+      pending_since_.emplace(id, began);
+    else if (a.alive != Alive::kUnknown)
+      pending_since_.erase(id);
+  }
   running_ = false;
   done_.notify_all();
   const auto it = answer_.find(batch);
-  return it == answer_.end() ? Alive::kUnknown : it->second;
+  return it == answer_.end() ? Alive::kUnknown : it->second.alive;
+}
+
+void SlurmQueue::follow(const std::string& job, const std::string& batch) {
+  std::lock_guard<std::mutex> lock(mu_);
+  follows_[job] = batch;
+}
+
+void SlurmQueue::forget(const std::string& job) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto it = follows_.find(job);
+  if (it == follows_.end()) return;
+  pending_since_.erase(it->second);
+  follows_.erase(it);
+}
+
+namespace {
+
+std::string durationText(std::chrono::seconds d) {
+  const long long s = d.count();
+  if (s < 120) return std::to_string(s) + " s";
+  if (s < 7200) return std::to_string(s / 60) + " min";
+  return std::to_string(s / 3600) + " h " + std::to_string(s % 3600 / 60) + " min";
+}
+
+}  // namespace
+
+std::string SlurmQueue::waiting(const std::string& job) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto f = follows_.find(job);
+  if (f == follows_.end()) return "";
+  const auto a = answer_.find(f->second);
+  if (a == answer_.end() || a->second.state != "PENDING") return "";
+  std::string text = "its Slurm batch job " + f->second + " is pending";
+  if (const auto since = pending_since_.find(f->second); since != pending_since_.end())
+    text += " (for " +
+            durationText(
+                std::chrono::duration_cast<std::chrono::seconds>(Clock::now() - since->second)) +
+            ")";
+  const std::string& code = a->second.reason;
+  if (code.empty()) return text;
+  text += ": " + code;
+  const std::string means = slurmReasonText(code);
+  if (!means.empty()) text += ", " + means;
+  return text;
+}
+
+int SlurmQueue::pending() {
+  std::lock_guard<std::mutex> lock(mu_);
+  int n = 0;
+  for (const auto& [job, batch] : follows_) {
+    const auto a = answer_.find(batch);
+    if (a != answer_.end() && a->second.state == "PENDING") ++n;
+  }
+  return n;
+}
+
+std::string slurmReasonText(const std::string& code) {
+  // The code's first word: "ReqNodeNotAvail, UnavailableNodes:n[1-4]" is
+  // ReqNodeNotAvail.
+  const std::string c = code.substr(0, code.find_first_of(", ("));
+  static const std::map<std::string, std::string> kMeans = {
+      {"None", "not yet looked at by Slurm's scheduler"},
+      {"Resources", "the cores or nodes it asks for are in use by other jobs"},
+      {"Priority", "jobs of higher priority go first"},
+      {"Dependency", "it waits for another job"},
+      {"BeginTime", "its earliest start time has not come"},
+      {"JobHeldUser", "held by a user (scontrol release)"},
+      {"JobHeldAdmin", "held by an administrator (scontrol release)"},
+      {"PartitionDown", "its partition is down"},
+      {"PartitionInactive", "its partition is inactive"},
+      {"PartitionTimeLimit",
+       "its time limit (--slurm-time) is above its partition's: it starts only when either "
+       "changes"},
+      {"PartitionNodeLimit", "it asks for more nodes than its partition allows"},
+      {"ReqNodeNotAvail", "a node it needs is down, drained or reserved"},
+      {"NodeDown", "a node it needs is down"},
+      {"Reservation", "it waits for its advanced reservation"},
+      {"BadConstraints",
+       "no node has what it asks for (--slurm-cpus, memory): it starts only when the request or "
+       "the nodes change"},
+      {"InvalidAccount", "its account is invalid"},
+      {"InvalidQOS", "its QOS is invalid"},
+  };
+  if (const auto it = kMeans.find(c); it != kMeans.end()) return it->second;
+  for (const char* prefix : {"AssocGrp", "AssocMax", "QOSGrp", "QOSMax"})
+    if (c.rfind(prefix, 0) == 0) return "a limit of its account or QOS is reached";
+  if (c.rfind("Max", 0) == 0 && c.find("PerAccount") != std::string::npos)
+    return "a limit of its account or QOS is reached";
+  return "";
 }
 
 SlurmJob::Alive SlurmJob::alive() { return queue_.state(batch_); }
@@ -307,6 +404,12 @@ void SlurmJob::saveReadOffset() {
 SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>& cancel,
                            const std::function<bool()>& detach) {
   SlurmOutcome out;
+  // Whichever way this returns, the queue stops telling this job's batch job.
+  struct Forget {
+    SlurmQueue& queue;
+    const std::string& id;
+    ~Forget() { queue.forget(id); }
+  } forget{queue_, id_};
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);
   lastKeys();
@@ -320,6 +423,7 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
       batch_ = b;
       offset_ = saved_offset_ = off;
       attempts_ = 1;
+      queue_.follow(id_, batch_);
       log("job " + id_ + ": re-attached to batch job " + batch_);
     }
   }
@@ -338,6 +442,7 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
         batch_ = b;
         offset_ = off;
         attempts_ = 1;
+        queue_.follow(id_, batch_);
         if (writeFile(dir_ + "/slurm.job", batch_ + " " + std::to_string(offset_) + "\n"))
           saved_offset_ = offset_;
         std::filesystem::remove(dir_ + "/slurm.submitting", ec);

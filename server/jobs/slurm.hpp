@@ -71,23 +71,48 @@ int runCommand(const std::vector<std::string>& argv, std::string& out);
 // in the last minute (and waits while another thread's call runs). So the
 // controller sees one squeue per poll interval however many jobs the server
 // follows, where each job's own call made it one per job.
+//
+// The same call gives each batch job's Slurm state and reason (`%T %r`), so
+// that a server job whose batch job Slurm has not started yet can say why
+// (Job.waiting): `follow` names the batch job of a server job, `waiting` is
+// the reason from the last answer, with no call of its own.
 class SlurmQueue {
  public:
   enum class Alive { kYes, kNo, kUnknown };
   explicit SlurmQueue(std::string squeue, double max_age = 1.5);
   Alive state(const std::string& batch);
+  // Server job `job` is followed as batch job `batch` (again on each new
+  // batch job); `forget` when its follower returns.
+  void follow(const std::string& job, const std::string& batch);
+  void forget(const std::string& job);
+  // Why server job `job`'s batch job has not started, as of the last squeue
+  // answer ("" unless Slurm lists it PENDING): its id, how long it has been
+  // pending, Slurm's reason code and what the code means.
+  std::string waiting(const std::string& job);
+  // The server jobs whose batch job Slurm lists PENDING.
+  int pending();
 
  private:
   using Clock = std::chrono::steady_clock;
+  struct Answer {
+    Alive alive = Alive::kNo;  // not listed: left the queue
+    std::string state, reason;
+  };
   const std::string squeue_;
   const Clock::duration max_age_;
   std::mutex mu_;
   std::condition_variable done_;
   bool running_ = false;
   std::map<std::string, Clock::time_point> asked_;  // batch id: last asked
-  std::map<std::string, Alive> answer_;             // of the last call, for the ids it asked
+  std::map<std::string, Answer> answer_;            // of the last call, for the ids it asked
   Clock::time_point answered_{};                    // when the last call began
+  std::map<std::string, std::string> follows_;      // server job: its batch job
+  std::map<std::string, Clock::time_point> pending_since_;  // batch job: first seen PENDING
 };
+
+// What a Slurm reason code for a pending job means, in a few words ("" for a
+// code not known here); from Slurm's "Job Reason Codes".
+std::string slurmReasonText(const std::string& code);
 
 class SlurmJob {
  public:

@@ -35,6 +35,13 @@ Metrics::Metrics(const std::string& address)
                    "full disk stopped a job")
                .Register(*registry_)
                .Add({});
+  slurm_pending_ = &prometheus::BuildGauge()
+                        .Name("slidewave_slurm_pending_jobs")
+                        .Help(
+                            "RUNNING jobs whose Slurm batch job Slurm has not started yet "
+                            "(--executor slurm; Job.waiting says why)")
+                        .Register(*registry_)
+                        .Add({});
   exposer_->RegisterCollectable(registry_);
 }
 
@@ -51,8 +58,9 @@ void Metrics::jobEnded(double duration_s, double particle_steps, double wall_s) 
   if (wall_s > 0) rate_->Set(particle_steps / wall_s);
 }
 
-void Metrics::refresh(Store& store, bool waiting_for_room) {
+void Metrics::refresh(Store& store, bool waiting_for_room, int pending_in_slurm) {
   room_->Set(waiting_for_room ? 1 : 0);
+  slurm_pending_->Set(pending_in_slurm);
   for (v1::JobState s : {v1::QUEUED, v1::RUNNING, v1::SUCCEEDED, v1::FAILED, v1::CANCELLED})
     jobs_->Add({{"state", v1::JobState_Name(s)}})
         .Set(static_cast<double>(store.jobsInState(s).size()));

@@ -22,9 +22,10 @@ class Metrics {
 
   void jobStarted(double queue_wait_s);
   void jobEnded(double duration_s, double particle_steps, double wall_s);
-  // Refreshes the per-state job gauges from the store, and whether queued
-  // jobs wait for room on the data directory (Scheduler::waitingForRoom).
-  void refresh(Store& store, bool waiting_for_room);
+  // Refreshes the per-state job gauges from the store, whether queued jobs
+  // wait for room on the data directory (Scheduler::waitingForRoom) and how
+  // many running jobs Slurm has not started (Scheduler::pendingInSlurm).
+  void refresh(Store& store, bool waiting_for_room, int pending_in_slurm = 0);
 
  private:
   std::shared_ptr<prometheus::Registry> registry_;
@@ -35,6 +36,7 @@ class Metrics {
   prometheus::Counter* particle_steps_ = nullptr;
   prometheus::Gauge* rate_ = nullptr;
   prometheus::Gauge* room_ = nullptr;
+  prometheus::Gauge* slurm_pending_ = nullptr;
 };
 
 }  // namespace slidewave::server

@@ -1137,6 +1137,7 @@ def test_status_list_submit_and_watch_say_why_jobs_wait_on_a_full_disk(run_binar
         while not c.get(job.id).waiting and time.time() < deadline:
             time.sleep(0.1)
         held = c.get(job.id)
+        held_at = time.time()
         assert held.state == "QUEUED", (held.state, held.failure_reason)
         assert held.waiting.startswith("the server's data directory has 100 kB free"), held.waiting
 
@@ -1159,9 +1160,13 @@ def test_status_list_submit_and_watch_say_why_jobs_wait_on_a_full_disk(run_binar
         assert c.get(job.id).queue_position == 0
         assert listed[-1] == f"* {held.waiting}", listed  # said once, for both
 
+        # The watch asks every WAITING_POLL (5) s why the job waits, and says it.
+        time.sleep(max(0.0, held_at + 7 - time.time()))
         free.write_text("1e12\n")
         out, err = watcher.communicate(timeout=300)
         assert watcher.returncode == 0, err
+        said = [line for line in err.splitlines() if " waits: " in line]
+        assert said.count(f"slidewave: job {job.id} waits: {held.waiting}") == 1, err  # once
         # The watch said why the job's progress started again.
         assert f"job {job.id}: back in the queue: the result file could not be written" in err, err
         done = c.get(job.id)

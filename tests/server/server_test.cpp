@@ -34,6 +34,7 @@ using testing::countStates;
 using testing::eventsSoFar;
 using testing::eventsUpTo;
 using testing::get;
+using testing::httpGet;
 using testing::ServerProcess;
 using testing::smallCase;
 using testing::submit;
@@ -1406,27 +1407,6 @@ TEST(Server, ServesTls) {
   req.set_job_id(job.id());
   v1::Job out;
   EXPECT_FALSE(plain->GetJob(&ctx, req, &out).ok());
-}
-
-// Plain HTTP GET of http://127.0.0.1:port/path.
-std::string httpGet(int port, const std::string& path) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<std::uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    close(fd);
-    return "";
-  }
-  const std::string req = "GET " + path + " HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n";
-  if (write(fd, req.data(), req.size()) < 0) return "";
-  std::string out;
-  char buf[4096];
-  ssize_t n;
-  while ((n = read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<std::size_t>(n));
-  close(fd);
-  return out;
 }
 
 TEST(Server, ExportsPrometheusMetrics) {

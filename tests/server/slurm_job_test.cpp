@@ -205,5 +205,46 @@ TEST(SlurmJob, AResubmittedBatchJobsProgressIsLoggedAndTheWallTimesAddUp) {
   EXPECT_EQ(steps, (std::vector<long long>{100, 200, 150, 250}));
 }
 
+// One squeue answer gives each batch job's state and reason (the reason may
+// hold spaces); a followed job whose batch job is PENDING says why, the others
+// nothing, and a job forgotten (its follower returned) nothing either.
+TEST(SlurmQueue, APendingBatchJobsReasonIsItsJobsWaiting) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("slidewave-test-" + std::to_string(getpid()) + "-reasons");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string squeue = (dir / "squeue").string();
+  {
+    std::ofstream out(squeue);
+    out << "#!/bin/sh\n"
+           "echo '7 PENDING ReqNodeNotAvail, UnavailableNodes:n[1-4]'\n"
+           "echo '8 RUNNING None'\n"
+           "echo '9 PENDING QOSMaxJobsPerUserLimit'\n";
+  }
+  std::filesystem::permissions(squeue, std::filesystem::perms::owner_all);
+  SlurmQueue queue(squeue);
+  queue.follow("ja", "7");
+  queue.follow("jb", "8");
+  queue.follow("jc", "9");
+  EXPECT_EQ(queue.waiting("ja"), "");  // no answer yet
+  EXPECT_EQ(queue.state("7"), SlurmQueue::Alive::kYes);
+  EXPECT_EQ(queue.state("8"), SlurmQueue::Alive::kYes);
+  EXPECT_EQ(queue.state("9"), SlurmQueue::Alive::kYes);
+  EXPECT_EQ(queue.waiting("ja"),
+            "its Slurm batch job 7 is pending (for 0 s): ReqNodeNotAvail, UnavailableNodes:n[1-4], "
+            "a node it needs is down, drained or reserved");
+  EXPECT_EQ(queue.waiting("jb"), "");
+  EXPECT_NE(queue.waiting("jc").find("QOSMaxJobsPerUserLimit, a limit of its account or QOS"),
+            std::string::npos)
+      << queue.waiting("jc");
+  EXPECT_EQ(queue.pending(), 2);
+  queue.forget("ja");
+  EXPECT_EQ(queue.waiting("ja"), "");
+  EXPECT_EQ(queue.pending(), 1);
+  EXPECT_NE(slurmReasonText("PartitionTimeLimit").find("--slurm-time"), std::string::npos);
+  EXPECT_EQ(slurmReasonText("SomethingNew"), "");
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace slidewave::server

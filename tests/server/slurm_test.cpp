@@ -29,11 +29,13 @@ namespace {
 using testing::cancelAtSample;
 using testing::cancelJob;
 using testing::get;
+using testing::httpGet;
 using testing::ServerProcess;
 using testing::smallCase;
 using testing::submit;
 using testing::submitContinuing;
 using testing::waitHeld;
+using testing::waitState;
 using testing::watch;
 
 // A data directory and a stand-in Slurm state directory; every batch job
@@ -612,6 +614,68 @@ TEST(Slurm, AServerWithoutSbatchRefusesToStart) {
             2)
       << out;
   EXPECT_NE(out.find("/nonexistent/sbatch --version"), std::string::npos) << out;
+}
+
+// A batch job that Slurm has not started (a busy cluster, a request it cannot
+// meet) leaves its job RUNNING with no progress: Job.waiting (GetJob and
+// ListJobs) says so, with Slurm's reason and what it means, and the metric
+// counts it, until it starts; then the job runs as any other. Before
+// 2026-12-24 such a job said nothing: RUNNING with no progress, for as long as
+// Slurm kept it.
+TEST(Slurm, AJobWhoseBatchJobIsPendingSaysWhyUntilItStarts) {
+  SlurmDirs d("pending");
+  std::ofstream(d.slurm + "/hold") << "Resources\n";  // the stand-in sbatch holds its jobs
+  ServerProcess srv(d.data, d.args(), nullptr, d.env());
+  // About 8 s of wall time once it runs: long enough to be seen running
+  // after the next squeue (the follower asks every 2 s).
+  const v1::Job job = submit(srv, smallCase(10), "pending");
+  v1::Job now;
+  for (int k = 0; k < 200 && now.waiting().empty(); ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    now = get(srv, job.id());
+  }
+  EXPECT_EQ(now.state(), v1::RUNNING);
+  EXPECT_NE(now.waiting().find("its Slurm batch job 101 is pending (for "), std::string::npos)
+      << now.waiting();
+  EXPECT_NE(
+      now.waiting().find("Resources, the cores or nodes it asks for are in use by other jobs"),
+      std::string::npos)
+      << now.waiting();
+  EXPECT_FALSE(now.has_progress());
+  {
+    grpc::ClientContext ctx;
+    v1::ListJobsRequest req;
+    v1::ListJobsResponse resp;
+    ASSERT_TRUE(srv.stub().ListJobs(&ctx, req, &resp).ok());
+    ASSERT_EQ(resp.jobs_size(), 1);
+    EXPECT_NE(resp.jobs(0).waiting().find("is pending"), std::string::npos);
+  }
+  std::string text;
+  for (int k = 0; k < 30; ++k) {  // the gauges refresh once a second
+    text = httpGet(srv.metricsPort(), "/metrics");
+    if (text.find("slidewave_slurm_pending_jobs 1") != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_NE(text.find("slidewave_slurm_pending_jobs 1"), std::string::npos) << text;
+  // Slurm starts it: once squeue says so (within a poll), nothing holds it.
+  std::filesystem::remove(d.slurm + "/hold");
+  bool seen_running = false;
+  for (int k = 0; k < 300 && !seen_running; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    now = get(srv, job.id());
+    if (now.state() != v1::RUNNING) break;
+    seen_running = now.has_progress() && now.waiting().empty();
+  }
+  EXPECT_TRUE(seen_running) << v1::JobState_Name(now.state()) << ": " << now.waiting();
+  EXPECT_EQ(d.batchJobs(), 1);
+  ASSERT_TRUE(cancelJob(srv, job.id()));
+  ASSERT_EQ(waitState(srv, job.id(), v1::CANCELLED, 30), v1::CANCELLED);
+  for (int k = 0; k < 30; ++k) {
+    text = httpGet(srv.metricsPort(), "/metrics");
+    if (text.find("slidewave_slurm_pending_jobs 0") != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_NE(text.find("slidewave_slurm_pending_jobs 0"), std::string::npos) << text;
 }
 
 }  // namespace
