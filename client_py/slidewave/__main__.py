@@ -159,6 +159,12 @@ def _probe_lines(s, tops: list, dx: float, prefix: str = "") -> list[str]:
     return lines
 
 
+def _place_text(n: int) -> str:
+    """A queued job's place (Job.queue_position), in words."""
+    return ("next to start" if n == 0 else "1 job starts before it" if n == 1 else
+            f"{n} jobs start before it")
+
+
 def _job_text(job, scenario: dict | None = None) -> str:
     """The job as `status` prints it; with its scenario, a run-up that reached
     the top of its bank says so (safety.over_the_top)."""
@@ -171,9 +177,7 @@ def _job_text(job, scenario: dict | None = None) -> str:
              + (f" - {job.failure_reason}" if job.failure_reason else "")
              + (f" (continues job {job.continues})" if job.continues else "")]
     if job.state == "QUEUED":
-        n = job.queue_position
-        lines.append("  queued: next to start" if n == 0 else
-                     f"  queued: {n} job{'s' if n > 1 else ''} start before it")
+        lines.append(f"  queued: {_place_text(job.queue_position)}")
     if job.waiting:
         lines.append(f"  waiting: {job.waiting}")
     p = job.progress
@@ -254,37 +258,49 @@ def _reconnecting(say=None):
     return note
 
 
-# How often a followed job is asked why it waits (_say_waiting), and how
-# often the same reason is said again while it stays.
+# How often a followed job is asked why it waits (_say_waiting), how often
+# the same reason is said again while it stays, and how often at most a
+# queued job's new place in the queue is said.
 WAITING_POLL = 5.0
 WAITING_REPEAT = 600.0
+PLACE_EVERY = 60.0
 
 
 def _say_waiting(c, job_id: str, say, every: float = WAITING_POLL):
-    """While a job is followed, asks for it every `every` s and says why the
-    server holds it back (Job.waiting: a full data directory, a Slurm batch
-    job that Slurm has not started) when that changes, and again every
-    WAITING_REPEAT s while it stays: the job's event stream is silent then.
-    Returns a function that stops it."""
+    """While a job is followed, asks for it every `every` s (the first time
+    `every` s after the start: a job that starts at once says nothing) and
+    says why the server holds it back (Job.waiting: a full data directory, a
+    Slurm batch job that Slurm has not started) when that changes, and again
+    every WAITING_REPEAT s while it stays; and a queued job's place in the
+    queue, then its new place at most every PLACE_EVERY s: the job's event
+    stream is silent meanwhile. Returns a function that stops it."""
     import re
 
     stop = threading.Event()
 
     def run() -> None:
         said, said_at = "", -math.inf
+        place, place_at = None, -math.inf
         while not stop.wait(every):
             try:
-                why = c.get(job_id, retry=False).waiting
+                job = c.get(job_id, retry=False)
             except Exception:  # the watch says when the server is away
                 continue
+            why, now = job.waiting, time.monotonic()
             # The same reason with other numbers in it (seconds, bytes) is
             # not news.
             key = re.sub(r"[0-9][0-9.]*", "#", re.sub(r"\(for [^)]*\)", "", why))
-            now = time.monotonic()
-            if why and (key != said or now - said_at >= WAITING_REPEAT) and not stop.is_set():
+            if stop.is_set():
+                return
+            if why and (key != said or now - said_at >= WAITING_REPEAT):
                 say(f"slidewave: job {job_id} waits: {why}")
                 said_at = now
             said = key
+            if job.state != "QUEUED" or why:
+                place = None
+            elif job.queue_position != place and (place is None or now - place_at >= PLACE_EVERY):
+                say(f"slidewave: job {job_id} is queued: {_place_text(job.queue_position)}")
+                place, place_at = job.queue_position, now
 
     threading.Thread(target=run, name="slidewave-waiting", daemon=True).start()
     return stop.set

@@ -202,6 +202,34 @@ def submit_slow(server):
     return c, c.submit(slow)
 
 
+def test_watch_says_where_a_queued_job_stands_and_what_it_waits_for(server):
+    # One slot: A runs, B and C wait, C behind B. `watch C` asks after 5 s
+    # (WAITING_POLL) and says C's place; a job that starts at once says nothing.
+    c = Client(server.address)
+    c.wait_ready(10)
+    long = apply_settings(copy.deepcopy(TINY_RESERVOIR), ["numerics.duration=60"])
+    a, b = c.submit(long), c.submit(long)  # still running when cancelled
+    case = copy.deepcopy(TINY_RESERVOIR)
+    set_path(case, "numerics.duration", 0.1)
+    job = c.submit(case)
+    assert c.get(job.id).queue_position == 1
+    watcher = subprocess.Popen([sys.executable, "-m", "slidewave", "watch", job.id, "--server",
+                                server.address, "--no-progress"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    time.sleep(7)
+    assert c.get(job.id).state == "QUEUED"
+    c.cancel(a.id)
+    c.cancel(b.id)
+    out, err = watcher.communicate(timeout=120)
+    assert watcher.returncode == 0, err
+    assert f"slidewave: job {job.id} is queued: 1 job starts before it\n" in err, err
+    # Its new place (next, once A was cancelled) is not said within a minute
+    # (PLACE_EVERY) of the last.
+    assert err.count(" is queued: ") == 1, err
+    assert " waits: " not in err, err  # nothing holds it back but its place
+    assert c.get(job.id).state == "SUCCEEDED"
+
+
 def test_watch_survives_a_server_restart_and_yields_every_seq_once(server):
     c, job = submit_slow(server)
     seqs = []
