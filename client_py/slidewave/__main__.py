@@ -7,6 +7,7 @@
   slidewave scenario JOB [--out CASE.json]                     the scenario a job runs
   slidewave validate CASE.json [--set ...]                     check it without running
   slidewave watch JOB | status JOB | list | cancel JOB | delete JOB
+  slidewave info [--wait 30]                                   the server, its queue and limits
   slidewave download JOB [--out FILE]                          the HDF5 result, checksum verified,
                                                                and its XDMF for ParaView
   slidewave plot JOB [--out DIR]                               run-up curve and snapshots as PNG
@@ -460,6 +461,61 @@ def cmd_watch(args) -> int:
 def cmd_status(args) -> int:
     job, sc = _client(args).with_scenario(args.job)
     _out(args, job.to_dict(), _job_text(job, sc))
+    return EXIT_OK
+
+
+def _bytes_text(n: float) -> str:
+    """1234567 -> '1.2 MB' (decimal units, as the server's messages)."""
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} bytes"
+
+
+def _duration_text(s: float) -> str:
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 7200:
+        return f"{s / 60:.0f} min"
+    if s < 172800:
+        return f"{int(s // 3600)} h {int(s % 3600 // 60)} min"
+    return f"{s / 86400:.1f} days"
+
+
+def _info_text(info, address: str) -> str:
+    lines = [f"slidewave-server {info.build} at {address}, up {_duration_text(info.uptime_seconds)}"
+             + (" - draining: it refuses new jobs and is stopping" if info.draining else "")]
+    if info.executor == "slurm":
+        lines.append(f"  runs jobs: as Slurm batch jobs, {info.slots} at a time")
+    else:
+        lines.append(f"  runs jobs: in its own process, {info.slots} at a time, on "
+                     f"{info.cores} core{'s' if info.cores != 1 else ''}")
+    lines.append(f"  now: {info.running} running, {info.queued} queued (every client's)")
+    lines.append(f"  data directory: {_bytes_text(info.data_free_bytes)} free")
+    if info.waiting:
+        lines.append(f"  waiting: {info.waiting}")
+    lines.append(f"  limits per job: {info.max_particles:.6g} particles, {info.max_duration:.6g} s "
+                 f"simulated, {info.max_steps:.3g} steps, a {_bytes_text(info.max_result_bytes)} "
+                 f"result, {info.max_snapshots} snapshots; {info.max_queued_per_client} queued "
+                 f"jobs per client")
+    lines.append(f"  you are: {info.principal}")
+    return "\n".join(lines)
+
+
+def cmd_info(args) -> int:
+    c = _client(args)
+    if args.wait > 0:
+        c.wait_ready(args.wait)  # ServerUnavailable (exit 3) if it never answers
+    from slidewave.errors import SlidewaveError
+
+    try:
+        info = c.server_info()
+    except SlidewaveError as e:
+        if e.code != "UNIMPLEMENTED":
+            raise
+        raise SlidewaveError(e.code, f"the server at {args.server} is older than GetServerInfo "
+                                     "(2026-12-24): it cannot say") from None
+    _out(args, info.to_dict(), _info_text(info, args.server))
     return EXIT_OK
 
 
@@ -1259,6 +1315,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--events", action="store_true", help="print every event")
     p = add("status", cmd_status, "one job's state and summary")
     p.add_argument("job")
+    p = add("info", cmd_info, "the server: build, where and how many jobs it runs, its queue, "
+            "free space and limits, and whom it takes you for")
+    p.add_argument("--wait", type=float, default=0.0, metavar="S",
+                   help="wait up to S seconds for the server to answer (e.g. in CI, after "
+                        "starting it); exit 3 if it does not")
     p = add("list", cmd_list, "your jobs as a table")
     p.add_argument("--state", choices=["QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"])
     p.add_argument("--label", metavar="KEY=VALUE")

@@ -29,7 +29,8 @@ from google.protobuf import json_format
 
 from slidewave.errors import ChecksumMismatch, ServerUnavailable, from_rpc
 from slidewave.scenario import as_message, load_scenario  # noqa: F401 (re-exported)
-from slidewave.types import BodySeries, Event, Job, Progress, RunupSeries, Validation, snapshots_in
+from slidewave.types import (BodySeries, Event, Job, Progress, RunupSeries, ServerInfo, Validation,
+                             snapshots_in)
 from slidewave.v1 import service_pb2, service_pb2_grpc
 
 class _Restart(Exception):
@@ -183,6 +184,13 @@ class Client:
                        service_pb2.ValidateScenarioRequest(scenario=as_message(scenario)), True)
         return Validation(r.valid, [(v.field, v.description) for v in r.violations],
                           r.fluid_particles, r.estimated_steps, r.estimated_memory_bytes)
+
+    def server_info(self, retry: bool = True) -> ServerInfo:
+        """The server: build, executor, slots and cores, limits, queue, free
+        space, whom it takes this client for. Servers before 2026-12-24
+        (second session) raise ServerError (UNIMPLEMENTED)."""
+        return ServerInfo.from_pb(self._call(self.stub.GetServerInfo,
+                                             service_pb2.GetServerInfoRequest(), retry))
 
     def get(self, job_id: str, retry: bool = True) -> Job:
         """The job; retry=False: an error at once when the server is away

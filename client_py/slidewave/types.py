@@ -226,6 +226,44 @@ class Validation:
     estimated_memory_bytes: int = 0
 
 
+@dataclass
+class ServerInfo:
+    """The server itself (GetServerInfo): its build, where and how many jobs
+    it runs, the limits a submission meets, its queue and data directory now,
+    and whom it takes the caller for."""
+
+    build: str = ""
+    executor: str = ""  # "local" or "slurm"
+    slots: int = 0
+    cores: int = 0
+    max_particles: float = 0.0
+    max_duration: float = 0.0  # s simulated
+    max_steps: float = 0.0
+    max_result_bytes: float = 0.0
+    max_queued_per_client: int = 0
+    max_snapshots: int = 0
+    queued: int = 0  # every client's
+    running: int = 0
+    data_free_bytes: int = 0
+    waiting: str = ""  # why queued jobs are held back now (a full disk); "" if nothing holds them
+    uptime_seconds: float = 0.0
+    draining: bool = False
+    principal: str = ""
+
+    @classmethod
+    def from_pb(cls, i) -> "ServerInfo":
+        lim = i.limits
+        return cls(i.build, i.executor, i.slots, i.cores, lim.max_particles, lim.max_duration,
+                   lim.max_steps, lim.max_result_bytes, lim.max_queued_per_client,
+                   lim.max_snapshots, i.queued, i.running, i.data_free_bytes, i.waiting,
+                   i.uptime_seconds, i.draining, i.principal)
+
+    def to_dict(self) -> dict:
+        from dataclasses import asdict
+
+        return asdict(self)
+
+
 def _sampled(events, field: str) -> tuple[np.ndarray, list]:
     """The sample times of a job's events, and each sample's `field`."""
     samples = [ev.sample for ev in events if ev.sample is not None]

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,7 @@
 
 #include "build/case_builder.hpp"
 #include "build/geometry.hpp"
+#include "core/build_info.hpp"
 #include "io/h5.hpp"
 #include "io/result_file.hpp"
 
@@ -467,6 +469,38 @@ grpc::Status SimulationServiceImpl::GetSnapshot(grpc::ServerContext* ctx,
     return grpc::Status::OK;
   } catch (const h5::Error&) {
     return grpc::Status(grpc::StatusCode::NOT_FOUND, "job " + rec.id + " has no readable result");
+  }
+}
+
+grpc::Status SimulationServiceImpl::GetServerInfo(grpc::ServerContext* ctx,
+                                                  const v1::GetServerInfoRequest*,
+                                                  v1::ServerInfo* out) {
+  std::string principal;
+  if (auto st = authenticate(ctx, principal); !st.ok()) return st;
+  try {
+    out->set_build(buildId());
+    out->set_executor(scheduler_.onSlurm() ? "slurm" : "local");
+    out->set_slots(scheduler_.slots());
+    out->set_cores(scheduler_.cores());
+    v1::ServerLimits* l = out->mutable_limits();
+    l->set_max_particles(limits_.scenario.max_particles);
+    l->set_max_duration(limits_.scenario.max_duration_s);
+    l->set_max_steps(limits_.scenario.max_steps);
+    l->set_max_result_bytes(limits_.max_result_bytes);
+    l->set_max_queued_per_client(limits_.max_queued_per_principal);
+    l->set_max_snapshots(limits_.max_snapshots);
+    out->set_queued(static_cast<int>(store_.jobsInState(v1::QUEUED).size()));
+    out->set_running(static_cast<int>(store_.jobsInState(v1::RUNNING).size()));
+    out->set_data_free_bytes(static_cast<std::int64_t>(
+        std::min<std::uint64_t>(h5::freeBytes(scheduler_.jobsDir()), INT64_MAX)));
+    out->set_waiting(scheduler_.queueWaiting());
+    out->set_uptime_seconds(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count());
+    out->set_draining(shutting_down_);
+    out->set_principal(principal);
+    return grpc::Status::OK;
+  } catch (const std::exception& e) {
+    return grpc::Status(grpc::StatusCode::INTERNAL, std::string("the server's state: ") + e.what());
   }
 }
 

@@ -2,6 +2,8 @@
 // The gRPC face of the job store and scheduler (slidewave.v1.SimulationService).
 // Handlers validate everything they are given and answer with a status code;
 // nothing a client sends can stop the server.
+#include <atomic>
+#include <chrono>
 #include <string>
 #include <vector>
 
@@ -41,6 +43,8 @@ class SimulationServiceImpl final : public v1::SimulationService::Service {
                               grpc::ServerWriter<v1::DataChunk>*) override;
   grpc::Status GetSnapshot(grpc::ServerContext*, const v1::GetSnapshotRequest*,
                            grpc::ServerWriter<v1::SnapshotChunk>*) override;
+  grpc::Status GetServerInfo(grpc::ServerContext*, const v1::GetServerInfoRequest*,
+                             v1::ServerInfo*) override;
 
  private:
   grpc::Status authenticate(grpc::ServerContext* ctx, std::string& principal) const;
@@ -57,6 +61,7 @@ class SimulationServiceImpl final : public v1::SimulationService::Service {
   const Tokens& tokens_;
   ServiceLimits limits_;
   std::atomic<bool> shutting_down_{false};
+  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace slidewave::server

@@ -341,18 +341,22 @@ bool Scheduler::roomToStartLocked() {
 }
 
 std::string Scheduler::waiting(const JobRecord& rec) {
-  std::unique_lock<std::mutex> lock(mu_);
-  if (rec.state == v1::RUNNING) {
+  if (rec.state == v1::QUEUED) return queueWaiting();
+  if (rec.state != v1::RUNNING) return "";
+  {
+    std::lock_guard<std::mutex> lock(mu_);
     auto it = unrecorded_.find(rec.id);
     if (it != unrecorded_.end())
       return "it has stopped, but the job store cannot record its end yet (" + it->second +
              "); tried again every 2 s";
-    lock.unlock();
-    // Submitted to Slurm, which has not started it (a busy cluster, a
-    // request it cannot meet): why, in Slurm's words, from the last squeue.
-    return opts_.slurm.enabled ? slurm_queue_.waiting(rec.id) : "";
   }
-  if (rec.state != v1::QUEUED) return "";
+  // Submitted to Slurm, which has not started it (a busy cluster, a request
+  // it cannot meet): why, in Slurm's words, from the last squeue.
+  return opts_.slurm.enabled ? slurm_queue_.waiting(rec.id) : "";
+}
+
+std::string Scheduler::queueWaiting() {
+  std::lock_guard<std::mutex> lock(mu_);
   if (room_short_)
     return "the server's data directory has " + bytesText(room_free_) + " free, less than the " +
            bytesText(room_wanted_) + " a job stopped by the full disk needs (" + disk_stop_ +

@@ -75,6 +75,13 @@ class Scheduler {
   bool waitingForRoom();
   // RUNNING jobs whose batch job Slurm has not started (a metric; 0 without Slurm).
   int pendingInSlurm();
+  // Why queued jobs are held back now (Job.waiting of a QUEUED job; "" when nothing holds them).
+  std::string queueWaiting();
+  // What the server runs jobs with (GetServerInfo).
+  int slots() const { return opts_.slots; }
+  bool onSlurm() const { return opts_.slurm.enabled; }
+  int cores() const { return cores_; }
+  const std::string& jobsDir() const { return opts_.jobs_dir; }
   // The threads a running job should use now (SchedulerOptions::threads_per_job).
   int threadsPerJob() const;
 

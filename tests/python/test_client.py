@@ -230,6 +230,45 @@ def test_watch_says_where_a_queued_job_stands_and_what_it_waits_for(server):
     assert c.get(job.id).state == "SUCCEEDED"
 
 
+def test_info_waits_for_a_server_starting_and_says_what_it_is(run_binary, tmp_path):
+    # A CI job starts the server and, at once, `slidewave info --wait 30`:
+    # it waits until the server answers, then prints what it is.
+    port = free_port()
+    address = f"127.0.0.1:{port}"
+    waiting = subprocess.Popen([sys.executable, "-m", "slidewave", "info", "--wait", "30",
+                                "--server", address], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    time.sleep(1.5)
+    assert waiting.poll() is None, waiting.communicate()
+    srv = subprocess.Popen([str(run_binary.parent / "slidewave-server"), "--listen", address,
+                            "--metrics", "off", "--data", str(tmp_path / "data"), "--slots", "3",
+                            "--max-particles", "250000", "--max-queued", "9"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        out, err = waiting.communicate(timeout=60)
+        assert waiting.returncode == 0, err
+        lines = out.splitlines()
+        assert lines[0].startswith("slidewave-server 0.") and f" at {address}, up " in lines[0]
+        assert "  runs jobs: in its own process, 3 at a time, on " in out, out
+        assert "  now: 0 running, 0 queued (every client's)\n" in out, out
+        assert "250000 particles" in out and "9 queued jobs per client" in out, out
+        assert out.endswith("  you are: local\n"), out
+        info = json.loads(subprocess.run(
+            [sys.executable, "-m", "slidewave", "info", "--json", "--server", address],
+            capture_output=True, text=True, cwd=ROOT, check=True).stdout)
+        assert info["slots"] == 3 and info["executor"] == "local"
+        assert info["max_particles"] == 250000 and info["max_queued_per_client"] == 9
+        assert info["data_free_bytes"] > 0 and info["waiting"] == "" and not info["draining"]
+        assert Client(address).server_info().build == info["build"]
+    finally:
+        srv.terminate()
+        srv.wait(timeout=60)
+    # No server at all: exit 3 once the wait is over.
+    p = subprocess.run([sys.executable, "-m", "slidewave", "info", "--wait", "1", "--server",
+                        address], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 3 and f"no answer from {address} in 1.0 s" in p.stderr, p.stderr
+
+
 def test_watch_survives_a_server_restart_and_yields_every_seq_once(server):
     c, job = submit_slow(server)
     seqs = []

@@ -1260,6 +1260,60 @@ TEST(Server, OnePrincipalCannotTouchAnothersJob) {
     return srv.stub().CancelJob(&ctx, req, &out);
   });
   EXPECT_EQ(cancel.error_code(), grpc::StatusCode::NOT_FOUND);
+  // The server says whom it takes each caller for, and nothing to a stranger.
+  auto infoAs = [&](const std::string& token, v1::ServerInfo& out) {
+    return call(token, [&](grpc::ClientContext& ctx) {
+      return srv.stub().GetServerInfo(&ctx, v1::GetServerInfoRequest(), &out);
+    });
+  };
+  v1::ServerInfo info;
+  ASSERT_TRUE(infoAs("bob-token", info).ok());
+  EXPECT_EQ(info.principal(), "bob");
+  EXPECT_EQ(infoAs("", info).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+}
+
+// GetServerInfo: the build, where and how many jobs run, the limits a
+// submission meets (those the server was started with), the queue and the
+// data directory now.
+TEST(Server, SaysWhatItIsItsLimitsAndWhatItHolds) {
+  const std::string dir = dataDir("info");
+  ServerProcess srv(dir, {"--slots", "1", "--max-particles", "123456", "--max-duration", "500",
+                          "--max-queued", "7", "--max-result-mb", "42"});
+  const v1::Job running = submit(srv, smallCase(30.0), "runs");
+  ASSERT_EQ(waitState(srv, running.id(), v1::RUNNING, 20), v1::RUNNING);
+  const v1::Job queued = submit(srv, smallCase(0.05), "waits");
+  v1::ServerInfo info;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(srv.stub().GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info).ok());
+  }
+  EXPECT_EQ(info.build(), buildId());
+  EXPECT_EQ(info.executor(), "local");
+  EXPECT_EQ(info.slots(), 1);
+  EXPECT_EQ(info.cores(), omp_get_num_procs());
+  EXPECT_EQ(info.limits().max_particles(), 123456);
+  EXPECT_EQ(info.limits().max_duration(), 500);
+  EXPECT_EQ(info.limits().max_steps(), 1e8);  // the default
+  EXPECT_EQ(info.limits().max_result_bytes(), 42e6);
+  EXPECT_EQ(info.limits().max_queued_per_client(), 7);
+  EXPECT_GT(info.limits().max_snapshots(), 0);
+  EXPECT_EQ(info.running(), 1);
+  EXPECT_EQ(info.queued(), 1);
+  EXPECT_GT(info.data_free_bytes(), 0);
+  EXPECT_EQ(info.waiting(), "");
+  EXPECT_GT(info.uptime_seconds(), 0.0);
+  EXPECT_LT(info.uptime_seconds(), 600.0);
+  EXPECT_FALSE(info.draining());
+  EXPECT_EQ(info.principal(), "local");
+  ASSERT_TRUE(cancelJob(srv, queued.id()));
+  ASSERT_TRUE(cancelJob(srv, running.id()));
+  ASSERT_EQ(waitState(srv, running.id(), v1::CANCELLED, 30), v1::CANCELLED);
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(srv.stub().GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info).ok());
+  }
+  EXPECT_EQ(info.running(), 0);
+  EXPECT_EQ(info.queued(), 0);
 }
 
 TEST(Server, DrainsOnSigterm) {
@@ -1504,6 +1558,14 @@ TEST(Server, QueuedJobsWaitForRoomOnAFullDiskWithoutRetryingEachFewSeconds) {
     ASSERT_TRUE(srv.stub().ListJobs(&ctx, req, &resp).ok());
     ASSERT_EQ(resp.jobs_size(), 2);
     for (const auto& j : resp.jobs()) EXPECT_EQ(j.waiting(), held.waiting()) << j.id();
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::ServerInfo info;  // the server says it too, and its free space
+    ASSERT_TRUE(srv.stub().GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info).ok());
+    EXPECT_EQ(info.waiting(), held.waiting());
+    EXPECT_EQ(info.data_free_bytes(), 100000);
+    EXPECT_EQ(info.queued(), 2);
   }
   std::string text;
   for (int k = 0; k < 30; ++k) {  // the gauges refresh once a second
