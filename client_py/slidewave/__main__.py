@@ -307,6 +307,41 @@ def _say_waiting(c, job_id: str, say, every: float = WAITING_POLL):
     return stop.set
 
 
+def _say_runs_waiting(c, label: str, say, every: float = 2 * WAITING_POLL):
+    """_say_waiting for the runs of a sweep or search (the jobs with `label`,
+    one ListJobs call every `every` s): why they are held back, each reason
+    with how many runs it holds, when that changes and every WAITING_REPEAT s
+    while it stays. Returns a function that stops it."""
+    import re
+
+    stop = threading.Event()
+
+    def run() -> None:
+        said, said_at = None, -math.inf
+        while not stop.wait(every):
+            try:
+                jobs = c.list(label=label, retry=False)
+            except Exception:  # the followers say when the server is away
+                continue
+            reasons: dict[str, list[str]] = {}
+            for j in jobs:
+                if j.waiting and j.state in ("QUEUED", "RUNNING"):
+                    key = re.sub(r"[0-9][0-9.]*", "#", re.sub(r"\(for [^)]*\)", "", j.waiting))
+                    reasons.setdefault(key, []).append(j.waiting)
+            keys, now = sorted(reasons), time.monotonic()
+            if stop.is_set():
+                return
+            if keys and (keys != said or now - said_at >= WAITING_REPEAT):
+                for k in keys:
+                    n = len(reasons[k])
+                    say(f"slidewave: {n} run{'s wait' if n > 1 else ' waits'}: {reasons[k][0]}")
+                said_at = now
+            said = keys
+
+    threading.Thread(target=run, name="slidewave-runs-waiting", daemon=True).start()
+    return stop.set
+
+
 def _follow(c, job_id: str, args, show_events: bool = False) -> object:
     """Follows a job with a progress bar (simulated time over total; after
     it the highest run-up so far on the first bank, from the samples) and
@@ -500,6 +535,36 @@ def _info_text(info, address: str) -> str:
                  f"jobs per client")
     lines.append(f"  you are: {info.principal}")
     return "\n".join(lines)
+
+
+def _server_info_or_none(c):
+    """The server's GetServerInfo, or None from a server older than it."""
+    from slidewave.errors import SlidewaveError
+
+    try:
+        return c.server_info()
+    except SlidewaveError as e:
+        if e.code != "UNIMPLEMENTED":
+            raise
+        return None
+
+
+def _server_now(info) -> dict:
+    """The part of GetServerInfo a plan's --json gives: where its runs queue."""
+    return {k: getattr(info, k) for k in ("executor", "slots", "cores", "running", "queued",
+                                          "waiting")}
+
+
+def _server_now_text(info) -> str:
+    """What a plan's runs would queue behind on the server now."""
+    where = (f"{info.slots} Slurm batch job{'s' if info.slots != 1 else ''} at a time"
+             if info.executor == "slurm" else
+             f"{info.slots} job{'s' if info.slots != 1 else ''} at a time on {info.cores} cores")
+    now = ("idle now" if info.running == 0 and info.queued == 0 else
+           f"{info.running} running and {info.queued} queued now (every client's; those "
+           "queued at these runs' priority or higher start first)")
+    return (f"the server runs {where}, {now}"
+            + (f"; queued jobs wait: {info.waiting}" if info.waiting else ""))
 
 
 def cmd_info(args) -> int:
@@ -805,10 +870,13 @@ def cmd_sweep(args) -> int:
                  if j.summary.particle_steps_per_second > 0]
         rate = float(sorted(rates)[len(rates) // 2]) if rates else None
         seconds = total / rate if rate else None
+        info = _server_info_or_none(c)
         if args.json:
             print(json.dumps({"sweep": sweep_id, "runs": runs, "particle_steps_at_least": total,
                               "rate_of_recent_jobs": rate, "recent_jobs": len(rates),
-                              "compute_seconds_at_least": seconds}, indent=2))
+                              "compute_seconds_at_least": seconds,
+                              "server": None if info is None else _server_now(info)},
+                             indent=2))
         else:
             print(f"sweep {sweep_id}: {len(runs)} runs, all valid (dry run: nothing submitted)")
             print("  ".join(f"{n:>14}" for n in names) + f"  {'particles':>10}  {'steps >=':>10}")
@@ -820,8 +888,14 @@ def cmd_sweep(args) -> int:
             if seconds is not None:
                 print(f"at least {seconds / 60:.3g} min of compute at {rate:.3g} particle-steps/s, "
                       f"the median rate of your last {len(rates)} finished job"
-                      f"{'s' if len(rates) > 1 else ''} here (runs side by side in several "
-                      "slots share the cores: about the sweep's wall time)")
+                      f"{'s' if len(rates) > 1 else ''} here"
+                      + (f"; as Slurm batch jobs, {min(info.slots, len(runs))} at a time: "
+                         f"about {seconds / min(info.slots, len(runs)) / 60:.3g} min of wall "
+                         "time once they start" if info is not None and info.executor == "slurm"
+                         else " (runs side by side in several slots share the cores: about the "
+                         "sweep's wall time)"))
+            if info is not None:
+                print(_server_now_text(info))
         return EXIT_OK
     out.mkdir(parents=True, exist_ok=True)
     for combo, sc in cases:
@@ -861,10 +935,19 @@ def cmd_sweep(args) -> int:
     threads = [threading.Thread(target=follow, args=(jid, d), daemon=True) for _, jid, d in jobs]
     for t in threads:
         t.start()
-    while any(t.is_alive() for t in threads):
+
+    def say_locked(text: str) -> None:
         with lock:
-            bar.update_to(sum(done_t.values()))
-        time.sleep(0.2)
+            bar.say(text)
+
+    stop_saying = _say_runs_waiting(c, f"sweep={sweep_id}", say_locked)
+    try:
+        while any(t.is_alive() for t in threads):
+            with lock:
+                bar.update_to(sum(done_t.values()))
+            time.sleep(0.2)
+    finally:
+        stop_saying()
     bar.update_to(sum(done_t.values()))
     bar.close()
 
@@ -1124,24 +1207,28 @@ def cmd_safe_level(args) -> int:
                   enabled=not args.no_progress)
         told = _reconnecting(bar.say)
         out, done = [], 0.0
-        for level, sc, job, duration in runs:
-            job = c.wait(job.id, progress=lambda p: bar.update_to(done + p.simulated_time),
-                         on_reconnect=told)
-            done += duration
-            bar.update_to(done)
-            if job.state != "SUCCEEDED":
-                bar.close()
-                raise RuntimeError(f"the run at water_level {level:.6g} m ({job.id}) ended "
-                                   f"{job.state}: {job.failure_reason}")
-            s = job.summary
-            elevation = reached_elevation(s, sc)
-            over = float(sum(s.overtopping)) if len(s.overtopping) else 0.0
-            spacing = float(sc["numerics"]["dx"])
-            ru = float(s.max_runup[0]) if len(s.max_runup) else -math.inf
-            safe, capped_at, undecided = judge(elevation, over, ru, bank_tops(sc)[0], spacing,
-                                               args.max_elevation, args.no_overtopping)
-            out.append(Evaluation(level, elevation, over, safe, job.id, job.state,
-                                  round(over / (spacing * spacing), 3), capped_at, undecided))
+        stop_saying = _say_runs_waiting(c, f"safe-level={search_id}", bar.say)
+        try:
+            for level, sc, job, duration in runs:
+                job = c.wait(job.id, progress=lambda p: bar.update_to(done + p.simulated_time),
+                             on_reconnect=told)
+                done += duration
+                bar.update_to(done)
+                if job.state != "SUCCEEDED":
+                    bar.close()
+                    raise RuntimeError(f"the run at water_level {level:.6g} m ({job.id}) ended "
+                                       f"{job.state}: {job.failure_reason}")
+                s = job.summary
+                elevation = reached_elevation(s, sc)
+                over = float(sum(s.overtopping)) if len(s.overtopping) else 0.0
+                spacing = float(sc["numerics"]["dx"])
+                ru = float(s.max_runup[0]) if len(s.max_runup) else -math.inf
+                safe, capped_at, undecided = judge(elevation, over, ru, bank_tops(sc)[0], spacing,
+                                                   args.max_elevation, args.no_overtopping)
+                out.append(Evaluation(level, elevation, over, safe, job.id, job.state,
+                                      round(over / (spacing * spacing), 3), capped_at, undecided))
+        finally:
+            stop_saying()
         bar.close()
         if not args.json:
             for e in out:
@@ -1177,6 +1264,8 @@ def cmd_safe_level(args) -> int:
             lv, v = max(confirming, key=lambda x: x[1].fluid_particles * x[1].estimated_steps)
             plan["confirmation"] = {"dx": confirm_dx, "fluid_particles_at_most": v.fluid_particles,
                                     "estimated_steps": v.estimated_steps}
+        info = _server_info_or_none(c)
+        plan["server"] = None if info is None else _server_now(info)
         if args.json:
             print(json.dumps(plan, indent=2))
         else:
@@ -1192,6 +1281,8 @@ def cmd_safe_level(args) -> int:
                       f"{cf['fluid_particles_at_most']} particles, at least {cf['estimated_steps']} "
                       f"steps ({cf['fluid_particles_at_most'] * cf['estimated_steps']:.3g} "
                       "particle-steps)")
+            if info is not None:
+                print(_server_now_text(info))
         return EXIT_OK
     if not args.json:
         print(f"{search_id}: highest water level in [{lo}, {hi}] m with the wave at or below "

@@ -205,14 +205,15 @@ class Client:
         """Removes a finished job and its results."""
         self._call(self.stub.DeleteJob, service_pb2.DeleteJobRequest(job_id=job_id))
 
-    def list(self, state: str | None = None, label: str = "") -> list[Job]:
+    def list(self, state: str | None = None, label: str = "", retry: bool = True) -> list[Job]:
         """Your jobs in the order they were submitted (oldest first); state e.g.
-        "RUNNING", label "key=value"."""
+        "RUNNING", label "key=value". retry=False: an error at once when the
+        server is away."""
         code = service_pb2.JobState.Value(state) if state else 0
         jobs, token = [], ""
         while True:
             r = self._call(self.stub.ListJobs, service_pb2.ListJobsRequest(
-                page_token=token, state=code, label=label), True)
+                page_token=token, state=code, label=label), retry)
             jobs.extend(Job.from_pb(j) for j in r.jobs)
             token = r.next_page_token
             if not token:

@@ -102,3 +102,88 @@ def test_the_progress_bar_shows_the_highest_run_up_so_far(monkeypatch):
         assert cli._follow(Fake(), "j123456789", Args()) == "done"
         text = err.getvalue()
         assert "run-up so far 2.50 m" in text and "run-up so far 1.00 m" not in text, text
+
+
+def _polled(answers):
+    """A stand-in client whose get / list give `answers` in turn (the last
+    one again and again), counting the calls."""
+    import threading
+
+    class Fake:
+        calls = 0
+        lock = threading.Lock()
+
+        def _next(self):
+            with self.lock:
+                k = min(self.calls, len(answers) - 1)
+                self.calls += 1
+                return answers[k]
+
+        def get(self, job_id, retry=True):
+            assert retry is False  # a poll never blocks on a server that is away
+            return self._next()
+
+        def list(self, label="", retry=True):
+            assert retry is False and label == "sweep=s1"
+            return self._next()
+
+    return Fake()
+
+
+def _poll_until(fake, n):
+    import time
+
+    deadline = time.time() + 10
+    while fake.calls < n and time.time() < deadline:
+        time.sleep(0.005)
+    assert fake.calls >= n
+
+
+def test_a_followed_job_says_its_place_and_why_it_waits_when_that_changes():
+    # watch / run: a queued job's place (its next place not within a minute),
+    # then why it waits, said again only when the reason changes (not its
+    # numbers); nothing once it runs.
+    from types import SimpleNamespace as Job
+
+    import slidewave.__main__ as cli
+
+    answers = [Job(state="QUEUED", waiting="", queue_position=2),
+               Job(state="QUEUED", waiting="", queue_position=1),
+               Job(state="QUEUED", waiting="the data directory has 100 kB free", queue_position=0),
+               Job(state="QUEUED", waiting="the data directory has 90 kB free", queue_position=0),
+               Job(state="RUNNING", waiting="its Slurm batch job 7 is pending (for 5 s): Priority",
+                   queue_position=0),
+               Job(state="RUNNING", waiting="its Slurm batch job 7 is pending (for 3 min): Priority",
+                   queue_position=0),
+               Job(state="RUNNING", waiting="", queue_position=0)]
+    fake, said = _polled(answers), []
+    stop = cli._say_waiting(fake, "j1", said.append, every=0.001)
+    _poll_until(fake, len(answers) + 3)
+    stop()
+    assert said == ["slidewave: job j1 is queued: 2 jobs start before it",
+                    "slidewave: job j1 waits: the data directory has 100 kB free",
+                    "slidewave: job j1 waits: its Slurm batch job 7 is pending (for 5 s): Priority"]
+
+
+def test_a_sweeps_runs_say_why_they_wait_with_how_many_each_reason_holds():
+    from types import SimpleNamespace as Job
+
+    import slidewave.__main__ as cli
+
+    disk = "the data directory has {} kB free"
+    slurm = "its Slurm batch job {} is pending (for 0 s): Resources"
+    answers = [[Job(state="QUEUED", waiting=disk.format(100)),
+                Job(state="QUEUED", waiting=disk.format(100)),
+                Job(state="SUCCEEDED", waiting="")],
+               [Job(state="QUEUED", waiting=disk.format(90)),
+                Job(state="QUEUED", waiting=disk.format(90))],  # the same reason
+               [Job(state="RUNNING", waiting=slurm.format(7)), Job(state="RUNNING", waiting="")],
+               [Job(state="RUNNING", waiting="")],
+               [Job(state="RUNNING", waiting=slurm.format(8))]]
+    fake, said = _polled(answers), []
+    stop = cli._say_runs_waiting(fake, "sweep=s1", said.append, every=0.001)
+    _poll_until(fake, len(answers) + 3)
+    stop()
+    assert said == [f"slidewave: 2 runs wait: {disk.format(100)}",
+                    f"slidewave: 1 run waits: {slurm.format(7)}",
+                    f"slidewave: 1 run waits: {slurm.format(8)}"]  # after none waited

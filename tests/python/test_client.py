@@ -675,8 +675,13 @@ def test_a_sweep_dry_run_prints_the_checked_plan_and_submits_nothing(server, tmp
     else:
         assert plan["rate_of_recent_jobs"] is None and plan["compute_seconds_at_least"] is None
     assert c.list(label="sweep=dry") == [] and not (tmp_path / "sw").exists()
+    # And what the runs would queue behind: the server's slots, its jobs now.
+    cores = len(os.sched_getaffinity(0))  # as omp_get_num_procs() counts them
+    assert plan["server"] == {"executor": "local", "slots": 1, "cores": cores,
+                              "running": 0, "queued": 0, "waiting": ""}
     p = cli(server, "sweep", str(case), "--vary", "water_level=7.8,7.95", "--dry-run")
     assert p.returncode == 0 and "2 runs, all valid (dry run: nothing submitted)" in p.stdout
+    assert f"\nthe server runs 1 job at a time on {cores} cores, idle now\n" in p.stdout
 
 
 def test_sweep_rerun_finishes_the_runs_that_were_cancelled(server, tmp_path):
@@ -974,6 +979,19 @@ def test_safe_level_dry_run_prints_the_checked_first_pass_and_submits_nothing(se
                                                   for lv in levels], 7.6, 8.4, 0.05, 8.5, 5)
         assert len(runs.evaluations) - 5 <= 3
     assert c.list(label="safe-level=dry-level") == []
+    assert plan["server"]["running"] == 0 and plan["server"]["slots"] == 1
+    # With a job running, the plan says what its runs would wait behind.
+    busy = c.submit(apply_settings(copy.deepcopy(TINY_RESERVOIR), ["numerics.duration=60"]))
+    deadline = time.time() + 30
+    while c.get(busy.id).state != "RUNNING" and time.time() < deadline:
+        time.sleep(0.1)
+    p = cli(server, "safe-level", str(path), "--between", "7.6:8.4", "--max-elevation", "8.5",
+            "--tolerance", "0.05", "--name", "dry-level", "--dry-run")
+    c.cancel(busy.id)
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert "the server runs 1 job at a time on " in p.stdout, p.stdout
+    assert (" cores, 1 running and 0 queued now (every client's; those queued at these runs' "
+            "priority or higher start first)") in p.stdout, p.stdout
 
 
 def test_cli_safe_level_on_a_still_lake(server, tmp_path):
