@@ -1016,14 +1016,21 @@ def cmd_run(args) -> int:
     c = _client(args)
     c.wait_ready(30)
     job = c.submit(_load_case(args))
-    print(f"submitted {args.case} as job {job.id}", flush=True)
+    if not args.json:
+        print(f"submitted {args.case} as job {job.id}", flush=True)
+    # --json: JSON lines, each event as `watch --json` prints it, then the
+    # finished job: {"kind": "job", "job": {...}, "result": path or null}.
     for ev in c.watch(job.id):  # _client's on_reconnect says a lost server
         if not args.quiet or ev.kind == "state":
-            print(_event_text(ev), flush=True)
+            print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
     job, sc = c.with_scenario(job.id)
-    print(_job_text(job, sc))
-    if args.download and job.done:
-        out = c.download(job.id, args.download)
+    if not args.json:
+        print(_job_text(job, sc))
+    out = c.download(job.id, args.download) if args.download and job.done else None
+    if args.json:
+        print(json.dumps({"kind": "job", "job": job.to_dict(),
+                          "result": str(out) if out is not None else None}), flush=True)
+    elif out is not None:
         print(f"  result: {out} (ParaView: {out.with_suffix('.xdmf')})")
     return _exit_for(job)
 
@@ -1489,7 +1496,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="then run the answer again at this finer spacing (m, below the case's "
                         "numerics.dx) and say whether it is still safe; exit 8 if not (the "
                         "run-up grows as dx falls: docs/validation.md)")
-    p = add("run", cmd_run, "submit a case, stream its events, print the summary")
+    p = add("run", cmd_run, "submit a case, stream its events, print the summary (--json: "
+            "JSON lines, the events, then the job)")
     case_args(p)
     p.add_argument("--download", metavar="FILE", help="save the HDF5 result here")
     p.add_argument("--quiet", action="store_true", help="state changes only")

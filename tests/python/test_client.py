@@ -269,6 +269,32 @@ def test_info_waits_for_a_server_starting_and_says_what_it_is(run_binary, tmp_pa
     assert p.returncode == 3 and f"no answer from {address} in 1.0 s" in p.stderr, p.stderr
 
 
+def test_the_ci_example_checks_a_case_against_a_limit_with_a_server_of_its_own(run_binary,
+                                                                               tmp_path):
+    # docs/examples/ci-check.sh: a server on a free port, `info --wait`,
+    # `run --json`, the elevation reached against the limit; exit 0 / 1.
+    case = tmp_path / "tiny.json"
+    case.write_text(json.dumps(TINY_RESERVOIR))
+    env = dict(os.environ, SLIDEWAVE_SERVER_BIN=str(run_binary.parent / "slidewave-server"),
+               SLIDEWAVE_PYTHON=sys.executable, TMPDIR=str(tmp_path))
+    script = str(ROOT / "docs" / "examples" / "ci-check.sh")
+    high = subprocess.run([script, str(case), "100"], capture_output=True, text=True, env=env,
+                          timeout=300)
+    assert high.returncode == 0, high.stdout + high.stderr
+    m = re.search(r"the wave reaches ([0-9.]+) m a.s.l. at t = [0-9.]+ s on opposite_bank: "
+                  r"at or below 100 m", high.stdout)
+    assert m, high.stdout
+    reached = float(m.group(1))
+    assert 7.87 < reached <= 8.8 + 0.05  # above the lake, at most a spacing over the bank
+    limit = round(reached - 0.1, 2)
+    low = subprocess.run([script, str(case), f"{limit:g}"], capture_output=True, text=True,
+                         env=env, timeout=300)
+    assert low.returncode == 1, low.stdout + low.stderr
+    assert f": ABOVE {limit:g} m" in low.stdout, low.stdout
+    # Its server and data are gone (TMPDIR: the test's own directory).
+    assert [p.name for p in tmp_path.iterdir()] == ["tiny.json"]
+
+
 def test_watch_survives_a_server_restart_and_yields_every_seq_once(server):
     c, job = submit_slow(server)
     seqs = []
