@@ -114,6 +114,7 @@ TEST(ResultFile, SyncsTheFileToTheDiskAtEachCheckpointAndAtTheEnd) {
   c.output.snapshot_interval = 0.05;
   c.output.checkpoint_interval = 0.03;
   const std::string path = testing::tempPath("synced.h5");
+  testing::tempPath("synced.xdmf");  // written beside it: removed with it
   Simulation sim(c);
   const std::uint64_t before = h5::syncCount();
   ResultFile file(path, sim, {{"scenario_json", "{}"}});
