@@ -29,6 +29,8 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 void onSignal(int) { g_stop = true; }
+std::atomic<bool> g_reload{false};
+void onHangup(int) { g_reload = true; }
 
 const char* kUsage =
     "usage: slidewave-server [options]\n"
@@ -40,7 +42,8 @@ const char* kUsage =
     "(under --executor slurm, the server follows their batch jobs again).\n"
     "SIGTERM or SIGINT drains: health NOT_SERVING, running jobs checkpoint and are\n"
     "re-queued (batch jobs of --executor slurm run on, for the next server), then the\n"
-    "server exits.\n"
+    "server exits. SIGHUP reads the --tokens file again (a file that does not load\n"
+    "leaves the tokens as they were); jobs go on.\n"
     "\n"
     "  --listen ADDR            address to listen on (default 127.0.0.1:50051; port 0 picks\n"
     "                           a free port, printed on startup)\n"
@@ -50,7 +53,8 @@ const char* kUsage =
     "  --threads-per-job N      OpenMP threads per job (default: the cores divided among\n"
     "                           the jobs running now, re-divided as jobs start and end)\n"
     "  --tokens FILE            bearer tokens, one 'TOKEN PRINCIPAL' per line; without it\n"
-    "                           the server accepts loopback addresses only\n"
+    "                           the server accepts loopback addresses only; SIGHUP\n"
+    "                           reads it again\n"
     "  --metrics ADDR           Prometheus metrics at http://ADDR/metrics (default\n"
     "                           127.0.0.1:9464; port 0 picks a free port; 'off' disables)\n"
     "  --tls-cert FILE          PEM certificate chain: serve TLS (with --tls-key)\n"
@@ -312,6 +316,7 @@ int main(int argc, char** argv) {
     scheduler.start();
     std::signal(SIGTERM, onSignal);
     std::signal(SIGINT, onSignal);
+    std::signal(SIGHUP, onHangup);  // re-read --tokens (before 2026-12-24 it ended the server)
     const std::string host = listen.substr(0, listen.rfind(':'));
     std::printf("slidewave-server: listening on %s:%d%s, metrics %s, data in %s\n", host.c_str(),
                 port, tls_cert.empty() ? "" : " (TLS)",
@@ -322,6 +327,25 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
       if (metrics && tick % 10 == 0)
         metrics->refresh(store, scheduler.waitingForRoom(), scheduler.pendingInSlurm());
+      if (g_reload.exchange(false)) {
+        // New tokens without a restart (running jobs go on); a file that does
+        // not load changes nothing, and says why.
+        if (tokens_path.empty()) {
+          std::fprintf(stderr, "slidewave-server: SIGHUP: no --tokens file to read again\n");
+        } else {
+          try {
+            slidewave::server::Tokens fresh = slidewave::server::Tokens::load(tokens_path);
+            const std::size_t n = fresh.size();
+            tokens.replaceWith(std::move(fresh));
+            std::fprintf(stderr, "slidewave-server: SIGHUP: %zu token%s read again from %s\n", n,
+                         n == 1 ? "" : "s", tokens_path.c_str());
+          } catch (const std::exception& e) {
+            std::fprintf(stderr,
+                         "slidewave-server: SIGHUP: the tokens stay as they were (%zu): %s\n",
+                         tokens.size(), e.what());
+          }
+        }
+      }
     }
 
     std::printf("slidewave-server: draining\n");

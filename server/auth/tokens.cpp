@@ -27,8 +27,34 @@ Tokens Tokens::load(const std::string& path) {
   return t;
 }
 
+Tokens& Tokens::operator=(Tokens&& other) noexcept {
+  replaceWith(std::move(other));
+  return *this;
+}
+
+bool Tokens::enabled() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return !map_.empty();
+}
+
+std::size_t Tokens::size() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return map_.size();
+}
+
+void Tokens::replaceWith(Tokens&& fresh) {
+  std::map<std::string, std::string> m;
+  {
+    std::lock_guard<std::mutex> lock(fresh.mu_);
+    m.swap(fresh.map_);
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  map_.swap(m);
+}
+
 std::optional<std::string> Tokens::principal(const std::string& authorization) const {
-  if (!enabled()) return std::string("local");
+  std::lock_guard<std::mutex> lock(mu_);
+  if (map_.empty()) return std::string("local");
   const std::string prefix = "Bearer ";
   if (authorization.compare(0, prefix.size(), prefix) != 0) return std::nullopt;
   const auto it = map_.find(authorization.substr(prefix.size()));

@@ -48,7 +48,7 @@ class ServerProcess {
         getrlimit(RLIMIT_FSIZE, &lim);
         lim.rlim_cur = file_size_limit_;
         setrlimit(RLIMIT_FSIZE, &lim);
-        signal(SIGXFSZ, SIG_IGN);
+        ::signal(SIGXFSZ, SIG_IGN);
       }
       std::vector<std::string> args = {SLIDEWAVE_SERVER_BIN, "--listen", "127.0.0.1:0", "--metrics",
                                        "127.0.0.1:0",        "--data",   data_};
@@ -119,6 +119,10 @@ class ServerProcess {
     if (prlimit(pid_, RLIMIT_FSIZE, &lim, nullptr) != 0) throw std::runtime_error("prlimit");
   }
   // Whether the process is still running (not reaped).
+  // Sends `sig` and leaves the server to it (SIGHUP: re-read the tokens).
+  void signal(int sig) {
+    if (pid_ > 0) kill(pid_, sig);
+  }
   bool alive() {
     if (pid_ <= 0) return false;
     int status = 0;

@@ -1272,6 +1272,82 @@ TEST(Server, OnePrincipalCannotTouchAnothersJob) {
   EXPECT_EQ(infoAs("", info).error_code(), grpc::StatusCode::UNAUTHENTICATED);
 }
 
+// SIGHUP re-reads the tokens file: a token added works and one taken out is
+// refused, with no restart (a running job goes on); a file that does not load
+// leaves the tokens as they were; without --tokens nothing changes. Before
+// 2026-12-24 SIGHUP ended the server, without a drain.
+TEST(Server, ReadsItsTokensAgainOnSighupAndKeepsThemWhenTheFileIsBad) {
+  const std::string dir = dataDir("token-reload");
+  std::filesystem::create_directories(dir);
+  const std::string tokens = dir + "/tokens";
+  std::ofstream(tokens) << "alice-token alice\n";
+  ServerProcess srv(dir + "/data", {"--tokens", tokens, "--slots", "1"});
+  auto whoIs = [&](const std::string& token) {
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("authorization", "Bearer " + token);
+    v1::ServerInfo info;
+    const grpc::Status st = srv.stub().GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info);
+    return st.ok() ? info.principal() : "(" + std::to_string(st.error_code()) + ")";
+  };
+  // Waits up to 5 s for `token` to be taken for `who` (the server reads the
+  // file within 0.1 s of the signal).
+  auto becomes = [&](const std::string& token, const std::string& who) {
+    for (int k = 0; k < 100 && whoIs(token) != who; ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return whoIs(token);
+  };
+  const std::string refused = "(" + std::to_string(grpc::StatusCode::UNAUTHENTICATED) + ")";
+  EXPECT_EQ(whoIs("alice-token"), "alice");
+  EXPECT_EQ(whoIs("carol-token"), refused);
+  v1::Job job;
+  {
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("authorization", "Bearer alice-token");
+    v1::SubmitJobRequest req;
+    *req.mutable_scenario() = smallCase(30.0);
+    req.set_request_id("runs-through");
+    ASSERT_TRUE(srv.stub().SubmitJob(&ctx, req, &job).ok());
+  }
+  std::ofstream(tokens) << "carol-token carol\nalice-token alice\n";
+  srv.signal(SIGHUP);
+  EXPECT_EQ(becomes("carol-token", "carol"), "carol");
+  EXPECT_EQ(whoIs("alice-token"), "alice");
+  std::ofstream(tokens) << "carol-token carol\n";  // alice's token withdrawn
+  srv.signal(SIGHUP);
+  EXPECT_EQ(becomes("alice-token", refused), refused);
+  EXPECT_EQ(whoIs("carol-token"), "carol");
+  std::ofstream(tokens) << "dave-token\n";  // malformed: no principal
+  srv.signal(SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(whoIs("carol-token"), "carol");
+  EXPECT_EQ(whoIs("dave-token"), refused);
+  std::filesystem::remove(tokens);  // gone: the same
+  srv.signal(SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(whoIs("carol-token"), "carol");
+  ASSERT_TRUE(srv.alive());
+  // alice's job ran on through it all (her token no longer reads it).
+  std::ofstream(tokens) << "alice-token alice\n";
+  srv.signal(SIGHUP);
+  ASSERT_EQ(becomes("alice-token", "alice"), "alice");
+  {
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("authorization", "Bearer alice-token");
+    v1::GetJobRequest req;
+    req.set_job_id(job.id());
+    v1::Job now;
+    ASSERT_TRUE(srv.stub().GetJob(&ctx, req, &now).ok());
+    EXPECT_EQ(now.state(), v1::RUNNING);
+    EXPECT_GT(now.last_seq(), 1);
+  }
+  // Without --tokens a SIGHUP changes nothing either.
+  ServerProcess open(dataDir("token-reload-none"));
+  open.signal(SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_TRUE(open.alive());
+  EXPECT_NE(get(open, submit(open, smallCase(0.05), "after-hup").id()).state(), v1::FAILED);
+}
+
 // GetServerInfo: the build, where and how many jobs run, the limits a
 // submission meets (those the server was started with), the queue and the
 // data directory now.
