@@ -586,6 +586,11 @@ def cmd_info(args) -> int:
 
 def cmd_list(args) -> int:
     jobs = _client(args).list(state=args.state, label=args.label or "")
+    if args.last is not None:
+        if args.last < 1:
+            print(f"slidewave list: --last {args.last}: must be 1 or more", file=sys.stderr)
+            return EXIT_INPUT
+        jobs = jobs[-args.last:]
     if args.json:
         print(json.dumps([j.to_dict() for j in jobs], indent=2))
         return EXIT_OK
@@ -1421,6 +1426,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("list", cmd_list, "your jobs as a table")
     p.add_argument("--state", choices=["QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"])
     p.add_argument("--label", metavar="KEY=VALUE")
+    p.add_argument("--last", type=int, metavar="N", help="only the newest N (after --state, --label)")
     p = add("cancel", cmd_cancel, "cancel a job (keeps its partial results)")
     p.add_argument("job")
     p = add("continue", cmd_continue,

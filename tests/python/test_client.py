@@ -228,6 +228,11 @@ def test_watch_says_where_a_queued_job_stands_and_what_it_waits_for(server):
     assert err.count(" is queued: ") == 1, err
     assert " waits: " not in err, err  # nothing holds it back but its place
     assert c.get(job.id).state == "SUCCEEDED"
+    # `list --last N`: the newest N.
+    last = json.loads(cli(server, "list", "--last", "2", "--json").stdout)
+    assert [j["id"] for j in last] == [b.id, job.id]
+    bad = cli(server, "list", "--last", "0")
+    assert bad.returncode == 2 and "--last 0: must be 1 or more" in bad.stderr
 
 
 def test_info_waits_for_a_server_starting_and_says_what_it_is(run_binary, tmp_path):
