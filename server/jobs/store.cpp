@@ -463,6 +463,11 @@ std::vector<std::string> Store::jobsInState(v1::JobState state) {
   return out;
 }
 
+std::map<std::string, v1::ProgressEvent> Store::latestProgress() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return progress_;
+}
+
 void Store::remove(const std::string& id) {
   std::lock_guard<std::mutex> lock(mu_);
   inTransaction([&] {

@@ -114,6 +114,9 @@ class Store {
   // The queued job to run next: highest priority, then oldest.
   std::optional<JobRecord> nextQueued();
   std::vector<std::string> jobsInState(v1::JobState state);
+  // Every RUNNING job's latest progress event (those that reported since the
+  // server started), by job id: the metrics' step time.
+  std::map<std::string, v1::ProgressEvent> latestProgress();
   // The queued jobs in the order the workers take them (nextQueued).
   std::vector<std::string> queueOrder();
   void remove(const std::string& id);

@@ -42,6 +42,15 @@ Metrics::Metrics(const std::string& address)
                             "(--executor slurm; Job.waiting says why)")
                         .Register(*registry_)
                         .Add({});
+  // Wall time per step of the running jobs, one observation per job and
+  // refresh (about a second of their run): where a machine's load or a job
+  // crawling on a stiff step shows.
+  step_ = &prometheus::BuildHistogram()
+               .Name("slidewave_step_seconds")
+               .Help("Wall time per time step of running jobs (mean over each second)")
+               .Register(*registry_)
+               .Add({}, prometheus::Histogram::BucketBoundaries{1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3,
+                                                                1e-2, 3e-2, 0.1, 0.3, 1});
   exposer_->RegisterCollectable(registry_);
 }
 
@@ -61,6 +70,18 @@ void Metrics::jobEnded(double duration_s, double particle_steps, double wall_s) 
 void Metrics::refresh(Store& store, bool waiting_for_room, int pending_in_slurm) {
   room_->Set(waiting_for_room ? 1 : 0);
   slurm_pending_->Set(pending_in_slurm);
+  std::map<std::string, std::pair<std::int64_t, double>> now;
+  for (const auto& [id, p] : store.latestProgress()) {
+    const auto before = last_progress_.find(id);
+    // A job resumed from its checkpoint reports a step behind the last: no
+    // observation until it has moved on from there.
+    if (before != last_progress_.end() && p.step() > before->second.first &&
+        p.wall_seconds() > before->second.second)
+      step_->Observe((p.wall_seconds() - before->second.second) /
+                     static_cast<double>(p.step() - before->second.first));
+    now[id] = {p.step(), p.wall_seconds()};
+  }
+  last_progress_ = std::move(now);
   for (v1::JobState s : {v1::QUEUED, v1::RUNNING, v1::SUCCEEDED, v1::FAILED, v1::CANCELLED})
     jobs_->Add({{"state", v1::JobState_Name(s)}})
         .Set(static_cast<double>(store.jobsInState(s).size()));

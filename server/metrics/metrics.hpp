@@ -1,14 +1,17 @@
 #pragma once
 // Prometheus metrics for operators (text format over HTTP, prometheus-cpp):
-// jobs by state, queue wait, job duration, particle-steps per second.
+// jobs by state, queue wait, job duration, step time, particle-steps per second.
 #include <prometheus/counter.h>
 #include <prometheus/exposer.h>
 #include <prometheus/gauge.h>
 #include <prometheus/histogram.h>
 #include <prometheus/registry.h>
 
+#include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "jobs/store.hpp"
 
@@ -24,7 +27,9 @@ class Metrics {
   void jobEnded(double duration_s, double particle_steps, double wall_s);
   // Refreshes the per-state job gauges from the store, whether queued jobs
   // wait for room on the data directory (Scheduler::waitingForRoom) and how
-  // many running jobs Slurm has not started (Scheduler::pendingInSlurm).
+  // many running jobs Slurm has not started (Scheduler::pendingInSlurm), and
+  // observes each running job's wall time per step since the last refresh
+  // (from its latest progress event). Called from one thread.
   void refresh(Store& store, bool waiting_for_room, int pending_in_slurm = 0);
 
  private:
@@ -37,6 +42,10 @@ class Metrics {
   prometheus::Gauge* rate_ = nullptr;
   prometheus::Gauge* room_ = nullptr;
   prometheus::Gauge* slurm_pending_ = nullptr;
+  prometheus::Histogram* step_ = nullptr;
+  // Each running job's step and wall time at the last refresh: the next
+  // refresh observes the wall time per step between the two.
+  std::map<std::string, std::pair<std::int64_t, double>> last_progress_;
 };
 
 }  // namespace slidewave::server

@@ -13,6 +13,7 @@
 #include <iterator>
 #include <map>
 #include <set>
+#include <sstream>
 #include <thread>
 #include <tuple>
 
@@ -1555,6 +1556,35 @@ TEST(Server, ExportsPrometheusMetrics) {
   EXPECT_NE(text.find("slidewave_queue_wait_seconds_count 1"), std::string::npos) << text;
   EXPECT_NE(text.find("slidewave_job_duration_seconds_count 1"), std::string::npos);
   EXPECT_NE(text.find("slidewave_particle_steps_total"), std::string::npos);
+}
+
+// The wall time per step of a running job, observed about once a second from
+// its progress: the histogram counts, and its mean is this small case's
+// (well under a millisecond a step; the solver prints the same figure).
+TEST(Server, ExportsTheStepTimeOfRunningJobs) {
+  ServerProcess srv(dataDir("step-metric"), {"--slots", "1"});
+  const v1::Job job = submit(srv, smallCase(30.0), "timed");
+  ASSERT_EQ(waitState(srv, job.id(), v1::RUNNING, 20), v1::RUNNING);
+  double count = 0, sum = 0;
+  for (int k = 0; k < 100 && count < 2; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    const std::string text = httpGet(srv.metricsPort(), "/metrics");
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.rfind("slidewave_step_seconds_count ", 0) == 0) count = std::stod(line.substr(29));
+      if (line.rfind("slidewave_step_seconds_sum ", 0) == 0) sum = std::stod(line.substr(27));
+    }
+  }
+  ASSERT_GE(count, 2) << "no step time observed";
+  const v1::Job now = get(srv, job.id());
+  ASSERT_TRUE(now.has_progress());
+  const double mean_so_far = now.progress().wall_seconds() / now.progress().step();
+  // The same machine, the same job: within a factor of 3 of its own average.
+  EXPECT_GT(sum / count, mean_so_far / 3) << sum << " / " << count;
+  EXPECT_LT(sum / count, mean_so_far * 3) << sum << " / " << count;
+  ASSERT_TRUE(cancelJob(srv, job.id()));
+  ASSERT_EQ(waitState(srv, job.id(), v1::CANCELLED, 30), v1::CANCELLED);
 }
 
 // A queued job knows its place: how many queued jobs the one slot takes
