@@ -463,7 +463,8 @@ def cmd_scenario(args) -> int:
         from slidewave.scenario import save
 
         save(sc, args.out)
-        print(f"wrote the scenario of job {args.job} to {args.out}", flush=True)
+        _out(args, {"job": args.job, "path": str(args.out)},
+             f"wrote the scenario of job {args.job} to {args.out}")
     else:
         print(json.dumps(sc, indent=2), flush=True)
     return EXIT_OK

@@ -467,6 +467,8 @@ def test_cli_continue_finishes_a_cancelled_job_without_its_case_file(server, tmp
     # (docs/service.md); those cleared, the two are the same.
     p = cli(server, "scenario", job.id, "--out", str(tmp_path / "back.json"))
     assert p.returncode == 0, p.stderr
+    q = cli(server, "scenario", job.id, "--out", str(tmp_path / "back2.json"), "--json")
+    assert json.loads(q.stdout) == {"job": job.id, "path": str(tmp_path / "back2.json")}
     back, sent = as_message(tmp_path / "back.json"), as_message(slow)
     assert back != sent and back.numerics.alpha == 0.2 and back.numerics.h_over_dx == 1.5
     assert back.numerics.lone_particles_take_ambient_pressure
