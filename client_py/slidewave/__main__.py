@@ -1084,8 +1084,80 @@ def cmd_impulse(args) -> int:
 FEW_PARTICLES = 5  # overtopping this thin is named in particles (safe-level)
 
 
-def _write_safe_level(r, out: Path, search_id: str, args) -> dict:
-    """safe-level.csv (one row per run, by level) and safe-level.png in `out`."""
+def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confirm_dx,
+                       builds: list[str]) -> str:
+    """safe-level.md: the search as a record for the file (what was asked,
+    the answer, every run, what the answer rests on), in Markdown."""
+    import datetime
+
+    from slidewave import __version__ as client_version
+
+    runup = base["probes"]["runup"][0]
+    bank = runup.get("name") or runup.get("bank") or "the first run-up probe"
+    num = base.get("numerics", {})
+    limit = (f"{args.max_elevation:g} m a.s.l. on {bank}"
+             + (", and no water past any crest probe" if args.no_overtopping else ""))
+    if r.safe_level is None:
+        answer = f"**No safe level** in {r.lo:g}-{r.hi:g} m: the lowest level is unsafe."
+    elif r.unsafe_level is None:
+        answer = f"**The whole range is safe**, up to {r.hi:g} m."
+    else:
+        answer = (f"**Highest safe filling level: {r.safe_level:.3f} m a.s.l.** (unsafe at "
+                  f"{r.unsafe_level:.3f} m).")
+    lines = [f"# Highest safe filling level: {search_id}", "",
+             f"- Case: `{args.case}` (scenario \"{base.get('name', '')}\")"
+             + (", with " + ", ".join(f"`--set {x}`" for x in args.set) if args.set else ""),
+             f"- The wave must stay at or below {limit}.",
+             f"- Searched: `site.water_level` from {r.lo:g} to {r.hi:g} m, to {r.tolerance:g} m "
+             f"({args.grid} levels first, then bisection); {len(r.evaluations)} runs.",
+             f"- Resolution: dx = {num.get('dx', 0):g} m, {num.get('duration', 0):g} s of flow "
+             "per run.", "", answer, ""]
+    if confirmation is not None:
+        lines += [(f"Confirmed at dx = {confirm_dx:g} m: the wave reaches "
+                   f"{confirmation.elevation:.2f} m at {r.safe_level:.3f} m."
+                   if confirmation.safe else
+                   f"**Not confirmed** at dx = {confirm_dx:g} m: at {r.safe_level:.3f} m the "
+                   f"wave reaches {confirmation.elevation:.2f} m there. The answer depends on the "
+                   "resolution: search again at the finer spacing.")
+                  + f" (job `{confirmation.job}`)", ""]
+    elif confirm_dx is None:
+        lines += ["Not confirmed at a finer spacing (`--confirm-dx`): the run-up grows as dx "
+                  "falls on sections like this one (docs/validation.md).", ""]
+    lines += ["| water level (m) | the wave reaches (m) | top of the bank (m) | overtopping "
+              "(m2/m) | verdict | job |", "|---|---|---|---|---|---|"]
+    for e in sorted(r.evaluations, key=lambda e: e.level):
+        top = "" if e.capped_at is None else f"{e.capped_at:.2f}" + (
+            " (below the limit: undecided)" if e.undecided else " (reached)")
+        lines.append(f"| {e.level:.3f} | {e.elevation:.2f} | {top} | {e.overtopping:.3g} | "
+                     f"{'safe' if e.safe else 'UNSAFE'} | `{e.job}` |")
+    lines += ["", "![elevation reached against filling level](safe-level.png)", "",
+              "What the answer rests on:", ""]
+    if not r.monotone:
+        lines.append("- **A safe level lies above an unsafe one** in the first pass: the run-up "
+                     "does not grow steadily with the filling here; the answer is the highest "
+                     "safe level below the lowest unsafe one.")
+    thin = [e for e in r.evaluations if 0 < e.overtopping_particles < FEW_PARTICLES]
+    if thin:
+        lines.append(f"- At {', '.join(f'{e.level:g}' for e in thin)} m the overtopping is "
+                     f"under {FEW_PARTICLES} particles: a tongue or spray too thin for the "
+                     "run-up probe; a finer dx tells whether it is real.")
+    if any(e.capped_at is not None for e in r.evaluations):
+        lines.append("- Where the wave reached the top of the bank, the run-up probe can read "
+                     "no higher: the run counts as unsafe when that top is below the limit.")
+    lines += ["- A 2D section in the vertical plane (per metre of width) after Gallati, "
+              "Braschi & Falappi (2005): a screening answer, to be read with the site's "
+              "3D geometry and the uncertainty of the slide's volume and rheology.",
+              "- Every run is a job on the server, with its HDF5 result "
+              "(`slidewave download JOB`) and its scenario (`slidewave scenario JOB`).", "",
+              f"Computed by slidewave-server {', '.join(builds) or '(build not reported)'}; "
+              f"written by the slidewave client {client_version} on "
+              f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC.", ""]
+    return "\n".join(lines)
+
+
+def _write_safe_level(r, out: Path, search_id: str, args, report: str | None = None) -> dict:
+    """safe-level.csv (one row per run, by level), safe-level.png and, given
+    its text, the report safe-level.md in `out`."""
     from slidewave import plots
 
     table = out / "safe-level.csv"
@@ -1102,7 +1174,11 @@ def _write_safe_level(r, out: Path, search_id: str, args) -> dict:
              + (", no overtopping" if args.no_overtopping else ""))
     figure = plots.safe_level_figure(rows, args.max_elevation, r.safe_level, r.unsafe_level,
                                      out / "safe-level.png", title)
-    return {"table": str(table), "plot": str(figure)}
+    files = {"table": str(table), "plot": str(figure)}
+    if report is not None:
+        (out / "safe-level.md").write_text(report)
+        files["report"] = str(out / "safe-level.md")
+    return files
 
 
 def _level_line(e) -> str:
@@ -1317,7 +1393,13 @@ def cmd_safe_level(args) -> int:
     except RuntimeError as e:
         print(f"slidewave: {e}", file=sys.stderr)
         return EXIT_JOB_FAILED
-    files = _write_safe_level(r, out_dir, search_id, args) if out_dir is not None else {}
+    files = {}
+    if out_dir is not None:
+        runs = [e.job for e in r.evaluations] + ([confirmation.job] if confirmation else [])
+        builds = sorted({b for b in (c.get(j).summary.build for j in runs if j) if b})
+        files = _write_safe_level(r, out_dir, search_id, args,
+                                  _safe_level_report(r, search_id, args, base, confirmation,
+                                                     confirm_dx, builds))
     if args.json:
         extra = {}
         if confirmation is not None:
@@ -1497,8 +1579,10 @@ def build_parser() -> argparse.ArgumentParser:
                                   "the same id reuses the finished runs and finishes the "
                                   "cancelled ones (default: random)")
     p.add_argument("--out", metavar="DIR",
-                   help="also write safe-level.csv (every run) and safe-level.png (elevation "
-                        "reached against filling level, the limit and the answer) here")
+                   help="also write safe-level.csv (every run), safe-level.png (elevation "
+                        "reached against filling level, the limit and the answer) and "
+                        "safe-level.md (the search as a record: question, answer, runs, "
+                        "caveats, build) here")
     p.add_argument("--confirm-dx", type=float, metavar="DX",
                    help="then run the answer again at this finer spacing (m, below the case's "
                         "numerics.dx) and say whether it is still safe; exit 8 if not (the "

@@ -1050,6 +1050,21 @@ def test_cli_safe_level_on_a_still_lake(server, tmp_path):
         assert float(x["max_elevation"]) == e["elevation"] and x["job"] == e["job"]
         assert x["safe"] == str(int(e["safe"]))
     assert (tmp_path / "sl" / "safe-level.png").stat().st_size > 1000
+    # ... and the record for the file: what was asked, the answer, every run.
+    assert r["report"] == str(tmp_path / "sl" / "safe-level.md")
+    md = open(r["report"]).read()
+    assert md.startswith("# Highest safe filling level: lake\n"), md
+    assert "- The wave must stay at or below 8 m a.s.l. on opposite_bank.\n" in md, md
+    assert (f"**Highest safe filling level: {r['safe_level']:.3f} m a.s.l.** (unsafe at "
+            f"{r['unsafe_level']:.3f} m).") in md, md
+    table = [ln for ln in md.splitlines() if ln.startswith("| ") and "`" in ln]
+    assert len(table) == len(r["evaluations"]), md
+    assert all(f"`{e['job']}`" in md for e in r["evaluations"])
+    assert "![elevation reached against filling level](safe-level.png)" in md
+    assert "Not confirmed at a finer spacing (`--confirm-dx`)" in md
+    build = subprocess.run([server.exe, "--version"], capture_output=True,
+                           text=True).stdout.split()[1]
+    assert f"Computed by slidewave-server {build};" in md, md
     assert abs(r["safe_level"] - 8.0) <= 0.05 + 0.05
     assert r["unsafe_level"] - r["safe_level"] <= 0.05
     assert r["monotone"]
