@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <thread>
 
@@ -249,12 +250,17 @@ SlurmQueue::Alive SlurmQueue::state(const std::string& batch) {
   lock.lock();
   answer_ = std::move(answer);
   answered_ = began;
-  for (const auto& [id, a] : answer_) {
-    if (a.state == "PENDING")
-      pending_since_.emplace(id, began);
-    else if (a.alive != Alive::kUnknown)
-      pending_since_.erase(id);
+  // Since when each batch job has been PENDING: kept through an answer
+  // that could not be had (the controller away), dropped once it runs, ends
+  // or is no longer asked about (a job resubmitted as another batch job).
+  for (auto it = pending_since_.begin(); it != pending_since_.end();) {
+    const auto a = answer_.find(it->first);
+    const bool keep =
+        a != answer_.end() && (a->second.state == "PENDING" || a->second.alive == Alive::kUnknown);
+    it = keep ? std::next(it) : pending_since_.erase(it);
   }
+  for (const auto& [id, a] : answer_)
+    if (a.state == "PENDING") pending_since_.emplace(id, began);
   running_ = false;
   done_.notify_all();
   const auto it = answer_.find(batch);
