@@ -227,4 +227,16 @@ inline std::string httpGet(int port, const std::string& path) {
   return out;
 }
 
+// The server's /metrics text once it holds `line` (the gauges refresh once a
+// second), or the last text read after about 3 s.
+inline std::string metricsWith(ServerProcess& srv, const std::string& line) {
+  std::string text;
+  for (int k = 0; k < 30; ++k) {
+    text = httpGet(srv.metricsPort(), "/metrics");
+    if (text.find(line) != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return text;
+}
+
 }  // namespace slidewave::testing

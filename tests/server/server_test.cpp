@@ -36,6 +36,7 @@ using testing::eventsSoFar;
 using testing::eventsUpTo;
 using testing::get;
 using testing::httpGet;
+using testing::metricsWith;
 using testing::ServerProcess;
 using testing::smallCase;
 using testing::submit;
@@ -1545,13 +1546,8 @@ TEST(Server, ExportsPrometheusMetrics) {
   ASSERT_GT(srv.metricsPort(), 0);
   const v1::Job job = submit(srv, smallCase(0.05), "measured");
   watch(srv, job.id());
-  std::string text;
   // The per-state gauges refresh once a second.
-  for (int k = 0; k < 30; ++k) {
-    text = httpGet(srv.metricsPort(), "/metrics");
-    if (text.find("slidewave_jobs{state=\"SUCCEEDED\"} 1") != std::string::npos) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  const std::string text = metricsWith(srv, "slidewave_jobs{state=\"SUCCEEDED\"} 1");
   EXPECT_NE(text.find("slidewave_jobs{state=\"SUCCEEDED\"} 1"), std::string::npos) << text;
   EXPECT_NE(text.find("slidewave_queue_wait_seconds_count 1"), std::string::npos) << text;
   EXPECT_NE(text.find("slidewave_job_duration_seconds_count 1"), std::string::npos);
@@ -1673,12 +1669,7 @@ TEST(Server, QueuedJobsWaitForRoomOnAFullDiskWithoutRetryingEachFewSeconds) {
     EXPECT_EQ(info.data_free_bytes(), 100000);
     EXPECT_EQ(info.queued(), 2);
   }
-  std::string text;
-  for (int k = 0; k < 30; ++k) {  // the gauges refresh once a second
-    text = httpGet(srv.metricsPort(), "/metrics");
-    if (text.find("slidewave_waiting_for_room 1") != std::string::npos) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  std::string text = metricsWith(srv, "slidewave_waiting_for_room 1");
   EXPECT_NE(text.find("slidewave_waiting_for_room 1"), std::string::npos) << text;
 
   std::ofstream(free_file) << "1e12\n";

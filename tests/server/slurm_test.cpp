@@ -29,7 +29,7 @@ namespace {
 using testing::cancelAtSample;
 using testing::cancelJob;
 using testing::get;
-using testing::httpGet;
+using testing::metricsWith;
 using testing::ServerProcess;
 using testing::smallCase;
 using testing::submit;
@@ -650,12 +650,7 @@ TEST(Slurm, AJobWhoseBatchJobIsPendingSaysWhyUntilItStarts) {
     ASSERT_EQ(resp.jobs_size(), 1);
     EXPECT_NE(resp.jobs(0).waiting().find("is pending"), std::string::npos);
   }
-  std::string text;
-  for (int k = 0; k < 30; ++k) {  // the gauges refresh once a second
-    text = httpGet(srv.metricsPort(), "/metrics");
-    if (text.find("slidewave_slurm_pending_jobs 1") != std::string::npos) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  std::string text = metricsWith(srv, "slidewave_slurm_pending_jobs 1");
   EXPECT_NE(text.find("slidewave_slurm_pending_jobs 1"), std::string::npos) << text;
   // Slurm starts it: once squeue says so (within a poll), nothing holds it.
   std::filesystem::remove(d.slurm + "/hold");
@@ -670,11 +665,7 @@ TEST(Slurm, AJobWhoseBatchJobIsPendingSaysWhyUntilItStarts) {
   EXPECT_EQ(d.batchJobs(), 1);
   ASSERT_TRUE(cancelJob(srv, job.id()));
   ASSERT_EQ(waitState(srv, job.id(), v1::CANCELLED, 30), v1::CANCELLED);
-  for (int k = 0; k < 30; ++k) {
-    text = httpGet(srv.metricsPort(), "/metrics");
-    if (text.find("slidewave_slurm_pending_jobs 0") != std::string::npos) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  text = metricsWith(srv, "slidewave_slurm_pending_jobs 0");
   EXPECT_NE(text.find("slidewave_slurm_pending_jobs 0"), std::string::npos) << text;
 }
 
