@@ -788,6 +788,42 @@ def parse_vary(spec: str) -> tuple[str, list[float]]:
     return name, vals
 
 
+# A submission refused because the client's queued jobs are at the server's
+# limit (--max-queued) is tried again this often (_QueueFeeder).
+QUEUE_FULL = "queued jobs per client is reached"
+QUEUE_RETRY = 2.0
+
+
+class _QueueFeeder:
+    """Client.submit for a sweep or search with more runs than the server
+    takes queued from one client (--max-queued): a run refused for that is
+    submitted again every QUEUE_RETRY s, `tick()` called meanwhile (a bar),
+    until one of the client's queued jobs has started. Said once. Before
+    2026-12-24 such a sweep stopped at the first run refused (exit 2), the
+    runs before it left queued."""
+
+    def __init__(self, c, say, tick=lambda: None):
+        self.c, self.say, self.tick, self.told = c, say, tick, False
+
+    def submit(self, *args, **kwargs):
+        from slidewave.errors import ResourceLimit
+
+        while True:
+            try:
+                return self.c.submit(*args, **kwargs)
+            except ResourceLimit as e:
+                if QUEUE_FULL not in e.message:
+                    raise
+                if not self.told:
+                    self.say(f"slidewave: {e.message.partition(': ')[2]} (the server's "
+                             "--max-queued): the other runs are submitted as queued ones start")
+                    self.told = True
+                until = time.monotonic() + QUEUE_RETRY
+                while time.monotonic() < until:
+                    self.tick()
+                    time.sleep(0.2)
+
+
 def _finished_if_cancelled(c, job, sc: dict, request_id: str, labels: dict, say) -> object:
     """The job of a sweep or search that a rerun finds CANCELLED (its owner
     cancelled it, say to free the server): finished by a new job from where
@@ -904,21 +940,14 @@ def cmd_sweep(args) -> int:
                 print(_server_now_text(info))
         return EXIT_OK
     out.mkdir(parents=True, exist_ok=True)
-    for combo, sc in cases:
-        rid = f"{sweep_id}-" + "-".join(f"{v:g}" for v in combo)
-        rid = rid[:64].replace("+", "")
-        job = c.submit(sc, request_id=rid, labels={"sweep": sweep_id})
-        job = _finished_if_cancelled(c, job, sc, rid, {"sweep": sweep_id}, say)
-        jobs.append((combo, job.id, float(sc["numerics"]["duration"])))
-        scenarios[job.id] = sc
-    if not args.json:
-        print(f"sweep {sweep_id}: {len(jobs)} jobs submitted", flush=True)
-
-    # One bar for the grid: simulated time summed over the jobs.
-    done_t = {jid: 0.0 for _, jid, _ in jobs}
+    # One bar for the grid: simulated time summed over the jobs. Each run is
+    # followed from its submission on: a sweep larger than the server's queue
+    # limit per client is submitted as its queued runs start (_QueueFeeder).
+    done_t: dict[str, float] = {}
     finals = {}
     errors = []
-    bar = Bar(sum(d for *_, d in jobs), f"sweep {sweep_id}", enabled=not args.no_progress)
+    bar = Bar(sum(float(sc["numerics"]["duration"]) for _, sc in cases), f"sweep {sweep_id}",
+              enabled=not args.no_progress)
     lock = threading.Lock()
     told = _reconnecting(bar.say)  # said once for all the runs followed
 
@@ -938,19 +967,33 @@ def cmd_sweep(args) -> int:
         except Exception as e:  # noqa: BLE001 - reported below, the sweep goes on
             errors.append((jid, e))
 
-    threads = [threading.Thread(target=follow, args=(jid, d), daemon=True) for _, jid, d in jobs]
-    for t in threads:
-        t.start()
-
     def say_locked(text: str) -> None:
         with lock:
             bar.say(text)
 
+    def tick() -> None:
+        with lock:
+            bar.update_to(sum(done_t.values()))
+
+    feeder = _QueueFeeder(c, say_locked, tick)
+    threads = []
     stop_saying = _say_runs_waiting(c, f"sweep={sweep_id}", say_locked)
     try:
-        while any(t.is_alive() for t in threads):
+        for combo, sc in cases:
+            rid = f"{sweep_id}-" + "-".join(f"{v:g}" for v in combo)
+            rid = rid[:64].replace("+", "")
+            job = feeder.submit(sc, request_id=rid, labels={"sweep": sweep_id})
+            job = _finished_if_cancelled(feeder, job, sc, rid, {"sweep": sweep_id}, say)
+            duration = float(sc["numerics"]["duration"])
+            jobs.append((combo, job.id, duration))
+            scenarios[job.id] = sc
             with lock:
-                bar.update_to(sum(done_t.values()))
+                done_t[job.id] = 0.0
+            threads.append(threading.Thread(target=follow, args=(job.id, duration), daemon=True))
+            threads[-1].start()
+        say(f"sweep {sweep_id}: {len(jobs)} jobs submitted")
+        while any(t.is_alive() for t in threads):
+            tick()
             time.sleep(0.2)
     finally:
         stop_saying()
@@ -1281,15 +1324,18 @@ def cmd_safe_level(args) -> int:
             raise LevelRefused("\n".join(refused))
         return run_levels(levels)
 
+    feeder = _QueueFeeder(c, lambda line: print(line, file=sys.stderr, flush=True))
+
     def run_levels(levels: list[float], dx: float | None = None) -> list[Evaluation]:
-        # All at once: a server with several slots runs them side by side.
+        # All at once: a server with several slots runs them side by side
+        # (as queued ones start, beyond the server's queue limit per client).
         runs = []
         for level in levels:
             sc = scenario_at(level, dx)
             rid = (f"{search_id}-{level:.9g}" if dx is None else
                    f"{search_id}-dx{dx:g}-{level:.9g}")[:64].replace("+", "")
-            job = c.submit(sc, request_id=rid, labels={"safe-level": search_id})
-            job = _finished_if_cancelled(c, job, sc, rid, {"safe-level": search_id},
+            job = feeder.submit(sc, request_id=rid, labels={"safe-level": search_id})
+            job = _finished_if_cancelled(feeder, job, sc, rid, {"safe-level": search_id},
                                          lambda line: None if args.json else print(line, flush=True))
             runs.append((level, sc, job, float(sc["numerics"]["duration"])))
         bar = Bar(sum(r[3] for r in runs), f"{len(levels)} run{'s' if len(levels) > 1 else ''}",

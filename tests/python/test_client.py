@@ -59,8 +59,10 @@ class Server:
     """slidewave-server on 127.0.0.1 with its own data directory; can be
     killed and restarted on the same port and data."""
 
-    def __init__(self, exe: Path, data: Path, tokens: Path | None = None, env: dict | None = None):
+    def __init__(self, exe: Path, data: Path, tokens: Path | None = None, env: dict | None = None,
+                 args: list[str] | None = None):
         self.exe, self.data, self.tokens, self.env = exe, data, tokens, env
+        self.args = args or []
         self.port = free_port()
         self.address = f"127.0.0.1:{self.port}"
         self.proc = None
@@ -70,6 +72,7 @@ class Server:
         cmd = [str(self.exe), "--listen", self.address, "--metrics", "off", "--data", str(self.data)]
         if self.tokens:
             cmd += ["--tokens", str(self.tokens)]
+        cmd += self.args
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                                      env=dict(os.environ, **(self.env or {})))
         line = self.proc.stdout.readline()
@@ -715,6 +718,34 @@ def test_a_sweep_dry_run_prints_the_checked_plan_and_submits_nothing(server, tmp
     p = cli(server, "sweep", str(case), "--vary", "water_level=7.8,7.95", "--dry-run")
     assert p.returncode == 0 and "2 runs, all valid (dry run: nothing submitted)" in p.stdout
     assert f"\nthe server runs 1 job at a time on {cores} cores, idle now\n" in p.stdout
+
+
+def test_a_sweep_and_a_search_larger_than_the_queue_limit_are_fed_to_it(run_binary, tmp_path):
+    # A server that takes 2 queued jobs per client: a 4-run sweep submits the
+    # other runs as queued ones start, says so once, and ends with all 4;
+    # so does safe-level's 5-level first pass. Before 2026-12-24 both stopped
+    # at the third run, exit 2, with two runs left queued.
+    srv = Server(run_binary.parent / "slidewave-server", tmp_path / "data",
+                 args=["--max-queued", "2", "--slots", "1"])
+    try:
+        case = tmp_path / "case.json"
+        case.write_text(json.dumps(apply_settings(copy.deepcopy(TINY_RESERVOIR),
+                                                  ["numerics.duration=0.3"])))
+        p = cli(srv, "sweep", str(case), "--vary", "water_level=7.80,7.85,7.90,7.95",
+                "--out", str(tmp_path / "sw"), "--name", "fed")
+        assert p.returncode == 0, p.stderr + p.stdout
+        rows = list(csv.DictReader(open(tmp_path / "sw" / "sweep.csv")))
+        assert [r["status"] for r in rows] == ["SUCCEEDED"] * 4
+        said = ("slidewave: the limit of 2 queued jobs per client is reached (the server's "
+                "--max-queued): the other runs are submitted as queued ones start")
+        assert p.stderr.count(said) == 1, p.stderr
+        assert "sweep fed: 4 jobs submitted" in p.stdout
+        q = cli(srv, "safe-level", str(case), "--between", "7.6:8.4", "--max-elevation", "9.5",
+                "--tolerance", "0.5", "--name", "fed-level", "--json")
+        assert q.returncode == 0, q.stderr + q.stdout
+        assert len(json.loads(q.stdout)["evaluations"]) == 5 and said in q.stderr
+    finally:
+        srv.stop()
 
 
 def test_sweep_rerun_finishes_the_runs_that_were_cancelled(server, tmp_path):
