@@ -323,6 +323,11 @@ int main(int argc, char** argv) {
                 metrics ? ("on port " + std::to_string(metrics->port())).c_str() : "off",
                 data.c_str());
     std::fflush(stdout);
+    // What the log's reader needs to know of this server (GetServerInfo tells clients).
+    std::fprintf(stderr, "slidewave-server: build %s, jobs %s, %d at a time, %d cores%s\n",
+                 slidewave::buildId(),
+                 scheduler.onSlurm() ? "as Slurm batch jobs" : "in this process", scheduler.slots(),
+                 scheduler.cores(), tokens.enabled() ? ", tokens required" : "");
     for (int tick = 0; !g_stop; ++tick) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
       if (metrics && tick % 10 == 0)
