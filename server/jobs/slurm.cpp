@@ -321,6 +321,14 @@ int SlurmQueue::pending() {
   return n;
 }
 
+bool slurmReasonNeedsAnAdmin(const std::string& waiting) {
+  for (const char* code :
+       {": PartitionTimeLimit", ": PartitionNodeLimit", ": BadConstraints", ": InvalidAccount",
+        ": InvalidQOS", ": PartitionDown", ": PartitionInactive", ": JobHeldAdmin"})
+    if (waiting.find(code) != std::string::npos) return true;
+  return false;
+}
+
 std::string slurmReasonText(const std::string& code) {
   // The code's first word: "ReqNodeNotAvail, UnavailableNodes:n[1-4]" is
   // ReqNodeNotAvail.
@@ -574,6 +582,13 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
       if (a == Alive::kUnknown && !warned) {
         log("job " + id_ + ": squeue gives no answer on batch job " + batch_ + "; still waiting");
         warned = true;
+      }
+      // Pending for a reason that does not clear by itself (a request the
+      // partition cannot meet): the operator must act; said once per batch job.
+      if (const std::string why = queue_.waiting(id_);
+          !why.empty() && stuck_said_ != batch_ && slurmReasonNeedsAnAdmin(why)) {
+        log("job " + id_ + ": " + why + " (the job holds one of --slots meanwhile)");
+        stuck_said_ = batch_;
       }
       if (a == Alive::kNo) {
         // Its last lines may have been written just before it ended.

@@ -113,6 +113,10 @@ class SlurmQueue {
 // What a Slurm reason code for a pending job means, in a few words ("" for a
 // code not known here); from Slurm's "Job Reason Codes".
 std::string slurmReasonText(const std::string& code);
+// Whether a SlurmQueue::waiting text names a reason that does not clear by
+// itself (PartitionTimeLimit, BadConstraints, a partition down, ...): the
+// server logs it, since only an administrator (or new --slurm-* options) helps.
+bool slurmReasonNeedsAnAdmin(const std::string& waiting);
 
 class SlurmJob {
  public:
@@ -147,6 +151,7 @@ class SlurmJob {
   long long saved_offset_ = -1;  // the offset in slurm.job
   int attempts_ = 0;
   long long last_progress_ = -1, last_sample_ = -1, last_snapshot_ = -1;
+  std::string stuck_said_;  // the batch job whose reason that needs an admin was logged
 };
 
 }  // namespace slidewave::server
