@@ -852,6 +852,52 @@ def _finished_if_cancelled(c, job, sc: dict, request_id: str, labels: dict, say)
     return job
 
 
+def _sweep_report(sweep_id: str, args, base: dict, names: list[str], rows: list[dict],
+                  builds: list[str]) -> str:
+    """sweep.md: the sweep as a record for the file (what was varied, every
+    run with its job id, the figure, the build), in Markdown."""
+    import datetime
+
+    from slidewave import __version__ as client_version
+
+    def num(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    site = any(r["max_elevation"] is not None for r in rows)
+    head = names + ["status", "max run-up (m)", "at t (s)"] + (["reaches (m a.s.l.)"] if site
+                                                                 else []) + ["overtopping (m2/m)",
+                                                                             "job"]
+    lines = [f"# Sweep {sweep_id}", "",
+             f"- Case: `{args.case}` (scenario \"{base.get('name', '')}\")"
+             + (", with " + ", ".join(f"`--set {x}`" for x in args.set) if args.set else ""),
+             "- Varied: " + "; ".join(f"`--vary {v}`" for v in args.vary)
+             + f" ({len(rows)} runs).",
+             f"- Resolution: dx = {base.get('numerics', {}).get('dx', 0):g} m, "
+             f"{base.get('numerics', {}).get('duration', 0):g} s of flow per run.", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [f"{r[n]:g}" for n in names] + [
+            r["status"], num(r["max_runup"], ".2f") + (" (top of the bank)" if r["at_bank_top"]
+                                                       else ""),
+            num(r["max_runup_time"], ".1f")] + ([num(r["max_elevation"], ".2f")] if site else []) + [
+            num(r["overtopping"], ".3g"), f"`{r['job']}`"]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "![run-up against the varied parameter](sweep.png)", ""]
+    if any(r["at_bank_top"] for r in rows):
+        lines += ["Where the water reached the top of the bank the run-up is capped there: the "
+                  "wave could run higher on a longer bank; the overtopping says how much went "
+                  "past the crest.", ""]
+    failed = [r for r in rows if r["status"] != "SUCCEEDED"]
+    if failed:
+        lines += [f"{len(failed)} run{'s' if len(failed) > 1 else ''} did not succeed: "
+                  + ", ".join(f"`{r['job']}` {r['status']}" for r in failed)
+                  + " (`slidewave status JOB` says why).", ""]
+    lines += [f"Computed by slidewave-server {', '.join(builds) or '(build not reported)'}; "
+              f"written by the slidewave client {client_version} on "
+              f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC.", ""]
+    return "\n".join(lines)
+
+
 def cmd_sweep(args) -> int:
     from slidewave import plots
     from slidewave.scenario import apply_settings, load, set_path
@@ -1036,7 +1082,11 @@ def cmd_sweep(args) -> int:
             w.writerow({k: ("" if v is None else v) for k, v in r.items()})
     x_key = "water_level" if "water_level" in names else names[0]
     figure = plots.sweep_figure(rows, x_key, out / "sweep.png", [n for n in names if n != x_key])
-    result = {"sweep": sweep_id, "csv": str(table), "plot": str(figure), "rows": rows}
+    builds = sorted({f.summary.build for f in finals.values() if f.summary.build})
+    report = out / "sweep.md"
+    report.write_text(_sweep_report(sweep_id, args, base, names, rows, builds))
+    result = {"sweep": sweep_id, "csv": str(table), "plot": str(figure), "report": str(report),
+              "rows": rows}
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -1054,7 +1104,7 @@ def cmd_sweep(args) -> int:
         if any(r["at_bank_top"] for r in rows):
             print("* the water reached the top of the bank: the run-up is capped there, the wave "
                   "could run higher on a longer bank (overtop: what went past the crest)")
-        print(f"table {table}\nplot  {figure}")
+        print(f"table {table}\nplot  {figure}\nreport {report}")
     for jid, e in errors:
         print(f"slidewave: job {jid}: {e}", file=sys.stderr)
     ok = all(r["status"] == "SUCCEEDED" for r in rows) and not errors

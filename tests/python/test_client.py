@@ -650,6 +650,17 @@ def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     capped = [r for r in rows if r["at_bank_top"] == "True"]
     assert ("* the water reached the top of the bank" in p.stdout) == bool(capped), p.stdout
     assert (tmp_path / "sw" / "sweep.png").stat().st_size > 1000
+    # The record for the file: what was varied, every run by its job, the build.
+    md = (tmp_path / "sw" / "sweep.md").read_text()
+    assert md.startswith("# Sweep sweep-") and "- Varied: `--vary water_level=7.80,7.95`; " \
+        "`--vary slide.volume=0.5,0.6` (4 runs)." in md, md
+    table = [ln for ln in md.splitlines() if ln.startswith("| ") and "`j" in ln]
+    assert len(table) == 4 and all(f"`{r['job']}`" in md for r in rows), md
+    for r in rows:
+        line = [ln for ln in table if r["job"] in ln][0]
+        assert f"| {float(r['max_elevation']):.2f} |" in line, line
+    assert "![run-up against the varied parameter](sweep.png)" in md
+    assert "Computed by slidewave-server 0." in md
 
 
 def test_a_sweep_with_an_invalid_run_names_it_and_submits_nothing(server, tmp_path):
