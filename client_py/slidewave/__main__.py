@@ -485,8 +485,12 @@ def cmd_validate(args) -> int:
 def cmd_watch(args) -> int:
     c = _client(args)
     if args.json or args.events:
-        for ev in c.watch(args.job, from_seq=args.from_seq):  # _client's on_reconnect
-            print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
+        stop_saying = _say_waiting(c, args.job, lambda t: print(t, file=sys.stderr, flush=True))
+        try:
+            for ev in c.watch(args.job, from_seq=args.from_seq):  # _client's on_reconnect
+                print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
+        finally:
+            stop_saying()
         return _exit_for(c.get(args.job))
     _follow(c, args.job, args, show_events=False)
     job, sc = c.with_scenario(args.job)
@@ -1119,9 +1123,14 @@ def cmd_run(args) -> int:
         print(f"submitted {args.case} as job {job.id}", flush=True)
     # --json: JSON lines, each event as `watch --json` prints it, then the
     # finished job: {"kind": "job", "job": {...}, "result": path or null}.
-    for ev in c.watch(job.id):  # _client's on_reconnect says a lost server
-        if not args.quiet or ev.kind == "state":
-            print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
+    # Why it waits, while it does, goes to stderr.
+    stop_saying = _say_waiting(c, job.id, lambda t: print(t, file=sys.stderr, flush=True))
+    try:
+        for ev in c.watch(job.id):  # _client's on_reconnect says a lost server
+            if not args.quiet or ev.kind == "state":
+                print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
+    finally:
+        stop_saying()
     job, sc = c.with_scenario(job.id)
     if not args.json:
         print(_job_text(job, sc))
