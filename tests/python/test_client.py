@@ -219,11 +219,18 @@ def test_watch_says_where_a_queued_job_stands_and_what_it_waits_for(server):
     watcher = subprocess.Popen([sys.executable, "-m", "slidewave", "watch", job.id, "--server",
                                 server.address, "--no-progress"], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    time.sleep(7)
+    lines = []  # its stderr as it comes: A and B are cancelled once it has spoken
+    reader = threading.Thread(target=lambda: lines.extend(watcher.stderr), daemon=True)
+    reader.start()
+    deadline = time.time() + 60
+    while not any(" is queued: " in ln for ln in lines) and time.time() < deadline:
+        time.sleep(0.1)
     assert c.get(job.id).state == "QUEUED"
     c.cancel(a.id)
     c.cancel(b.id)
-    out, err = watcher.communicate(timeout=120)
+    watcher.wait(timeout=120)
+    reader.join(timeout=10)
+    err = "".join(lines)
     assert watcher.returncode == 0, err
     assert f"slidewave: job {job.id} is queued: 1 job starts before it\n" in err, err
     # Its new place (next, once A was cancelled) is not said within a minute
