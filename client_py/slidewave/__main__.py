@@ -7,6 +7,7 @@
   slidewave scenario JOB [--out CASE.json]                     the scenario a job runs
   slidewave validate CASE.json [--set ...]                     check it without running
   slidewave watch JOB | status JOB | list | cancel JOB | delete JOB
+  slidewave cancel --label sweep=NAME | delete --label sweep=NAME   a whole sweep or search
   slidewave info [--wait 30]                                   the server, its queue and limits
   slidewave download JOB [--out FILE]                          the HDF5 result, checksum verified,
                                                                and its XDMF for ParaView
@@ -618,15 +619,64 @@ def cmd_list(args) -> int:
     return EXIT_OK
 
 
+def _one_or_labelled(args, verb: str) -> bool:
+    """JOB or --label K=V (a whole sweep or search), one of the two: True
+    for --label; a usage error (exit 2) otherwise."""
+    if (args.job is None) == (args.label is None):
+        raise ValueError(f"slidewave {verb}: give a JOB or --label KEY=VALUE (e.g. --label "
+                         "sweep=NAME), one of the two")
+    if args.label is not None and "=" not in args.label:
+        raise ValueError(f"--label {args.label}: expected KEY=VALUE")
+    return args.label is not None
+
+
 def cmd_cancel(args) -> int:
-    job = _client(args).cancel(args.job)
-    _out(args, job.to_dict(), _job_text(job))
+    c = _client(args)
+    if not _one_or_labelled(args, "cancel"):
+        job = c.cancel(args.job)
+        _out(args, job.to_dict(), _job_text(job))
+        return EXIT_OK
+    # Every queued or running job with the label: a sweep or a search stopped
+    # at once (each keeps its partial results; a rerun under the same name
+    # finishes them).
+    from slidewave.errors import Conflict, NotFound
+
+    live = [j for j in c.list(label=args.label) if j.state in ("QUEUED", "RUNNING")]
+    done = []
+    for j in live:
+        try:
+            done.append(c.cancel(j.id))
+        except (Conflict, NotFound):  # it ended (or went) meanwhile
+            pass
+    counts = {st: sum(j.state == st for j in live) for st in ("QUEUED", "RUNNING")}
+    _out(args, {"label": args.label, "cancelled": [j.id for j in done]},
+         f"cancelled {len(done)} job{'s' if len(done) != 1 else ''} labelled {args.label} "
+         f"({counts['QUEUED']} queued, {counts['RUNNING']} running)")
     return EXIT_OK
 
 
 def cmd_delete(args) -> int:
-    _client(args).delete(args.job)
-    _out(args, {"deleted": args.job}, f"deleted job {args.job}")
+    c = _client(args)
+    if not _one_or_labelled(args, "delete"):
+        c.delete(args.job)
+        _out(args, {"deleted": args.job}, f"deleted job {args.job}")
+        return EXIT_OK
+    # The finished jobs with the label and their results (the disk they take);
+    # queued and running ones are left alone, and said.
+    jobs = c.list(label=args.label)
+    from slidewave.errors import NotFound
+
+    finished = [j for j in jobs if j.done]
+    for j in finished:
+        try:
+            c.delete(j.id)
+        except NotFound:  # deleted meanwhile
+            pass
+    left = len(jobs) - len(finished)
+    _out(args, {"label": args.label, "deleted": [j.id for j in finished],
+                "left_unfinished": left},
+         f"deleted {len(finished)} finished job{'s' if len(finished) != 1 else ''} labelled "
+         f"{args.label}" + (f"; {left} not finished, left (cancel them first)" if left else ""))
     return EXIT_OK
 
 
@@ -1615,8 +1665,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--state", choices=["QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"])
     p.add_argument("--label", metavar="KEY=VALUE")
     p.add_argument("--last", type=int, metavar="N", help="only the newest N (after --state, --label)")
-    p = add("cancel", cmd_cancel, "cancel a job (keeps its partial results)")
-    p.add_argument("job")
+    p = add("cancel", cmd_cancel, "cancel a job (keeps its partial results), or with --label "
+            "every queued or running job of a sweep or search")
+    p.add_argument("job", nargs="?")
+    p.add_argument("--label", metavar="KEY=VALUE",
+                   help="instead of JOB: every queued or running job with this label, e.g. "
+                        "sweep=NAME or safe-level=NAME")
     p = add("continue", cmd_continue,
             "run a CANCELLED job on from where it stopped, to its end or --duration; or a "
             "finished one on to a longer --duration (a new job, from the server's copy of the "
@@ -1634,8 +1688,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("scenario", cmd_scenario, "the scenario a job runs, as a case file")
     p.add_argument("job")
     p.add_argument("--out", metavar="FILE", help="write it to FILE instead of printing it")
-    p = add("delete", cmd_delete, "remove a finished job and its results")
-    p.add_argument("job")
+    p = add("delete", cmd_delete, "remove a finished job and its results, or with --label "
+            "every finished job of a sweep or search")
+    p.add_argument("job", nargs="?")
+    p.add_argument("--label", metavar="KEY=VALUE",
+                   help="instead of JOB: every finished job with this label (frees their disk)")
     p = add("download", cmd_download, "the job's HDF5 result, checksum verified, and the XDMF "
             "file beside it through which ParaView reads its snapshots")
     p.add_argument("job")

@@ -310,6 +310,43 @@ def test_the_ci_example_checks_a_case_against_a_limit_with_a_server_of_its_own(r
     assert [p.name for p in tmp_path.iterdir()] == ["tiny.json"]
 
 
+def test_cancel_and_delete_take_a_whole_sweep_by_its_label(server):
+    # One slot: a finished run, a running one and a queued one of sweep "s",
+    # and a job of another label. cancel --label stops the two live ones;
+    # delete --label removes the three (then finished) and their results; the
+    # other job is left alone.
+    c = Client(server.address)
+    c.wait_ready(10)
+    short = apply_settings(copy.deepcopy(TINY_RESERVOIR), ["numerics.duration=0.05"])
+    long = apply_settings(copy.deepcopy(TINY_RESERVOIR), ["numerics.duration=60"])
+    first = c.wait(c.submit(short, labels={"sweep": "s"}).id)
+    assert first.state == "SUCCEEDED"
+    running = c.submit(long, labels={"sweep": "s"})
+    queued = c.submit(long, labels={"sweep": "s"})
+    other = c.submit(short, labels={"sweep": "t"})
+    deadline = time.time() + 30
+    while c.get(running.id).state != "RUNNING" and time.time() < deadline:
+        time.sleep(0.1)
+    p = cli(server, "cancel", "--label", "sweep=s")
+    assert p.returncode == 0, p.stderr
+    assert "cancelled 2 jobs labelled sweep=s (1 queued, 1 running)" in p.stdout, p.stdout
+    for j in (running, queued):
+        assert c.wait(j.id).state == "CANCELLED"
+    assert c.wait(other.id).state == "SUCCEEDED"
+    p = cli(server, "delete", "--label", "sweep=s", "--json")
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    assert sorted(r["deleted"]) == sorted([first.id, running.id, queued.id])
+    assert r["left_unfinished"] == 0
+    assert c.list(label="sweep=s") == [] and [j.id for j in c.list()] == [other.id]
+    assert not (server.data / "jobs" / running.id).exists()
+    for args, want in ((["cancel"], "give a JOB or --label KEY=VALUE"),
+                       (["cancel", other.id, "--label", "sweep=t"], "one of the two"),
+                       (["delete", "--label", "sweep"], "--label sweep: expected KEY=VALUE")):
+        p = cli(server, *args)
+        assert p.returncode == 2 and want in p.stderr, (args, p.stderr)
+
+
 def test_watch_survives_a_server_restart_and_yields_every_seq_once(server):
     c, job = submit_slow(server)
     seqs = []
