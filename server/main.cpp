@@ -307,6 +307,16 @@ int main(int argc, char** argv) {
     builder.AddListeningPort(listen, creds, &port);
     builder.RegisterService(&service);
     builder.SetMaxReceiveMessageSize(16 << 20);
+    // Keepalive: a watch of a job that says nothing for long (queued, pending
+    // in Slurm) must not hang on a connection a NAT or firewall dropped
+    // silently. The server pings a silent client every minute (a dead one
+    // frees its stream's thread), and takes the client's pings (slidewave's
+    // client pings every minute too; see client.py) as often as every 20 s.
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60 * 1000);
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 20 * 1000);
+    builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 20 * 1000);
+    builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
     std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
     if (!server || port == 0) {
       std::fprintf(stderr, "slidewave-server: cannot listen on %s\n", listen.c_str());

@@ -84,18 +84,33 @@ def state_name(state: int) -> str:
     return service_pb2.JobState.Name(state)
 
 
+# While a call is open (a watch of a silent job: queued, pending in Slurm),
+# the client pings the server after this many seconds without data and gives
+# the connection up when no answer comes within KEEPALIVE_TIMEOUT: a
+# connection a NAT or firewall dropped silently is then reconnected instead of
+# waited on for ever. The server takes pings every 20 s or more (main.cpp).
+KEEPALIVE = 60.0
+KEEPALIVE_TIMEOUT = 20.0
+
+
 class Client:
     """target: "host:port". token: a bearer token (the server's --tokens file).
     tls: None for a plain channel, True for TLS with the system's roots, or
-    the path of a PEM file with the server's certificate (or its CA)."""
+    the path of a PEM file with the server's certificate (or its CA).
+    keepalive: seconds of silence on an open call before a ping (KEEPALIVE)."""
 
     def __init__(self, target: str = "127.0.0.1:50051", token: str | None = None,
-                 tls: bool | str | Path | None = None):
+                 tls: bool | str | Path | None = None, keepalive: float = KEEPALIVE):
+        options = [("grpc.keepalive_time_ms", int(keepalive * 1000)),
+                   ("grpc.keepalive_timeout_ms", int(min(KEEPALIVE_TIMEOUT, keepalive) * 1000)),
+                   ("grpc.keepalive_permit_without_calls", 0),
+                   ("grpc.http2.max_pings_without_data", 0)]
         if tls:
             roots = Path(tls).read_bytes() if not isinstance(tls, bool) else None
-            self.channel = grpc.secure_channel(target, grpc.ssl_channel_credentials(roots))
+            self.channel = grpc.secure_channel(target, grpc.ssl_channel_credentials(roots),
+                                               options=options)
         else:
-            self.channel = grpc.insecure_channel(target)
+            self.channel = grpc.insecure_channel(target, options=options)
         self.target = target
         self.stub = service_pb2_grpc.SimulationServiceStub(self.channel)
         self._md = [("authorization", f"Bearer {token}")] if token else []

@@ -347,6 +347,82 @@ def test_cancel_and_delete_take_a_whole_sweep_by_its_label(server):
         assert p.returncode == 2 and want in p.stderr, (args, p.stderr)
 
 
+class SilentProxy:
+    """A TCP proxy to 127.0.0.1:`port` whose open connections can go silent:
+    after silence() they pass no more bytes either way (read and dropped, as
+    by a NAT or firewall that has forgotten them) and are never closed; new
+    connections pass."""
+
+    def __init__(self, port: int):
+        self.target, self.states = port, []
+        self.sock = socket.create_server(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        threading.Thread(target=self._accept, daemon=True).start()
+
+    def _accept(self):
+        while True:
+            try:
+                a, _ = self.sock.accept()
+            except OSError:
+                return
+            b = socket.create_connection(("127.0.0.1", self.target))
+            state = {"silent": False}
+            self.states.append(state)
+            for src, dst in ((a, b), (b, a)):
+                threading.Thread(target=self._pipe, args=(src, dst, state), daemon=True).start()
+
+    @staticmethod
+    def _pipe(src, dst, state):
+        try:
+            while data := src.recv(65536):
+                if not state["silent"]:
+                    dst.sendall(data)
+        except OSError:
+            pass
+
+    def silence(self):
+        for state in self.states:
+            state["silent"] = True
+
+    def close(self):
+        self.sock.close()
+
+
+def test_a_watch_over_a_connection_gone_silent_reconnects_instead_of_hanging(server):
+    # The connection under a watch goes silent (no reset, no close). The
+    # client's keepalive ping gets no answer, it gives the connection up and
+    # reconnects, and the watch goes on from its last event: every seq once.
+    # Without keepalive it waited on the dead connection for ever.
+    proxy = SilentProxy(server.port)
+    try:
+        c = Client(f"127.0.0.1:{proxy.port}", keepalive=1.0)
+        c.wait_ready(10)
+        job = c.submit(apply_settings(copy.deepcopy(TINY_RESERVOIR), ["numerics.duration=60"]))
+        direct = Client(server.address)
+        seqs, lost = [], []
+
+        def follow():
+            for ev in c.watch(job.id, on_reconnect=lambda why, away: lost.append(why)):
+                seqs.append(ev.seq)
+                if len(seqs) == 30:
+                    proxy.silence()
+                if lost and len(seqs) == 60:
+                    direct.cancel(job.id)  # enough: the watch went on after the silence
+
+        watcher = threading.Thread(target=follow, daemon=True)
+        watcher.start()
+        watcher.join(timeout=60)
+        hung = watcher.is_alive()
+        if hung and not direct.get(job.id).done:
+            direct.cancel(job.id)
+        assert not hung, f"the watch hung after {len(seqs)} events"
+        assert lost, "no reconnect: the silence was never noticed"
+        assert seqs == list(range(1, len(seqs) + 1))
+        assert direct.get(job.id).state == "CANCELLED"
+    finally:
+        proxy.close()
+
+
 def test_watch_survives_a_server_restart_and_yields_every_seq_once(server):
     c, job = submit_slow(server)
     seqs = []
