@@ -16,6 +16,7 @@
   slidewave sweep CASE.json --vary water_level=780:800:5 --vary slide.volume=2e6,3e6
   slidewave safe-level CASE.json --between 740:800 --max-elevation 880   highest safe filling
   slidewave safe-level ... --confirm-dx 1                      and the answer run again finer
+  slidewave safe-level ... --vary slide.volume=1e6,2e6,3e6     the safe level for each volume
   slidewave run CASE.json [--download FILE]                    submit, follow, summarise
   slidewave summary RESULT.h5                                  summarise a result file
   slidewave xdmf RESULT.h5                                     its XDMF for ParaView (after a rename)
@@ -1346,7 +1347,104 @@ def _level_line(e) -> str:
             f"  ({e.job})")
 
 
+def _emit(args, obj: dict) -> None:
+    """A --json result: printed, or kept in args.collect (safe-level --vary)."""
+    if getattr(args, "collect", None) is not None:
+        args.collect.append(obj)
+    else:
+        print(json.dumps(obj, indent=2))
+
+
+MAX_SEARCHES = 50  # safe-level --vary: searches in one command
+
+
 def cmd_safe_level(args) -> int:
+    """safe-level; with --vary, one search for each value (each combination)
+    of other parameters, then a table of the answers."""
+    if not args.vary:
+        return _safe_level(args)
+    import copy
+    import hashlib
+    import re
+
+    varied = [parse_vary(v) for v in args.vary]
+    names = [n for n, _ in varied]
+    if any(_path(n) == "site.water_level" for n in names):
+        raise ValueError("--vary: the filling level is what safe-level searches (--between); "
+                         "vary something else, e.g. slide.volume")
+    grid = list(itertools.product(*[vals for _, vals in varied]))
+    if len(grid) > MAX_SEARCHES:
+        raise ValueError(f"--vary: the values make {len(grid)} searches, at most "
+                         f"{MAX_SEARCHES} in one command (split them)")
+    sid = args.name or f"safe-{uuid.uuid4().hex[:8]}"
+    collected, codes, rows = [], [], []
+    for combo in grid:
+        sub = copy.copy(args)
+        sub.vary, sub.collect = None, collected
+        sub.set = list(args.set or []) + [f"{n}={v:.17g}" for n, v in zip(names, combo)]
+        # Its name (the jobs' label and request ids) and directory: the values,
+        # or a digest of them where they would not fit.
+        tag = re.sub(r"[^A-Za-z0-9._-]", "", "-".join(f"{n}{v:g}" for n, v in zip(names, combo)))
+        sub.name = f"{sid}-{tag}"
+        if len(sub.name) > 40:
+            sub.name = f"{sid[:31]}-{hashlib.sha1(tag.encode()).hexdigest()[:8]}"
+        sub.out = str(Path(args.out) / tag) if args.out else None
+        if not args.json:
+            print("== " + ", ".join(f"{n}={v:g}" for n, v in zip(names, combo)), flush=True)
+        before = len(collected)
+        codes.append(_safe_level(sub))
+        rows.append((combo, collected[before] if len(collected) > before else None))
+    if args.dry_run:
+        if args.json:
+            print(json.dumps({"search": sid, "plans": [dict(zip(names, combo), plan=f)
+                                                       for combo, f in rows]}, indent=2))
+        return max(codes)
+
+    def cell(f, key):
+        return None if f is None else f.get(key)
+
+    table = []
+    for combo, f in rows:
+        conf = cell(f, "confirmation")
+        table.append(dict(zip(names, combo), safe_level=cell(f, "safe_level"),
+                          unsafe_level=cell(f, "unsafe_level"),
+                          runs=None if f is None else len(f["evaluations"]),
+                          monotone=cell(f, "monotone"),
+                          confirmed=None if not conf else conf["safe"],
+                          search=cell(f, "search")))
+    if args.out:
+        path = Path(args.out) / "safe-levels.csv"
+        with open(path, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(table[0].keys()))
+            w.writeheader()
+            for t in table:
+                w.writerow({k: ("" if v is None else v) for k, v in t.items()})
+    if args.json:
+        print(json.dumps({"search": sid, "table": table,
+                          "searches": [dict(zip(names, combo), result=f) for combo, f in rows]},
+                         indent=2))
+        return max(codes)
+    print(f"highest safe water level by {', '.join(names)} (the wave at or below "
+          f"{args.max_elevation:g} m" + (", no overtopping" if args.no_overtopping else "") + "):")
+    for t in table:
+        if t["runs"] is None:
+            what = "no answer (the search stopped: above)"
+        elif t["safe_level"] is None:
+            what = "no safe level"
+        elif t["unsafe_level"] is None:
+            what = f"{t['safe_level']:.3f} m (the whole range)"
+        else:
+            what = f"{t['safe_level']:.3f} m (unsafe at {t['unsafe_level']:.3f} m)"
+        conf = {True: ", confirmed", False: ", NOT confirmed", None: ""}[t["confirmed"]]
+        print("  " + ", ".join(f"{n}={t[n]:g}" for n in names) + f": {what}{conf}")
+    if args.out:
+        print(f"table {Path(args.out) / 'safe-levels.csv'}")
+    return max(codes)
+
+
+def _safe_level(args) -> int:
+    """One search (cmd_safe_level). With `args.collect` (a list, --vary) its
+    result goes there, and with --json not to stdout."""
     from slidewave.safety import (Evaluation, bank_tops, check_search, highest_safe_level, judge,
                                   reached_elevation)
     from slidewave.scenario import apply_settings, load, set_path
@@ -1511,7 +1609,7 @@ def cmd_safe_level(args) -> int:
         info = _server_info_or_none(c)
         plan["server"] = None if info is None else _server_now(info)
         if args.json:
-            print(json.dumps(plan, indent=2))
+            _emit(args, dict(plan, search=search_id))
         else:
             print(f"{search_id}: dry run, nothing submitted: {len(levels)} levels first, all valid, "
                   f"then at most {more} more (bisection to {args.tolerance:g} m)")
@@ -1559,7 +1657,7 @@ def cmd_safe_level(args) -> int:
         extra = {}
         if confirmation is not None:
             extra["confirmation"] = dict(confirmation.__dict__, dx=confirm_dx)
-        print(json.dumps(dict(r.to_dict(), search=search_id, **files, **extra), indent=2))
+        _emit(args, dict(r.to_dict(), search=search_id, **files, **extra))
     else:
         if r.safe_level is None:
             first = min(r.evaluations, key=lambda e: e.level)
@@ -1606,6 +1704,10 @@ def cmd_safe_level(args) -> int:
                       f"{lo:g}:{r.safe_level:.6g}")
         elif confirm_dx is not None:
             print("nothing to confirm (no safe level)")
+    if getattr(args, "collect", None) is not None and not args.json:
+        args.collect.append(dict(r.to_dict(), search=search_id, **files,
+                                 confirmation=None if confirmation is None else
+                                 dict(confirmation.__dict__, dx=confirm_dx)))
     if confirmation is not None and not confirmation.safe:
         return EXIT_UNCONFIRMED
     return EXIT_OK
@@ -1745,6 +1847,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "reached against filling level, the limit and the answer) and "
                         "safe-level.md (the search as a record: question, answer, runs, "
                         "caveats, build) here")
+    p.add_argument("--vary", action="append", metavar="NAME=A:B:STEP|V1,V2",
+                   help="one search for each value of another parameter, e.g. "
+                        "slide.volume=1e6,2e6,3e6 (repeatable: each combination), and a table "
+                        "of the answers (DIR/safe-levels.csv with --out, a search's files in "
+                        "DIR/<value>/)")
     p.add_argument("--confirm-dx", type=float, metavar="DX",
                    help="then run the answer again at this finer spacing (m, below the case's "
                         "numerics.dx) and say whether it is still safe; exit 8 if not (the "

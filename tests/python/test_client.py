@@ -1189,6 +1189,42 @@ def test_safe_level_dry_run_prints_the_checked_first_pass_and_submits_nothing(se
             "priority or higher start first)") in p.stdout, p.stdout
 
 
+def test_safe_level_vary_answers_for_each_slide_volume(server, tmp_path):
+    # --vary slide.volume=...: one search per volume (each its own name, label
+    # and files under DIR/<value>/), then a table of the answers; each search
+    # is the one safe-level runs alone with --set slide.volume=V.
+    path = tmp_path / "case.json"
+    path.write_text(json.dumps(apply_settings(copy.deepcopy(TINY_RESERVOIR),
+                                              ["numerics.duration=0.8"])))
+    common = ["--between", "7.6:8.4", "--max-elevation", "8.6", "--tolerance", "0.2",
+              "--grid", "3", "--name", "vol"]
+    p = cli(server, "safe-level", str(path), *common, "--vary", "slide.volume=0.4,0.6",
+            "--out", str(tmp_path / "sl"), "--no-progress")
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert "== slide.volume=0.4\n" in p.stdout and "== slide.volume=0.6\n" in p.stdout
+    assert "highest safe water level by slide.volume (the wave at or below 8.6 m):" in p.stdout
+    rows = list(csv.DictReader(open(tmp_path / "sl" / "safe-levels.csv")))
+    assert [float(r["slide.volume"]) for r in rows] == [0.4, 0.6]
+    for r in rows:
+        tag = f"slide.volume{float(r['slide.volume']):g}"
+        assert r["search"] == f"vol-{tag}"
+        assert (tmp_path / "sl" / tag / "safe-level.md").exists()
+        line = f"  slide.volume={float(r['slide.volume']):g}: "
+        assert line in p.stdout, p.stdout
+        # The same search alone: the same answer, from the same (reused) runs.
+        alone = json.loads(cli(server, "safe-level", str(path), *common[:-1], r["search"],
+                               "--set", f"slide.volume={r['slide.volume']}", "--json").stdout)
+        want = "" if alone["safe_level"] is None else repr(alone["safe_level"])
+        assert r["safe_level"] == want, (r, alone["safe_level"])
+    j = json.loads(cli(server, "safe-level", str(path), *common, "--vary",
+                       "slide.volume=0.4,0.6", "--json").stdout)
+    assert [t["slide.volume"] for t in j["table"]] == [0.4, 0.6]
+    assert [s_["result"]["search"] for s_ in j["searches"]] == ["vol-slide.volume0.4",
+                                                                "vol-slide.volume0.6"]
+    bad = cli(server, "safe-level", str(path), *common, "--vary", "water_level=7.7,7.8")
+    assert bad.returncode == 2 and "the filling level is what safe-level searches" in bad.stderr
+
+
 def test_cli_safe_level_on_a_still_lake(server, tmp_path):
     # No slide: the water on the bank stands at the filling level, so the
     # highest level at or below 8.0 m is 8.0 m to within a particle (dx = 0.05 m)
