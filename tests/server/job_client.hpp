@@ -18,7 +18,8 @@
 
 namespace slidewave::testing {
 
-// A dam break that takes about a second of wall time per 0.3 s simulated.
+// A dam break that takes about 0.8 s of wall time per simulated second on an
+// idle machine of this kind (measured 2026-12-24; 10 s ran in about 8 s).
 inline v1::Scenario smallCase(double duration = 0.3) {
   v1::Scenario s;
   const std::string json = R"({
