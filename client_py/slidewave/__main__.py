@@ -134,6 +134,10 @@ def _out(args, obj, text: str) -> None:
     print(json.dumps(obj, indent=2) if args.json else text, flush=True)
 
 
+def _say_on_stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
 def _named(names: list, k: int, kind: str) -> str:
     """A probe's name from the summary; a server before probe names gave none."""
     return names[k] if k < len(names) else f"{kind}{k}"
@@ -256,7 +260,7 @@ def _reconnecting(say=None):
         text = (f"slidewave: lost the server ({why}); reconnecting, for up to "
                 f"{RECONNECT_FOR:.0f} s" if away == 0.0 else
                 f"slidewave: the server is still away after {away:.0f} s; reconnecting")
-        (say or (lambda t: print(t, file=sys.stderr, flush=True)))(text)
+        (say or _say_on_stderr)(text)
 
     return note
 
@@ -269,79 +273,94 @@ WAITING_REPEAT = 600.0
 PLACE_EVERY = 60.0
 
 
-def _say_waiting(c, job_id: str, say, every: float = WAITING_POLL):
-    """While a job is followed, asks for it every `every` s (the first time
-    `every` s after the start: a job that starts at once says nothing) and
-    says why the server holds it back (Job.waiting: a full data directory, a
-    Slurm batch job that Slurm has not started) when that changes, and again
-    every WAITING_REPEAT s while it stays; and a queued job's place in the
-    queue, then its new place at most every PLACE_EVERY s: the job's event
-    stream is silent meanwhile. Returns a function that stops it."""
+class _Poller:
+    """Calls `poll()` every `every` s (the first time `every` s after the
+    start) in a daemon thread until stopped: by calling it, or at the end of
+    a `with` block. A poll that fails (the server away) is skipped: the
+    followers say when the server is away."""
+
+    def __init__(self, every: float, poll, name: str):
+        self._stop = threading.Event()
+
+        def run() -> None:
+            while not self._stop.wait(every):
+                try:
+                    poll(self._stop.is_set)
+                except Exception:  # noqa: BLE001 - the next poll tries again
+                    continue
+
+        threading.Thread(target=run, name=name, daemon=True).start()
+
+    def __call__(self) -> None:
+        self._stop.set()
+
+    def __enter__(self) -> "_Poller":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+
+
+def _reason_key(why: str) -> str:
+    """A waiting reason less its numbers (seconds, bytes, how long): the
+    same reason with other numbers in it is not news."""
     import re
 
-    stop = threading.Event()
-
-    def run() -> None:
-        said, said_at = "", -math.inf
-        place, place_at = None, -math.inf
-        while not stop.wait(every):
-            try:
-                job = c.get(job_id, retry=False)
-            except Exception:  # the watch says when the server is away
-                continue
-            why, now = job.waiting, time.monotonic()
-            # The same reason with other numbers in it (seconds, bytes) is
-            # not news.
-            key = re.sub(r"[0-9][0-9.]*", "#", re.sub(r"\(for [^)]*\)", "", why))
-            if stop.is_set():
-                return
-            if why and (key != said or now - said_at >= WAITING_REPEAT):
-                say(f"slidewave: job {job_id} waits: {why}")
-                said_at = now
-            said = key
-            if job.state != "QUEUED" or why:
-                place = None
-            elif job.queue_position != place and (place is None or now - place_at >= PLACE_EVERY):
-                say(f"slidewave: job {job_id} is queued: {_place_text(job.queue_position)}")
-                place, place_at = job.queue_position, now
-
-    threading.Thread(target=run, name="slidewave-waiting", daemon=True).start()
-    return stop.set
+    return re.sub(r"[0-9][0-9.]*", "#", re.sub(r"\(for [^)]*\)", "", why))
 
 
-def _say_runs_waiting(c, label: str, say, every: float = 2 * WAITING_POLL):
+def _say_waiting(c, job_id: str, say, every: float = WAITING_POLL) -> _Poller:
+    """While a job is followed, asks for it every `every` s (a job that starts
+    at once says nothing) and says why the server holds it back (Job.waiting:
+    a full data directory, a Slurm batch job that Slurm has not started) when
+    that changes, and again every WAITING_REPEAT s while it stays; and a
+    queued job's place in the queue, then its new place at most every
+    PLACE_EVERY s: the job's event stream is silent meanwhile."""
+    said, said_at, place, place_at = "", -math.inf, None, -math.inf
+
+    def poll(stopped) -> None:
+        nonlocal said, said_at, place, place_at
+        job = c.get(job_id, retry=False)
+        why, key, now = job.waiting, _reason_key(job.waiting), time.monotonic()
+        if stopped():
+            return
+        if why and (key != said or now - said_at >= WAITING_REPEAT):
+            say(f"slidewave: job {job_id} waits: {why}")
+            said_at = now
+        said = key
+        if job.state != "QUEUED" or why:
+            place = None
+        elif job.queue_position != place and (place is None or now - place_at >= PLACE_EVERY):
+            say(f"slidewave: job {job_id} is queued: {_place_text(job.queue_position)}")
+            place, place_at = job.queue_position, now
+
+    return _Poller(every, poll, "slidewave-waiting")
+
+
+def _say_runs_waiting(c, label: str, say, every: float = 2 * WAITING_POLL) -> _Poller:
     """_say_waiting for the runs of a sweep or search (the jobs with `label`,
     one ListJobs call every `every` s): why they are held back, each reason
     with how many runs it holds, when that changes and every WAITING_REPEAT s
-    while it stays. Returns a function that stops it."""
-    import re
+    while it stays."""
+    said, said_at = None, -math.inf
 
-    stop = threading.Event()
+    def poll(stopped) -> None:
+        nonlocal said, said_at
+        reasons: dict[str, list[str]] = {}
+        for j in c.list(label=label, retry=False):
+            if j.waiting and j.state in ("QUEUED", "RUNNING"):
+                reasons.setdefault(_reason_key(j.waiting), []).append(j.waiting)
+        keys, now = sorted(reasons), time.monotonic()
+        if stopped():
+            return
+        if keys and (keys != said or now - said_at >= WAITING_REPEAT):
+            for k in keys:
+                n = len(reasons[k])
+                say(f"slidewave: {n} run{'s wait' if n > 1 else ' waits'}: {reasons[k][0]}")
+            said_at = now
+        said = keys
 
-    def run() -> None:
-        said, said_at = None, -math.inf
-        while not stop.wait(every):
-            try:
-                jobs = c.list(label=label, retry=False)
-            except Exception:  # the followers say when the server is away
-                continue
-            reasons: dict[str, list[str]] = {}
-            for j in jobs:
-                if j.waiting and j.state in ("QUEUED", "RUNNING"):
-                    key = re.sub(r"[0-9][0-9.]*", "#", re.sub(r"\(for [^)]*\)", "", j.waiting))
-                    reasons.setdefault(key, []).append(j.waiting)
-            keys, now = sorted(reasons), time.monotonic()
-            if stop.is_set():
-                return
-            if keys and (keys != said or now - said_at >= WAITING_REPEAT):
-                for k in keys:
-                    n = len(reasons[k])
-                    say(f"slidewave: {n} run{'s wait' if n > 1 else ' waits'}: {reasons[k][0]}")
-                said_at = now
-            said = keys
-
-    threading.Thread(target=run, name="slidewave-runs-waiting", daemon=True).start()
-    return stop.set
+    return _Poller(every, poll, "slidewave-runs-waiting")
 
 
 def _follow(c, job_id: str, args, show_events: bool = False) -> object:
@@ -351,13 +370,9 @@ def _follow(c, job_id: str, args, show_events: bool = False) -> object:
     bar, runup = None, -math.inf
 
     def say(text: str) -> None:
-        if bar is not None:
-            bar.say(text)
-        else:
-            print(text, file=sys.stderr, flush=True)
+        (bar.say if bar is not None else _say_on_stderr)(text)
 
-    stop_saying = _say_waiting(c, job_id, say)
-    try:
+    with _say_waiting(c, job_id, say):
         for ev in c.watch(job_id, on_reconnect=_reconnecting(say)):
             if args.json and show_events:
                 print(json.dumps(_event_dict(ev)), flush=True)
@@ -381,8 +396,6 @@ def _follow(c, job_id: str, args, show_events: bool = False) -> object:
                 # Back in the queue after it ran (a full disk, a server stopping):
                 # why, since its progress starts again from its last checkpoint.
                 bar.say(f"job {job_id}: back in the queue: {ev.state.reason}")
-    finally:
-        stop_saying()
     if bar is not None:
         bar.close()
     return c.get(job_id)
@@ -487,12 +500,9 @@ def cmd_validate(args) -> int:
 def cmd_watch(args) -> int:
     c = _client(args)
     if args.json or args.events:
-        stop_saying = _say_waiting(c, args.job, lambda t: print(t, file=sys.stderr, flush=True))
-        try:
+        with _say_waiting(c, args.job, _say_on_stderr):
             for ev in c.watch(args.job, from_seq=args.from_seq):  # _client's on_reconnect
                 print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
-        finally:
-            stop_saying()
         return _exit_for(c.get(args.job))
     _follow(c, args.job, args, show_events=False)
     job, sc = c.with_scenario(args.job)
@@ -578,15 +588,12 @@ def cmd_info(args) -> int:
     c = _client(args)
     if args.wait > 0:
         c.wait_ready(args.wait)  # ServerUnavailable (exit 3) if it never answers
-    from slidewave.errors import SlidewaveError
+    info = _server_info_or_none(c)
+    if info is None:
+        from slidewave.errors import SlidewaveError
 
-    try:
-        info = c.server_info()
-    except SlidewaveError as e:
-        if e.code != "UNIMPLEMENTED":
-            raise
-        raise SlidewaveError(e.code, f"the server at {args.server} is older than GetServerInfo "
-                                     "(2026-12-24): it cannot say") from None
+        raise SlidewaveError("UNIMPLEMENTED", f"the server at {args.server} is older than "
+                                              "GetServerInfo (2026-12-24): it cannot say")
     _out(args, info.to_dict(), _info_text(info, args.server))
     return EXIT_OK
 
@@ -907,14 +914,28 @@ def _finished_if_cancelled(c, job, sc: dict, request_id: str, labels: dict, say)
     return job
 
 
-def _sweep_report(sweep_id: str, args, base: dict, names: list[str], rows: list[dict],
-                  builds: list[str]) -> str:
-    """sweep.md: the sweep as a record for the file (what was varied, every
-    run with its job id, the figure, the build), in Markdown."""
+def _record_case(args, base: dict) -> str:
+    """A record's (sweep.md, safe-level.md) line naming the case it ran."""
+    return (f"- Case: `{args.case}` (scenario \"{base.get('name', '')}\")"
+            + (", with " + ", ".join(f"`--set {x}`" for x in args.set) if args.set else ""))
+
+
+def _record_signature(builds: list[str]) -> str:
+    """A record's last line: the server builds that computed it, the client
+    that wrote it, and when."""
     import datetime
 
     from slidewave import __version__ as client_version
 
+    return (f"Computed by slidewave-server {', '.join(builds) or '(build not reported)'}; "
+            f"written by the slidewave client {client_version} on "
+            f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC.")
+
+
+def _sweep_report(sweep_id: str, args, base: dict, names: list[str], rows: list[dict],
+                  builds: list[str]) -> str:
+    """sweep.md: the sweep as a record for the file (what was varied, every
+    run with its job id, the figure, the build), in Markdown."""
     def num(v, fmt):
         return "-" if v is None else format(v, fmt)
 
@@ -923,8 +944,7 @@ def _sweep_report(sweep_id: str, args, base: dict, names: list[str], rows: list[
                                                                  else []) + ["overtopping (m2/m)",
                                                                              "job"]
     lines = [f"# Sweep {sweep_id}", "",
-             f"- Case: `{args.case}` (scenario \"{base.get('name', '')}\")"
-             + (", with " + ", ".join(f"`--set {x}`" for x in args.set) if args.set else ""),
+             _record_case(args, base),
              "- Varied: " + "; ".join(f"`--vary {v}`" for v in args.vary)
              + f" ({len(rows)} runs).",
              f"- Resolution: dx = {base.get('numerics', {}).get('dx', 0):g} m, "
@@ -947,9 +967,7 @@ def _sweep_report(sweep_id: str, args, base: dict, names: list[str], rows: list[
         lines += [f"{len(failed)} run{'s' if len(failed) > 1 else ''} did not succeed: "
                   + ", ".join(f"`{r['job']}` {r['status']}" for r in failed)
                   + " (`slidewave status JOB` says why).", ""]
-    lines += [f"Computed by slidewave-server {', '.join(builds) or '(build not reported)'}; "
-              f"written by the slidewave client {client_version} on "
-              f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC.", ""]
+    lines += [_record_signature(builds), ""]
     return "\n".join(lines)
 
 
@@ -1078,8 +1096,7 @@ def cmd_sweep(args) -> int:
 
     feeder = _QueueFeeder(c, say_locked, tick)
     threads = []
-    stop_saying = _say_runs_waiting(c, f"sweep={sweep_id}", say_locked)
-    try:
+    with _say_runs_waiting(c, f"sweep={sweep_id}", say_locked):
         for combo, sc in cases:
             rid = f"{sweep_id}-" + "-".join(f"{v:g}" for v in combo)
             rid = rid[:64].replace("+", "")
@@ -1096,8 +1113,6 @@ def cmd_sweep(args) -> int:
         while any(t.is_alive() for t in threads):
             tick()
             time.sleep(0.2)
-    finally:
-        stop_saying()
     bar.update_to(sum(done_t.values()))
     bar.close()
 
@@ -1175,13 +1190,10 @@ def cmd_run(args) -> int:
     # --json: JSON lines, each event as `watch --json` prints it, then the
     # finished job: {"kind": "job", "job": {...}, "result": path or null}.
     # Why it waits, while it does, goes to stderr.
-    stop_saying = _say_waiting(c, job.id, lambda t: print(t, file=sys.stderr, flush=True))
-    try:
+    with _say_waiting(c, job.id, _say_on_stderr):
         for ev in c.watch(job.id):  # _client's on_reconnect says a lost server
             if not args.quiet or ev.kind == "state":
                 print(json.dumps(_event_dict(ev)) if args.json else _event_text(ev), flush=True)
-    finally:
-        stop_saying()
     job, sc = c.with_scenario(job.id)
     if not args.json:
         print(_job_text(job, sc))
@@ -1241,10 +1253,6 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
                        builds: list[str]) -> str:
     """safe-level.md: the search as a record for the file (what was asked,
     the answer, every run, what the answer rests on), in Markdown."""
-    import datetime
-
-    from slidewave import __version__ as client_version
-
     runup = base["probes"]["runup"][0]
     bank = runup.get("name") or runup.get("bank") or "the first run-up probe"
     num = base.get("numerics", {})
@@ -1258,8 +1266,7 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
         answer = (f"**Highest safe filling level: {r.safe_level:.3f} m a.s.l.** (unsafe at "
                   f"{r.unsafe_level:.3f} m).")
     lines = [f"# Highest safe filling level: {search_id}", "",
-             f"- Case: `{args.case}` (scenario \"{base.get('name', '')}\")"
-             + (", with " + ", ".join(f"`--set {x}`" for x in args.set) if args.set else ""),
+             _record_case(args, base),
              f"- The wave must stay at or below {limit}.",
              f"- Searched: `site.water_level` from {r.lo:g} to {r.hi:g} m, to {r.tolerance:g} m "
              f"({args.grid} levels first, then bisection); {len(r.evaluations)} runs.",
@@ -1302,9 +1309,7 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
               "3D geometry and the uncertainty of the slide's volume and rheology.",
               "- Every run is a job on the server, with its HDF5 result "
               "(`slidewave download JOB`) and its scenario (`slidewave scenario JOB`).", "",
-              f"Computed by slidewave-server {', '.join(builds) or '(build not reported)'}; "
-              f"written by the slidewave client {client_version} on "
-              f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC.", ""]
+              _record_signature(builds), ""]
     return "\n".join(lines)
 
 
@@ -1531,7 +1536,7 @@ def _safe_level(args) -> int:
             raise LevelRefused("\n".join(refused))
         return run_levels(levels)
 
-    feeder = _QueueFeeder(c, lambda line: print(line, file=sys.stderr, flush=True))
+    feeder = _QueueFeeder(c, _say_on_stderr)
 
     def run_levels(levels: list[float], dx: float | None = None) -> list[Evaluation]:
         # All at once: a server with several slots runs them side by side
@@ -1549,8 +1554,7 @@ def _safe_level(args) -> int:
                   enabled=not args.no_progress)
         told = _reconnecting(bar.say)
         out, done = [], 0.0
-        stop_saying = _say_runs_waiting(c, f"safe-level={search_id}", bar.say)
-        try:
+        with _say_runs_waiting(c, f"safe-level={search_id}", bar.say):
             for level, sc, job, duration in runs:
                 job = c.wait(job.id, progress=lambda p: bar.update_to(done + p.simulated_time),
                              on_reconnect=told)
@@ -1569,8 +1573,6 @@ def _safe_level(args) -> int:
                                                    args.max_elevation, args.no_overtopping)
                 out.append(Evaluation(level, elevation, over, safe, job.id, job.state,
                                       round(over / (spacing * spacing), 3), capped_at, undecided))
-        finally:
-            stop_saying()
         bar.close()
         if not args.json:
             for e in out:
@@ -1653,12 +1655,12 @@ def _safe_level(args) -> int:
         files = _write_safe_level(r, out_dir, search_id, args,
                                   _safe_level_report(r, search_id, args, base, confirmation,
                                                      confirm_dx, builds))
-    if args.json:
-        extra = {}
-        if confirmation is not None:
-            extra["confirmation"] = dict(confirmation.__dict__, dx=confirm_dx)
-        _emit(args, dict(r.to_dict(), search=search_id, **files, **extra))
-    else:
+    result = dict(r.to_dict(), search=search_id, **files)
+    if confirmation is not None:
+        result["confirmation"] = dict(confirmation.__dict__, dx=confirm_dx)
+    if args.json or getattr(args, "collect", None) is not None:  # --vary's table: these
+        _emit(args, result)
+    if not args.json:
         if r.safe_level is None:
             first = min(r.evaluations, key=lambda e: e.level)
             why = []
@@ -1704,10 +1706,6 @@ def _safe_level(args) -> int:
                       f"{lo:g}:{r.safe_level:.6g}")
         elif confirm_dx is not None:
             print("nothing to confirm (no safe level)")
-    if getattr(args, "collect", None) is not None and not args.json:
-        args.collect.append(dict(r.to_dict(), search=search_id, **files,
-                                 confirmation=None if confirmation is None else
-                                 dict(confirmation.__dict__, dx=confirm_dx)))
     if confirmation is not None and not confirmation.safe:
         return EXIT_UNCONFIRMED
     return EXIT_OK

@@ -311,6 +311,14 @@ std::string SlurmQueue::waiting(const std::string& job) {
   return text;
 }
 
+std::string SlurmQueue::pendingReason(const std::string& job) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto f = follows_.find(job);
+  if (f == follows_.end()) return "";
+  const auto a = answer_.find(f->second);
+  return a != answer_.end() && a->second.state == "PENDING" ? a->second.reason : "";
+}
+
 int SlurmQueue::pending() {
   std::lock_guard<std::mutex> lock(mu_);
   int n = 0;
@@ -321,47 +329,63 @@ int SlurmQueue::pending() {
   return n;
 }
 
-bool slurmReasonNeedsAnAdmin(const std::string& waiting) {
-  for (const char* code :
-       {": PartitionTimeLimit", ": PartitionNodeLimit", ": BadConstraints", ": InvalidAccount",
-        ": InvalidQOS", ": PartitionDown", ": PartitionInactive", ": JobHeldAdmin"})
-    if (waiting.find(code) != std::string::npos) return true;
-  return false;
+namespace {
+
+// What a pending job's Slurm reason code means, and whether only an operator
+// can clear it (the request or the partition must change): Slurm's "Job
+// Reason Codes".
+struct ReasonCode {
+  const char* means;
+  bool needs_an_admin;
+};
+
+const ReasonCode* reasonCode(const std::string& reason) {
+  // The code is the first word: "ReqNodeNotAvail, UnavailableNodes:n[1-4]"
+  // is ReqNodeNotAvail.
+  const std::string c = reason.substr(0, reason.find_first_of(", ("));
+  static const std::map<std::string, ReasonCode> kCodes = {
+      {"None", {"not yet looked at by Slurm's scheduler", false}},
+      {"Resources", {"the cores or nodes it asks for are in use by other jobs", false}},
+      {"Priority", {"jobs of higher priority go first", false}},
+      {"Dependency", {"it waits for another job", false}},
+      {"BeginTime", {"its earliest start time has not come", false}},
+      {"JobHeldUser", {"held by a user (scontrol release)", false}},
+      {"JobHeldAdmin", {"held by an administrator (scontrol release)", true}},
+      {"PartitionDown", {"its partition is down", true}},
+      {"PartitionInactive", {"its partition is inactive", true}},
+      {"PartitionTimeLimit",
+       {"its time limit (--slurm-time) is above its partition's: it starts only when either "
+        "changes",
+        true}},
+      {"PartitionNodeLimit", {"it asks for more nodes than its partition allows", true}},
+      {"ReqNodeNotAvail", {"a node it needs is down, drained or reserved", false}},
+      {"NodeDown", {"a node it needs is down", false}},
+      {"Reservation", {"it waits for its advanced reservation", false}},
+      {"BadConstraints",
+       {"no node has what it asks for (--slurm-cpus, memory): it starts only when the request "
+        "or the nodes change",
+        true}},
+      {"InvalidAccount", {"its account is invalid", true}},
+      {"InvalidQOS", {"its QOS is invalid", true}},
+  };
+  if (const auto it = kCodes.find(c); it != kCodes.end()) return &it->second;
+  static const ReasonCode kLimit{"a limit of its account or QOS is reached", false};
+  for (const char* prefix : {"AssocGrp", "AssocMax", "QOSGrp", "QOSMax"})
+    if (c.rfind(prefix, 0) == 0) return &kLimit;
+  if (c.rfind("Max", 0) == 0 && c.find("PerAccount") != std::string::npos) return &kLimit;
+  return nullptr;
 }
 
-std::string slurmReasonText(const std::string& code) {
-  // The code's first word: "ReqNodeNotAvail, UnavailableNodes:n[1-4]" is
-  // ReqNodeNotAvail.
-  const std::string c = code.substr(0, code.find_first_of(", ("));
-  static const std::map<std::string, std::string> kMeans = {
-      {"None", "not yet looked at by Slurm's scheduler"},
-      {"Resources", "the cores or nodes it asks for are in use by other jobs"},
-      {"Priority", "jobs of higher priority go first"},
-      {"Dependency", "it waits for another job"},
-      {"BeginTime", "its earliest start time has not come"},
-      {"JobHeldUser", "held by a user (scontrol release)"},
-      {"JobHeldAdmin", "held by an administrator (scontrol release)"},
-      {"PartitionDown", "its partition is down"},
-      {"PartitionInactive", "its partition is inactive"},
-      {"PartitionTimeLimit",
-       "its time limit (--slurm-time) is above its partition's: it starts only when either "
-       "changes"},
-      {"PartitionNodeLimit", "it asks for more nodes than its partition allows"},
-      {"ReqNodeNotAvail", "a node it needs is down, drained or reserved"},
-      {"NodeDown", "a node it needs is down"},
-      {"Reservation", "it waits for its advanced reservation"},
-      {"BadConstraints",
-       "no node has what it asks for (--slurm-cpus, memory): it starts only when the request or "
-       "the nodes change"},
-      {"InvalidAccount", "its account is invalid"},
-      {"InvalidQOS", "its QOS is invalid"},
-  };
-  if (const auto it = kMeans.find(c); it != kMeans.end()) return it->second;
-  for (const char* prefix : {"AssocGrp", "AssocMax", "QOSGrp", "QOSMax"})
-    if (c.rfind(prefix, 0) == 0) return "a limit of its account or QOS is reached";
-  if (c.rfind("Max", 0) == 0 && c.find("PerAccount") != std::string::npos)
-    return "a limit of its account or QOS is reached";
-  return "";
+}  // namespace
+
+bool slurmReasonNeedsAnAdmin(const std::string& reason) {
+  const ReasonCode* r = reasonCode(reason);
+  return r != nullptr && r->needs_an_admin;
+}
+
+std::string slurmReasonText(const std::string& reason) {
+  const ReasonCode* r = reasonCode(reason);
+  return r != nullptr ? r->means : "";
 }
 
 SlurmJob::Alive SlurmJob::alive() { return queue_.state(batch_); }
@@ -585,9 +609,9 @@ SlurmOutcome SlurmJob::run(const v1::Scenario& scenario, const std::atomic<bool>
       }
       // Pending for a reason that does not clear by itself (a request the
       // partition cannot meet): the operator must act; said once per batch job.
-      if (const std::string why = queue_.waiting(id_);
-          !why.empty() && stuck_said_ != batch_ && slurmReasonNeedsAnAdmin(why)) {
-        log("job " + id_ + ": " + why + " (the job holds one of --slots meanwhile)");
+      if (stuck_said_ != batch_ && slurmReasonNeedsAnAdmin(queue_.pendingReason(id_))) {
+        log("job " + id_ + ": " + queue_.waiting(id_) +
+            " (the job holds one of --slots meanwhile)");
         stuck_said_ = batch_;
       }
       if (a == Alive::kNo) {

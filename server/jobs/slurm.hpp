@@ -89,6 +89,8 @@ class SlurmQueue {
   // answer ("" unless Slurm lists it PENDING): its id, how long it has been
   // pending, Slurm's reason code and what the code means.
   std::string waiting(const std::string& job);
+  // The same job's Slurm reason as squeue gave it ("" unless PENDING).
+  std::string pendingReason(const std::string& job);
   // The server jobs whose batch job Slurm lists PENDING.
   int pending();
 
@@ -110,13 +112,14 @@ class SlurmQueue {
   std::map<std::string, Clock::time_point> pending_since_;  // batch job: first seen PENDING
 };
 
-// What a Slurm reason code for a pending job means, in a few words ("" for a
-// code not known here); from Slurm's "Job Reason Codes".
-std::string slurmReasonText(const std::string& code);
-// Whether a SlurmQueue::waiting text names a reason that does not clear by
-// itself (PartitionTimeLimit, BadConstraints, a partition down, ...): the
-// server logs it, since only an administrator (or new --slurm-* options) helps.
-bool slurmReasonNeedsAnAdmin(const std::string& waiting);
+// What a Slurm reason for a pending job (its code, maybe with details after
+// it) means, in a few words ("" for a code not known here); from Slurm's "Job
+// Reason Codes".
+std::string slurmReasonText(const std::string& reason);
+// Whether that reason does not clear by itself (PartitionTimeLimit,
+// BadConstraints, a partition down, ...): the server logs it, since only an
+// administrator (or new --slurm-* options) helps.
+bool slurmReasonNeedsAnAdmin(const std::string& reason);
 
 class SlurmJob {
  public:

@@ -242,11 +242,11 @@ TEST(SlurmQueue, APendingBatchJobsReasonIsItsJobsWaiting) {
   EXPECT_EQ(queue.waiting("ja"), "");
   EXPECT_EQ(queue.pending(), 1);
   EXPECT_NE(slurmReasonText("PartitionTimeLimit").find("--slurm-time"), std::string::npos);
-  EXPECT_FALSE(slurmReasonNeedsAnAdmin(queue.waiting("jc")));  // a QOS limit clears as jobs end
-  EXPECT_TRUE(slurmReasonNeedsAnAdmin(
-      "its Slurm batch job 10 is pending (for 3 s): PartitionTimeLimit, its time limit ..."));
-  EXPECT_FALSE(slurmReasonNeedsAnAdmin(
-      "its Slurm batch job 10 is pending (for 3 s): Resources, the cores or nodes ..."));
+  EXPECT_EQ(queue.pendingReason("jc"), "QOSMaxJobsPerUserLimit");
+  EXPECT_EQ(queue.pendingReason("jb"), "");                          // running
+  EXPECT_FALSE(slurmReasonNeedsAnAdmin(queue.pendingReason("jc")));  // clears as jobs end
+  EXPECT_TRUE(slurmReasonNeedsAnAdmin("PartitionTimeLimit"));
+  EXPECT_FALSE(slurmReasonNeedsAnAdmin("Resources"));
   EXPECT_EQ(slurmReasonText("SomethingNew"), "");
   std::filesystem::remove_all(dir);
 }
