@@ -20,10 +20,21 @@ endif()
 option(SLIDEWAVE_NATIVE "Tune for the build machine (-march=native)" OFF)
 option(SLIDEWAVE_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SLIDEWAVE_BUILD_BENCH "Build slidewave-bench" ON)
+# A checked build for the tests: "address,undefined" or "thread" (docs/performance.md is
+# not about these builds; they are 2-10 times slower). Every error is fatal, so that a
+# test run under a sanitizer fails on the first report instead of printing it and passing.
+set(SLIDEWAVE_SANITIZE "" CACHE STRING "Sanitizers to build with (-fsanitize=...), e.g. address,undefined")
 
 add_compile_options(-Wall -Wextra)
 if(SLIDEWAVE_NATIVE)
   add_compile_options(-march=native)
+endif()
+if(SLIDEWAVE_SANITIZE)
+  # -Wno-maybe-uninitialized: g++ 12 warns inside libstdc++'s <regex> and <functional>
+  # when sanitizers are on (and only then).
+  add_compile_options(-fsanitize=${SLIDEWAVE_SANITIZE} -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g -Wno-maybe-uninitialized)
+  add_link_options(-fsanitize=${SLIDEWAVE_SANITIZE})
 endif()
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)

@@ -50,8 +50,9 @@ const char* kUsage =
     "  --data DIR               data directory (default ./slidewave-data); one server per\n"
     "                           directory (DIR/server.lock)\n"
     "  --slots N                jobs running at once (default 1)\n"
-    "  --threads-per-job N      OpenMP threads per job (default: the cores divided among\n"
-    "                           the jobs running now, re-divided as jobs start and end)\n"
+    "  --threads-per-job N      OpenMP threads per job (default: the cores, or\n"
+    "                           OMP_NUM_THREADS where set, divided among the jobs running\n"
+    "                           now, re-divided as jobs start and end)\n"
     "  --tokens FILE            bearer tokens, one 'TOKEN PRINCIPAL' per line; without it\n"
     "                           the server accepts loopback addresses only; SIGHUP\n"
     "                           reads it again\n"
@@ -334,10 +335,14 @@ int main(int argc, char** argv) {
                 data.c_str());
     std::fflush(stdout);
     // What the log's reader needs to know of this server (GetServerInfo tells clients).
-    std::fprintf(stderr, "slidewave-server: build %s, jobs %s, %d at a time, %d cores%s\n",
+    const std::string limited =
+        scheduler.threads() < scheduler.cores()
+            ? " (jobs share " + std::to_string(scheduler.threads()) + ": OMP_NUM_THREADS)"
+            : "";
+    std::fprintf(stderr, "slidewave-server: build %s, jobs %s, %d at a time, %d cores%s%s\n",
                  slidewave::buildId(),
                  scheduler.onSlurm() ? "as Slurm batch jobs" : "in this process", scheduler.slots(),
-                 scheduler.cores(), tokens.enabled() ? ", tokens required" : "");
+                 scheduler.cores(), limited.c_str(), tokens.enabled() ? ", tokens required" : "");
     for (int tick = 0; !g_stop; ++tick) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
       if (metrics && tick % 10 == 0)

@@ -31,3 +31,10 @@ target_compile_definitions(slidewave_solver PUBLIC ${HDF5_C_DEFINITIONS})
 # errno is never read: without this g++ keeps a branch to libm's sqrt (for
 # errno) after every square root in the pair loops.
 target_compile_options(slidewave_solver PUBLIC -fno-math-errno)
+
+# Under ThreadSanitizer the solver is left uninstrumented: its threads are OpenMP's, and
+# Debian's libgomp is not built with TSan (every parallel region would look raced); the
+# checked threads are the server's (tests/sanitizers/README.md). So it runs at speed.
+if(SLIDEWAVE_SANITIZE MATCHES "thread")
+  target_compile_options(slidewave_solver PRIVATE -fno-sanitize=thread)
+endif()

@@ -14,8 +14,30 @@ function(slidewave_test_suite name label timeout)
   if(label STREQUAL "server")
     set(env "OMP_WAIT_POLICY=passive")
   endif()
+  if(SLIDEWAVE_SANITIZE)  # tests/sanitizers/README.md
+    list(APPEND env
+      "ASAN_OPTIONS=fast_unwind_on_malloc=0:detect_stack_use_after_return=1"
+      "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/lsan.supp"
+      "UBSAN_OPTIONS=print_stacktrace=1"
+      # TSan's reports go to files that scripts/tsan-reports sorts into ours and
+      # those of the uninstrumented gRPC (exitcode=0: those alone fail no test).
+      "TSAN_OPTIONS=log_path=${CMAKE_BINARY_DIR}/tsan-reports/tsan:exitcode=0:ignore_noninstrumented_modules=1:second_deadlock_stack=1")
+    # Debian's libgomp is not built with TSan, whose every parallel region then
+    # looks raced: under it the server's jobs run on one thread (the server takes
+    # OMP_NUM_THREADS as its limit), and the threads checked are the server's own.
+    if(SLIDEWAVE_SANITIZE MATCHES "thread" AND label STREQUAL "server")
+      list(APPEND env "OMP_NUM_THREADS=1")
+    endif()
+  endif()
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} TIMEOUT ${timeout}
-    ENVIRONMENT "${env}" DISCOVERY_TIMEOUT 60)
+    DISCOVERY_TIMEOUT 60)
+  # The environment is set by a file CTest reads after the discovered tests: a list
+  # given to gtest_discover_tests' PROPERTIES is split into property-value pairs on
+  # the way (CMake 3.25), so that only its first variable was set (until 2026-12-24).
+  set(env_file "${CMAKE_CURRENT_BINARY_DIR}/${name}_environment.cmake")
+  file(WRITE "${env_file}"
+    "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES ENVIRONMENT \"${env}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${env_file}")
 endfunction()
 
 # Quick unit tests (seconds): label "unit".

@@ -183,12 +183,15 @@ Scheduler::Scheduler(Store& store, EventHub& hub, SchedulerOptions opts)
     : store_(store), hub_(hub), opts_(std::move(opts)), slurm_queue_(opts_.slurm.squeue) {
   if (opts_.slots < 1) opts_.slots = 1;
   cores_ = std::max(1, omp_get_num_procs());
+  // omp_get_max_threads() is OMP_NUM_THREADS where it is set (the cores otherwise):
+  // an operator's limit on the process, as slidewave-run takes it.
+  threads_ = std::max(1, std::min(cores_, omp_get_max_threads()));
   store_.setCommitListener([this] { hub_.notify(); });
 }
 
 int Scheduler::threadsPerJob() const {
   if (opts_.threads_per_job > 0) return opts_.threads_per_job;
-  return std::max(1, cores_ / std::max(1, running_count_.load()));
+  return std::max(1, threads_ / std::max(1, running_count_.load()));
 }
 
 Scheduler::~Scheduler() {
@@ -466,8 +469,9 @@ void Scheduler::runJob(const JobRecord& rec) {
     // By default a job takes its share of the cores, but no more threads than
     // its particles gain from (a 200-particle job runs 1.7 times faster on one
     // thread than on two).
-    const int worth = opts_.threads_per_job > 0 ? opts_.threads_per_job
-                                                : threadsWorthUsing(sim.particles().size(), cores_);
+    const int worth = opts_.threads_per_job > 0
+                          ? opts_.threads_per_job
+                          : threadsWorthUsing(sim.particles().size(), threads_);
     JobObserver obs(store_, rec.id, *cancel, spec.numerics.t_end,
                     [this, worth] { return std::min(threadsPerJob(), worth); });
     ObserverList list;

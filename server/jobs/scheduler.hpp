@@ -81,6 +81,8 @@ class Scheduler {
   int slots() const { return opts_.slots; }
   bool onSlurm() const { return opts_.slurm.enabled; }
   int cores() const { return cores_; }
+  // The threads the jobs share: the cores, or OMP_NUM_THREADS where it is set lower.
+  int threads() const { return threads_; }
   const std::string& jobsDir() const { return opts_.jobs_dir; }
   // The threads a running job should use now (SchedulerOptions::threads_per_job).
   int threadsPerJob() const;
@@ -140,6 +142,7 @@ class Scheduler {
   std::map<std::string, std::shared_ptr<std::atomic<bool>>> running_;
   std::atomic<int> running_count_{0};  // running_.size(), read without the lock
   int cores_ = 1;
+  int threads_ = 1;
   std::vector<std::thread> workers_;
 };
 

@@ -115,3 +115,50 @@ def test_fuzz_cases_validates_mutated_cases_and_leaves_nothing_behind(tmp_path):
     assert p.stdout.strip().endswith("fuzz-cases: 50 cases, 0 reported"), p.stdout
     assert p.stderr.splitlines() == ["50/50 cases, 0 reported"] and "\r" not in p.stderr, p.stderr
     assert not list(tmp_path.iterdir())
+
+
+# Two reports as TSan writes them (trimmed): a race between two frames of ours, and one
+# of gRPC's header code against its uninstrumented library, below one of our handlers.
+TSAN_OURS = f"""==================
+WARNING: ThreadSanitizer: data race (pid=1)
+  Read of size 8 at 0x7f by thread T13:
+    #0 slidewave::server::EventHub::generation() {ROOT}/server/jobs/scheduler.cpp:178 (slidewave-server+0x53b7d)
+    #1 slidewave::server::SimulationServiceImpl::WatchJob() {ROOT}/server/api/service.cpp:350 (slidewave-server+0x88f52)
+    #2 grpc::Server::SyncRequest::ContinueRunAfterInterception() <null> (libgrpc++.so.1.51+0xada81)
+
+  Previous write of size 8 at 0x7f by thread T14 (mutexes: write M704):
+    #0 std::function<void ()>::~function() /usr/include/c++/12/bits/std_function.h:243 (slidewave-server+0x1)
+    #1 slidewave::server::EventHub::notify() {ROOT}/server/jobs/scheduler.cpp:166 (slidewave-server+0x53ad0)
+
+SUMMARY: ThreadSanitizer: data race {ROOT}/server/jobs/scheduler.cpp:178 in slidewave::server::EventHub::generation()
+==================
+"""
+TSAN_GRPC = f"""==================
+WARNING: ThreadSanitizer: data race (pid=2)
+  Write of size 1 at 0x7b by thread T5:
+    #0 grpc::internal::InterceptorBatchMethodsImpl::SetReverse() /usr/include/grpcpp/impl/codegen/interceptor_common.h:210 (slidewave-server+0x2)
+    #1 slidewave::server::SimulationServiceImpl::GetJob() {ROOT}/server/api/service.cpp:300 (slidewave-server+0x3)
+
+  Previous write of size 1 at 0x7b by thread T6:
+    #0 <null> <null> (libgrpc++.so.1.51+0xad3f4)
+
+SUMMARY: ThreadSanitizer: data race /usr/include/grpcpp/impl/codegen/interceptor_common.h:210 in grpc::internal::InterceptorBatchMethodsImpl::SetReverse()
+==================
+"""
+
+
+def test_tsan_reports_fails_on_a_race_of_ours_and_counts_grpcs(tmp_path):
+    script = ROOT / "scripts" / "tsan-reports"
+    (tmp_path / "tsan.1").write_text(TSAN_GRPC * 3)
+    out = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "3 reports in 1 files; 0 start in our code" in out.stdout
+    assert "3 start in /usr/include/grpcpp/impl/codegen/interceptor_common.h" in out.stdout
+
+    (tmp_path / "tsan.2").write_text(TSAN_OURS)
+    out = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 1
+    assert "4 reports in 2 files; 1 start in our code" in out.stdout
+    assert "--- tsan.2" in out.stdout and "scheduler.cpp:178" in out.stdout

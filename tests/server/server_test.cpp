@@ -568,7 +568,9 @@ std::vector<int> threadsSeen(ServerProcess& srv, const std::string& id, std::int
 // running now: a lone job takes them all, two share them, and when one ends
 // the other takes them back (between steps; the results do not depend on it).
 TEST(Server, RunningJobsShareTheCoresAndALoneJobTakesThemAll) {
-  const int cores = std::max(1, omp_get_num_procs());
+  // The server's share is the cores, or OMP_NUM_THREADS where it is set lower (the
+  // test's environment is the server's: a ThreadSanitizer run sets 1).
+  const int cores = std::max(1, std::min(omp_get_num_procs(), omp_get_max_threads()));
   ServerProcess srv(dataDir("share"), {"--slots", "2"});
   // 3,200 particles: enough for every core of a small machine (600 per thread).
   v1::Scenario big = smallCase(60.0);
@@ -613,8 +615,32 @@ TEST(Server, ASmallJobRunsOnOneThreadUnlessTold) {
     return t.empty() ? 0 : t.back();
   };
   EXPECT_EQ(threadsOfALoneSmallJob("small-threads", {"--slots", "1"}), 1);
+#if defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "two OpenMP threads: libgomp is not built with ThreadSanitizer";
+#endif
   EXPECT_EQ(
       threadsOfALoneSmallJob("small-threads-told", {"--slots", "1", "--threads-per-job", "2"}), 2);
+}
+
+// OMP_NUM_THREADS limits the threads the server's jobs share, as it limits
+// slidewave-run's (before 2026-12-24 the server took every core whatever it said);
+// GetServerInfo still says the cores there are.
+TEST(Server, OmpNumThreadsLimitsTheThreadsItsJobsShare) {
+  const int cores = omp_get_num_procs();
+  if (cores < 2) GTEST_SKIP() << "needs 2 cores to tell 1 thread from all of them";
+  ServerProcess srv(dataDir("omp-limit"), {"--slots", "1"}, nullptr, {"OMP_NUM_THREADS=1"});
+  v1::Scenario big = smallCase(60.0);  // 3,200 particles: worth every core alone
+  big.mutable_numerics()->set_dx(0.0025);
+  const v1::Job job = submit(srv, big, "limited");
+  ASSERT_EQ(waitState(srv, job.id(), v1::RUNNING, 20), v1::RUNNING);
+  const std::vector<int> t = threadsSeen(srv, job.id(), 0, 2.5);
+  ASSERT_FALSE(t.empty());
+  EXPECT_EQ(t.back(), 1);
+  EXPECT_TRUE(cancelJob(srv, job.id()));
+  grpc::ClientContext ctx;
+  v1::ServerInfo info;
+  ASSERT_TRUE(srv.stub().GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info).ok());
+  EXPECT_EQ(info.cores(), cores);
 }
 
 TEST(Server, ADivergingJobFailsAndTheServerLivesOn) {
@@ -693,28 +719,33 @@ TEST(Server, ARunningJobsMaximaSoFarAreThoseOfItsWholeLog) {
   EXPECT_FALSE(now.summary().max_runup_size());
 
   srv.restart();  // kill -9, then the same data directory: the job runs again
-  double resumed_from = -1.0;
-  for (int k = 0; k < 600 && resumed_from < 0.0; ++k) {
+  // The second run resumes from the first's checkpoint, or from t = 0 when the first
+  // wrote none (a slow machine, a sanitizer build): so the runs are told apart by
+  // their place in the log, not by time.
+  std::size_t requeued_at = 0, resumed_at = 0;
+  for (int k = 0; k < 600 && resumed_at == 0; ++k) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     now = get(srv, job.id());
     if (now.state() != v1::RUNNING || !now.has_so_far()) continue;
     evs = eventsUpTo(srv, job.id(), now.last_seq());
-    bool requeued = false;
-    for (const auto& ev : evs) {
+    for (std::size_t i = 0; i < evs.size() && resumed_at == 0; ++i) {
+      const auto& ev = evs[i];
       if (ev.has_state() && ev.state().state() == v1::QUEUED &&
           ev.state().reason().find("restarted") != std::string::npos)
-        requeued = true;
-      if (requeued && ev.has_sample()) {
-        resumed_from = ev.sample().time();
-        break;
-      }
+        requeued_at = i;
+      if (requeued_at != 0 && ev.has_sample()) resumed_at = i;
     }
   }
-  ASSERT_GT(resumed_from, 0.0) << "no sample of the second run seen while it ran";
+  ASSERT_GT(resumed_at, 0u) << "no sample of the second run seen while it ran";
   const auto [all, all_t] = runupMax(evs);
   EXPECT_EQ(now.so_far().max_runup(0), all);
   EXPECT_EQ(now.so_far().max_runup_time(0), all_t);
-  EXPECT_LT(all_t, resumed_from);  // the first run's maximum, read back from the log
+  // The first run's maximum, read back from the log: the first time it was reached
+  // is among the samples before the restart.
+  std::size_t max_at = 0;
+  while (max_at < evs.size() && !(evs[max_at].has_sample() && evs[max_at].sample().runup(0) == all))
+    ++max_at;
+  EXPECT_LT(max_at, requeued_at);
   watch(srv, job.id());
   const v1::Job done = get(srv, job.id());
   EXPECT_EQ(done.state(), v1::SUCCEEDED);
