@@ -17,6 +17,16 @@ spec:
         - name: server
           image: slidewave:latest
           args: ["--listen", "0.0.0.0:50051", "--tokens", "/etc/slidewave/tokens"]
+          # The jobs' threads follow the CPU limit: a CPU quota does not change the cores
+          # the process sees (a 64-core node shows 64), and the server takes
+          # OMP_NUM_THREADS as its limit (docs/service.md).
+          resources:
+            requests: {cpu: "2", memory: 4Gi}
+            limits: {cpu: "2", memory: 8Gi}
+          env:
+            - name: OMP_NUM_THREADS
+              valueFrom:
+                resourceFieldRef: {resource: limits.cpu, divisor: "1"}
           ports:
             - {name: grpc, containerPort: 50051}
           readinessProbe:

@@ -68,6 +68,10 @@ def test_the_yaml_files_parse_and_name_the_image_and_port_the_dockerfile_gives()
     assert args[args.index("--tokens") + 1].startswith("/etc/slidewave/")
     flags = server_flags()
     assert {a for a in args if a.startswith("--")} <= flags, args
+    # The jobs' threads follow the CPU limit (a quota does not change the cores seen).
+    env = {e["name"]: e for e in container["env"]}
+    assert env["OMP_NUM_THREADS"]["valueFrom"]["resourceFieldRef"]["resource"] == "limits.cpu"
+    assert str(service["cpus"]) == service["environment"]["OMP_NUM_THREADS"]
 
 
 def test_the_dockerfile_builds_the_binaries_it_copies_and_runs_the_server_with_real_flags():
