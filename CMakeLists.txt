@@ -20,9 +20,9 @@ endif()
 option(SLIDEWAVE_NATIVE "Tune for the build machine (-march=native)" OFF)
 option(SLIDEWAVE_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SLIDEWAVE_BUILD_BENCH "Build slidewave-bench" ON)
-# A checked build for the tests: "address,undefined" or "thread" (docs/performance.md is
-# not about these builds; they are 2-10 times slower). Every error is fatal, so that a
-# test run under a sanitizer fails on the first report instead of printing it and passing.
+# A checked build for the tests (scripts/sanitize, tests/sanitizers/README.md), e.g.
+# "address,undefined" or "thread"; several times slower, never for measuring speed.
+# Every error is fatal, so that a test meeting a report fails instead of passing.
 set(SLIDEWAVE_SANITIZE "" CACHE STRING "Sanitizers to build with (-fsanitize=...), e.g. address,undefined")
 
 add_compile_options(-Wall -Wextra)
