@@ -27,6 +27,7 @@ function(slidewave_test_suite name label timeout)
     # OMP_NUM_THREADS as its limit), and the threads checked are the server's own.
     if(SLIDEWAVE_SANITIZE MATCHES "thread" AND label STREQUAL "server")
       list(APPEND env "OMP_NUM_THREADS=1")
+      file(MAKE_DIRECTORY "${CMAKE_BINARY_DIR}/tsan-reports")  # TSan does not make it
     endif()
   endif()
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} TIMEOUT ${timeout}
