@@ -423,6 +423,7 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
         // its initial velocity, or without one towards the valley floor (the
         // middle of the lowest stretch of ground) from its centroid.
         c.probes.front_material = reg.material;
+        c.probes.front_region = static_cast<int>(c.regions.size());  // pushed below
         double cx = 0.0;
         for (const Vec& p : reg.polygon) cx += p[0];
         cx /= static_cast<double>(reg.polygon.size());
@@ -491,6 +492,7 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
       if (c.probes.front_material < 0) {
         // The front of the first slide, downhill along its bank.
         c.probes.front_material = reg.material;
+        c.probes.front_region = static_cast<int>(c.regions.size());  // pushed below
         c.probes.front_negative = stretch.back()[0] > stretch.front()[0]
                                       ? stretch.back()[1] > stretch.front()[1]
                                       : stretch.back()[1] < stretch.front()[1];

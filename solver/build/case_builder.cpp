@@ -334,9 +334,15 @@ BuiltCase buildCase(const Case& c) {
 
   std::uint64_t next_id = 0;
   ps.resize(0);
+  out.region_ids.assign(c.regions.size(), {0, 0});
   for (std::size_t s = 0; s < seeds.size(); ++s) {
     if (phantom[s]) continue;
     const Seed& sd = seeds[s];
+    // The seeds come region by region: each region's ids are one run.
+    std::array<std::uint64_t, 2>& run =
+        out.region_ids[static_cast<std::size_t>(sd.region - c.regions.data())];
+    if (run[0] == run[1]) run = {next_id, next_id};
+    run[1] = next_id + 1;
     const std::size_t k = ps.size();
     ps.resize(k + 1);
     const Vec p = lat.point(sd.i, sd.k);

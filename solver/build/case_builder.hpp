@@ -4,7 +4,9 @@
 // pressure and density, and the particles of the rigid bodies (the fluid
 // fill leaves their shapes out).
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <vector>
@@ -25,6 +27,12 @@ struct BuiltCase {
   double h = 0.0;
   double sound_speed = 0.0;
   std::size_t fluid_count = 0;
+  // The particle ids of each of Case::regions, [begin, end): a region's
+  // particles are numbered one after another ({0, 0}: it has none, every
+  // lattice point taken by a region before it). The ids survive the sort and
+  // checkpoints, so a probe can follow one region's particles
+  // (ProbeSettings::front_region).
+  std::vector<std::array<std::uint64_t, 2>> region_ids;
 };
 
 // Calls fn(i, k) for every lattice point (cell centre lo + (i + 1/2, k + 1/2) dx

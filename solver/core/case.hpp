@@ -263,6 +263,11 @@ struct ProbeSettings {
   // towards -x when front_negative (a slide moving left).
   int front_material = -1;
   bool front_negative = false;
+  // ... and only the particles of this region (an index into Case::regions;
+  // -1: every region of front_material): the first slide's own, so that a
+  // second slide of the same material (on the other bank, running the other
+  // way) is not read as the first one's front (BuiltCase::region_ids).
+  int front_region = -1;
   std::vector<double> gauge_x;           // free-surface gauges at these x
   std::vector<std::string> gauge_names;  // their names (results, summaries); may be empty
   std::vector<RunupBank> runup;

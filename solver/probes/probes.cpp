@@ -8,7 +8,8 @@
 namespace slidewave {
 
 double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, double dx,
-                  int min_neighbours, int material, bool negative) {
+                  int min_neighbours, int material, bool negative,
+                  std::array<std::uint64_t, 2> ids) {
   const double sign = negative ? -1.0 : 1.0;  // the front is the largest sign * x
   const double s2 = support * support;
   const std::size_t n = ps.size();
@@ -18,6 +19,7 @@ double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, d
   for (std::size_t i = 0; i < n; ++i) {
     if (ps.kind[i] != kFluid) continue;
     if (material >= 0 && ps.material[i] != material) continue;
+    if (ps.id[i] < ids[0] || ps.id[i] >= ids[1]) continue;
     const double xi = ps.r[0][i], zi = ps.r[kVertical][i];
     if (sign * xi + 0.5 * dx <= front) continue;
     int count = 0;

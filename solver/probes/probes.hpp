@@ -1,5 +1,6 @@
 #pragma once
 // Probes read the particle state; they never change it.
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -92,8 +93,11 @@ double gaugeElevation(const Kernel& kernel, const ParticleSet& ps, double xg, do
 // last particle centre.
 // With material >= 0 only that material counts (its neighbours may be any
 // fluid); with negative the front is the smallest x - dx/2, reported as is.
+// Only particles with ids in [ids[0], ids[1]) count (one region's,
+// BuiltCase::region_ids; the default: every id).
 double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, double dx,
-                  int min_neighbours = 3, int material = -1, bool negative = false);
+                  int min_neighbours = 3, int material = -1, bool negative = false,
+                  std::array<std::uint64_t, 2> ids = {0, UINT64_MAX});
 
 // Run-up on a bank: the elevation, above the bank's still-water level, of
 // the top (centre + dx/2, as for the front) of the highest fluid particle in

@@ -70,6 +70,9 @@ Simulation::Simulation(const Case& c) : case_(c) {
   bodies_ = std::move(built.bodies);
   ps_ = std::move(built.particles);
   initial_fluid_ = built.fluid_count;
+  if (c.probes.front_region >= 0 &&
+      static_cast<std::size_t>(c.probes.front_region) < built.region_ids.size())
+    front_ids_ = built.region_ids[static_cast<std::size_t>(c.probes.front_region)];
   accel_ = c.numerics.gravity + c.numerics.body_force;
   up_ = upOf(c.numerics.gravity);
 
@@ -633,7 +636,7 @@ ProbeSample Simulation::sample() {
   s.dt = dt_;
   s.removed = counters_.removed;
   s.front = surgeFront(ps_, grid_, 2.0 * h_, case_.numerics.dx, 3, case_.probes.front_material,
-                       case_.probes.front_negative);
+                       case_.probes.front_negative, front_ids_);
   withKernel(case_.numerics.kernel, h_, [&](const auto& kernel) {
     for (double xg : case_.probes.gauge_x)
       s.gauges.push_back(

@@ -3,6 +3,7 @@
 // paper's "explicit staggered scheme", with one evaluation of the rates per
 // step. Time step from eq. (10) plus Monaghan's force condition.
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -175,6 +176,8 @@ class Simulation {
   Vec accel_ = Vec::Zero();
   Vec up_ = Vec::Unit(kVertical);  // upOf(gravity): the probes' elevations
   std::size_t initial_fluid_ = 0;
+  // The ids the front probe follows (ProbeSettings::front_region).
+  std::array<std::uint64_t, 2> front_ids_{0, UINT64_MAX};
 
   double time_ = 0.0, dt_ = 0.0;
   std::int64_t step_ = 0;

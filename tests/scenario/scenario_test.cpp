@@ -1028,6 +1028,52 @@ TEST(Site, TheFrontFollowsAPolygonSlideItsWay) {
   EXPECT_FALSE(flume.spec.probes.front_negative);
 }
 
+// With two slides of one material the front is the first slide's own: its
+// region (front_region), whose particles the probe follows by id. A second
+// slide on the opposite bank, running towards -x, was read as the first
+// one's front until 2026-12-24 (the Pontesei section at dx = 4 m: "front
+// farthest at x = 548.7 m at t = 2.9 s", the second slide's upper edge, while
+// the first slide's front stops near 490 m).
+TEST(Site, TheFrontIsTheFirstSlidesEvenWithASecondOfItsMaterial) {
+  std::string j = site(kGround, 787, kLayer);
+  const std::string banks = R"("banks": [{"name": "left", "first_point": 0, "last_point": 1}])";
+  j.replace(j.find(banks), banks.size(),
+            R"("banks": [{"name": "left", "first_point": 0, "last_point": 1},
+                         {"name": "right", "first_point": 2, "last_point": 3}])");
+  const std::string slides =
+      R"("landslides": [{"material": "slide", "layer": )" + std::string(kLayer) + "}";
+  j.replace(j.find(slides), slides.size(),
+            slides + R"(, {"material": "slide", "layer": {"bank": "right", "z_bottom": 800,
+                         "z_top": 870, "volume": 1e6, "width": 500}})");
+  j.replace(j.find(R"("duration": 1)"), 13, R"("duration": 0.05)");
+  const Translation t = fromJson(j);
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  ASSERT_EQ(t.spec.regions.size(), 3u);  // the two slides, then the water
+  EXPECT_EQ(t.spec.probes.front_material, 1);
+  EXPECT_EQ(t.spec.probes.front_region, 0);
+  EXPECT_FALSE(t.spec.probes.front_negative);  // the first slide's way: down the left bank
+  const BuiltCase b = buildCase(t.spec);
+  ASSERT_EQ(b.region_ids.size(), 3u);
+  double first_max = -1e9, second_min = 1e9, second_max = -1e9;
+  for (std::size_t i = 0; i < b.particles.size(); ++i) {
+    const std::uint64_t id = b.particles.id[i];
+    const double x = b.particles.r[0][i];
+    if (id >= b.region_ids[0][0] && id < b.region_ids[0][1]) first_max = std::max(first_max, x);
+    if (id >= b.region_ids[1][0] && id < b.region_ids[1][1]) {
+      EXPECT_EQ(b.particles.material[i], 1);
+      second_min = std::min(second_min, x);
+      second_max = std::max(second_max, x);
+    }
+  }
+  ASSERT_LT(first_max, 300.0);   // on the left bank
+  ASSERT_GT(second_min, 340.0);  // on the right bank, and reaching farther in x
+  ASSERT_GT(second_max, first_max + 100.0);
+  Simulation sim(t.spec);
+  Observer none;
+  sim.run(none);  // 0.05 s: the slides have moved by less than 0.1 m
+  EXPECT_NEAR(sim.sample().front, first_max + 1.0, 0.5);  // + dx/2
+}
+
 TEST(Site, InvalidSitesNameTheField) {
   EXPECT_TRUE(hasError(fromJson(site(kGround, 720, kLayer)), "site.water_level", "floor"));
   EXPECT_TRUE(hasError(fromJson(site(kGround, 885, kLayer)), "site.water_level",

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "build/case_builder.hpp"
 #include "kernels/kernels.hpp"
 #include "solver/test_cases.hpp"
 #include "time/simulation.hpp"
@@ -23,6 +24,43 @@ Case tankAtRest() {
   c.probes.runup.push_back({"right wall", {Vec(0.4, 0.0), Vec(0.4, 0.3)}, 0.2});
   c.probes.crests.push_back({0.3, true, -1, "weir"});
   return c;
+}
+
+// The front follows one region's particles when told (the first slide of a
+// site: ProbeSettings::front_region), not every particle of its material: two
+// blocks of one fluid, 0.1 m wide at x = 0-0.1 and 0.25-0.35 m, each region's
+// ids one run (BuiltCase::region_ids). Until 2026-12-24 a second slide of the
+// first one's material on the other bank was read as its front.
+TEST(Front, FollowsTheParticlesOfItsRegionOnly) {
+  Case c;
+  c.domain.lo = Vec(0, 0);
+  c.domain.hi = Vec(0.4, 0.3);
+  c.domain.walls = {WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kFreeSlip, WallKind::kOpen};
+  c.regions.push_back({{Vec(0, 0), Vec(0.1, 0), Vec(0.1, 0.1), Vec(0, 0.1)}, 0, Vec::Zero()});
+  c.regions.push_back(
+      {{Vec(0.25, 0), Vec(0.35, 0), Vec(0.35, 0.1), Vec(0.25, 0.1)}, 0, Vec::Zero()});
+  c.numerics.dx = 0.01;
+  c.numerics.t_end = 1.0;
+  const BuiltCase b = buildCase(c);
+  ASSERT_EQ(b.region_ids.size(), 2u);
+  EXPECT_EQ(b.region_ids[0][0], 0u);
+  EXPECT_EQ(b.region_ids[0][1], 100u);  // 10 x 10 lattice cells
+  EXPECT_EQ(b.region_ids[1][0], 100u);
+  EXPECT_EQ(b.region_ids[1][1], 200u);
+  auto front = [](Case k) {
+    Simulation sim(k);
+    Observer none;
+    sim.run(none, 1);  // one step: the blocks have moved by less than 1e-4 m
+    return sim.sample().front;
+  };
+  c.probes.front_material = 0;
+  EXPECT_NEAR(front(c), 0.35, 1e-3);  // every particle of the material: the second block's
+  c.probes.front_region = 0;
+  EXPECT_NEAR(front(c), 0.10, 1e-3);  // the first block's own edge
+  c.probes.front_negative = true;
+  EXPECT_NEAR(front(c), 0.0, 1e-3);
+  c.probes.front_region = 1;
+  EXPECT_NEAR(front(c), 0.25, 1e-3);
 }
 
 TEST(Runup, IsZeroForWaterAtRest) {
