@@ -514,8 +514,19 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
     chk.fail("site.water_material",
              "'" + site.water_material() + "' is not the name of a material");
   }
+  // The water is held by the ground and by the dams (crests with an
+  // elevation above the level, checked below): beyond a dam the ground need
+  // not rise above the level (an along-valley section, the valley falling
+  // away below the dam; refused as "above the right rim" until 2026-12-24).
+  std::vector<Vec> held = ground;
+  for (const v1::Crest& cr : s.probes().crests()) {
+    if (!cr.has_elevation() || !(cr.elevation() > site.water_level())) continue;
+    const double zg = elevationAt(held, cr.x());
+    if (std::isfinite(zg) && cr.elevation() > zg + 2.0 * dx)
+      held = groundHeldByDam(held, cr.x(), cr.elevation(), !cr.downstream_negative());
+  }
   std::string err;
-  water.polygon = waterPolygon(ground, site.water_level(), err);
+  water.polygon = waterPolygon(held, site.water_level(), err);
   // Dams: crests with an elevation become walls; the water stays upstream.
   for (int i = 0; i < s.probes().crests_size(); ++i) {
     const v1::Crest& cr = s.probes().crests(i);
@@ -539,14 +550,35 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
       chk.fail(f + ".elevation", "reaches outside the domain");
       continue;
     }
-    // Upstream on the left of travel: up the dam when downstream is +x.
-    TerrainLine dam;
-    dam.layers = line.layers;
-    dam.slip = line.slip;
+    // A solid 2 x layers spacings thick downstream of x, bounded by two faces
+    // with a band of wall particles each (the bands meet in the middle), so
+    // that the fluid on either side sees its own face's wall particles only
+    // and water that overtops the dam runs down its downstream face. Until
+    // 2026-12-24 a dam was one line with one band: the guard put water that
+    // had run down the far face back upstream (TerrainGuard).
+    const double thick = 2.0 * line.layers * dx;
+    const double xb = cr.x() + (cr.downstream_negative() ? -thick : thick);
+    const double zb = elevationAt(ground, xb);
+    if (!std::isfinite(zb) || !inside(Vec(xb, cr.elevation()), c.domain)) {
+      chk.fail(f + ".x", "is " + num(cr.x()) + ": the dam, " + num(thick) +
+                             " m thick (2 x site.ground_layers x numerics.dx) downstream of it, "
+                             "reaches beyond the ground's x range or the domain");
+      continue;
+    }
+    // Each face has its fluid on the left of travel: the upstream face goes
+    // up when downstream is +x, the downstream face down.
+    TerrainLine face;
+    face.layers = line.layers;
+    face.slip = line.slip;
+    face.solid = thick;
     const Vec foot(cr.x(), zg - line.layers * dx), top(cr.x(), cr.elevation());
-    dam.points =
-        cr.downstream_negative() ? std::vector<Vec>{top, foot} : std::vector<Vec>{foot, top};
-    c.terrain.push_back(dam);
+    const Vec back_foot(xb, zb - line.layers * dx), back_top(xb, cr.elevation());
+    const bool up = !cr.downstream_negative();
+    face.points = up ? std::vector<Vec>{foot, top} : std::vector<Vec>{top, foot};
+    c.terrain.push_back(face);
+    face.points =
+        up ? std::vector<Vec>{back_top, back_foot} : std::vector<Vec>{back_foot, back_top};
+    c.terrain.push_back(face);
     if (!water.polygon.empty())
       water.polygon = clipPolygonX(water.polygon, cr.x(), !cr.downstream_negative());
   }
@@ -731,7 +763,8 @@ void translateBodies(const v1::Scenario& s, const Domain* domain, double dx, Che
       for (const TerrainLine& line : c.terrain)
         for (const Vec& q : outline) {
           const LineSide side = sideOfLine(q, line.points);
-          buried = buried || (side.within && side.signed_distance < 0.0);
+          buried = buried || (side.within && side.signed_distance < 0.0 &&
+                              -side.signed_distance < line.solid);  // beyond a dam: not in it
         }
       if (buried)
         chk.fail(at(f + ".shapes", k), "lies partly in the ground (behind a terrain line)");

@@ -37,7 +37,8 @@ TerrainGuard::TerrainGuard(const Case& c) : dx_(c.numerics.dx) {
     if (line.points.size() < 2) continue;
     const std::vector<Vec>& q = line.points;
     const std::size_t n = q.size();
-    lines_.push_back({q, (q[0] - q[1]).normalized(), (q[n - 1] - q[n - 2]).normalized()});
+    lines_.push_back(
+        {q, (q[0] - q[1]).normalized(), (q[n - 1] - q[n - 2]).normalized(), line.solid});
     layers = std::max(layers, line.layers);
     for (const Vec& p : line.points) {
       lo = lo.cwiseMin(p);
@@ -131,22 +132,23 @@ std::int64_t TerrainGuard::enforce(ParticleSet& ps, BoxCounters& counters) const
     const double x = ps.r[0][i], z = ps.r[kVertical][i];
     if (rasterDistance(x, z) >= suspect) continue;
     const Vec p(x, z);
-    LineSide deepest;
-    deepest.signed_distance = plane;
-    bool behind = false;
+    // Its depth into the solid: behind the nearest face (header).
+    LineSide nearest;
+    double depth = std::numeric_limits<double>::infinity();
     for (const Line& line : lines_) {
       const LineSide s = sideOfLine(p, line.points);
-      if (s.within && s.signed_distance < deepest.signed_distance &&
-          !nearerAnEnd(p, line.points, line.out_first, line.out_last, -s.signed_distance)) {
-        deepest = s;
-        behind = true;
+      const double d = -s.signed_distance;
+      if (s.within && d > 0.0 && d < line.solid && d < depth &&
+          !nearerAnEnd(p, line.points, line.out_first, line.out_last, d)) {
+        nearest = s;
+        depth = d;
       }
     }
-    if (!behind) continue;
+    if (!std::isfinite(depth) || !(depth > -plane)) continue;
     // Mirror through the plane at -dx along the line's normal, as
     // Box::enforce mirrors through a side of the box.
-    const Vec& nrm = deepest.normal;
-    const double excess = plane - deepest.signed_distance;
+    const Vec& nrm = nearest.normal;
+    const double excess = plane - nearest.signed_distance;
     Vec v(ps.v[0][i], ps.v[kVertical][i]);
     const double vn = v.dot(nrm);
     if (vn < 0.0) v -= 2.0 * vn * nrm;

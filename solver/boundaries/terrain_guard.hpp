@@ -21,6 +21,14 @@
 // itself, which came into the band through its end, not through the line:
 // water falling down the far side of a rim where a profile ends (mirrored
 // through the line it would be thrown back over the rim).
+// With several lines a particle's depth is that into the solid they bound:
+// the least of its depths behind the lines it is behind and within the solid
+// of (TerrainLine::solid; a dam's two faces bound a solid as thick as the
+// dam), and it leaves through that nearest face. Before 2026-12-24 the guard
+// took the deepest line: water that had overtopped a dam and ran down its
+// downstream face, behind the upstream face by more than the dam's
+// thickness, was put back upstream of the dam (22,539 times in a 60 s run).
+// The ground's solid is unbounded: with the ground alone nothing changed.
 // A resolved flow should not need it; the count in a run's summary says when
 // one did.
 //
@@ -69,6 +77,7 @@ class TerrainGuard {
   struct Line {
     std::vector<Vec> points;
     Vec out_first = Vec::Zero(), out_last = Vec::Zero();
+    double solid = 0.0;  // TerrainLine::solid
   };
   std::vector<Line> lines_;
   double dx_ = 0.0;

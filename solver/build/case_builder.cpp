@@ -45,7 +45,9 @@ std::vector<NearLine> nearTerrain(const Case& c) {
 bool behindTerrain(const Case& c, const std::vector<NearLine>& near, const Vec& p) {
   for (std::size_t k = 0; k < c.terrain.size(); ++k) {
     const LineSide side = near[k].sideAnywhere(p);
-    if (side.within && side.signed_distance <= 0.0) return true;
+    // Behind a dam's face by more than the dam's thickness is beyond it.
+    if (side.within && side.signed_distance <= 0.0 && -side.signed_distance < c.terrain[k].solid)
+      return true;
   }
   return false;
 }

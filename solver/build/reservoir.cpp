@@ -123,6 +123,32 @@ std::vector<Vec> clipPolygonX(const std::vector<Vec>& poly, double x0, bool keep
   return out;
 }
 
+std::vector<Vec> groundHeldByDam(const std::vector<Vec>& ground, double x, double top,
+                                 bool downstream_positive) {
+  const double sign = downstream_positive ? 1.0 : -1.0;  // upstream: sign * x below sign * x0
+  const std::size_t n = ground.size();
+  auto at = [&](std::size_t k) -> const Vec& {
+    return ground[downstream_positive ? k : n - 1 - k];
+  };
+  if (n < 2 || !(sign * at(0)[0] < sign * x)) return ground;
+  std::vector<Vec> held;
+  bool reached = false;
+  for (std::size_t k = 0; k < n && !reached; ++k) {
+    if (sign * at(k)[0] < sign * x) {
+      held.push_back(at(k));
+      continue;
+    }
+    const Vec& a = at(k - 1);  // k > 0: at(0) is upstream of x
+    const Vec& b = at(k);
+    held.push_back(a + (x - a[0]) / (b[0] - a[0]) * (b - a));
+    held.push_back(Vec(x, top));
+    reached = true;
+  }
+  if (!reached) return ground;
+  if (!downstream_positive) std::reverse(held.begin(), held.end());
+  return held;
+}
+
 double elevationAt(const std::vector<Vec>& line, double x) {
   for (std::size_t i = 0; i + 1 < line.size(); ++i) {
     const Vec a = line[i], b = line[i + 1];

@@ -15,6 +15,16 @@ namespace slidewave {
 // floor or not below the rim on both sides.
 std::vector<Vec> waterPolygon(const std::vector<Vec>& ground, double level, std::string& error);
 
+// The ground as the water behind a dam sees it: the profile from its
+// upstream end (the front for downstream_positive, else the back) to where it
+// first reaches x, then up the dam's face to (x, top); in the ground's order.
+// So a reservoir held by a dam needs no ground above the filling level beyond
+// the dam (an along-valley section whose valley falls away downstream):
+// waterPolygon on it ends the water at the face. The ground unchanged when
+// the upstream end is not short of x (nothing to hold).
+std::vector<Vec> groundHeldByDam(const std::vector<Vec>& ground, double x, double top,
+                                 bool downstream_positive);
+
 // The stretch of the polyline ground[first..last] between elevations z_bottom
 // and z_top, in the ground's order. Empty, with `error` set, when the bank's
 // ends do not span both elevations or the bank is not monotonic in z between

@@ -127,6 +127,10 @@ struct TerrainLine {
   std::vector<Vec> points;
   WallKind slip = WallKind::kFreeSlip;  // kFreeSlip or kNoSlip
   int layers = 3;
+  // How deep the solid behind the line is (m): unbounded for the ground; a
+  // dam's thickness for each of its two faces, so that fluid beyond it (on
+  // the other face's side) is not taken for fluid inside it (TerrainGuard).
+  double solid = std::numeric_limits<double>::infinity();
 };
 
 // A rigid mass (the paper's section 2, two strategies).

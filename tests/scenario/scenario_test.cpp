@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <sstream>
 #include <tuple>
 
@@ -1181,16 +1182,91 @@ TEST(Site, ACrestWithAnElevationIsADamHoldingTheWaterUpstream) {
             R"("probes": {"crests": [{"name": "dam", "x": 320, "elevation": 800}], )");
   const Translation t = fromJson(j);
   ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
-  ASSERT_EQ(t.spec.terrain.size(), 2u);  // the ground and the dam
+  ASSERT_EQ(t.spec.terrain.size(), 3u);                       // the ground and the dam's two faces
+  const double thick = 2.0 * t.spec.terrain[0].layers * 2.0;  // 2 x layers x dx
   const auto& dam = t.spec.terrain[1].points;
   EXPECT_EQ(dam.front()[0], 320.0);
-  EXPECT_LT(dam.front()[1], 730.0);  // from below the ground ...
-  EXPECT_EQ(dam.back()[1], 800.0);   // ... up to the crest
+  EXPECT_LT(dam.front()[1], 730.0);             // from below the ground ...
+  EXPECT_EQ(dam.back()[1], 800.0);              // ... up to the crest
+  const auto& back = t.spec.terrain[2].points;  // the downstream face, down
+  EXPECT_EQ(back.front()[0], 320.0 + thick);
+  EXPECT_EQ(back.front()[1], 800.0);
+  EXPECT_LT(back.back()[1], 730.0);
+  EXPECT_EQ(t.spec.terrain[1].solid, thick);
+  EXPECT_EQ(t.spec.terrain[2].solid, thick);
+  EXPECT_FALSE(std::isfinite(t.spec.terrain[0].solid));  // the ground's is unbounded
   const FluidRegion& water = t.spec.regions.back();
   for (const Vec& p : water.polygon) EXPECT_LE(p[0], 320.0);  // upstream only
   std::string low = j;
   low.replace(low.find(R"("elevation": 800)"), 16, R"("elevation": 780)");
   EXPECT_TRUE(hasError(fromJson(low), "probes.crests[0].elevation", "above site.water_level"));
+}
+
+// A reservoir held by its dam: an along-valley section whose ground falls
+// below the filling level downstream of the dam (refused as "above the right
+// rim of the ground" until 2026-12-24, when the water had to be held by the
+// ground on both sides). A surge of water dropped into the lake overtops the
+// dam and runs down its downstream face; none of it comes back upstream
+// through the dam (until 2026-12-24 the terrain guard put water that ran down
+// the far face back upstream: a dam was one line, and fluid more than dx
+// behind it was taken for fluid inside it).
+TEST(Site, AnAlongValleySectionHeldByItsDamOvertopsItDownstream) {
+  const std::string j = R"({
+    "materials": [{"name": "water", "density": 1000}],
+    "site": {"ground": [{"x": 0, "z": 0.8}, {"x": 0.05, "z": 0}, {"x": 2.0, "z": 0}],
+             "water_level": 0.25, "banks": [{"name": "left", "first_point": 0, "last_point": 1}]},
+    "fluids": [{"material": "water",
+                "rectangle": {"lower": {"x": 0.2, "z": 0.3}, "upper": {"x": 0.5, "z": 0.7}}}],
+    "numerics": {"dx": 0.02, "duration": 1.2},
+    "output": {"snapshot_interval": 0.01, "probe_interval": 0.01},
+    "probes": {"crests": [{"name": "dam", "x": 1.0, "elevation": 0.3}]}})";
+  std::string no_dam = j;
+  no_dam.replace(no_dam.find(R"(, "elevation": 0.3)"), 18, "");
+  EXPECT_TRUE(hasError(fromJson(no_dam), "site.water_level", "above the right rim"));
+  std::string at_end = j;
+  at_end.replace(at_end.find(R"("x": 1.0, "elevation")"), 10, R"("x": 1.95,)");
+  EXPECT_TRUE(hasError(fromJson(at_end), "probes.crests[0].x", "0.12 m thick"))
+      << formatErrors(fromJson(at_end).errors);
+  const Translation t = fromJson(j);
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  const double x0 = 1.0, x1 = x0 + t.spec.terrain[2].points.front()[0] - 1.0, top = 0.3;
+  ASSERT_NEAR(x1 - x0, 0.12, 1e-12);                                       // 2 x 3 layers x 0.02 m
+  for (const Vec& p : t.spec.regions.back().polygon) EXPECT_LE(p[0], x0);  // the lake
+  // Each snapshot's fluid below the crest: which side of the dam it is on.
+  struct Sides : Observer {
+    double x0, x1, top;
+    std::map<std::int64_t, int> side;  // -1 upstream, +1 downstream
+    int crossings = 0, downstream_most = 0;
+    void onSnapshot(const Snapshot& s) override {
+      std::map<std::int64_t, int> now;
+      int down = 0;
+      for (std::size_t i = 0; i < s.count; ++i) {
+        if (s.kind[i] != static_cast<std::int32_t>(Kind::kFluid)) continue;
+        const double x = s.position[kDim * i], z = s.position[kDim * i + kVertical];
+        if (z >= top) continue;
+        const int k = x < x0 ? -1 : x > x1 ? 1 : 0;
+        if (k == 0) continue;
+        now[s.id[i]] = k;
+        down += k > 0;
+        // 0.01 s between snapshots: at a few m/s a particle moves a few cm,
+        // less than the dam's 0.12 m; below the crest the only way across is
+        // through it.
+        auto it = side.find(s.id[i]);
+        if (it != side.end() && it->second != k) ++crossings;
+      }
+      side = std::move(now);
+      downstream_most = std::max(downstream_most, down);
+    }
+  } sides;
+  sides.x0 = x0;
+  sides.x1 = x1;
+  sides.top = top;
+  Simulation sim(t.spec);
+  const RunSummary sum = sim.run(sides);
+  EXPECT_EQ(sides.crossings, 0);
+  EXPECT_GT(sides.downstream_most, 40);          // it did overtop: 0.016 m2 and more below
+  EXPECT_GT(sim.sample().overtopping[0], 0.03);  // m2/m (0.056 at 1.5 s)
+  EXPECT_LT(sum.ground_returns, 100);            // 10 at 1.5 s
 }
 
 TEST(Site, OversizedGeometryIsRejectedBeforeAnyGeometricCheck) {

@@ -149,6 +149,49 @@ TEST(TerrainGuard, OnlyFluidDeeperThanASpacingIsMirroredBackAndCounted) {
   EXPECT_EQ(guard.enforce(ps, counters), 0);
 }
 
+// A dam: a solid 6 dx thick between two faces (the scenario layer's
+// crests with an elevation), on a flat bed at z = 0.5. Fluid that has run
+// down its downstream face stays downstream; fluid that got into the dam
+// leaves through the nearer face. Until 2026-12-24 the guard took the
+// deepest line: a particle 0.5 dx in front of the downstream face, 6.5 dx
+// behind the upstream one, was thrown upstream of the dam.
+TEST(TerrainGuard, FluidLeavesADamThroughItsNearerFaceAndStaysOnItsSide) {
+  const double dx = 0.02, thick = 6.0 * dx, x0 = 1.0, x1 = x0 + thick, top = 1.0;
+  Case c = terrainCase({Vec(0.0, 0.5), Vec(2.0, 0.5)}, dx);
+  c.terrain.push_back({{Vec(x0, 0.5 - 3 * dx), Vec(x0, top)}, WallKind::kFreeSlip, 3, thick});
+  c.terrain.push_back({{Vec(x1, top), Vec(x1, 0.5 - 3 * dx)}, WallKind::kFreeSlip, 3, thick});
+  const TerrainGuard guard(c);
+  ParticleSet ps;
+  const auto add = [&](double x, double z) {
+    const std::size_t s = ps.size();
+    ps.resize(s + 1);
+    ps.r[0][s] = x;
+    ps.r[kVertical][s] = z;
+    ps.v[0][s] = 0.0;
+    ps.v[kVertical][s] = -1.0;
+    ps.kind[s] = static_cast<std::uint8_t>(Kind::kFluid);
+  };
+  add(x1 + 0.5 * dx, 0.8);  // running down the downstream face: left
+  add(x1 + 3.0 * dx, 0.6);  // downstream, 9 dx behind the upstream face: left
+  add(x0 - 0.5 * dx, 0.8);  // upstream, against the face: left
+  add(x1 - 1.5 * dx, 0.8);  // in the dam, nearer the downstream face: out downstream
+  add(x0 + 1.5 * dx, 0.8);  // in the dam, nearer the upstream face: out upstream
+  add(x1 - 0.5 * dx, 0.8);  // in a notch of the downstream face: left
+  const ParticleSet before = ps;
+  BoxCounters counters;
+  EXPECT_EQ(guard.enforce(ps, counters), 2);
+  for (std::size_t s : {0, 1, 2, 5}) {
+    EXPECT_EQ(ps.r[0][s], before.r[0][s]) << s;
+    EXPECT_EQ(ps.r[kVertical][s], before.r[kVertical][s]) << s;
+  }
+  // Mirrored through the plane dx behind the nearer face: 1.5 dx deep comes
+  // back at 0.5 dx, on that face's side of the dam's middle.
+  EXPECT_NEAR(ps.r[0][3], x1 - 0.5 * dx, 1e-12);
+  EXPECT_NEAR(ps.r[0][4], x0 + 0.5 * dx, 1e-12);
+  EXPECT_EQ(ps.r[kVertical][3], 0.8);
+  EXPECT_EQ(guard.enforce(ps, counters), 0);  // idempotent
+}
+
 // Every fluid particle between 1.05 and 2 dx behind `line` within 0.04 m of
 // the given bends is put back to no more than dx behind the line.
 void expectBendsPutBack(const std::vector<Vec>& line, const std::vector<Vec>& bends) {
