@@ -1,11 +1,13 @@
 """The figure scripts of scripts/: they start on any python3 and their own
 numerics are right."""
+import importlib.machinery
 import json
 import math
 import os
 import re
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import numpy as np
@@ -115,6 +117,33 @@ def test_fuzz_cases_validates_mutated_cases_and_leaves_nothing_behind(tmp_path):
     assert p.stdout.strip().endswith("fuzz-cases: 50 cases, 0 reported"), p.stdout
     assert p.stderr.splitlines() == ["50/50 cases, 0 reported"] and "\r" not in p.stderr, p.stderr
     assert not list(tmp_path.iterdir())
+
+
+def test_fuzz_cases_runs_only_cases_within_its_budget(tmp_path):
+    # With --run a valid case is run only if its particles x fewest steps (from
+    # --validate) are within --budget; a larger one is counted as validated only
+    # instead of running into the 60 s limit and being reported (a mutated
+    # impulse flume with a ground point 25 km away: 2.5 million particles). With
+    # --budget 0 no case runs, so this is as quick as the validation alone.
+    if not (ROOT / "build" / "server" / "slidewave-run").exists():
+        pytest.fail("build/server/slidewave-run is missing: run scripts/setup")
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "fuzz-cases"), "--seed", "11",
+                        "--count", "20", "--run", "--budget", "0"],
+                       capture_output=True, text=True, timeout=600, env=env)
+    assert p.returncode == 0, p.stdout + p.stderr
+    m = re.search(r"fuzz-cases: 20 cases, 0 reported, (\d+) validated only \(over --budget\)$",
+                  p.stdout.strip())
+    assert m and 1 <= int(m.group(1)) <= 20, p.stdout
+    assert not list(tmp_path.iterdir())
+    loader = importlib.machinery.SourceFileLoader("fuzz_cases", str(ROOT / "scripts" / "fuzz-cases"))
+    fuzz = types.ModuleType(loader.name)
+    fuzz.__file__ = loader.path  # the script finds build/ from its own place
+    loader.exec_module(fuzz)
+    line = ("case-1131.json: valid; 2526173 fluid particles, h 0.075 m, c 46.98 m/s, "
+            "at least 157 steps\n")
+    assert fuzz.validated_size(line) == 2526173 * 157
+    assert fuzz.validated_size("case.json is not a valid case:\n") is None
 
 
 # Two reports as TSan writes them (trimmed): a race between two frames of ours, and one
