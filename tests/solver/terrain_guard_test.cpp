@@ -36,6 +36,17 @@ Case terrainCase(const std::vector<Vec>& line, double dx) {
 
 Case valleyCase(double dx) { return terrainCase(kValley, dx); }
 
+// Appends one particle at r with velocity v.
+void addParticle(ParticleSet& ps, const Vec& r, const Vec& v, Kind kind) {
+  const std::size_t s = ps.size();
+  ps.resize(s + 1);
+  for (int d = 0; d < kDim; ++d) {
+    ps.r[d][s] = r[d];
+    ps.v[d][s] = v[d];
+  }
+  ps.kind[s] = static_cast<std::uint8_t>(kind);
+}
+
 // The deepest fluid behind the valley's line in every snapshot.
 struct DepthRecorder : Observer {
   double deepest = 0.0;
@@ -99,13 +110,7 @@ TEST(TerrainGuard, OnlyFluidDeeperThanASpacingIsMirroredBackAndCounted) {
   ParticleSet ps;
   // Points on the flat bed (z = 0.5) at x = 1: depth below the line.
   const auto add = [&](double x, double z, Kind kind) {
-    const std::size_t s = ps.size();
-    ps.resize(s + 1);
-    ps.r[0][s] = x;
-    ps.r[kVertical][s] = z;
-    ps.v[0][s] = 0.7;
-    ps.v[kVertical][s] = -2.0;
-    ps.kind[s] = static_cast<std::uint8_t>(kind);
+    addParticle(ps, Vec(x, z), Vec(0.7, -2.0), kind);
   };
   add(1.0, 0.5 - 1.3 * dx, Kind::kFluid);  // through the first layer: put back
   add(1.0, 0.5 - 0.8 * dx, Kind::kFluid);  // in a notch of the staircase: left
@@ -163,13 +168,7 @@ TEST(TerrainGuard, FluidLeavesADamThroughItsNearerFaceAndStaysOnItsSide) {
   const TerrainGuard guard(c);
   ParticleSet ps;
   const auto add = [&](double x, double z) {
-    const std::size_t s = ps.size();
-    ps.resize(s + 1);
-    ps.r[0][s] = x;
-    ps.r[kVertical][s] = z;
-    ps.v[0][s] = 0.0;
-    ps.v[kVertical][s] = -1.0;
-    ps.kind[s] = static_cast<std::uint8_t>(Kind::kFluid);
+    addParticle(ps, Vec(x, z), Vec(0.0, -1.0), Kind::kFluid);
   };
   add(x1 + 0.5 * dx, 0.8);  // running down the downstream face: left
   add(x1 + 3.0 * dx, 0.6);  // downstream, 9 dx behind the upstream face: left
