@@ -514,20 +514,19 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
     chk.fail("site.water_material",
              "'" + site.water_material() + "' is not the name of a material");
   }
-  // The water is held by the ground and by the dams (crests with an
-  // elevation above the level, checked below): beyond a dam the ground need
-  // not rise above the level (an along-valley section, the valley falling
-  // away below the dam; refused as "above the right rim" until 2026-12-24).
-  std::vector<Vec> held = ground;
-  for (const v1::Crest& cr : s.probes().crests()) {
-    if (!cr.has_elevation() || !(cr.elevation() > site.water_level())) continue;
-    const double zg = elevationAt(held, cr.x());
-    if (std::isfinite(zg) && cr.elevation() > zg + 2.0 * dx)
-      held = groundHeldByDam(held, cr.x(), cr.elevation(), !cr.downstream_negative());
-  }
-  std::string err;
-  water.polygon = waterPolygon(held, site.water_level(), err);
-  // Dams: crests with an elevation become walls; the water stays upstream.
+  // Dams: crests with an elevation, each a solid 2 x layers spacings thick
+  // downstream of its x, bounded by two faces with a band of wall particles
+  // each (the bands meet in the middle), so that the fluid on either side
+  // sees its own face's wall particles only and water that overtops the dam
+  // runs down its downstream face. Until 2026-12-24 a dam was one line with
+  // one band: the guard put water that had run down the far face back
+  // upstream (TerrainGuard).
+  struct Dam {
+    const v1::Crest* crest;
+    double zg, xb, zb;  // the ground at x; the downstream face's x and ground
+  };
+  std::vector<Dam> dams;
+  const double thick = 2.0 * line.layers * dx;
   for (int i = 0; i < s.probes().crests_size(); ++i) {
     const v1::Crest& cr = s.probes().crests(i);
     if (!cr.has_elevation()) continue;
@@ -550,13 +549,6 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
       chk.fail(f + ".elevation", "reaches outside the domain");
       continue;
     }
-    // A solid 2 x layers spacings thick downstream of x, bounded by two faces
-    // with a band of wall particles each (the bands meet in the middle), so
-    // that the fluid on either side sees its own face's wall particles only
-    // and water that overtops the dam runs down its downstream face. Until
-    // 2026-12-24 a dam was one line with one band: the guard put water that
-    // had run down the far face back upstream (TerrainGuard).
-    const double thick = 2.0 * line.layers * dx;
     const double xb = cr.x() + (cr.downstream_negative() ? -thick : thick);
     const double zb = elevationAt(ground, xb);
     if (!std::isfinite(zb) || !inside(Vec(xb, cr.elevation()), c.domain)) {
@@ -565,27 +557,44 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
                              "reaches beyond the ground's x range or the domain");
       continue;
     }
+    dams.push_back({&cr, zg, xb, zb});
+  }
+  // The water is held by the ground and by the dams: beyond a dam the ground
+  // need not rise above the level (an along-valley section, the valley
+  // falling away below the dam; refused as "above the right rim" until
+  // 2026-12-24), and it fills only the upstream side.
+  std::vector<Vec> held = ground;
+  for (const Dam& d : dams)
+    held =
+        groundHeldByDam(held, d.crest->x(), d.crest->elevation(), !d.crest->downstream_negative());
+  std::string err;
+  water.polygon = waterPolygon(held, site.water_level(), err);
+  if (water.polygon.empty() && !dams.empty()) {
+    std::string unheld;
+    if (!waterPolygon(ground, site.water_level(), unheld).empty())
+      err = "leaves no water upstream of the dam";
+  }
+  for (const Dam& d : dams) {
     // Each face has its fluid on the left of travel: the upstream face goes
     // up when downstream is +x, the downstream face down.
     TerrainLine face;
     face.layers = line.layers;
     face.slip = line.slip;
     face.solid = thick;
-    const Vec foot(cr.x(), zg - line.layers * dx), top(cr.x(), cr.elevation());
-    const Vec back_foot(xb, zb - line.layers * dx), back_top(xb, cr.elevation());
-    const bool up = !cr.downstream_negative();
-    face.points = up ? std::vector<Vec>{foot, top} : std::vector<Vec>{top, foot};
+    const double x = d.crest->x(), top = d.crest->elevation();
+    const Vec foot(x, d.zg - line.layers * dx), crest(x, top);
+    const Vec back_foot(d.xb, d.zb - line.layers * dx), back_crest(d.xb, top);
+    const bool up = !d.crest->downstream_negative();
+    face.points = up ? std::vector<Vec>{foot, crest} : std::vector<Vec>{crest, foot};
     c.terrain.push_back(face);
     face.points =
-        up ? std::vector<Vec>{back_top, back_foot} : std::vector<Vec>{back_foot, back_top};
+        up ? std::vector<Vec>{back_crest, back_foot} : std::vector<Vec>{back_foot, back_crest};
     c.terrain.push_back(face);
-    if (!water.polygon.empty())
-      water.polygon = clipPolygonX(water.polygon, cr.x(), !cr.downstream_negative());
   }
   if (!std::isfinite(site.water_level())) {
     chk.fail("site.water_level", "must be a finite number");
   } else if (water.polygon.size() < 3) {
-    chk.fail("site.water_level", err.empty() ? "leaves no water upstream of the dam" : err);
+    chk.fail("site.water_level", err);
   } else {
     area += 0.5 * std::abs(signedArea2(water.polygon));
     // After the slides: the water fills around them.

@@ -107,22 +107,6 @@ std::vector<Vec> bankStretch(const std::vector<Vec>& ground, int first, int last
   return out;
 }
 
-std::vector<Vec> clipPolygonX(const std::vector<Vec>& poly, double x0, bool keep_below) {
-  auto inside = [&](const Vec& p) { return keep_below ? p[0] <= x0 : p[0] >= x0; };
-  std::vector<Vec> out;
-  const std::size_t n = poly.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec& a = poly[i];
-    const Vec& b = poly[(i + 1) % n];
-    if (inside(a)) out.push_back(a);
-    if (inside(a) != inside(b)) {
-      const double t = (x0 - a[0]) / (b[0] - a[0]);
-      out.push_back(a + t * (b - a));
-    }
-  }
-  return out;
-}
-
 std::vector<Vec> groundHeldByDam(const std::vector<Vec>& ground, double x, double top,
                                  bool downstream_positive) {
   const double sign = downstream_positive ? 1.0 : -1.0;  // upstream: sign * x below sign * x0

@@ -38,10 +38,6 @@ std::vector<Vec> layerPolygon(const std::vector<Vec>& stretch, double thickness)
 
 double polylineLength(const std::vector<Vec>& line);
 
-// The part of a polygon with x <= x0 (keep_below) or x >= x0
-// (Sutherland-Hodgman against one half-plane).
-std::vector<Vec> clipPolygonX(const std::vector<Vec>& poly, double x0, bool keep_below);
-
 // z of the polyline where it first reaches x (linear between vertices); NaN
 // when x is outside its x range.
 double elevationAt(const std::vector<Vec>& line, double x);

@@ -1200,6 +1200,11 @@ TEST(Site, ACrestWithAnElevationIsADamHoldingTheWaterUpstream) {
   std::string low = j;
   low.replace(low.find(R"("elevation": 800)"), 16, R"("elevation": 780)");
   EXPECT_TRUE(hasError(fromJson(low), "probes.crests[0].elevation", "above site.water_level"));
+  // A dam on the slide's bank above the lake holds no water.
+  std::string dry = j;
+  dry.replace(dry.find(R"("x": 320, "elevation": 800)"), 26, R"("x": 50, "elevation": 900)");
+  EXPECT_TRUE(hasError(fromJson(dry), "site.water_level", "leaves no water upstream of the dam"))
+      << formatErrors(fromJson(dry).errors);
 }
 
 // A reservoir held by its dam: an along-valley section whose ground falls
