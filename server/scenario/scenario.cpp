@@ -294,8 +294,8 @@ void deriveSiteDomain(const v1::Scenario& s, double dx, double h_over_dx, Domain
         std::string err;
         const auto stretch =
             bankStretch(ground, b.first_point(), b.last_point(), l.z_bottom(), l.z_top(), err);
-        if (stretch.size() < 2) continue;
-        const double t = 1.5 * l.volume() / l.width() / polylineLength(stretch) + 2.0 * dx;
+        if (stretch.points.size() < 2) continue;
+        const double t = 1.5 * l.volume() / l.width() / stretch.length() + 2.0 * dx;
         if (std::isfinite(t))
           for (const Vec& p : layerPolygon(stretch, t)) grow(p);
       }
@@ -450,14 +450,14 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
       if (!v_ok || !w_ok) continue;
       std::string err;
       const v1::Bank& bk = site.banks(bank_index);
-      const std::vector<Vec> stretch =
+      const BankStretch stretch =
           bankStretch(ground, bk.first_point(), bk.last_point(), l.z_bottom(), l.z_top(), err);
-      if (stretch.size() < 2) {
+      if (stretch.points.size() < 2) {
         chk.fail(fl, err);
         continue;
       }
       const double want = l.volume() / l.width();
-      const double len = polylineLength(stretch);
+      const double len = stretch.length();
       if (want < 100.0 * dx * dx) {
         chk.fail(fl + ".volume", "gives a cross-section of " + num(want) +
                                      " m2, fewer than 100 particles at numerics.dx = " + num(dx) +
@@ -493,9 +493,9 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
         // The front of the first slide, downhill along its bank.
         c.probes.front_material = reg.material;
         c.probes.front_region = static_cast<int>(c.regions.size());  // pushed below
-        c.probes.front_negative = stretch.back()[0] > stretch.front()[0]
-                                      ? stretch.back()[1] > stretch.front()[1]
-                                      : stretch.back()[1] < stretch.front()[1];
+        const Vec& a = stretch.points.front();
+        const Vec& z = stretch.points.back();
+        c.probes.front_negative = z[0] > a[0] ? z[1] > a[1] : z[1] < a[1];
       }
     } else {
       chk.fail(f, "needs a shape: polygon or layer");

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "build/case_builder.hpp"
+#include "build/geometry.hpp"
 
 namespace slidewave {
 namespace {
@@ -20,6 +21,18 @@ std::string num(double v) {
 Vec crossing(const Vec& a, const Vec& b, double level) {
   const double t = (level - a[kVertical]) / (b[kVertical] - a[kVertical]);
   return a + t * (b - a);
+}
+
+// The first point of a stretch, other than its ends, that is not strictly
+// between the lines square to its chord at its ends; 0 when there is none.
+std::size_t foldBehindAnEnd(const std::vector<Vec>& points) {
+  const Vec from = points.front(), chord = points.back() - from;
+  const double u_end = chord.squaredNorm();  // u scaled by the chord's length
+  for (std::size_t k = 1; k + 1 < points.size(); ++k) {
+    const double u = (points[k] - from).dot(chord);
+    if (!(u > 0.0 && u < u_end)) return k;
+  }
+  return 0;
 }
 
 }  // namespace
@@ -59,8 +72,12 @@ std::vector<Vec> waterPolygon(const std::vector<Vec>& ground, double level, std:
   return poly;
 }
 
-std::vector<Vec> bankStretch(const std::vector<Vec>& ground, int first, int last, double z_bottom,
-                             double z_top, std::string& error) {
+BankStretch bankStretch(const std::vector<Vec>& ground, int first, int last, double z_bottom,
+                        double z_top, std::string& error) {
+  if (!(z_top > z_bottom)) {
+    error = "z_top (" + num(z_top) + " m) must be above z_bottom (" + num(z_bottom) + " m)";
+    return {};
+  }
   std::vector<Vec> bank(ground.begin() + first, ground.begin() + last + 1);
   const double z0 = bank.front()[kVertical], z1 = bank.back()[kVertical];
   if (z0 == z1) {
@@ -74,37 +91,51 @@ std::vector<Vec> bankStretch(const std::vector<Vec>& ground, int first, int last
             num(z_bottom) + ", " + num(z_top) + "]";
     return {};
   }
-  // Only the part of the bank between the layer's elevations must be a slope
-  // (rise or fall monotonically): a surveyed bank may have a bench, a road or
-  // a bump below or above the slide (since 2026-12-23, third session; before,
-  // the whole bank had to). Every segment that reaches into the open band
-  // (z_bottom, z_top) must then go the bank's way; a bank that goes back into
-  // the band (a dip or a bump within it) leaves the layer undefined.
-  for (std::size_t i = 1; i < bank.size(); ++i) {
-    const double za = bank[i - 1][kVertical], zb = bank[i][kVertical];
-    if (std::max(za, zb) <= z_bottom || std::min(za, zb) >= z_top) continue;
-    if (za == zb || (zb > za) != rising) {
+  // Walk up the bank from its low end (bank[0] at zlo <= z_bottom, its last
+  // point at zhi >= z_top): the stretch ends where the bank first reaches
+  // z_top (segment j) and starts where it last left z_bottom before that
+  // (segment i). In between it stays within the band; a surveyed bank may do
+  // anything below and above it (a road, a bench, the crest's rocks), and may
+  // cross z_bottom or z_top back and forth with its noise. Until 2026-12-24
+  // every segment reaching into the band had to go the bank's way (a dip or a
+  // bump within the band was refused: a survey with 5 cm of noise on 25 cm
+  // spacing was).
+  if (!rising) std::reverse(bank.begin(), bank.end());
+  auto index = [&](std::size_t k) {
+    return rising ? first + static_cast<int>(k) : last - static_cast<int>(k);
+  };
+  std::size_t j = 0;
+  while (bank[j + 1][kVertical] < z_top) ++j;
+  std::size_t i = j;
+  while (bank[i][kVertical] > z_bottom) --i;
+  BankStretch s;
+  s.points.push_back(bank[i][kVertical] < z_bottom ? crossing(bank[i], bank[i + 1], z_bottom)
+                                                   : bank[i]);
+  for (std::size_t k = i + 1; k <= j; ++k) s.points.push_back(bank[k]);
+  s.points.push_back(bank[j + 1][kVertical] > z_top ? crossing(bank[j], bank[j + 1], z_top)
+                                                    : bank[j + 1]);
+  for (std::size_t k = 0; k + 1 < s.points.size(); ++k)
+    s.rough = s.rough || !(s.points[k + 1][kVertical] > s.points[k][kVertical]);
+  if (s.rough) {
+    // The rough layer ends square to the chord at the stretch's ends
+    // (layerPolygon): the stretch may fold back along the chord (a steep step
+    // of a noisy survey) but not back past its ends, or the layer's polygon
+    // would cross itself there.
+    const std::size_t k = foldBehindAnEnd(s.points);
+    if (k > 0) {
+      const bool lower =
+          (s.points[k] - s.points.front()).dot(s.points.back() - s.points.front()) <= 0.0;
       error = "between z_bottom (" + num(z_bottom) + " m) and z_top (" + num(z_top) +
-              " m) the bank must rise or fall monotonically (a slope); it does not between "
-              "points " +
-              std::to_string(first + i - 1) + " and " + std::to_string(first + i) +
-              " (draw the slide as a polygon instead)";
+              " m) the bank folds back beyond the " + (lower ? "lower" : "upper") +
+              " end of the layer at point " + std::to_string(index(i + k)) +
+              " (a layer's ends are square to the slope: draw the slide as a polygon instead, or "
+              "move z_" +
+              (lower ? "bottom" : "top") + ")";
       return {};
     }
   }
-  // Walk the bank from its low end, keep what lies between the elevations.
-  if (!rising) std::reverse(bank.begin(), bank.end());
-  std::vector<Vec> out;
-  for (std::size_t i = 0; i + 1 < bank.size(); ++i) {
-    const Vec a = bank[i], b = bank[i + 1];
-    if (std::max(a[kVertical], b[kVertical]) <= z_bottom ||
-        std::min(a[kVertical], b[kVertical]) >= z_top)
-      continue;
-    if (out.empty()) out.push_back(a[kVertical] < z_bottom ? crossing(a, b, z_bottom) : a);
-    out.push_back(b[kVertical] > z_top ? crossing(a, b, z_top) : b);
-  }
-  if (!rising) std::reverse(out.begin(), out.end());
-  return out;
+  if (!rising) std::reverse(s.points.begin(), s.points.end());
+  return s;
 }
 
 std::vector<Vec> groundHeldByDam(const std::vector<Vec>& ground, double x, double top,
@@ -149,7 +180,9 @@ double polylineLength(const std::vector<Vec>& line) {
   return len;
 }
 
-std::vector<Vec> layerPolygon(const std::vector<Vec>& stretch, double thickness) {
+namespace {
+
+std::vector<Vec> mitredLayer(const std::vector<Vec>& stretch, double thickness) {
   const std::size_t n = stretch.size();
   auto normal = [&](std::size_t s) {  // left of segment s
     const Vec t = (stretch[s + 1] - stretch[s]).normalized();
@@ -173,7 +206,80 @@ std::vector<Vec> layerPolygon(const std::vector<Vec>& stretch, double thickness)
   return poly;
 }
 
-LayerFit fitLayer(const Case& c, const std::vector<Vec>& stretch, double area) {
+// The points within `thickness` of a rough stretch, on its open side and
+// between the normals to its chord at its ends: the stretch, then the upper
+// envelope, sampled, of the discs of radius `thickness` about its points.
+// In the chord's frame (u along it, w to its left) the stretch is a function
+// w(u) (bankStretch checks it); the envelope at u is the highest of the
+// segments' offset lines where they reach u and of the discs about the
+// vertices within `thickness` of u (a capsule's top). It lies at least
+// `thickness` above the stretch, so the polygon is simple.
+std::vector<Vec> dilatedLayer(const std::vector<Vec>& stretch, double thickness) {
+  const std::size_t n = stretch.size();
+  const Vec o = stretch.front();
+  const Vec eu = (stretch.back() - o).normalized(), ew(-eu[1], eu[0]);
+  std::vector<double> u(n), w(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    u[k] = (stretch[k] - o).dot(eu);
+    w[k] = (stretch[k] - o).dot(ew);
+  }
+  // The vertices by u (a fold puts them out of order), and the longest
+  // segment's extent along the chord: a segment whose capsule reaches u = x
+  // has an end within thickness + that extent of x.
+  std::vector<std::size_t> by_u(n);
+  for (std::size_t k = 0; k < n; ++k) by_u[k] = k;
+  std::sort(by_u.begin(), by_u.end(), [&](std::size_t a, std::size_t b) { return u[a] < u[b]; });
+  std::vector<double> sorted_u(n);
+  for (std::size_t k = 0; k < n; ++k) sorted_u[k] = u[by_u[k]];
+  double reach = 0.0;
+  for (std::size_t k = 0; k + 1 < n; ++k) reach = std::max(reach, std::abs(u[k + 1] - u[k]));
+  const double t = thickness, t2 = t * t;
+  auto segmentTop = [&](std::size_t k, double x, double& best) {
+    const double du = u[k + 1] - u[k], dw = w[k + 1] - w[k], len = std::hypot(du, dw);
+    if (du == 0.0) return;  // its capsule's top is its ends' discs
+    // The offset line on the capsule's upper side (its normal's w positive).
+    const double sgn = du > 0.0 ? 1.0 : -1.0;
+    const double su = -sgn * t * dw / len, sw = sgn * t * du / len;
+    const double a = std::min(u[k], u[k + 1]) + su, b = std::max(u[k], u[k + 1]) + su;
+    if (x < a || x > b) return;
+    best = std::max(best, w[k] + sw + (x - u[k] - su) * dw / du);
+  };
+  auto top = [&](double x) {
+    const std::size_t lo =
+        std::lower_bound(sorted_u.begin(), sorted_u.end(), x - t - reach) - sorted_u.begin();
+    const std::size_t hi =
+        std::upper_bound(sorted_u.begin(), sorted_u.end(), x + t + reach) - sorted_u.begin();
+    double best = -std::numeric_limits<double>::infinity();
+    for (std::size_t m = lo; m < hi; ++m) {
+      const std::size_t k = by_u[m];
+      const double d = x - u[k];
+      if (d * d <= t2) best = std::max(best, w[k] + std::sqrt(t2 - d * d));
+      if (k + 1 < n) segmentTop(k, x, best);
+      if (k > 0) segmentTop(k - 1, x, best);
+    }
+    return best;
+  };
+  constexpr int kSamples = 1024;
+  std::vector<Vec> poly(stretch.begin(), stretch.end());
+  for (int m = kSamples; m >= 0; --m) {
+    const double x = u[n - 1] * m / kSamples;
+    poly.push_back(o + x * eu + top(x) * ew);
+  }
+  return poly;
+}
+
+}  // namespace
+
+std::vector<Vec> layerPolygon(const BankStretch& stretch, double thickness) {
+  return stretch.rough ? dilatedLayer(stretch.points, thickness)
+                       : mitredLayer(stretch.points, thickness);
+}
+
+double BankStretch::length() const {
+  return rough ? (points.back() - points.front()).norm() : polylineLength(points);
+}
+
+LayerFit fitLayer(const Case& c, const BankStretch& stretch, double area) {
   const double dx = c.numerics.dx;
   const long target = std::max(1L, std::lround(area / (dx * dx)));
   auto count = [&](double t) {
@@ -181,7 +287,7 @@ LayerFit fitLayer(const Case& c, const std::vector<Vec>& stretch, double area) {
     forLatticePointsIn(c, layerPolygon(stretch, t), [&](long, long) { ++n; });
     return n;
   };
-  const double len = polylineLength(stretch);
+  const double len = stretch.length();
   double lo = 0.0, hi = 2.0 * area / len + 4.0 * dx;
   while (count(hi) < target && hi < 1e3 * (area / len + dx)) hi *= 2.0;
   // The count is a non-decreasing step function of the thickness: bisect
@@ -208,6 +314,18 @@ LayerFit fitLayer(const Case& c, const std::vector<Vec>& stretch, double area) {
   fit.polygon = layerPolygon(stretch, t);
   fit.particles = take_below ? below : above;
   fit.area = static_cast<double>(fit.particles) * dx * dx;
+  fit.dilated = stretch.rough;
+  // A stretch monotonic in z but jagged (a survey whose noise stays below
+  // slope x spacing) gets a mitred offset that zigzags and crosses itself
+  // where the thickness exceeds its segments: the fill then leaves holes
+  // under the crossings. Such a layer is the dilation too (the mitre stays
+  // where it is simple, as for every layer before 2026-12-24).
+  if (!stretch.rough && stretch.points.size() > 2 && foldBehindAnEnd(stretch.points) == 0 &&
+      selfIntersects(fit.polygon, true)) {
+    BankStretch rough = stretch;
+    rough.rough = true;
+    return fitLayer(c, rough, area);
+  }
   return fit;
 }
 

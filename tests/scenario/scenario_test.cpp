@@ -4,8 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <map>
 #include <sstream>
@@ -919,11 +922,12 @@ TEST(Site, SlopeLayerMatchesTheRequestedAreaWithinOnePercent) {
 
 // A surveyed bank need be a slope only between the layer's elevations: a
 // bump above z_top (the crest's rocks) and a flat bench below z_bottom (a
-// road) are taken, and the layer still has the requested area; a dip within
-// the band is refused naming its points. Until 2026-12-23 (third session)
-// the whole bank had to rise or fall monotonically and the first case was
-// refused ("between points 1 and 2").
-TEST(Site, ALayerNeedsASlopeOnlyBetweenItsElevations) {
+// road) are taken, and the layer still has the requested area. Until
+// 2026-12-23 (third session) the whole bank had to rise or fall
+// monotonically and the first case was refused ("between points 1 and 2");
+// until 2026-12-24 a dip within the band was refused as well (now a rough
+// stretch, ALayerOnANoisySurveyIsTheSmoothBanksLayer).
+TEST(Site, ALayerLiesOnTheBankBetweenItsElevationsOnly) {
   auto withBank = [](const std::string& ground, int last) {
     std::string j = site(ground, 787, kLayer);
     const std::string from = R"("last_point": 1)";
@@ -952,19 +956,98 @@ TEST(Site, ALayerNeedsASlopeOnlyBetweenItsElevations) {
   EXPECT_LT(lowest, 790.0 + 2.0 * 2.0);
   EXPECT_LT(highest, 890.0 + 6000.0 / 180.0 + 2.0);
   EXPECT_FALSE(t.spec.probes.front_negative);
-  // A dip between 790 and 890 m: no single slope to lay the layer on.
+  // A dip of 5 m between 790 and 890 m: the layer lies over it, at its area.
   const char* dip =
       R"([{"x": 0, "z": 900}, {"x": 100, "z": 840}, {"x": 120, "z": 845}, {"x": 300, "z": 730},
           {"x": 340, "z": 730}, {"x": 560, "z": 880}])";
   const Translation d = fromJson(withBank(dip, 3));
-  EXPECT_TRUE(hasError(d, "landslides[0].layer", "between points 1 and 2"))
-      << formatErrors(d.errors);
-  EXPECT_TRUE(hasError(d, "landslides[0].layer", "polygon")) << formatErrors(d.errors);
+  ASSERT_TRUE(d.ok()) << formatErrors(d.errors);
+  const BuiltCase bd = buildCase(d.spec);
+  double over_dip = 0.0;
+  for (std::size_t i = 0; i < bd.particles.size(); ++i)
+    if (bd.particles.kind[i] == 0 && bd.particles.material[i] == 1) over_dip += 4.0;
+  EXPECT_NEAR(over_dip, 6000.0, 60.0);
   // A bank whose ends are level is no slope.
   const char* level =
       R"([{"x": 0, "z": 900}, {"x": 100, "z": 800}, {"x": 200, "z": 900}, {"x": 300, "z": 730},
           {"x": 340, "z": 730}, {"x": 560, "z": 880}])";
   EXPECT_TRUE(hasError(fromJson(withBank(level, 2)), "landslides[0].layer", "not a slope"));
+}
+
+// A surveyed bank is rough: the Pontesei slide bank as 601 points 0.5 m
+// apart with +-0.4 m of noise (up and down within the band at every few
+// points; refused until 2026-12-24, "the bank must rise or fall
+// monotonically"). Its layer is the points within the fitted thickness of
+// the ground (reservoir.hpp): the same area within 1 %, and the same slide
+// as on the smooth bank: centroid within a quarter spacing, as thick within
+// half a spacing (measured: 0.1 m and 0.12 m off). The same points sorted to
+// fall monotonically were taken before, with a mitred layer that zigzagged
+// and crossed itself: 1.5 m off in the centroid, 1.9 m too thick (the fill
+// left holes under the crossings); they get the rough layer now (0.05 m, 0.18 m).
+TEST(Site, ALayerOnANoisySurveyIsTheSmoothBanksLayer) {
+  std::uint64_t state = 88172645463325252ull;  // xorshift: the same noise everywhere
+  auto noise = [&]() {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return 0.4 * (2.0 * static_cast<double>(state >> 11) / 9007199254740992.0 - 1.0);
+  };
+  std::vector<double> z(601);
+  for (int k = 0; k <= 600; ++k)
+    z[k] = 900.0 - 170.0 * 0.5 * k / 300.0 + (k == 0 || k == 600 ? 0.0 : noise());
+  // The same points sorted to fall all the way: jagged but monotonic, whose
+  // mitred layer would zigzag and cross itself; it gets the rough layer too.
+  std::vector<double> sorted = z;
+  std::sort(sorted.begin(), sorted.end(), std::greater<double>());
+  auto survey = [](const std::vector<double>& zs) {
+    std::ostringstream ground;
+    ground << "[";
+    for (std::size_t k = 0; k < zs.size(); ++k)
+      ground << "{\"x\": " << 0.5 * k << ", \"z\": " << zs[k] << "}, ";
+    ground << R"({"x": 340, "z": 730}, {"x": 560, "z": 880}])";
+    std::string j = site(ground.str(), 787, kLayer);
+    const std::string from = R"("last_point": 1)";
+    j.replace(j.find(from), from.size(), R"("last_point": 600)");
+    return fromJson(j);
+  };
+  const Translation smooth = fromJson(site(kGround, 787, kLayer));
+  ASSERT_TRUE(smooth.ok());
+  struct Slide {
+    double area = 0.0;
+    Vec centroid = Vec::Zero();
+    double thickness = 0.0;  // largest distance from the line z = 900 - 170 x / 300
+  };
+  auto slideOf = [](const Translation& tr) {
+    const BuiltCase b = buildCase(tr.spec);
+    Slide s;
+    long n = 0;
+    const Vec along = Vec(300.0, -170.0).normalized(), up(-along[1], along[0]);
+    for (std::size_t i = 0; i < b.particles.size(); ++i) {
+      if (b.particles.kind[i] != 0 || b.particles.material[i] != 1) continue;
+      const Vec p(b.particles.r[0][i], b.particles.r[kVertical][i]);
+      s.area += 4.0;
+      s.centroid += p;
+      s.thickness = std::max(s.thickness, (p - Vec(0.0, 900.0)).dot(up));
+      ++n;
+    }
+    s.centroid /= static_cast<double>(n);
+    return s;
+  };
+  const Slide flat = slideOf(smooth);
+  for (const auto& [name, zs] : {std::pair{"noisy", z}, std::pair{"jagged", sorted}}) {
+    const Translation t = survey(zs);
+    ASSERT_TRUE(t.ok()) << name << ": " << formatErrors(t.errors);
+    const Slide rough = slideOf(t);
+    std::printf(
+        "slide on the %s survey: %.0f m2, centroid (%.2f, %.2f) m, %.2f m thick; "
+        "on the smooth bank: %.0f m2, (%.2f, %.2f) m, %.2f m\n",
+        name, rough.area, rough.centroid[0], rough.centroid[1], rough.thickness, flat.area,
+        flat.centroid[0], flat.centroid[1], flat.thickness);
+    EXPECT_NEAR(rough.area, 6000.0, 60.0) << name;
+    EXPECT_NEAR(rough.centroid[0], flat.centroid[0], 0.5) << name;  // a quarter spacing
+    EXPECT_NEAR(rough.centroid[1], flat.centroid[1], 0.5) << name;
+    EXPECT_NEAR(rough.thickness, flat.thickness, 1.0) << name;  // half a spacing
+  }
 }
 
 // The layer's thickness is fitted to the nearer of the two lattice counts
