@@ -6,6 +6,8 @@
                                                                (a CANCELLED job: to its end)
   slidewave scenario JOB [--out CASE.json]                     the scenario a job runs
   slidewave validate CASE.json [--set ...]                     check it without running
+  slidewave ground CASE.json SURVEY.csv [--bank NAME=X0:X1] [--out NEW.json]
+                                                               the case on a surveyed profile
   slidewave watch JOB | status JOB | list | cancel JOB | delete JOB
   slidewave cancel --label sweep=NAME | delete --label sweep=NAME   a whole sweep or search
   slidewave info [--wait 30]                                   the server, its queue and limits
@@ -482,6 +484,43 @@ def cmd_scenario(args) -> int:
              f"wrote the scenario of job {args.job} to {args.out}")
     else:
         print(json.dumps(sc, indent=2), flush=True)
+    return EXIT_OK
+
+
+def cmd_ground(args) -> int:
+    """The case on a surveyed ground profile (a CSV of x, z), its banks
+    carried over by their x ranges or given with --bank."""
+    from slidewave.scenario import load, read_profile, save, with_ground
+
+    banks = {}
+    for spec in args.bank or []:
+        name, sep, rng = spec.partition("=")
+        lo, sep2, hi = rng.partition(":")
+        try:
+            if not (name and sep and sep2):
+                raise ValueError
+            banks[name] = (float(lo), float(hi))
+        except ValueError:
+            raise ValueError(f"--bank {spec}: expected NAME=X_FROM:X_TO (m), "
+                             "e.g. slide_bank=0:300") from None
+    if args.out and Path(args.out).resolve() == Path(args.survey).resolve():
+        raise ValueError(f"--out {args.out}: is the survey itself")
+    if args.out and Path(args.out).suffix.lower() != ".json":  # a survey.csv replaced
+        raise ValueError(f"--out {args.out}: must end in .json (a case file)")
+    points = read_profile(args.survey)
+    case, found = with_ground(load(args.case), points, banks)
+    lines = [f"{name}: points {i}-{j} (x {points[i][0]:g} to {points[j][0]:g} m, "
+             f"z {points[i][1]:g} to {points[j][1]:g} m)" for name, (i, j) in found.items()]
+    if not args.out:
+        print(json.dumps(case, indent=2), flush=True)
+        for line in lines:
+            _say_on_stderr(line)
+        return EXIT_OK
+    save(case, args.out)
+    _out(args, {"path": str(args.out), "points": len(points),
+                "banks": {n: {"first_point": i, "last_point": j} for n, (i, j) in found.items()}},
+         "\n".join([f"wrote {args.out}: {args.case} on the {len(points)} points of {args.survey}"]
+                   + lines + [f"check it: slidewave validate {args.out}"]))
     return EXIT_OK
 
 
@@ -1750,6 +1789,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "the new job starts from JOB's result, JOB is left as it is")
     p = add("validate", cmd_validate, "check a scenario on the server without running it")
     case_args(p)
+    p = add("ground", cmd_ground, "the case on a surveyed ground profile (no server): SURVEY "
+            "has x, z per line (CSV; a header and # comments skipped); each site bank keeps "
+            "its x range on the new points unless --bank gives it one")
+    p.add_argument("case", help="case file with a site (proto3 JSON of slidewave.v1.Scenario)")
+    p.add_argument("survey", help="the profile: x, z (m) per line, left to right across the valley")
+    p.add_argument("--bank", action="append", metavar="NAME=X0:X1",
+                   help="the bank NAME runs from the point nearest x = X0 to the one nearest "
+                        "X1 (a new name adds a bank); repeatable")
+    p.add_argument("--out", metavar="NEW.json", help="write the case there (default: stdout)")
     p = add("watch", cmd_watch, "follow a job: progress bar, or every event with --events/--json")
     p.add_argument("job")
     p.add_argument("--from-seq", type=int, default=0, help="start at this event number")

@@ -8,12 +8,14 @@ parameters.
     >>> save(s, "out/my-case.json")
     >>> r = reservoir("cases/pontesei.json", water_level=790, volume=2.5e6, width=500,
     ...               rheology="bingham-pontesei")
+    >>> s, banks = with_ground(s, read_profile("survey.csv"), {"slide_bank": (0, 300)})
 """
 
 from __future__ import annotations
 
 import copy
 import json
+import math
 import re
 from pathlib import Path
 
@@ -195,3 +197,94 @@ def reservoir(site: str | Path | dict, water_level: float, volume: float, width:
     base["name"] = name or f"reservoir-{water_level:g}m-{volume:.3g}m3"
     as_message(base)
     return base
+
+
+_SEPARATORS = re.compile(r"[,;\s]+")
+
+
+def read_profile(path: str | Path) -> list[tuple[float, float]]:
+    """A surveyed ground profile, one point per line: x and z (m) in the first
+    two columns, separated by commas, semicolons, tabs or spaces; blank lines,
+    lines starting with # and one header line before the first point are
+    skipped. ValueError naming the file and the line."""
+    try:
+        lines = Path(path).read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: cannot read the profile "
+                         f"({getattr(e, 'strerror', None) or e})") from None
+    points: list[tuple[float, float]] = []
+    header_seen = False
+    for n, line in enumerate(lines, start=1):
+        text = line.strip()
+        if not text or text.startswith("#"):
+            continue
+        fields = [f for f in _SEPARATORS.split(text) if f]
+        try:
+            x, z = float(fields[0]), float(fields[1])
+        except (ValueError, IndexError):
+            if not points and not header_seen:
+                header_seen = True  # a header: "x,z", "station;elevation", ...
+                continue
+            raise ValueError(f"{path} line {n}: expected two numbers x, z, got '{text}'") from None
+        if not (math.isfinite(x) and math.isfinite(z)):
+            raise ValueError(f"{path} line {n}: x and z must be finite, got '{text}'")
+        if points and points[-1] == (x, z):
+            raise ValueError(f"{path} line {n}: repeats the previous point ({x:g}, {z:g})")
+        points.append((x, z))
+    if len(points) < 3:
+        raise ValueError(f"{path}: a ground profile needs at least 3 points, has {len(points)}")
+    return points
+
+
+def with_ground(scenario: dict, points, banks: dict | None = None) -> tuple[dict, dict]:
+    """A copy of the scenario on the ground `points` ([(x, z), ...], e.g.
+    read_profile's). A site bank is a run of ground points (first_point,
+    last_point): each keeps its x range on the new points, from the x of its
+    old first and last point, unless `banks` gives it one ({name: (x_from,
+    x_to)}; a name the case does not have adds a bank). A bank's ends are the
+    new points nearest those x. Returns the scenario and {name: (first, last)};
+    ValueError naming the bank when its range is not two points apart."""
+    if "site" not in scenario:
+        raise ValueError("the case has no 'site' section")
+    out = copy.deepcopy(scenario)
+    site = out["site"]
+    old = [(float(p.get("x", 0.0)), float(p.get("z", 0.0))) for p in site.get("ground", [])]
+    pts = [(float(x), float(z)) for x, z in points]
+    xs = [x for x, _ in pts]
+
+    def nearest(x: float) -> int:
+        return min(range(len(xs)), key=lambda k: (abs(xs[k] - x), k))
+
+    ranges: dict[str, tuple[float, float]] = {}
+    for k, b in enumerate(site.get("banks", [])):
+        name = b.get("name") or f"bank{k}"
+        first, last = _alias(b, "first_point"), _alias(b, "last_point")
+        i, j = int(b.get(first, 0)), int(b.get(last, 0))
+        if not (0 <= i < len(old) and 0 <= j < len(old)):
+            raise ValueError(f"site.banks[{k}] ({name}): points {i}-{j} are not on the case's "
+                             f"ground of {len(old)} points (give its range as --bank {name}=X0:X1)")
+        ranges[name] = (old[i][0], old[j][0])
+    for name, (x0, x1) in (banks or {}).items():
+        if not (math.isfinite(x0) and math.isfinite(x1) and x0 < x1):
+            raise ValueError(f"bank {name}: the range {x0:g}:{x1:g} needs x_from < x_to")
+        ranges[name] = (float(x0), float(x1))
+    found: dict[str, tuple[int, int]] = {}
+    for name, (x0, x1) in ranges.items():
+        i, j = nearest(x0), nearest(x1)
+        if not j > i:
+            raise ValueError(f"bank {name}: x {x0:g} to {x1:g} m falls on points {i} and {j} of "
+                             "the profile: a bank needs two points or more, in the profile's order")
+        found[name] = (i, j)
+    site["ground"] = [{"x": x, "z": z} for x, z in pts]
+    listed = set()
+    for k, b in enumerate(site.get("banks", [])):
+        name = b.get("name") or f"bank{k}"
+        listed.add(name)
+        for key in ("firstPoint", "lastPoint", "first_point", "last_point"):
+            b.pop(key, None)
+        b["first_point"], b["last_point"] = found[name]
+    for name in (banks or {}):
+        if name not in listed:
+            site.setdefault("banks", []).append(
+                {"name": name, "first_point": found[name][0], "last_point": found[name][1]})
+    return out, found

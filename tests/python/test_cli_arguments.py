@@ -2,6 +2,7 @@
 the flag named, before it prints a plan, connects or submits anything: the
 server address here is a closed port, so an argument that got past the checks
 would end in exit 3 (server unavailable) instead."""
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -187,3 +188,79 @@ def test_a_sweeps_runs_say_why_they_wait_with_how_many_each_reason_holds():
     assert said == [f"slidewave: 2 runs wait: {disk.format(100)}",
                     f"slidewave: 1 run waits: {slurm.format(7)}",
                     f"slidewave: 1 run waits: {slurm.format(8)}"]  # after none waited
+
+
+def _survey(path: Path, header: str = "station,elevation") -> list[tuple[float, float]]:
+    """The Pontesei section as a survey: a point a metre, +-0.3 m of noise
+    (a fixed sequence), a comment and a header line."""
+    import random
+
+    rnd = random.Random(7)
+    pts = []
+    for k in range(561):
+        x = float(k)
+        z = 900 - 170 * x / 300 if x <= 300 else 730 if x <= 340 else 730 + 150 * (x - 340) / 220
+        pts.append((x, round(z + (rnd.uniform(-0.3, 0.3) if 0 < k < 560 else 0.0), 2)))
+    path.write_text("# Pontesei, a synthetic survey\n" + header + "\n"
+                    + "".join(f"{x:.1f},{z:.2f}\n" for x, z in pts))
+    return pts
+
+
+def test_ground_puts_a_case_on_a_surveyed_profile(tmp_path, run_binary):
+    # The case's banks keep their x ranges (points 0-1 at x 0-300 m, 2-3 at
+    # 340-560 m) on the survey's points; the case then validates, the slide
+    # layer lying on the noisy bank (a rough stretch, docs/cases.md).
+    pts = _survey(tmp_path / "survey.csv")
+    out = subprocess.run([sys.executable, "-m", "slidewave", "ground", CASE,
+                          str(tmp_path / "survey.csv"), "--out", str(tmp_path / "case.json")],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert "slide_bank: points 0-300 (x 0 to 300 m" in out.stdout
+    assert "opposite_bank: points 340-560 (x 340 to 560 m" in out.stdout
+    case = json.loads((tmp_path / "case.json").read_text())
+    assert [(p["x"], p["z"]) for p in case["site"]["ground"]] == pts
+    assert case["site"]["banks"] == [
+        {"name": "slide_bank", "first_point": 0, "last_point": 300},
+        {"name": "opposite_bank", "first_point": 340, "last_point": 560}]
+    assert case["landslides"] == json.loads(Path(CASE).read_text())["landslides"]
+    check = subprocess.run([str(run_binary), str(tmp_path / "case.json"), "--validate"],
+                           capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0, check.stdout + check.stderr
+    assert "valid; 33" in check.stdout  # about 3,370 fluid particles, as on the smooth section
+
+
+def test_ground_takes_bank_ranges_and_adds_a_bank(tmp_path):
+    _survey(tmp_path / "survey.txt", header="x z")
+    text = (tmp_path / "survey.txt").read_text().replace(",", "\t")  # tab-separated
+    (tmp_path / "survey.txt").write_text(text)
+    out = subprocess.run([sys.executable, "-m", "slidewave", "ground", CASE,
+                          str(tmp_path / "survey.txt"), "--bank", "slide_bank=10.4:290.6",
+                          "--bank", "floor=300:340", "--json"],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    case = json.loads(out.stdout)  # without --out the case itself, the banks on stderr
+    assert {b["name"]: (b["first_point"], b["last_point"]) for b in case["site"]["banks"]} == {
+        "slide_bank": (10, 291), "opposite_bank": (340, 560), "floor": (300, 340)}
+    assert "floor: points 300-340" in out.stderr
+
+
+@pytest.mark.parametrize("lines, args, message", [
+    ("x,z\n0,900\n1,abc\n2,880\n", [], "survey.csv line 3: expected two numbers x, z, got '1,abc'"),
+    ("0,900\n1,890\n1,890\n2,880\n", [], "survey.csv line 3: repeats the previous point (1, 890)"),
+    ("0,900\n1,nan\n2,880\n", [], "survey.csv line 2: x and z must be finite"),
+    ("0,900\n1,890\n", [], "survey.csv: a ground profile needs at least 3 points, has 2"),
+    ("0,900\n1,890\n2,880\n", ["--bank", "slide_bank=0"], "--bank slide_bank=0: expected NAME=X_FROM:X_TO"),
+    ("0,900\n1,890\n2,880\n", ["--bank", "slide_bank=2:0"], "needs x_from < x_to"),
+    # The case's opposite bank (x 340-560 m) on a survey that ends at 2 m.
+    ("0,900\n1,890\n2,880\n", [], "bank opposite_bank: x 340 to 560 m falls on points 2 and 2"),
+    ("0,900\n1,890\n2,880\n", ["--out", "survey.csv"], "is the survey itself"),
+    ("0,900\n1,890\n2,880\n", ["--out", "new.csv"], "must end in .json"),
+])
+def test_ground_refuses_a_bad_profile_naming_the_line(lines, args, message, tmp_path):
+    (tmp_path / "survey.csv").write_text(lines)
+    out = subprocess.run([sys.executable, "-m", "slidewave", "ground", CASE, "survey.csv", *args],
+                         capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert message in out.stderr
+    assert out.stdout == ""
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["survey.csv"]  # nothing written
