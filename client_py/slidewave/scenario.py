@@ -258,6 +258,8 @@ def with_ground(scenario: dict, points, banks: dict | None = None) -> tuple[dict
     ranges: dict[str, tuple[float, float]] = {}
     for k, b in enumerate(site.get("banks", [])):
         name = b.get("name") or f"bank{k}"
+        if name in (banks or {}):
+            continue  # given its range
         first, last = _alias(b, "first_point"), _alias(b, "last_point")
         i, j = int(b.get(first, 0)), int(b.get(last, 0))
         if not (0 <= i < len(old) and 0 <= j < len(old)):

@@ -209,11 +209,12 @@ std::vector<Vec> mitredLayer(const std::vector<Vec>& stretch, double thickness) 
 // The points within `thickness` of a rough stretch, on its open side and
 // between the normals to its chord at its ends: the stretch, then the upper
 // envelope, sampled, of the discs of radius `thickness` about its points.
-// In the chord's frame (u along it, w to its left) the stretch is a function
-// w(u) (bankStretch checks it); the envelope at u is the highest of the
-// segments' offset lines where they reach u and of the discs about the
-// vertices within `thickness` of u (a capsule's top). It lies at least
-// `thickness` above the stretch, so the polygon is simple.
+// In the chord's frame (u along it, w to its left) the envelope at u is the
+// highest of the segments' offset lines where they reach u and of the discs
+// about the vertices within `thickness` of u (a capsule's top). It lies at
+// least `thickness` above every point of the stretch, which may fold back
+// along the chord but stays between its ends (bankStretch checks it), so the
+// polygon is simple.
 std::vector<Vec> dilatedLayer(const std::vector<Vec>& stretch, double thickness) {
   const std::size_t n = stretch.size();
   const Vec o = stretch.front();
@@ -314,7 +315,6 @@ LayerFit fitLayer(const Case& c, const BankStretch& stretch, double area) {
   fit.polygon = layerPolygon(stretch, t);
   fit.particles = take_below ? below : above;
   fit.area = static_cast<double>(fit.particles) * dx * dx;
-  fit.dilated = stretch.rough;
   // A stretch monotonic in z but jagged (a survey whose noise stays below
   // slope x spacing) gets a mitred offset that zigzags and crosses itself
   // where the thickness exceeds its segments: the fill then leaves holes
