@@ -490,7 +490,8 @@ def cmd_scenario(args) -> int:
 def cmd_ground(args) -> int:
     """The case on a surveyed ground profile (a CSV of x, z), its banks
     carried over by their x ranges or given with --bank."""
-    from slidewave.scenario import load, read_profile, save, with_ground
+    from slidewave.scenario import (MAX_GROUND_POINTS, load, read_profile, save,
+                                    simplify_profile, with_ground)
 
     banks = {}
     for spec in args.bank or []:
@@ -507,9 +508,22 @@ def cmd_ground(args) -> int:
         raise ValueError(f"--out {args.out}: is the survey itself")
     if args.out and Path(args.out).suffix.lower() != ".json":  # a survey.csv replaced
         raise ValueError(f"--out {args.out}: must end in .json (a case file)")
+    if args.simplify is not None and not (math.isfinite(args.simplify) and args.simplify > 0):
+        raise ValueError(f"--simplify {args.simplify:g}: must be a positive length (m)")
     points = read_profile(args.survey)
+    read = len(points)
+    if args.simplify is not None:
+        points = simplify_profile(points, args.simplify)
+    if len(points) > MAX_GROUND_POINTS:
+        raise ValueError(f"{args.survey}: {len(points)} points"
+                         + (f" (after --simplify {args.simplify:g})" if args.simplify else "")
+                         + f", the server takes at most {MAX_GROUND_POINTS}: --simplify TOL "
+                         "keeps the profile within TOL m with fewer (a quarter of numerics.dx "
+                         "loses nothing the run resolves)")
     case, found = with_ground(load(args.case), points, banks)
-    lines = [f"{name}: points {i}-{j} (x {points[i][0]:g} to {points[j][0]:g} m, "
+    lines = ([f"simplified: {len(points)} of the {read} points, each dropped within "
+              f"{args.simplify:g} m of the profile kept"] if args.simplify is not None else [])
+    lines += [f"{name}: points {i}-{j} (x {points[i][0]:g} to {points[j][0]:g} m, "
              f"z {points[i][1]:g} to {points[j][1]:g} m)" for name, (i, j) in found.items()]
     if not args.out:
         print(json.dumps(case, indent=2), flush=True)
@@ -1797,6 +1811,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bank", action="append", metavar="NAME=X0:X1",
                    help="the bank NAME runs from the point nearest x = X0 to the one nearest "
                         "X1 (a new name adds a bank); repeatable")
+    p.add_argument("--simplify", type=float, metavar="TOL",
+                   help="drop points while every point dropped stays within TOL m of the "
+                        "profile kept (Douglas-Peucker; the server takes at most 10000 points)")
     p.add_argument("--out", metavar="NEW.json", help="write the case there (default: stdout)")
     p = add("watch", cmd_watch, "follow a job: progress bar, or every event with --events/--json")
     p.add_argument("job")

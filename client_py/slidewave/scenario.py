@@ -236,6 +236,42 @@ def read_profile(path: str | Path) -> list[tuple[float, float]]:
     return points
 
 
+# The server's limit on site.ground (server/scenario/scenario.cpp, kMaxVertices).
+MAX_GROUND_POINTS = 10000
+
+
+def simplify_profile(points, tolerance: float) -> list[tuple[float, float]]:
+    """The profile with as few of its points as Douglas & Peucker's method
+    keeps while every point dropped stays within `tolerance` (m) of the
+    polyline kept; the ends are always kept. SPH sees no detail much below
+    its spacing: a quarter of numerics.dx loses nothing it would resolve."""
+    pts = [(float(x), float(z)) for x, z in points]
+    if not (math.isfinite(tolerance) and tolerance > 0.0):
+        raise ValueError(f"the simplification tolerance {tolerance:g} must be a positive number")
+    keep = [False] * len(pts)
+    keep[0] = keep[-1] = True
+    stack = [(0, len(pts) - 1)]
+    while stack:  # iterative: a survey of 1e5 points would exhaust the recursion
+        a, b = stack.pop()
+        (xa, za), (xb, zb) = pts[a], pts[b]
+        dx, dz = xb - xa, zb - za
+        length = math.hypot(dx, dz)
+        worst, far = -1.0, -1
+        for k in range(a + 1, b):
+            x, z = pts[k]
+            if length > 0.0:
+                t = max(0.0, min(1.0, ((x - xa) * dx + (z - za) * dz) / (length * length)))
+                d = math.hypot(x - xa - t * dx, z - za - t * dz)
+            else:
+                d = math.hypot(x - xa, z - za)
+            if d > worst:
+                worst, far = d, k
+        if far >= 0 and worst > tolerance:
+            keep[far] = True
+            stack += [(a, far), (far, b)]
+    return [p for p, k in zip(pts, keep) if k]
+
+
 def with_ground(scenario: dict, points, banks: dict | None = None) -> tuple[dict, dict]:
     """A copy of the scenario on the ground `points` ([(x, z), ...], e.g.
     read_profile's). A site bank is a run of ground points (first_point,

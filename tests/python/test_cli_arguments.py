@@ -264,3 +264,53 @@ def test_ground_refuses_a_bad_profile_naming_the_line(lines, args, message, tmp_
     assert message in out.stderr
     assert out.stdout == ""
     assert sorted(p.name for p in tmp_path.iterdir()) == ["survey.csv"]  # nothing written
+
+
+def test_simplify_profile_keeps_every_point_dropped_within_the_tolerance():
+    import math
+    import random
+
+    from slidewave.scenario import simplify_profile
+
+    rnd = random.Random(5)
+    pts = [(0.01 * k, 0.5 * math.sin(0.01 * k) + rnd.uniform(-0.02, 0.02)) for k in range(2001)]
+    pts[1000] = (10.0, 3.0)  # a spike: kept
+    kept = simplify_profile(pts, 0.05)
+    assert kept[0] == pts[0] and kept[-1] == pts[-1] and (10.0, 3.0) in kept
+    assert 10 < len(kept) < 200
+    assert kept == [p for p in pts if p in set(kept)]  # a subset, in order
+
+    def distance(p, a, b):
+        (x, z), (xa, za), (xb, zb) = p, a, b
+        dx, dz = xb - xa, zb - za
+        t = max(0.0, min(1.0, ((x - xa) * dx + (z - za) * dz) / (dx * dx + dz * dz)))
+        return math.hypot(x - xa - t * dx, z - za - t * dz)
+
+    worst = max(min(distance(p, kept[k], kept[k + 1]) for k in range(len(kept) - 1)) for p in pts)
+    assert worst <= 0.05
+    with pytest.raises(ValueError, match="must be a positive number"):
+        simplify_profile(pts, 0.0)
+
+
+def test_ground_refuses_more_points_than_the_server_takes_and_simplifies_them(tmp_path):
+    # 20,001 points (a LiDAR profile every 2.8 cm): over the server's 10,000;
+    # --simplify 0.1 keeps the section within 0.1 m of it.
+    rows = []
+    for k in range(20001):
+        x = 560 * k / 20000
+        z = 900 - 170 * x / 300 if x <= 300 else 730 if x <= 340 else 730 + 150 * (x - 340) / 220
+        rows.append(f"{x:.4f},{z + 0.03 * ((k * 7919) % 13 - 6) / 6:.4f}\n")
+    (tmp_path / "lidar.csv").write_text("".join(rows))
+    base = [sys.executable, "-m", "slidewave", "ground", CASE, "lidar.csv"]
+    out = subprocess.run(base, capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert out.returncode == 2
+    assert "lidar.csv: 20001 points, the server takes at most 10000: --simplify TOL" in out.stderr
+    out = subprocess.run(base + ["--simplify", "0.1", "--out", "case.json"], capture_output=True,
+                         text=True, timeout=120, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "of the 20001 points, each dropped within 0.1 m of the profile kept" in out.stdout
+    ground = json.loads((tmp_path / "case.json").read_text())["site"]["ground"]
+    assert 3 <= len(ground) <= 10000
+    out = subprocess.run(base + ["--simplify", "-1"], capture_output=True, text=True, timeout=60,
+                         cwd=tmp_path)
+    assert out.returncode == 2 and "--simplify -1: must be a positive length" in out.stderr
