@@ -8,6 +8,7 @@
   slidewave validate CASE.json [--set ...]                     check it without running
   slidewave ground CASE.json SURVEY.csv [--bank NAME=X0:X1] [--out NEW.json]
                                                                the case on a surveyed profile
+  slidewave ground CASE.json [SURVEY.csv] --failure-surface F.csv   the slide cut out along F
   slidewave watch JOB | status JOB | list | cancel JOB | delete JOB
   slidewave cancel --label sweep=NAME | delete --label sweep=NAME   a whole sweep or search
   slidewave info [--wait 30]                                   the server, its queue and limits
@@ -489,8 +490,9 @@ def cmd_scenario(args) -> int:
 
 def cmd_ground(args) -> int:
     """The case on a surveyed ground profile (a CSV of x, z), its banks
-    carried over by their x ranges or given with --bank."""
-    from slidewave.scenario import (MAX_GROUND_POINTS, load, read_profile, save,
+    carried over by their x ranges or given with --bank; with
+    --failure-surface its slide cut out of the ground along that surface."""
+    from slidewave.scenario import (MAX_GROUND_POINTS, cut_slide, load, read_profile, save,
                                     simplify_profile, with_ground)
 
     banks = {}
@@ -504,27 +506,57 @@ def cmd_ground(args) -> int:
         except ValueError:
             raise ValueError(f"--bank {spec}: expected NAME=X_FROM:X_TO (m), "
                              "e.g. slide_bank=0:300") from None
-    if args.out and Path(args.out).resolve() == Path(args.survey).resolve():
-        raise ValueError(f"--out {args.out}: is the survey itself")
+    if not (args.survey or args.failure_surface):
+        raise ValueError("give a survey, a --failure-surface, or both")
+    for given, what in ((args.survey, "the survey"), (args.failure_surface, "the failure surface")):
+        if args.out and given and Path(args.out).resolve() == Path(given).resolve():
+            raise ValueError(f"--out {args.out}: is {what} itself")
     if args.out and Path(args.out).suffix.lower() != ".json":  # a survey.csv replaced
         raise ValueError(f"--out {args.out}: must end in .json (a case file)")
     if args.simplify is not None and not (math.isfinite(args.simplify) and args.simplify > 0):
         raise ValueError(f"--simplify {args.simplify:g}: must be a positive length (m)")
-    points = read_profile(args.survey)
-    read = len(points)
+    base = load(args.case)
+    if args.survey:
+        points = read_profile(args.survey)
+        source = f"the {len(points)} points of {args.survey}"
+    else:
+        points = [(float(p.get("x", 0.0)), float(p.get("z", 0.0)))
+                  for p in base.get("site", {}).get("ground", [])]
+        source = "its own ground"
+    read, lines = len(points), []
     if args.simplify is not None:
         points = simplify_profile(points, args.simplify)
+        lines.append(f"simplified: {len(points)} of the {read} points, each dropped within "
+                     f"{args.simplify:g} m of the profile kept")
+    slides = base.get("landslides", [])
+    if args.failure_surface:
+        if not 0 <= args.slide < len(slides):
+            raise ValueError(f"--slide {args.slide}: the case has {len(slides)} landslides; the "
+                             "slide cut out keeps that landslide's material")
+        surface = read_profile(args.failure_surface, least=2, what="a failure surface")
+        points, polygon, cut = cut_slide(points, surface)
+        width = (slides[args.slide].get("layer") or {}).get("width")
+        volume = f" ({cut['area'] * width:.4g} m3 over its layer's width of {width:g} m)" \
+            if width else ""
+        lines.append(f"slide {args.slide}: cut out along {args.failure_surface} from x = "
+                     f"{cut['x'][0]:g} to {cut['x'][1]:g} m, {cut['area']:.6g} m2 in section"
+                     + volume)
+        for end, dz in zip(("left", "right"), cut["moved"]):
+            if dz != 0.0:
+                lines.append(f"  the surface's {end} end moved onto the ground by {dz:+.3g} m")
     if len(points) > MAX_GROUND_POINTS:
-        raise ValueError(f"{args.survey}: {len(points)} points"
+        raise ValueError(f"{args.survey or args.case}: {len(points)} points"
                          + (f" (after --simplify {args.simplify:g})" if args.simplify else "")
                          + f", the server takes at most {MAX_GROUND_POINTS}: --simplify TOL "
                          "keeps the profile within TOL m with fewer (a quarter of numerics.dx "
                          "loses nothing the run resolves)")
-    case, found = with_ground(load(args.case), points, banks)
-    lines = ([f"simplified: {len(points)} of the {read} points, each dropped within "
-              f"{args.simplify:g} m of the profile kept"] if args.simplify is not None else [])
+    case, found = with_ground(base, points, banks)
+    if args.failure_surface:
+        slide = case["landslides"][args.slide]
+        slide.pop("layer", None)
+        slide["polygon"] = {"vertices": [{"x": x, "z": z} for x, z in polygon]}
     lines += [f"{name}: points {i}-{j} (x {points[i][0]:g} to {points[j][0]:g} m, "
-             f"z {points[i][1]:g} to {points[j][1]:g} m)" for name, (i, j) in found.items()]
+              f"z {points[i][1]:g} to {points[j][1]:g} m)" for name, (i, j) in found.items()]
     if not args.out:
         print(json.dumps(case, indent=2), flush=True)
         for line in lines:
@@ -532,8 +564,9 @@ def cmd_ground(args) -> int:
         return EXIT_OK
     save(case, args.out)
     _out(args, {"path": str(args.out), "points": len(points),
-                "banks": {n: {"first_point": i, "last_point": j} for n, (i, j) in found.items()}},
-         "\n".join([f"wrote {args.out}: {args.case} on the {len(points)} points of {args.survey}"]
+                "banks": {n: {"first_point": i, "last_point": j} for n, (i, j) in found.items()},
+                **({"slide_area": cut["area"]} if args.failure_surface else {})},
+         "\n".join([f"wrote {args.out}: {args.case} on {source}"]
                    + lines + [f"check it: slidewave validate {args.out}"]))
     return EXIT_OK
 
@@ -1803,11 +1836,21 @@ def build_parser() -> argparse.ArgumentParser:
                         "the new job starts from JOB's result, JOB is left as it is")
     p = add("validate", cmd_validate, "check a scenario on the server without running it")
     case_args(p)
-    p = add("ground", cmd_ground, "the case on a surveyed ground profile (no server): SURVEY "
-            "has x, z per line (CSV; a header and # comments skipped); each site bank keeps "
-            "its x range on the new points unless --bank gives it one")
+    p = add("ground", cmd_ground, "the case on a surveyed ground profile, its slide cut out "
+            "along a failure surface (no server): SURVEY has x, z per line (CSV; a header and # "
+            "comments skipped); each site bank keeps its x range on the new points unless "
+            "--bank gives it one")
     p.add_argument("case", help="case file with a site (proto3 JSON of slidewave.v1.Scenario)")
-    p.add_argument("survey", help="the profile: x, z (m) per line, left to right across the valley")
+    p.add_argument("survey", nargs="?",
+                   help="the profile: x, z (m) per line, left to right across the valley "
+                        "(default: the case's own ground, with --failure-surface)")
+    p.add_argument("--failure-surface", metavar="SURFACE.csv",
+                   help="the slide's sliding surface (x, z per line, left to right, below the "
+                        "ground, its ends on it): the slide becomes the polygon between the "
+                        "ground and it, and the ground follows it there")
+    p.add_argument("--slide", type=int, default=0, metavar="K",
+                   help="with --failure-surface: the landslide it cuts (its material is kept; "
+                        "default 0)")
     p.add_argument("--bank", action="append", metavar="NAME=X0:X1",
                    help="the bank NAME runs from the point nearest x = X0 to the one nearest "
                         "X1 (a new name adds a bank); repeatable")

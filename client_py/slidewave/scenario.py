@@ -202,7 +202,8 @@ def reservoir(site: str | Path | dict, water_level: float, volume: float, width:
 _SEPARATORS = re.compile(r"[,;\s]+")
 
 
-def read_profile(path: str | Path) -> list[tuple[float, float]]:
+def read_profile(path: str | Path, least: int = 3,
+                 what: str = "a ground profile") -> list[tuple[float, float]]:
     """A surveyed ground profile, one point per line: x and z (m) in the first
     two columns, separated by commas, semicolons, tabs or spaces; blank lines,
     lines starting with # and one header line before the first point are
@@ -231,8 +232,8 @@ def read_profile(path: str | Path) -> list[tuple[float, float]]:
         if points and points[-1] == (x, z):
             raise ValueError(f"{path} line {n}: repeats the previous point ({x:g}, {z:g})")
         points.append((x, z))
-    if len(points) < 3:
-        raise ValueError(f"{path}: a ground profile needs at least 3 points, has {len(points)}")
+    if len(points) < least:
+        raise ValueError(f"{path}: {what} needs at least {least} points, has {len(points)}")
     return points
 
 
@@ -326,3 +327,64 @@ def with_ground(scenario: dict, points, banks: dict | None = None) -> tuple[dict
             site.setdefault("banks", []).append(
                 {"name": name, "first_point": found[name][0], "last_point": found[name][1]})
     return out, found
+
+
+def _interpolate(line: list[tuple[float, float]], x: float) -> float:
+    """z of a polyline whose x increases, at x within its range."""
+    for (xa, za), (xb, zb) in zip(line, line[1:]):
+        if xa <= x <= xb:
+            return za if xb == xa else za + (x - xa) / (xb - xa) * (zb - za)
+    raise ValueError(f"x = {x:g} m is outside the profile")
+
+
+def cut_slide(ground, surface) -> tuple[list, list, dict]:
+    """A slide cut out of the ground along its failure surface (the sliding
+    surface of a geotechnical model): `surface` runs left to right below the
+    ground and meets it at its ends (each end is moved onto the ground at its
+    x, and by how much is said). Returns the new ground (the surface where the
+    slide was), the slide's polygon (between the two) and {"area" (m2), "x"
+    (the surface's x range), "moved" (the ends' moves in z, m)}; ValueError
+    naming the point when the surface is not below the ground between its
+    ends, does not run left to right, or leaves the ground's x range."""
+    g = [(float(x), float(z)) for x, z in ground]
+    f = [(float(x), float(z)) for x, z in surface]
+    for k in range(1, len(f)):
+        if not f[k][0] > f[k - 1][0]:
+            raise ValueError(f"the failure surface must run left to right: point {k} "
+                             f"(x = {f[k][0]:g} m) is not right of point {k - 1} "
+                             f"(x = {f[k - 1][0]:g} m)")
+    xa, xb = f[0][0], f[-1][0]
+    if not (g[0][0] <= xa and xb <= g[-1][0]):
+        raise ValueError(f"the failure surface (x = {xa:g} to {xb:g} m) leaves the ground "
+                         f"(x = {g[0][0]:g} to {g[-1][0]:g} m)")
+    # The ground's run over the surface: from its first point at or right of
+    # xa to its last at or left of xb, one ground above the surface (x
+    # increasing through it and the segments into it, never coming back).
+    ia = next(k for k, p in enumerate(g) if p[0] >= xa)
+    ib = max(k for k, p in enumerate(g) if p[0] <= xb)
+    run = g[max(ia - 1, 0):ib + 2]
+    back = [p for k, p in enumerate(g) if not ia <= k <= ib and xa <= p[0] <= xb]
+    if ib < ia - 1 or back or any(not b[0] > a[0] for a, b in zip(run, run[1:])):
+        raise ValueError(f"the ground is not a function of x between x = {xa:g} and {xb:g} m "
+                         "(an overhang): a failure surface needs one ground above it")
+    left, right = g[:ia], g[ib + 1:]
+    inside = [p for p in g[ia:ib + 1] if xa < p[0] < xb]
+    reach = run  # the ground around and over the surface, to interpolate
+    za, zb = _interpolate(reach, xa), _interpolate(reach, xb)
+    moved = (za - f[0][1], zb - f[-1][1])
+    f[0], f[-1] = (xa, za), (xb, zb)
+    for k, (x, z) in enumerate(f[1:-1], start=1):
+        top = _interpolate(reach, x)
+        if not z < top:
+            raise ValueError(f"point {k} of the failure surface (x = {x:g} m, z = {z:g} m) is not "
+                             f"below the ground there ({top:g} m)")
+    for x, z in inside:
+        below = _interpolate(f, x)
+        if not below < z:
+            raise ValueError(f"the ground at x = {x:g} m (z = {z:g} m) is not above the failure "
+                             f"surface there ({below:g} m)")
+    new_ground = left + f + right
+    polygon = [f[0]] + inside + [f[-1]] + f[-2:0:-1]
+    area = 0.5 * abs(sum(x0 * z1 - x1 * z0
+                         for (x0, z0), (x1, z1) in zip(polygon, polygon[1:] + polygon[:1])))
+    return new_ground, polygon, {"area": area, "x": (xa, xb), "moved": moved}

@@ -314,3 +314,94 @@ def test_ground_refuses_more_points_than_the_server_takes_and_simplifies_them(tm
     out = subprocess.run(base + ["--simplify", "-1"], capture_output=True, text=True, timeout=60,
                          cwd=tmp_path)
     assert out.returncode == 2 and "--simplify -1: must be a positive length" in out.stderr
+
+
+def _profile(path: Path, points) -> str:
+    path.write_text("x,z\n" + "".join(f"{x!r},{z!r}\n" for x, z in points))
+    return str(path)
+
+
+def _bank(x: float) -> float:  # the Pontesei slide bank
+    return 900 - 170 * x / 300
+
+
+def test_cut_slide_takes_the_slide_out_of_the_ground_along_its_failure_surface():
+    from slidewave.scenario import cut_slide
+
+    ground = [(0, 900), (300, 730), (340, 730), (560, 880)]
+    # A triangle 30 m deep at x = 100 under 120 m of the bank: 1,800 m2; its
+    # left end 0.3 m above the ground, moved onto it.
+    surface = [(40, _bank(40) + 0.3), (100, _bank(100) - 30), (160, _bank(160))]
+    new, polygon, cut = cut_slide(ground, surface)
+    assert new == [(0, 900), (40, _bank(40)), (100, _bank(100) - 30), (160, _bank(160)),
+                   (300, 730), (340, 730), (560, 880)]
+    assert sorted(polygon) == sorted([(40, _bank(40)), (160, _bank(160)), (100, _bank(100) - 30)])
+    assert cut["area"] == pytest.approx(1800.0, rel=1e-12)
+    assert cut["moved"][0] == pytest.approx(-0.3) and cut["moved"][1] == 0.0
+    # A ground point over the slide stays its top; the surface's bottom is its own.
+    new, polygon, cut = cut_slide([(0, 900), (100, _bank(100) + 2), (300, 730), (340, 730),
+                                   (560, 880)], surface)
+    assert (100, _bank(100) + 2) in polygon and (100, _bank(100) + 2) not in new
+    assert cut["area"] == pytest.approx(1800.0 + 0.5 * 120 * 2, rel=1e-12)
+
+
+@pytest.mark.parametrize("surface, message", [
+    ([(40, 877.3), (100, 844.0), (160, 809.3)], "point 1 of the failure surface (x = 100 m, "
+                                                "z = 844 m) is not below the ground there"),
+    ([(40, 877.3), (30, 800), (160, 809.3)], "must run left to right: point 1 (x = 30 m)"),
+    ([(-10, 905), (100, 800), (160, 809.3)], "the failure surface (x = -10 to 160 m) leaves the "
+                                             "ground (x = 0 to 560 m)"),
+])
+def test_cut_slide_refuses_a_surface_that_is_not_below_the_ground(surface, message):
+    from slidewave.scenario import cut_slide
+
+    with pytest.raises(ValueError) as e:
+        cut_slide([(0, 900), (300, 730), (340, 730), (560, 880)], surface)
+    assert message in str(e.value)
+
+
+def test_ground_cuts_the_slide_out_along_a_failure_surface(tmp_path, run_binary):
+    # A rotational slide under the Pontesei bank: a half sine 35 m deep from
+    # x = 20 to 180 m (41 points), 3,565 m2; the case's layer becomes this
+    # polygon with the layer's material, the ground follows the surface, and
+    # the case validates with the slide's particles on the polygon's area.
+    import math
+
+    surface = [(20 + 4.0 * k, _bank(20 + 4.0 * k) - 35 * math.sin(math.pi * k / 40))
+               for k in range(41)]
+    f = _profile(tmp_path / "surface.csv", surface)
+    out = subprocess.run([sys.executable, "-m", "slidewave", "ground", CASE, "--failure-surface", f,
+                          "--out", str(tmp_path / "case.json")],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert "slide 0: cut out along" in out.stdout and "from x = 20 to 180 m" in out.stdout
+    case = json.loads((tmp_path / "case.json").read_text())
+    slide = case["landslides"][0]
+    assert slide["material"] == "slide" and "layer" not in slide
+    polygon = [(p["x"], p["z"]) for p in slide["polygon"]["vertices"]]
+    area = 0.5 * abs(sum(x0 * z1 - x1 * z0 for (x0, z0), (x1, z1)
+                         in zip(polygon, polygon[1:] + polygon[:1])))
+    expected = sum(0.5 * 4.0 * 35 * (math.sin(math.pi * k / 40) + math.sin(math.pi * (k + 1) / 40))
+                   for k in range(40))  # the trapezoids under the chord
+    assert area == pytest.approx(expected, rel=1e-9)
+    ground = [(p["x"], p["z"]) for p in case["site"]["ground"]]
+    assert ground[1:42] == [(x, z) for x, z in surface]  # the ends on the bank already
+    assert case["site"]["banks"][0] == {"name": "slide_bank", "first_point": 0, "last_point": 42}
+    check = subprocess.run([str(run_binary), str(tmp_path / "case.json"), "--validate"],
+                           capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0, check.stdout + check.stderr
+
+
+def test_ground_refuses_a_failure_surface_without_a_slide_to_cut(tmp_path):
+    case = json.loads(Path(CASE).read_text())
+    del case["landslides"]
+    (tmp_path / "case.json").write_text(json.dumps(case))
+    f = _profile(tmp_path / "surface.csv", [(40, 877.3), (100, 800), (160, 809.3)])
+    out = subprocess.run([sys.executable, "-m", "slidewave", "ground", "case.json",
+                          "--failure-surface", f], capture_output=True, text=True, timeout=60,
+                         cwd=tmp_path)
+    assert out.returncode == 2
+    assert "--slide 0: the case has 0 landslides" in out.stderr
+    out = subprocess.run([sys.executable, "-m", "slidewave", "ground", "case.json"],
+                         capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert out.returncode == 2 and "give a survey, a --failure-surface, or both" in out.stderr
