@@ -405,3 +405,17 @@ def test_ground_refuses_a_failure_surface_without_a_slide_to_cut(tmp_path):
     out = subprocess.run([sys.executable, "-m", "slidewave", "ground", "case.json"],
                          capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert out.returncode == 2 and "give a survey, a --failure-surface, or both" in out.stderr
+
+
+def test_the_surveyed_pontesei_case_is_what_ground_makes_of_its_section():
+    # cases/pontesei-surveyed.json is cases/pontesei.json put on
+    # cases/pontesei-section.csv: the two stay in step.
+    out = subprocess.run([sys.executable, "-m", "slidewave", "ground", CASE,
+                          str(ROOT / "cases" / "pontesei-section.csv")],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    made = json.loads(out.stdout)
+    kept = json.loads((ROOT / "cases" / "pontesei-surveyed.json").read_text())
+    for key in ("name", "description"):
+        made.pop(key), kept.pop(key)
+    assert made == kept
