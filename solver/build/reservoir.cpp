@@ -260,10 +260,14 @@ std::vector<Vec> dilatedLayer(const std::vector<Vec>& stretch, double thickness)
     }
     return best;
   };
-  constexpr int kSamples = 1024;
+  // Samples at most half a thickness apart (at least 1024, at most 65536):
+  // between two the chord of the envelope sags by under a 32nd of it, so the
+  // sampled top stays above the stretch.
+  const double want = std::ceil(2.0 * u[n - 1] / t);  // +inf for t = 0
+  const long samples = want < 1024.0 ? 1024L : want < 65536.0 ? static_cast<long>(want) : 65536L;
   std::vector<Vec> poly(stretch.begin(), stretch.end());
-  for (int m = kSamples; m >= 0; --m) {
-    const double x = u[n - 1] * m / kSamples;
+  for (long m = samples; m >= 0; --m) {
+    const double x = u[n - 1] * static_cast<double>(m) / static_cast<double>(samples);
     poly.push_back(o + x * eu + top(x) * ew);
   }
   return poly;

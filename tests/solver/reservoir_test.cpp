@@ -127,5 +127,20 @@ TEST(LayerPolygon, ARoughLayersTopIsOneThicknessFromTheBankEverywhere) {
   EXPECT_NEAR(0.5 * signedArea2(poly), t * chord, 0.4 * chord);
 }
 
+// A thin layer on a long rough bank (3 km, 1 m thick): its top is sampled
+// at most half a thickness apart, so the chords between samples stay above
+// the bank. With 1024 samples (until a fix of 2026-12-24, the same session
+// that brought rough layers in) they were 2.9 m apart and sagged into it.
+TEST(LayerPolygon, AThinLayerOnALongRoughBankStaysAboveIt) {
+  Noise noise;
+  BankStretch s;
+  for (int k = 0; k <= 3000; ++k)
+    s.points.push_back(Vec(k, 1000.0 - 0.3 * k + (k == 0 || k == 3000 ? 0.0 : noise(0.2))));
+  s.rough = true;
+  const std::vector<Vec> poly = layerPolygon(s, 1.0);
+  EXPECT_FALSE(selfIntersects(poly, true));
+  EXPECT_GE(poly.size(), s.points.size() + 6000);
+}
+
 }  // namespace
 }  // namespace slidewave
