@@ -409,11 +409,12 @@ def _exit_for(job) -> int:
 
 
 def _load_case(args):
+    """The case file with its --set settings (and --section files) applied."""
     from slidewave.scenario import apply_settings, load
 
     sc = load(args.case)
     settings = [f"{_path(s.partition('=')[0])}={s.partition('=')[2]}" for s in (args.set or [])]
-    return apply_settings(sc, settings)
+    return apply_settings(sc, settings, getattr(args, "section", None) or [])
 
 
 # Commands.
@@ -1003,7 +1004,9 @@ def _finished_if_cancelled(c, job, sc: dict, request_id: str, labels: dict, say)
 def _record_case(args, base: dict) -> str:
     """A record's (sweep.md, safe-level.md) line naming the case it ran."""
     return (f"- Case: `{args.case}` (scenario \"{base.get('name', '')}\")"
-            + (", with " + ", ".join(f"`--set {x}`" for x in args.set) if args.set else ""))
+            + (", with " + ", ".join(f"`--set {x}`" for x in args.set) if args.set else "")
+            + (", on the sections " + ", ".join(f"{k} `{f}`" for k, f in enumerate(args.section))
+               if getattr(args, "section", None) else ""))
 
 
 def _record_signature(builds: list[str]) -> str:
@@ -1059,10 +1062,9 @@ def _sweep_report(sweep_id: str, args, base: dict, names: list[str], rows: list[
 
 def cmd_sweep(args) -> int:
     from slidewave import plots
-    from slidewave.scenario import apply_settings, load, set_path
+    from slidewave.scenario import on_section, set_path
 
-    base = apply_settings(load(args.case), [f"{_path(s.partition('=')[0])}={s.partition('=')[2]}"
-                                             for s in (args.set or [])])
+    base = _load_case(args)
     varied = [parse_vary(v) for v in args.vary]
     names = [n for n, _ in varied]
     runs = math.prod(len(vals) for _, vals in varied)
@@ -1083,8 +1085,12 @@ def cmd_sweep(args) -> int:
     cases = []
     for combo in grid:
         sc = json.loads(json.dumps(base))
+        for n, v in zip(names, combo):  # a section first: the others apply to the case on it
+            if n == "section":
+                sc = on_section(sc, v, args.section)
         for n, v in zip(names, combo):
-            set_path(sc, _path(n), v)
+            if n != "section":
+                set_path(sc, _path(n), v)
         sc["name"] = f"{base.get('name', 'case')}-" + "-".join(f"{n}{v:g}" for n, v in zip(names, combo))
         cases.append((combo, sc))
     # Every run is checked before any is submitted: a grid point the server
@@ -1538,10 +1544,9 @@ def _safe_level(args) -> int:
     result goes there, and with --json not to stdout."""
     from slidewave.safety import (Evaluation, bank_tops, check_search, highest_safe_level, judge,
                                   reached_elevation)
-    from slidewave.scenario import apply_settings, load, set_path
+    from slidewave.scenario import set_path
 
-    base = apply_settings(load(args.case), [f"{_path(s.partition('=')[0])}={s.partition('=')[2]}"
-                                             for s in (args.set or [])])
+    base = _load_case(args)
     if "site" not in base:
         raise ValueError(f"{args.case}: safe-level varies site.water_level; the case has no site")
     if not (base.get("probes", {}).get("runup")):
@@ -1822,6 +1827,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="override a field, e.g. site.water_level=795 or "
                             "landslides[0].layer.volume=2e6 (short: water_level, slide.volume, "
                             "slide.width, dx, duration); repeatable")
+        p.add_argument("--section", action="append", metavar="SURVEY.csv",
+                       help="a surveyed cross-section (as for slidewave ground); --set section=K "
+                            "puts the case on the K-th (from 0), --vary section=0:N-1:1 on each; "
+                            "repeatable")
 
     p = add("submit", cmd_submit, "queue a scenario; with --watch follow it to the end")
     case_args(p)

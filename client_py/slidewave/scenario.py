@@ -143,15 +143,42 @@ def set_path(scenario: dict, path: str, value) -> dict:
     return scenario
 
 
-def apply_settings(scenario: dict, settings: list[str]) -> dict:
-    """Applies "path=value" strings (the command line's --set) to a copy."""
+def apply_settings(scenario: dict, settings: list[str], sections=()) -> dict:
+    """Applies "path=value" strings (the command line's --set) to a copy.
+    "section=K" puts the case on the survey sections[K] first (on_section),
+    so that the other settings apply to the case on it."""
     out = copy.deepcopy(scenario)
+    parsed = []
     for s in settings:
         path, sep, value = s.partition("=")
         if not sep:
             raise ValueError(f"--set {s}: expected path=value")
-        set_path(out, path.strip(), value.strip())
+        parsed.append((path.strip(), value.strip()))
+    for path, value in parsed:
+        if path == "section":
+            out = on_section(out, value, sections)
+    for path, value in parsed:
+        if path != "section":
+            set_path(out, path, value)
     return out
+
+
+def on_section(scenario: dict, index, sections) -> dict:
+    """The case on the surveyed cross-section sections[index] (a CSV path,
+    read_profile and with_ground: its banks keep their x ranges): one event
+    on each measured section of a reservoir (`--section FILE ... --vary
+    section=0:N-1:1`). `index` is 0-based, a number or its text."""
+    sections = list(sections or [])
+    try:
+        k = float(index)
+    except (TypeError, ValueError):
+        raise ValueError(f"section={index}: not a number (the index of a --section file)") from None
+    if not sections:
+        raise ValueError(f"section={index}: no --section files are given")
+    if not (k == int(k) and 0 <= k < len(sections)):
+        raise ValueError(f"section={index}: must be an index 0 to {len(sections) - 1} of the "
+                         f"{len(sections)} --section files")
+    return with_ground(scenario, read_profile(sections[int(k)]))[0]
 
 
 def reservoir(site: str | Path | dict, water_level: float, volume: float, width: float,

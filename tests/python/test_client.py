@@ -783,6 +783,63 @@ def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     assert "Computed by slidewave-server 0." in md
 
 
+def _tiny_sections(tmp_path):
+    """Two surveyed cross-sections of TINY_RESERVOIR's valley: its own ground
+    every 0.1 m, and one whose opposite bank is 0.6 m lower (its rim at 8.2 m)."""
+    def section(name, rim):
+        pts = []
+        for k in range(57):
+            x = 0.1 * k
+            z = 9.0 - 1.7 * x / 3.0 if x <= 3.0 else 7.3 if x <= 3.4 else \
+                7.3 + (rim - 7.3) * (x - 3.4) / 2.2
+            pts.append(f"{x:.2f},{z:.4f}\n")
+        (tmp_path / name).write_text("x,z\n" + "".join(pts))
+        return str(tmp_path / name)
+
+    return section("a.csv", 8.8), section("b.csv", 8.2)
+
+
+def test_a_case_on_a_section_with_set_and_errors_that_name_it(tmp_path):
+    from slidewave.scenario import apply_settings
+
+    a, b = _tiny_sections(tmp_path)
+    s = apply_settings(TINY_RESERVOIR, ["section=1", "site.water_level=7.6"], [a, b])
+    assert len(s["site"]["ground"]) == 57 and s["site"]["ground"][-1] == {"x": 5.6, "z": 8.2}
+    assert s["site"]["water_level"] == 7.6  # the other settings after the section
+    assert s["site"]["banks"] == [{"name": "slide_bank", "first_point": 0, "last_point": 30},
+                                  {"name": "opposite_bank", "first_point": 34, "last_point": 56}]
+    for value, sections, words in [("2", [a, b], "must be an index 0 to 1 of the 2 --section"),
+                                   ("0.5", [a, b], "must be an index 0 to 1"),
+                                   ("x", [a, b], "not a number"),
+                                   ("0", [], "no --section files are given")]:
+        with pytest.raises(ValueError, match=words):
+            apply_settings(TINY_RESERVOIR, [f"section={value}"], sections)
+
+
+def test_a_sweep_over_sections_runs_the_event_on_each(server, tmp_path):
+    # One event on each measured section of a valley (the paper's Pontesei
+    # has five): --section for each survey, --vary section over them. On the
+    # section with the lower rim (8.2 m) the wave overtops it more.
+    a, b = _tiny_sections(tmp_path)
+    case = tmp_path / "case.json"
+    case.write_text(json.dumps(TINY_RESERVOIR))
+    p = cli(server, "sweep", str(case), "--section", a, "--section", b, "--vary", "section=0,1",
+            "--out", str(tmp_path / "sw"))
+    assert p.returncode == 0, p.stderr + p.stdout
+    rows = list(csv.DictReader(open(tmp_path / "sw" / "sweep.csv")))
+    assert [float(r["section"]) for r in rows] == [0.0, 1.0]
+    assert {r["status"] for r in rows} == {"SUCCEEDED"}
+    c = Client(server.address)
+    grounds = [len(c.scenario(r["job"])["site"]["ground"]) for r in rows]
+    assert grounds == [57, 57]
+    assert float(rows[1]["overtopping"]) > float(rows[0]["overtopping"])
+    md = (tmp_path / "sw" / "sweep.md").read_text()
+    assert f"on the sections 0 `{a}`, 1 `{b}`" in md, md
+    # Refused before anything is submitted: an index past the files given.
+    p = cli(server, "sweep", str(case), "--section", a, "--vary", "section=0,1")
+    assert p.returncode == 2 and "section=1.0: must be an index 0 to 0" in p.stderr, p.stderr
+
+
 def test_a_sweep_with_an_invalid_run_names_it_and_submits_nothing(server, tmp_path):
     # The grid's runs are checked before any is submitted: a level above the
     # rims (9.0 and 8.8 m) and a slide too small for the spacing are named by
