@@ -226,27 +226,45 @@ def reservoir(site: str | Path | dict, water_level: float, volume: float, width:
     return base
 
 
-_SEPARATORS = re.compile(r"[,;\s]+")
+def _profile_fields(lines: list[str]):
+    """How the profile's columns are separated, from its data lines: by
+    semicolons or tabs (a spreadsheet's export, where a comma is the decimal
+    separator: "12,5;730,25" in an Italian locale), else by commas, else by
+    spaces. A function of a line giving its fields, decimal commas made
+    points and quotes taken off."""
+    data = [t for t in (ln.strip() for ln in lines) if t and not t.startswith("#")]
+    for sep in (";", "\t"):
+        if any(sep in t for t in data):
+            return lambda t: [f.strip().strip('"').replace(",", ".") for f in t.split(sep)]
+    if any("," in t for t in data):
+        return lambda t: [f.strip().strip('"') for f in t.split(",")]
+    return lambda t: [f.strip('"') for f in t.split()]
 
 
 def read_profile(path: str | Path, least: int = 3,
                  what: str = "a ground profile") -> list[tuple[float, float]]:
     """A surveyed ground profile, one point per line: x and z (m) in the first
-    two columns, separated by commas, semicolons, tabs or spaces; blank lines,
-    lines starting with # and one header line before the first point are
-    skipped. ValueError naming the file and the line."""
+    two columns, separated by commas, semicolons, tabs or spaces (with
+    semicolons or tabs a comma is a decimal comma); blank lines, lines
+    starting with # and one header line before the first point are skipped;
+    UTF-8 with or without a byte-order mark, or Latin-1. ValueError naming
+    the file and the line."""
     try:
-        lines = Path(path).read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as e:
-        raise ValueError(f"{path}: cannot read the profile "
-                         f"({getattr(e, 'strerror', None) or e})") from None
+        raw = Path(path).read_bytes()
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read the profile ({e.strerror or e})") from None
+    try:
+        lines = raw.decode("utf-8-sig").splitlines()
+    except UnicodeDecodeError:
+        lines = raw.decode("latin-1").splitlines()  # a spreadsheet's header with a degree sign
+    fields_of = _profile_fields(lines)
     points: list[tuple[float, float]] = []
     header_seen = False
     for n, line in enumerate(lines, start=1):
         text = line.strip()
         if not text or text.startswith("#"):
             continue
-        fields = [f for f in _SEPARATORS.split(text) if f]
+        fields = [f for f in fields_of(text) if f]
         try:
             x, z = float(fields[0]), float(fields[1])
         except (ValueError, IndexError):

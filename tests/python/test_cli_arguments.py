@@ -419,3 +419,21 @@ def test_the_surveyed_pontesei_case_is_what_ground_makes_of_its_section():
     for key in ("name", "description"):
         made.pop(key), kept.pop(key)
     assert made == kept
+
+
+@pytest.mark.parametrize("content, encoding", [
+    ("\ufeffx;z\n0;900\n12,5;892,75\n25;885\n", "utf-8"),  # Excel, Italian locale, with a BOM
+    ('"Progressiva (m)";"Quota (m s.l.m.)"\n"0";"900"\n"12,5";"892,75"\n"25";"885"\n', "utf-8"),
+    ("Progressiva\tQuota °\n0\t900\n12,5\t892,75\n25\t885\n", "latin-1"),  # tabs, Latin-1
+    ("x, z\n0, 900\n12.5, 892.75\n25, 885\n", "utf-8"),
+    ("0 900\n12.5 892.75\n25 885\n", "utf-8"),
+])
+def test_read_profile_takes_a_spreadsheets_export(content, encoding, tmp_path):
+    # A profile saved by a spreadsheet in an Italian locale separates its
+    # columns by semicolons and its decimals by commas: "12,5;892,75" split
+    # at every comma and semicolon (the first version of read_profile, the
+    # same session) read as the point (12, 5), a wrong profile and no error.
+    from slidewave.scenario import read_profile
+
+    (tmp_path / "s.csv").write_bytes(content.encode(encoding))
+    assert read_profile(tmp_path / "s.csv") == [(0.0, 900.0), (12.5, 892.75), (25.0, 885.0)]
