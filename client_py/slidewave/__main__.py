@@ -525,6 +525,12 @@ def cmd_ground(args) -> int:
                   for p in base.get("site", {}).get("ground", [])]
         source = "its own ground"
     read, lines = len(points), []
+    if args.survey and points[-1][0] < points[0][0]:
+        # A survey taken from the right bank: the ground runs left to right
+        # (the fluid on the left of its direction), the same points reversed.
+        points.reverse()
+        lines.append(f"the survey runs right to left (x from {points[-1][0]:g} to "
+                     f"{points[0][0]:g} m): its points taken in reverse order")
     if args.simplify is not None:
         points = simplify_profile(points, args.simplify)
         lines.append(f"simplified: {len(points)} of the {read} points, each dropped within "

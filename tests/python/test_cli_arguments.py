@@ -437,3 +437,14 @@ def test_read_profile_takes_a_spreadsheets_export(content, encoding, tmp_path):
 
     (tmp_path / "s.csv").write_bytes(content.encode(encoding))
     assert read_profile(tmp_path / "s.csv") == [(0.0, 900.0), (12.5, 892.75), (25.0, 885.0)]
+
+
+def test_ground_takes_a_survey_from_the_right_bank_in_reverse(tmp_path):
+    pts = _survey(tmp_path / "survey.csv")
+    (tmp_path / "survey.csv").write_text("".join(f"{x},{z}\n" for x, z in reversed(pts)))
+    out = subprocess.run([sys.executable, "-m", "slidewave", "ground", CASE, "survey.csv"],
+                         capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "the survey runs right to left (x from 560 to 0 m): its points taken in reverse" \
+        in out.stderr
+    assert [(p["x"], p["z"]) for p in json.loads(out.stdout)["site"]["ground"]] == pts
