@@ -484,6 +484,15 @@ def _deposit_lines(r: Result) -> list[str]:
     return out
 
 
+def _by_particles(particles: int, returns: int) -> str:
+    """" (by N particles)" where the put-backs were fewer particles (one held
+    at the guard's plane counts at every step); nothing when not recorded
+    (results before 2026-12-24) or one return each."""
+    if not particles or particles == returns:
+        return ""
+    return f" (by {particles} particle{'s' if particles != 1 else ''})"
+
+
 def _summary(r: Result, a: float | None) -> str:
     out = [f"{r.path}: {r.summary.get('status', 'no summary (run unfinished)')}"]
     if r.summary:
@@ -493,6 +502,8 @@ def _summary(r: Result, a: float | None) -> str:
             f"{r.summary['fluid_particles']} fluid particles, {r.summary['removed']} removed"
             # absent from results written before 2026-12-21
             + (f", {r.summary['ground_returns']} put back from the ground"
+               + _by_particles(r.summary.get("ground_returned_particles", 0),
+                               r.summary["ground_returns"])
                if r.summary.get('ground_returns') else ""))
     out.append(f"  {len(r.time)} probe samples, {r.snapshot_count} snapshots")
     if r.build or r.continued_by_builds:

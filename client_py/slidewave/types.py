@@ -50,6 +50,9 @@ class JobSummary:
     # The front follows a slide running towards -x: max_front is then the
     # smallest x it reached (False from servers before 2026-12-23, third session).
     front_towards_negative: bool = False
+    # How many particles ground_returns are (one held at the guard's plane
+    # counts once per step in ground_returns); 0 from servers before 2026-12-24.
+    ground_returned_particles: int = 0
 
     @classmethod
     def from_pb(cls, s) -> "JobSummary":
@@ -60,7 +63,7 @@ class JobSummary:
                    np.array(s.peak_kinetic_energy), np.array(s.at_rest_since),
                    list(s.materials), list(s.runup_names), list(s.gauge_names),
                    list(s.crest_names), np.array(s.runup_still_water_level), s.build,
-                   s.front_towards_negative)
+                   s.front_towards_negative, s.ground_returned_particles)
 
     def to_dict(self) -> dict:
         d = dict(self.__dict__)

@@ -204,6 +204,15 @@ void measuredLines(const slidewave::Simulation& sim, const Series& series) {
   }
 }
 
+// " (by N particles)" after the put-backs where they are fewer particles than
+// returns (one particle held at the guard's plane counts at every step).
+std::string returnedParticles(const slidewave::RunSummary& sum) {
+  if (sum.ground_returned_particles <= 0 || sum.ground_returned_particles == sum.ground_returns)
+    return "";
+  const long long n = static_cast<long long>(sum.ground_returned_particles);
+  return " (by " + std::to_string(n) + (n == 1 ? " particle)" : " particles)");
+}
+
 void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary& sum,
                   const std::string& out) {
   using slidewave::runStatusName;
@@ -211,10 +220,10 @@ void printSummary(const slidewave::Simulation& sim, const slidewave::RunSummary&
   if (!sum.message.empty()) std::printf("  reason      %s\n", sum.message.c_str());
   std::printf(
       "  particles   %zu fluid (%zu at start), %zu wall; %lld removed, %lld reflected, %lld put "
-      "back from the ground\n",
+      "back from the ground%s\n",
       sum.fluid_particles, sim.initialFluidCount(), sum.wall_particles,
       static_cast<long long>(sum.removed), static_cast<long long>(sum.reflected),
-      static_cast<long long>(sum.ground_returns));
+      static_cast<long long>(sum.ground_returns), returnedParticles(sum).c_str());
   std::printf("  numerics    dx %.4g m, h %.4g m, c %.4g m/s, kernel %s\n", sim.spec().numerics.dx,
               sum.h, sum.sound_speed, slidewave::kernelName(sim.spec().numerics.kernel));
   std::printf(

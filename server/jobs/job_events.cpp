@@ -77,6 +77,7 @@ v1::JobSummary runFields(const RunSummary& sum) {
   js.set_fluid_particles(static_cast<std::int64_t>(sum.fluid_particles));
   js.set_removed_particles(sum.removed);
   js.set_ground_returns(sum.ground_returns);
+  js.set_ground_returned_particles(sum.ground_returned_particles);
   js.set_snapshots(sum.snapshots);
   js.set_build(buildId());
   js.set_particle_steps_per_second(sum.wall_seconds > 0
@@ -150,6 +151,7 @@ void addRunFields(const v1::JobSummary& run, v1::JobSummary& js) {
   js.set_fluid_particles(run.fluid_particles());
   js.set_removed_particles(run.removed_particles());
   js.set_ground_returns(run.ground_returns());
+  js.set_ground_returned_particles(run.ground_returned_particles());
   js.set_snapshots(run.snapshots());
   js.set_particle_steps_per_second(run.particle_steps_per_second());
   js.set_build(run.build());

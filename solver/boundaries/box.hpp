@@ -24,6 +24,12 @@ struct BoxCounters {
   // Fluid found deeper than dx behind a terrain line and put back
   // (TerrainGuard, boundaries/terrain_guard.hpp).
   std::int64_t ground_returns = 0;
+  // The particles among them (by id, ground_returned[id] != 0), and how many:
+  // one particle held at the guard's plane for a thousand steps (a slide at
+  // rest pressed into the wall band of a rough ground) counts a thousand
+  // returns but one particle. Sized by Simulation to the largest id + 1.
+  std::vector<std::uint8_t> ground_returned;
+  std::int64_t ground_returned_particles = 0;
   // Per crest (Box::configure): volume m/rho of the removed particles that
   // left beyond it, so that overtopping counts water that left the domain.
   std::vector<double> removed_beyond;

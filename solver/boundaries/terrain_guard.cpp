@@ -125,8 +125,11 @@ std::int64_t TerrainGuard::enforce(ParticleSet& ps, BoxCounters& counters) const
   const std::size_t n = ps.size();
   const double plane = -dx_;
   const double suspect = suspect_;
-  std::int64_t returned = 0;
-#pragma omp parallel for schedule(static) reduction(+ : returned)
+  std::int64_t returned = 0, first_time = 0;
+  // Each particle (each id) is handled by one thread: the flags need no lock.
+  std::uint8_t* flags = counters.ground_returned.data();
+  const std::size_t flag_count = counters.ground_returned.size();
+#pragma omp parallel for schedule(static) reduction(+ : returned, first_time)
   for (std::size_t i = 0; i < n; ++i) {
     if (ps.kind[i] != kFluidKind) continue;
     const double x = ps.r[0][i], z = ps.r[kVertical][i];
@@ -157,8 +160,14 @@ std::int64_t TerrainGuard::enforce(ParticleSet& ps, BoxCounters& counters) const
       ps.v[d][i] = v[d];
     }
     ++returned;
+    const std::uint64_t id = ps.id[i];
+    if (id < flag_count && flags[id] == 0) {
+      flags[id] = 1;
+      ++first_time;
+    }
   }
   counters.ground_returns += returned;
+  counters.ground_returned_particles += first_time;
   return returned;
 }
 

@@ -71,6 +71,9 @@ struct Checkpoint {
   std::int64_t removed = 0;
   std::int64_t reflected = 0;
   std::int64_t ground_returns = 0;  // TerrainGuard
+  // The ids of the particles it has put back (BoxCounters::ground_returned);
+  // absent from checkpoints before 2026-12-24: counted from the restart.
+  std::vector<std::int64_t> ground_returned_ids;
   int next_snapshot = 0;
   double next_snapshot_time = 0.0;
   double next_probe_time = 0.0;

@@ -385,6 +385,8 @@ Checkpoint ResultFile::readCheckpoint(const std::string& path) {
   // Absent from checkpoints written before 2026-12-21 (no guard then).
   ck.ground_returns =
       h5::hasAttr(g.get(), "ground_returns") ? h5::attrInt(g.get(), "ground_returns") : 0;
+  if (h5::exists(g.get(), "ground_returned_ids"))  // since 2026-12-24
+    ck.ground_returned_ids = h5::read<std::int64_t>(g.get(), "ground_returned_ids");
   ck.next_snapshot = static_cast<int>(h5::attrInt(g.get(), "next_snapshot"));
   ck.next_snapshot_time = h5::attrDouble(g.get(), "next_snapshot_time");
   ck.next_probe_time = h5::attrDouble(g.get(), "next_probe_time");
@@ -633,6 +635,10 @@ void ResultFile::writeCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(ck.removed));
   h5::setAttr(g.get(), "reflected", static_cast<std::int64_t>(ck.reflected));
   h5::setAttr(g.get(), "ground_returns", static_cast<std::int64_t>(ck.ground_returns));
+  if (!ck.ground_returned_ids.empty())
+    h5::write(g.get(), "ground_returned_ids", ck.ground_returned_ids);
+  else if (h5::exists(g.get(), "ground_returned_ids"))  // this slot's older checkpoint's
+    h5::remove(g.get(), "ground_returned_ids");
   h5::setAttr(g.get(), "next_snapshot", static_cast<std::int64_t>(ck.next_snapshot));
   h5::setAttr(g.get(), "next_snapshot_time", ck.next_snapshot_time);
   h5::setAttr(g.get(), "next_probe_time", ck.next_probe_time);
@@ -685,6 +691,8 @@ void ResultFile::writeEnd(const RunSummary& sum) {
   h5::setAttr(g.get(), "removed", static_cast<std::int64_t>(sum.removed));
   h5::setAttr(g.get(), "reflected", static_cast<std::int64_t>(sum.reflected));
   h5::setAttr(g.get(), "ground_returns", static_cast<std::int64_t>(sum.ground_returns));
+  h5::setAttr(g.get(), "ground_returned_particles",
+              static_cast<std::int64_t>(sum.ground_returned_particles));
   h5::sync(file_.get());  // on the disk before the job is recorded SUCCEEDED
 }
 

@@ -82,6 +82,9 @@ Simulation::Simulation(const Case& c) : case_(c) {
   // A body can touch an image wall: it needs images as the fluid does.
   box_.setBoundaryImages(!c.bodies.empty());
   counters_.removed_beyond.assign(c.probes.crests.size(), 0.0);
+  std::uint64_t max_id = 0;
+  for (std::uint64_t id : ps_.id) max_id = std::max(max_id, id);
+  counters_.ground_returned.assign(ps_.size() > 0 ? max_id + 1 : 0, 0);
   // The grid covers the box, the wall particles and the images beyond it.
   Vec lo = c.domain.lo, hi = c.domain.hi;
   for (std::size_t i = 0; i < ps_.size(); ++i) {
@@ -533,6 +536,13 @@ void Simulation::restore(const Checkpoint& ck) {
     counters_.removed_beyond = ck.removed_beyond;
   counters_.reflected = ck.reflected;
   counters_.ground_returns = ck.ground_returns;
+  std::fill(counters_.ground_returned.begin(), counters_.ground_returned.end(), 0);
+  counters_.ground_returned_particles = 0;
+  for (std::int64_t id : ck.ground_returned_ids) {
+    if (id < 0 || static_cast<std::size_t>(id) >= counters_.ground_returned.size()) continue;
+    counters_.ground_returned[static_cast<std::size_t>(id)] = 1;
+    ++counters_.ground_returned_particles;
+  }
   next_snapshot_ = ck.next_snapshot;
   next_snapshot_time_ = ck.next_snapshot_time;
   next_probe_time_ = ck.next_probe_time;
@@ -560,6 +570,9 @@ Checkpoint Simulation::checkpoint() const {
   ck.removed_beyond = counters_.removed_beyond;
   ck.reflected = counters_.reflected;
   ck.ground_returns = counters_.ground_returns;
+  for (std::size_t id = 0; id < counters_.ground_returned.size(); ++id)
+    if (counters_.ground_returned[id])
+      ck.ground_returned_ids.push_back(static_cast<std::int64_t>(id));
   ck.next_snapshot = next_snapshot_;
   ck.next_snapshot_time = next_snapshot_time_;
   ck.next_probe_time = next_probe_time_;
@@ -788,6 +801,7 @@ RunSummary Simulation::run(Observer& obs, std::int64_t pause_after_steps) {
   sum.removed = counters_.removed;
   sum.reflected = counters_.reflected;
   sum.ground_returns = counters_.ground_returns;
+  sum.ground_returned_particles = counters_.ground_returned_particles;
   sum.snapshots = next_snapshot_;
   obs.onProgress(progress(sum.wall_seconds, 0.0));
   return sum;

@@ -48,6 +48,7 @@ struct RunSummary {
   // Fluid particles found deeper than dx behind a terrain line and put back
   // (TerrainGuard): 0 in a flow the terrain walls hold by themselves.
   std::int64_t ground_returns = 0;
+  std::int64_t ground_returned_particles = 0;  // the particles among them
   double h = 0.0, sound_speed = 0.0;
   int snapshots = 0;
 };

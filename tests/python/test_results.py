@@ -586,3 +586,14 @@ def test_slidewave_series_writes_the_probe_series_as_csv(result_file, tmp_path):
                         str(case)], capture_output=True, text=True)
     assert p.returncode == 2 and "--out" in p.stderr and "must end in .csv" in p.stderr
     assert case.read_text() == "{}"
+
+
+def test_put_backs_say_how_many_particles_they_are():
+    # One particle held at the terrain guard's plane counts at every step
+    # (ground_returns) and once among the particles (since 2026-12-24).
+    from slidewave.results import _by_particles
+
+    assert _by_particles(4, 4949) == " (by 4 particles)"
+    assert _by_particles(1, 30) == " (by 1 particle)"
+    assert _by_particles(20, 20) == ""  # each once: nothing to add
+    assert _by_particles(0, 155) == ""  # a result written before it was counted

@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "build/geometry.hpp"
+#include "io/result_file.hpp"
+#include "solver/test_cases.hpp"
 #include "time/simulation.hpp"
 
 namespace slidewave {
@@ -154,6 +156,31 @@ TEST(TerrainGuard, OnlyFluidDeeperThanASpacingIsMirroredBackAndCounted) {
   EXPECT_EQ(guard.enforce(ps, counters), 0);
 }
 
+// Each particle put back is counted once among the particles however often
+// it comes back (one held at the guard's plane for a thousand steps: a slide
+// at rest pressed into the wall band of a rough ground, docs/physics.md);
+// the returns count every time.
+TEST(TerrainGuard, AParticlePutBackAgainAndAgainIsOneParticle) {
+  const double dx = 0.02;
+  const TerrainGuard guard(valleyCase(dx));
+  ParticleSet ps;
+  for (int k = 0; k < 3; ++k) {
+    addParticle(ps, Vec(0.9 + 0.1 * k, 0.5 - 1.3 * dx), Vec(0.0, -1.0), Kind::kFluid);
+    ps.id[static_cast<std::size_t>(k)] = static_cast<std::uint64_t>(10 + k);
+  }
+  BoxCounters counters;
+  counters.ground_returned.assign(13, 0);
+  EXPECT_EQ(guard.enforce(ps, counters), 3);
+  for (int again = 0; again < 4; ++again) {  // the first pressed in again, four times
+    ps.r[kVertical][0] = 0.5 - 1.3 * dx;
+    EXPECT_EQ(guard.enforce(ps, counters), 1);
+  }
+  EXPECT_EQ(counters.ground_returns, 7);
+  EXPECT_EQ(counters.ground_returned_particles, 3);
+  EXPECT_EQ(counters.ground_returned,
+            (std::vector<std::uint8_t>{0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1}));
+}
+
 // A dam: a solid 6 dx thick between two faces (the scenario layer's
 // crests with an elevation), on a flat bed at z = 0.5. Fluid that has run
 // down its downstream face stays downstream; fluid that got into the dam
@@ -257,9 +284,58 @@ TEST(TerrainGuard, AFastDropOnTheBedStaysOutOfTheGround) {
   ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
   EXPECT_GT(rec.snapshots, 100);
   EXPECT_GT(sum.ground_returns, 0);
+  // The sheet is 20 particles: the particles put back are some of them.
+  EXPECT_GT(sum.ground_returned_particles, 0);
+  EXPECT_LE(sum.ground_returned_particles, std::min<std::int64_t>(20, sum.ground_returns));
   EXPECT_GE(rec.deepest, -dx * (1.0 + 1e-9));
-  std::printf("[          ] %lld put back; deepest fluid %.2f dx behind the line in %d steps\n",
-              static_cast<long long>(sum.ground_returns), -rec.deepest / dx, rec.snapshots);
+  std::printf(
+      "[          ] %lld put back (%lld particles); deepest fluid %.2f dx behind the line "
+      "in %d steps\n",
+      static_cast<long long>(sum.ground_returns),
+      static_cast<long long>(sum.ground_returned_particles), -rec.deepest / dx, rec.snapshots);
+}
+
+// The particles put back are in the checkpoint: a run resumed halfway
+// through the drop counts the same returns and the same particles as the
+// run in one go (a particle put back before and after the checkpoint is
+// one particle).
+TEST(TerrainGuard, AResumedRunCountsTheParticlesPutBackBeforeItsCheckpoint) {
+  const double dx = 0.02;
+  Case c = valleyCase(dx);
+  c.regions.push_back(
+      {{Vec(0.8, 0.6), Vec(1.2, 0.6), Vec(1.2, 0.62), Vec(0.8, 0.62)}, 0, Vec(0.0, -12.0)});
+  c.numerics.sound_speed = 10.0;
+  c.numerics.t_end = 0.06;
+  Observer none;
+  Simulation whole(c);
+  const RunSummary all = whole.run(none);
+  ASSERT_EQ(all.status, RunStatus::kCompleted) << all.message;
+  const std::int64_t n = all.steps;
+  // The checkpoint halfway through the returns.
+  std::int64_t half = 0;
+  for (half = 1; half < n; ++half) {
+    Simulation s(c);
+    if (s.run(none, half).ground_returns * 2 >= all.ground_returns) break;
+  }
+  const std::string path = testing::tempPath("guard-restart.h5");
+  RunSummary first_half;
+  {
+    Simulation first(c);
+    ResultFile file(path, first, std::map<std::string, std::string>{});
+    ObserverList obs;
+    obs.add(&file);
+    first_half = first.run(obs, half);
+    ASSERT_EQ(first_half.status, RunStatus::kPaused);
+    file.finish(first_half);
+  }
+  ASSERT_GT(first_half.ground_returned_particles, 0);
+  ASSERT_LT(first_half.ground_returns, all.ground_returns);
+  Simulation second(c);
+  second.restore(ResultFile::readCheckpoint(path));
+  const RunSummary rest = second.run(none);
+  ASSERT_EQ(rest.status, RunStatus::kCompleted) << rest.message;
+  EXPECT_EQ(rest.ground_returns, all.ground_returns);
+  EXPECT_EQ(rest.ground_returned_particles, all.ground_returned_particles);
 }
 
 }  // namespace
