@@ -9,6 +9,7 @@
   slidewave ground CASE.json SURVEY.csv [--bank NAME=X0:X1] [--out NEW.json]
                                                                the case on a surveyed profile
   slidewave ground CASE.json [SURVEY.csv] --failure-surface F.csv   the slide cut out along F
+  slidewave preview CASE.json [--out FILE.png]                 the site drawn as given
   slidewave watch JOB | status JOB | list | cancel JOB | delete JOB
   slidewave cancel --label sweep=NAME | delete --label sweep=NAME   a whole sweep or search
   slidewave info [--wait 30]                                   the server, its queue and limits
@@ -575,6 +576,20 @@ def cmd_ground(args) -> int:
                 **({"slide_area": cut["area"]} if args.failure_surface else {})},
          "\n".join([f"wrote {args.out}: {args.case} on {source}"]
                    + lines + [f"check it: slidewave validate {args.out}"]))
+    return EXIT_OK
+
+
+def cmd_preview(args) -> int:
+    """The case's site as given, drawn before anything runs (no server)."""
+    from slidewave import plots
+
+    case = _load_case(args)
+    out = Path(args.out) if args.out else Path(Path(args.case).stem + ".png")
+    if out.suffix.lower() != ".png":  # `--out case.json` would replace the case file
+        raise ValueError(f"--out {out}: must end in .png")
+    plots.site_figure(case, out)
+    _out(args, {"path": str(out)}, f"{out}: {args.case} as given (the ground, the filling level, "
+         "the slides, the probes)")
     return EXIT_OK
 
 
@@ -1851,6 +1866,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "the new job starts from JOB's result, JOB is left as it is")
     p = add("validate", cmd_validate, "check a scenario on the server without running it")
     case_args(p)
+    p = add("preview", cmd_preview, "draw a site case as given, before anything runs (no "
+            "server): the ground, the filling level, banks, slides, gauges and crests")
+    case_args(p)
+    p.add_argument("--out", metavar="FILE.png", help="default: CASE.png in this directory")
     p = add("ground", cmd_ground, "the case on a surveyed ground profile, its slide cut out "
             "along a failure surface (no server): SURVEY has x, z per line (CSV; a header and # "
             "comments skipped); each site bank keeps its x range on the new points unless "

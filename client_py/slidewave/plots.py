@@ -182,3 +182,85 @@ def safe_level_figure(evaluations: list, limit: float, safe: float | None, unsaf
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return Path(path)
+
+
+def _halfway(line: np.ndarray) -> np.ndarray:
+    """The point halfway along a polyline."""
+    lengths = np.hypot(*np.diff(line, axis=0).T)
+    at = np.concatenate([[0.0], np.cumsum(lengths)])
+    half = 0.5 * at[-1]
+    return np.array([np.interp(half, at, line[:, 0]), np.interp(half, at, line[:, 1])])
+
+
+def site_figure(case: dict, path: str | Path, title: str = "") -> Path:
+    """A site case as it is given, before anything runs (no server): the
+    ground, the filling level, the banks named, each slide (a polygon filled;
+    a layer as the stretch of its bank between its elevations, its volume
+    said: its thickness is fitted by the server), the gauges and crests (a
+    dam drawn to its elevation). To check a surveyed section or a slide cut
+    along its failure surface before queueing runs."""
+    site = case.get("site") or {}
+    ground = np.array([[p.get("x", 0.0), p.get("z", 0.0)] for p in site.get("ground", [])])
+    if len(ground) < 2:
+        raise ValueError("the case has no site ground to draw")
+    fig, ax = plt.subplots(figsize=(11, 5))
+    bottom = ground[:, 1].min() - 0.05 * np.ptp(ground[:, 1]) - 1e-9
+    ax.fill_between(ground[:, 0], ground[:, 1], bottom, color="0.85", lw=0)
+    ax.plot(ground[:, 0], ground[:, 1], "k-", lw=1, label="ground")
+    level = site.get("water_level")
+    if level is not None:
+        ax.axhline(level, color="tab:blue", ls="--", lw=1, label=f"filling level {level:g} m")
+    banks = {}
+    for k, b in enumerate(site.get("banks", [])):
+        name = b.get("name") or f"bank{k}"
+        i, j = int(b.get("first_point", b.get("firstPoint", 0))), \
+            int(b.get("last_point", b.get("lastPoint", 0)))
+        if 0 <= i < j < len(ground):
+            banks[name] = ground[i:j + 1]
+            ax.annotate(name, _halfway(banks[name]), textcoords="offset points", xytext=(4, -12),
+                        fontsize=8)
+    for n, ls in enumerate(case.get("landslides", [])):
+        colour = "tab:brown"
+        if "polygon" in ls:
+            poly = np.array([[p.get("x", 0.0), p.get("z", 0.0)]
+                             for p in ls["polygon"].get("vertices", [])])
+            if len(poly) >= 3:
+                ax.fill(poly[:, 0], poly[:, 1], color=colour, alpha=0.7,
+                        label=f"slide {n} ({ls.get('material', '')})")
+        elif "layer" in ls and ls["layer"].get("bank") in banks:
+            lay, bank = ls["layer"], banks[ls["layer"]["bank"]]
+            lo, hi = lay.get("z_bottom", -np.inf), lay.get("z_top", np.inf)
+            label = (f"slide {n}: a layer of {lay.get('volume', 0):.3g} m3 over "
+                     f"{lay.get('width', 0):g} m on {lay['bank']}, {lo:g}-{hi:g} m")
+            for a, b in zip(bank[:-1], bank[1:]):  # each segment's part within the band
+                za, zb = a[1], b[1]
+                if za == zb:
+                    t0, t1 = (0.0, 1.0) if lo <= za <= hi else (1.0, 0.0)
+                else:
+                    ta, tb = (lo - za) / (zb - za), (hi - za) / (zb - za)
+                    t0, t1 = max(0.0, min(ta, tb)), min(1.0, max(ta, tb))
+                if t1 > t0:
+                    seg = np.array([a + t0 * (b - a), a + t1 * (b - a)])
+                    ax.plot(seg[:, 0], seg[:, 1], "-", color=colour, lw=4, alpha=0.8, label=label)
+                    label = None
+    probes = case.get("probes") or {}
+    for k, g in enumerate(probes.get("gauges", [])):
+        ax.axvline(g.get("x", 0.0), color="tab:green", ls=":", lw=1,
+                   label="gauges" if k == 0 else None)
+    for k, c in enumerate(probes.get("crests", [])):
+        x = c.get("x", 0.0)
+        if c.get("elevation") is not None:
+            z0 = float(np.interp(x, ground[:, 0], ground[:, 1]))
+            ax.plot([x, x], [z0, c["elevation"]], color="0.3", lw=4,
+                    label=f"dam crest {c['elevation']:g} m" if k == 0 else None)
+        else:
+            ax.axvline(x, color="tab:red", ls="-.", lw=1, label="crests" if k == 0 else None)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    ax.set_title(title or case.get("name", ""))
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return Path(path)

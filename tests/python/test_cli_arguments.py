@@ -448,3 +448,24 @@ def test_ground_takes_a_survey_from_the_right_bank_in_reverse(tmp_path):
     assert "the survey runs right to left (x from 560 to 0 m): its points taken in reverse" \
         in out.stderr
     assert [(p["x"], p["z"]) for p in json.loads(out.stdout)["site"]["ground"]] == pts
+
+
+def test_preview_draws_a_site_case_as_given(tmp_path):
+    # No server: the ground, the level, the slides (a layer's bank stretch, a
+    # polygon filled), the probes; --set and --section apply first.
+    out = subprocess.run([sys.executable, "-m", "slidewave", "preview", CASE, "--set",
+                          "water_level=800", "--out", str(tmp_path / "p.png")],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "p.png").stat().st_size > 10000
+    import matplotlib.image as mpimg
+
+    assert mpimg.imread(tmp_path / "p.png").shape[:2] == (450, 990)  # 11 x 5 in at 90 dpi
+    for args, message in [(["--out", str(tmp_path / "p.json")], "must end in .png"),
+                          ([], None)]:
+        out = subprocess.run([sys.executable, "-m", "slidewave", "preview",
+                              str(ROOT / "cases" / "dambreak.json"), *args],
+                             capture_output=True, text=True, timeout=60, cwd=tmp_path)
+        assert out.returncode == 2
+        assert (message or "the case has no site ground to draw") in out.stderr
+    assert list(tmp_path.iterdir()) == [tmp_path / "p.png"]
