@@ -178,6 +178,11 @@ def on_section(scenario: dict, index, sections) -> dict:
     if not (k == int(k) and 0 <= k < len(sections)):
         raise ValueError(f"section={index}: must be an index 0 to {len(sections) - 1} of the "
                          f"{len(sections)} --section files")
+    for n, ls in enumerate(scenario.get("landslides", [])):
+        if "polygon" in ls:  # drawn on its own section: on another it would cut into the ground
+            raise ValueError(f"section={index}: landslides[{n}] is a polygon, drawn for one "
+                             "section; a section re-places slide layers on its banks only (cut "
+                             "each section's slide with slidewave ground --failure-surface)")
     return with_ground(scenario, read_profile(sections[int(k)]))[0]
 
 

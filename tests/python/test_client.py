@@ -808,6 +808,11 @@ def test_a_case_on_a_section_with_set_and_errors_that_name_it(tmp_path):
     assert s["site"]["water_level"] == 7.6  # the other settings after the section
     assert s["site"]["banks"] == [{"name": "slide_bank", "first_point": 0, "last_point": 30},
                                   {"name": "opposite_bank", "first_point": 34, "last_point": 56}]
+    polygon = json.loads(json.dumps(TINY_RESERVOIR))
+    polygon["landslides"][0] = {"material": "slide", "polygon": {"vertices": [
+        {"x": 0.5, "z": 8.8}, {"x": 1.5, "z": 8.3}, {"x": 1.0, "z": 9.2}]}}
+    with pytest.raises(ValueError, match=r"landslides\[0\] is a polygon, drawn for one section"):
+        apply_settings(polygon, ["section=0"], [a, b])
     for value, sections, words in [("2", [a, b], "must be an index 0 to 1 of the 2 --section"),
                                    ("0.5", [a, b], "must be an index 0 to 1"),
                                    ("x", [a, b], "not a number"),
