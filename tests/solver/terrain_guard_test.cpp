@@ -270,13 +270,18 @@ TEST(TerrainGuard, ParticlesUnderARidgeComeBackToWithinASpacing) {
 // measured; at 12 m/s and c = 10 m/s all 20 particles go deeper than dx.)
 // With the guard no fluid is ever more than dx behind the line; the guard
 // must have acted, or the scene would not test it.
-TEST(TerrainGuard, AFastDropOnTheBedStaysOutOfTheGround) {
-  const double dx = 0.02;
+Case fastDropCase(double dx) {
   Case c = valleyCase(dx);
   c.regions.push_back(
       {{Vec(0.8, 0.6), Vec(1.2, 0.6), Vec(1.2, 0.62), Vec(0.8, 0.62)}, 0, Vec(0.0, -12.0)});
   c.numerics.sound_speed = 10.0;
   c.numerics.t_end = 0.06;
+  return c;
+}
+
+TEST(TerrainGuard, AFastDropOnTheBedStaysOutOfTheGround) {
+  const double dx = 0.02;
+  Case c = fastDropCase(dx);
   c.output.snapshot_interval = 1e-6;  // every step
   Simulation sim(c);
   DepthRecorder rec;
@@ -300,12 +305,7 @@ TEST(TerrainGuard, AFastDropOnTheBedStaysOutOfTheGround) {
 // run in one go (a particle put back before and after the checkpoint is
 // one particle).
 TEST(TerrainGuard, AResumedRunCountsTheParticlesPutBackBeforeItsCheckpoint) {
-  const double dx = 0.02;
-  Case c = valleyCase(dx);
-  c.regions.push_back(
-      {{Vec(0.8, 0.6), Vec(1.2, 0.6), Vec(1.2, 0.62), Vec(0.8, 0.62)}, 0, Vec(0.0, -12.0)});
-  c.numerics.sound_speed = 10.0;
-  c.numerics.t_end = 0.06;
+  const Case c = fastDropCase(0.02);
   Observer none;
   Simulation whole(c);
   const RunSummary all = whole.run(none);
