@@ -1083,7 +1083,7 @@ def _sweep_report(sweep_id: str, args, base: dict, names: list[str], rows: list[
 
 def cmd_sweep(args) -> int:
     from slidewave import plots
-    from slidewave.scenario import on_section, set_path
+    from slidewave.scenario import apply_settings
 
     base = _load_case(args)
     varied = [parse_vary(v) for v in args.vary]
@@ -1104,14 +1104,9 @@ def cmd_sweep(args) -> int:
             print(line, flush=True)
 
     cases = []
-    for combo in grid:
-        sc = json.loads(json.dumps(base))
-        for n, v in zip(names, combo):  # a section first: the others apply to the case on it
-            if n == "section":
-                sc = on_section(sc, v, args.section)
-        for n, v in zip(names, combo):
-            if n != "section":
-                set_path(sc, _path(n), v)
+    for combo in grid:  # as --set would (a section first, the others on the case on it)
+        sc = apply_settings(base, [f"{_path(n)}={v!r}" for n, v in zip(names, combo)],
+                            args.section)
         sc["name"] = f"{base.get('name', 'case')}-" + "-".join(f"{n}{v:g}" for n, v in zip(names, combo))
         cases.append((combo, sc))
     # Every run is checked before any is submitted: a grid point the server
