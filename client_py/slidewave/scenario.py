@@ -175,7 +175,7 @@ def on_section(scenario: dict, index, sections) -> dict:
         raise ValueError(f"section={index}: not a number (the index of a --section file)") from None
     if not sections:
         raise ValueError(f"section={index}: no --section files are given")
-    if not (k == int(k) and 0 <= k < len(sections)):
+    if not (math.isfinite(k) and k == int(k) and 0 <= k < len(sections)):
         raise ValueError(f"section={index}: must be an index 0 to {len(sections) - 1} of the "
                          f"{len(sections)} --section files")
     for n, ls in enumerate(scenario.get("landslides", [])):

@@ -816,6 +816,8 @@ def test_a_case_on_a_section_with_set_and_errors_that_name_it(tmp_path):
     for value, sections, words in [("2", [a, b], "must be an index 0 to 1 of the 2 --section"),
                                    ("0.5", [a, b], "must be an index 0 to 1"),
                                    ("x", [a, b], "not a number"),
+                                   ("inf", [a, b], "must be an index 0 to 1"),
+                                   ("nan", [a, b], "must be an index 0 to 1"),
                                    ("0", [], "no --section files are given")]:
         with pytest.raises(ValueError, match=words):
             apply_settings(TINY_RESERVOIR, [f"section={value}"], sections)
