@@ -203,8 +203,10 @@ def _job_text(job, scenario: dict | None = None) -> str:
         lines.append(f"  {s.steps} steps, t = {s.simulated_time:.4g} s, wall {s.wall_seconds:.1f} s, "
                      f"{s.fluid_particles} fluid particles ({s.particle_steps_per_second:.3g} "
                      f"particle-steps/s)" + (f", build {s.build}" if s.build else ""))
-        lines.append(f"  front: farthest at x = {s.max_front:.4f} m at t = {s.max_front_time:.4f} s"
-                     + (" (the slide runs towards -x)" if s.front_towards_negative else ""))
+        if math.isfinite(s.max_front):  # none for a site without a slide
+            lines.append(f"  front: farthest at x = {s.max_front:.4f} m at t = "
+                         f"{s.max_front_time:.4f} s"
+                         + (" (the slide runs towards -x)" if s.front_towards_negative else ""))
         lines += _probe_lines(s, tops, dx)
         for k, (peak, since) in enumerate(zip(s.peak_kinetic_energy, s.at_rest_since)):
             name = s.materials[k] if k < len(s.materials) else f"material {k}"
@@ -225,7 +227,8 @@ def _event_text(ev) -> str:
         s = ev.sample
         g = " ".join("dry" if math.isnan(x) else f"{x:.4f}" for x in s.gauges)
         ru = " ".join("dry" if math.isinf(x) else f"{x:.4f}" for x in s.runup)
-        return (f"[{ev.seq:5d}] t = {s.time:.4f} s  front {s.front:.4f} m  gauges {g}"
+        front = f"  front {s.front:.4f} m" if math.isfinite(s.front) else ""
+        return (f"[{ev.seq:5d}] t = {s.time:.4f} s{front}  gauges {g}"
                 + (f"  run-up {ru} m" if len(s.runup) else ""))
     if ev.kind == "snapshot":
         return f"[{ev.seq:5d}] snapshot {ev.snapshot.index} at t = {ev.snapshot.time:.4f} s"

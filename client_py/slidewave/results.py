@@ -521,7 +521,7 @@ def _summary(r: Result, a: float | None) -> str:
                 break
             z = float(np.interp(Tm, T, Z))
             out.append(f"  {Tm:6.3f}  {Zm:7.3f}  {z:7.3f}  {100 * (z - Zm) / Zm:+5.1f}%")
-    else:
+    elif math.isfinite(r.farthest_front()[0]):  # none for a site without a slide
         x, t = r.farthest_front()
         out.append(f"  front: farthest at x = {x:.4g} m at t = {t:.4g} s"
                    + (" (the slide runs towards -x)" if r.front_towards_negative else ""))

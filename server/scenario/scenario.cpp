@@ -600,6 +600,10 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
     // After the slides: the water fills around them.
     c.regions.push_back(water);
   }
+  // Without a slide nothing has a front: the water's farthest particle is the
+  // lake's edge (a rock falling into the lake was reported "front farthest at
+  // x = 422 m at t = 0 s" until 2026-12-24).
+  if (s.landslides_size() == 0) c.probes.front_region = ProbeSettings::kNoFront;
   return area;
 }
 

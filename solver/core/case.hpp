@@ -271,6 +271,9 @@ struct ProbeSettings {
   // -1: every region of front_material): the first slide's own, so that a
   // second slide of the same material (on the other bank, running the other
   // way) is not read as the first one's front (BuiltCase::region_ids).
+  // kNoFront: no front at all (a site without a slide, whose water's
+  // farthest particle is the lake's edge, not a front: -inf in the series).
+  static constexpr int kNoFront = -2;
   int front_region = -1;
   std::vector<double> gauge_x;           // free-surface gauges at these x
   std::vector<std::string> gauge_names;  // their names (results, summaries); may be empty

@@ -73,6 +73,7 @@ Simulation::Simulation(const Case& c) : case_(c) {
   if (c.probes.front_region >= 0 &&
       static_cast<std::size_t>(c.probes.front_region) < built.region_ids.size())
     front_ids_ = built.region_ids[static_cast<std::size_t>(c.probes.front_region)];
+  if (c.probes.front_region == ProbeSettings::kNoFront) front_ids_ = {0, 0};  // none
   accel_ = c.numerics.gravity + c.numerics.body_force;
   up_ = upOf(c.numerics.gravity);
 

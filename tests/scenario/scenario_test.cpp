@@ -10,6 +10,7 @@
 #include <fstream>
 #include <functional>
 #include <iterator>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <tuple>
@@ -1156,6 +1157,30 @@ TEST(Site, TheFrontIsTheFirstSlidesEvenWithASecondOfItsMaterial) {
   Observer none;
   sim.run(none);  // 0.05 s: the slides have moved by less than 0.1 m
   EXPECT_NEAR(sim.sample().front, first_max + 1.0, 0.5);  // + dx/2
+}
+
+// A site without a slide (a rock falling into the lake) has no front: the
+// water's farthest particle is the lake's edge, which was reported as "front
+// farthest at x = 422 m at t = 0 s" until 2026-12-24. The series reads -inf
+// (no particle), which the summaries leave out.
+TEST(Site, ASiteWithoutASlideHasNoFront) {
+  std::string j = site(kGround, 787, kLayer);
+  const std::string slides =
+      R"("landslides": [{"material": "slide", "layer": )" + std::string(kLayer) + "}],";
+  ASSERT_NE(j.find(slides), std::string::npos);
+  j.erase(j.find(slides), slides.size());
+  j.replace(j.find(R"("duration": 1)"), 13, R"("duration": 0.05)");
+  const Translation t = fromJson(j);
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  EXPECT_EQ(t.spec.probes.front_region, ProbeSettings::kNoFront);
+  Simulation sim(t.spec);
+  Observer none;
+  sim.run(none);
+  EXPECT_EQ(sim.sample().front, -std::numeric_limits<double>::infinity());
+  // With a slide the front is the slide's (the test above), finite.
+  const Translation with = fromJson(site(kGround, 787, kLayer));
+  ASSERT_TRUE(with.ok());
+  EXPECT_EQ(with.spec.probes.front_region, 0);
 }
 
 TEST(Site, InvalidSitesNameTheField) {
