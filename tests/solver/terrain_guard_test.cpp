@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 #include <vector>
 
@@ -317,7 +318,10 @@ TEST(TerrainGuard, AResumedRunCountsTheParticlesPutBackBeforeItsCheckpoint) {
     Simulation s(c);
     if (s.run(none, half).ground_returns * 2 >= all.ground_returns) break;
   }
-  const std::string path = testing::tempPath("guard-restart.h5");
+  // A directory: the result's XDMF beside it is removed with it.
+  const std::string dir = testing::tempPath("guard-restart");
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/r.h5";
   RunSummary first_half;
   {
     Simulation first(c);
