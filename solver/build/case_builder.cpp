@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 #include <stdexcept>
 #include <unordered_set>
@@ -190,8 +191,18 @@ double chooseSoundSpeed(const Case& c) {
     }
     v0 = std::max(v0, r.velocity.norm());
   }
-  for (const RigidBody& b : c.bodies) v0 = std::max(v0, b.velocity.norm());
   const double g = (c.numerics.gravity + c.numerics.body_force).norm();
+  for (const RigidBody& b : c.bodies) {
+    // A body above the fluid gains speed falling onto it: the speed it has
+    // when its lowest point reaches the fluid's highest, in free fall (a rock
+    // released 70 m above a lake meets it at 38 m/s; until 2026-12-24 its
+    // initial speed alone counted, and that run had c = 236 m/s, Mach 0.16).
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const BodyShape& sh : b.shapes)
+      for (const Vec& p : shapeOutline(sh, 16)) lowest = std::min(lowest, p[kVertical]);
+    const double fall = std::isfinite(zmax) && std::isfinite(lowest) ? lowest - zmax : 0.0;
+    v0 = std::max(v0, std::sqrt(b.velocity.squaredNorm() + 2.0 * g * std::max(fall, 0.0)));
+  }
   const double height = zmax > zmin ? zmax - zmin : c.numerics.dx;
   const double vref = std::max(std::sqrt(g * height), v0);
   return c.numerics.sound_speed_factor * std::max(vref, 1e-12);

@@ -1183,6 +1183,31 @@ TEST(Site, ASiteWithoutASlideHasNoFront) {
   EXPECT_EQ(with.spec.probes.front_region, 0);
 }
 
+// A body above the fluid gains speed falling onto it, and the sound speed
+// must stay ten times above that: a rock with its base 63 m above the lake,
+// thrown at 18 m/s, meets it at sqrt(18^2 + 2 g 63) = 39.5 m/s; until
+// 2026-12-24 only its 18 m/s counted (c = 236 m/s, Mach 0.17 at impact).
+TEST(Site, ABodyFallingOntoTheLakeRaisesTheSoundSpeedToItsImpactSpeed) {
+  std::string j = site(kGround, 787, kLayer);
+  const std::string slides =
+      R"("landslides": [{"material": "slide", "layer": )" + std::string(kLayer) + "}],";
+  j.replace(
+      j.find(slides), slides.size(),
+      R"("bodies": [{"model": "BODY_PARTICLES", "density": 2600, "velocity": {"x": 15, "z": -10},
+                "shapes": [{"box": {"center": {"x": 150, "z": 860}, "width": 30, "height": 20}}]}],)");
+  const Translation t = fromJson(j);
+  ASSERT_TRUE(t.ok()) << formatErrors(t.errors);
+  const double impact = std::sqrt(15.0 * 15.0 + 10.0 * 10.0 + 2.0 * 9.81 * (850.0 - 787.0));
+  EXPECT_NEAR(chooseSoundSpeed(t.spec), 10.0 * impact, 1e-9 * impact);
+  // Released in the lake it falls onto nothing: c stays 10 sqrt(g H) of the
+  // 57 m deep lake, 236 m/s (its own 18 m/s is less than sqrt(g H)).
+  const std::string high = R"({"x": 150, "z": 860})";
+  j.replace(j.find(high), high.size(), R"({"x": 320, "z": 770})");  // in the lake
+  const Translation low = fromJson(j);
+  ASSERT_TRUE(low.ok()) << formatErrors(low.errors);
+  EXPECT_NEAR(chooseSoundSpeed(low.spec), 10.0 * std::sqrt(9.81 * (787.0 - 730.0)), 1e-9);
+}
+
 TEST(Site, InvalidSitesNameTheField) {
   EXPECT_TRUE(hasError(fromJson(site(kGround, 720, kLayer)), "site.water_level", "floor"));
   EXPECT_TRUE(hasError(fromJson(site(kGround, 885, kLayer)), "site.water_level",
