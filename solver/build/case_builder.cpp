@@ -192,15 +192,46 @@ double chooseSoundSpeed(const Case& c) {
     v0 = std::max(v0, r.velocity.norm());
   }
   const double g = (c.numerics.gravity + c.numerics.body_force).norm();
+  // The highest fluid over [xl, xr] (-inf where there is none): the top of
+  // the fluid regions' edges clipped to that range.
+  auto fluidTopOver = [&](double xl, double xr) {
+    double top = -std::numeric_limits<double>::infinity();
+    for (const FluidRegion& r : c.regions) {
+      const std::size_t n = r.polygon.size();
+      for (std::size_t k = 0; k < n; ++k) {
+        const Vec& a = r.polygon[k];
+        const Vec& b = r.polygon[(k + 1) % n];
+        const double lo = std::max(xl, std::min(a[0], b[0])),
+                     hi = std::min(xr, std::max(a[0], b[0]));
+        if (lo > hi) continue;
+        auto zAt = [&](double x) {
+          return a[0] == b[0]
+                     ? std::max(a[kVertical], b[kVertical])
+                     : a[kVertical] + (x - a[0]) / (b[0] - a[0]) * (b[kVertical] - a[kVertical]);
+        };
+        top = std::max({top, zAt(lo), zAt(hi)});
+      }
+    }
+    return top;
+  };
   for (const RigidBody& b : c.bodies) {
     // A body above the fluid gains speed falling onto it: the speed it has
-    // when its lowest point reaches the fluid's highest, in free fall (a rock
-    // released 70 m above a lake meets it at 38 m/s; until 2026-12-24 its
-    // initial speed alone counted, and that run had c = 236 m/s, Mach 0.16).
-    double lowest = std::numeric_limits<double>::infinity();
-    for (const BodyShape& sh : b.shapes)
-      for (const Vec& p : shapeOutline(sh, 16)) lowest = std::min(lowest, p[kVertical]);
-    const double fall = std::isfinite(zmax) && std::isfinite(lowest) ? lowest - zmax : 0.0;
+    // when its lowest point reaches the fluid under it (the highest fluid
+    // over its width; where there is none, the highest anywhere: it meets a
+    // fluid at its top, sliding down a bank into a lake), in free fall. A rock with its base 63 m
+    // above a lake, thrown at 18 m/s, meets it at 39.5 m/s; until 2026-12-24 its initial speed
+    // alone counted, and that run had c = 236 m/s, Mach 0.17.
+    double lowest = std::numeric_limits<double>::infinity(), xl = lowest, xr = -lowest;
+    for (const BodyShape& sh : b.shapes) {
+      for (const Vec& p : shapeOutline(sh, 16)) {
+        lowest = std::min(lowest, p[kVertical]);
+        xl = std::min(xl, p[0]);
+        xr = std::max(xr, p[0]);
+      }
+    }
+    double under = xl <= xr ? fluidTopOver(xl, xr) : -std::numeric_limits<double>::infinity();
+    if (!std::isfinite(under)) under = zmax;
+    const double fall = std::isfinite(under) && std::isfinite(lowest) ? lowest - under : 0.0;
     v0 = std::max(v0, std::sqrt(b.velocity.squaredNorm() + 2.0 * g * std::max(fall, 0.0)));
   }
   const double height = zmax > zmin ? zmax - zmin : c.numerics.dx;

@@ -194,7 +194,7 @@ struct Numerics {
   // Speed of sound c of eq. (9). When zero it is chosen as
   // sound_speed_factor * max(sqrt(g H), |v0|max), H the fluid height, so that
   // the Mach number stays near 1/sound_speed_factor; a rigid body's |v0| is
-  // the speed it reaches falling from its lowest point to the fluid's top.
+  // the speed it reaches falling from its lowest point to the fluid under it.
   double sound_speed = 0.0;
   double sound_speed_factor = 10.0;
   double alpha = 0.2;               // coefficient of eq. (10)

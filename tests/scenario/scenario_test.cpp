@@ -1206,6 +1206,22 @@ TEST(Site, ABodyFallingOntoTheLakeRaisesTheSoundSpeedToItsImpactSpeed) {
   const Translation low = fromJson(j);
   ASSERT_TRUE(low.ok()) << formatErrors(low.errors);
   EXPECT_NEAR(chooseSoundSpeed(low.spec), 10.0 * std::sqrt(9.81 * (787.0 - 730.0)), 1e-9);
+  // With the slide on the left bank (its top at 916 m) and the rock over the
+  // lake near the right shore (x = 405-435 m, base 935 m): it falls onto the
+  // lake's 787 m, not the slide's top, 148 m: 56.8 m/s, c = 568 m/s (the
+  // highest fluid anywhere gave 19 m of fall and left c at the 427 m/s of
+  // the fluid's height).
+  std::string both = site(kGround, 787, kLayer);
+  const std::string probes = R"("probes": )";
+  both.replace(
+      both.find(probes), probes.size(),
+      R"("bodies": [{"model": "BODY_PARTICLES", "density": 2600, "velocity": {"x": 15, "z": -10},
+                  "shapes": [{"box": {"center": {"x": 420, "z": 945}, "width": 30, "height": 20}}]}],
+                  "probes": )");
+  const Translation over = fromJson(both);
+  ASSERT_TRUE(over.ok()) << formatErrors(over.errors);
+  const double fall = std::sqrt(15.0 * 15.0 + 10.0 * 10.0 + 2.0 * 9.81 * (935.0 - 787.0));
+  EXPECT_NEAR(chooseSoundSpeed(over.spec), 10.0 * fall, 1e-9 * fall);
 }
 
 TEST(Site, InvalidSitesNameTheField) {
