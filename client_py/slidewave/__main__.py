@@ -497,8 +497,8 @@ def cmd_ground(args) -> int:
     """The case on a surveyed ground profile (a CSV of x, z), its banks
     carried over by their x ranges or given with --bank; with
     --failure-surface its slide cut out of the ground along that surface."""
-    from slidewave.scenario import (MAX_GROUND_POINTS, cut_slide, load, read_profile, save,
-                                    simplify_profile, with_ground)
+    from slidewave.scenario import (MAX_GROUND_POINTS, cut_slide, ground_points, load,
+                                    read_profile, save, simplify_profile, with_ground)
 
     banks = {}
     for spec in args.bank or []:
@@ -525,8 +525,7 @@ def cmd_ground(args) -> int:
         points = read_profile(args.survey)
         source = f"the {len(points)} points of {args.survey}"
     else:
-        points = [(float(p.get("x", 0.0)), float(p.get("z", 0.0)))
-                  for p in base.get("site", {}).get("ground", [])]
+        points = ground_points(base)
         source = "its own ground"
     read, lines = len(points), []
     if args.survey and points[-1][0] < points[0][0]:

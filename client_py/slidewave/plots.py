@@ -200,7 +200,9 @@ def site_figure(case: dict, path: str | Path, title: str = "") -> Path:
     dam drawn to its elevation). To check a surveyed section or a slide cut
     along its failure surface before queueing runs."""
     site = case.get("site") or {}
-    ground = np.array([[p.get("x", 0.0), p.get("z", 0.0)] for p in site.get("ground", [])])
+    from slidewave.scenario import _alias, ground_points
+
+    ground = np.array(ground_points(case)).reshape(-1, 2)
     if len(ground) < 2:
         raise ValueError("the case has no site ground to draw")
     fig, ax = plt.subplots(figsize=(11, 5))
@@ -213,8 +215,7 @@ def site_figure(case: dict, path: str | Path, title: str = "") -> Path:
     banks = {}
     for k, b in enumerate(site.get("banks", [])):
         name = b.get("name") or f"bank{k}"
-        i, j = int(b.get("first_point", b.get("firstPoint", 0))), \
-            int(b.get("last_point", b.get("lastPoint", 0)))
+        i, j = int(b.get(_alias(b, "first_point"), 0)), int(b.get(_alias(b, "last_point"), 0))
         if 0 <= i < j < len(ground):
             banks[name] = ground[i:j + 1]
             ax.annotate(name, _halfway(banks[name]), textcoords="offset points", xytext=(4, -12),

@@ -323,6 +323,12 @@ def simplify_profile(points, tolerance: float) -> list[tuple[float, float]]:
     return [p for p, k in zip(pts, keep) if k]
 
 
+def ground_points(scenario: dict) -> list[tuple[float, float]]:
+    """The case's site ground as (x, z) pairs (proto3 JSON leaves a 0 out)."""
+    return [(float(p.get("x", 0.0)), float(p.get("z", 0.0)))
+            for p in (scenario.get("site") or {}).get("ground", [])]
+
+
 def with_ground(scenario: dict, points, banks: dict | None = None) -> tuple[dict, dict]:
     """A copy of the scenario on the ground `points` ([(x, z), ...], e.g.
     read_profile's). A site bank is a run of ground points (first_point,
@@ -335,7 +341,7 @@ def with_ground(scenario: dict, points, banks: dict | None = None) -> tuple[dict
         raise ValueError("the case has no 'site' section")
     out = copy.deepcopy(scenario)
     site = out["site"]
-    old = [(float(p.get("x", 0.0)), float(p.get("z", 0.0))) for p in site.get("ground", [])]
+    old = ground_points(scenario)
     pts = [(float(x), float(z)) for x, z in points]
     xs = [x for x, _ in pts]
 
