@@ -694,6 +694,24 @@ def _server_now_text(info) -> str:
             + (f"; queued jobs wait: {info.waiting}" if info.waiting else ""))
 
 
+def _levels_per_round(args, info) -> tuple[int, str]:
+    """safe-level's levels a refinement round (--parallel K, else the
+    server's slots, the jobs it runs at once) and why, in words. Each round
+    of K levels cuts the bracket into K + 1 parts; its runs share the cores
+    (an in-process server divides them among the jobs running) or have
+    their own (Slurm). One (bisection) on a server with one slot, the
+    default, or one that does not say."""
+    from slidewave.safety import MAX_PER_ROUND
+
+    if args.parallel is not None:
+        return args.parallel, "--parallel"
+    if info is None:
+        return 1, "the server does not say its slots"
+    k = max(1, min(info.slots, MAX_PER_ROUND))
+    return k, (f"the server runs {info.slots} job{'s' if info.slots != 1 else ''} at a time"
+               + (" as Slurm batch jobs" if info.executor == "slurm" else ""))
+
+
 def cmd_info(args) -> int:
     c = _client(args)
     if args.wait > 0:
@@ -1359,6 +1377,16 @@ def cmd_impulse(args) -> int:
 FEW_PARTICLES = 5  # overtopping this thin is named in particles (safe-level)
 
 
+def _refinement_text(r) -> str:
+    """How a search went on after its first pass, in words."""
+    if r.rounds == 0:
+        return "no refinement needed"
+    if r.refined_runs == r.rounds:
+        return f"bisection, {r.rounds} run{'s' if r.rounds != 1 else ''}"
+    return (f"{r.rounds} round{'s' if r.rounds != 1 else ''} of up to "
+            f"{r.per_round} levels side by side, {r.refined_runs} runs")
+
+
 def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confirm_dx,
                        builds: list[str]) -> str:
     """safe-level.md: the search as a record for the file (what was asked,
@@ -1379,7 +1407,8 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
              _record_case(args, base),
              f"- The wave must stay at or below {limit}.",
              f"- Searched: `site.water_level` from {r.lo:g} to {r.hi:g} m, to {r.tolerance:g} m "
-             f"({args.grid} levels first, then bisection); {len(r.evaluations)} runs.",
+             f"({args.grid} levels first, then {_refinement_text(r)}); {len(r.evaluations)} "
+             "runs.",
              f"- Resolution: dx = {num.get('dx', 0):g} m, {num.get('duration', 0):g} s of flow "
              "per run.", "", answer, ""]
     if confirmation is not None:
@@ -1403,7 +1432,7 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
     lines += ["", "![elevation reached against filling level](safe-level.png)", "",
               "What the answer rests on:", ""]
     if not r.monotone:
-        lines.append("- **A safe level lies above an unsafe one** in the first pass: the run-up "
+        lines.append("- **A safe level lies above an unsafe one** among the runs: the run-up "
                      "does not grow steadily with the filling here; the answer is the highest "
                      "safe level below the lowest unsafe one.")
     thin = [e for e in r.evaluations if 0 < e.overtopping_particles < FEW_PARTICLES]
@@ -1578,7 +1607,8 @@ def _safe_level(args) -> int:
         raise ValueError(f"--between {args.between}: LO and HI must be numbers (m)") from None
     if not math.isfinite(args.max_elevation):
         raise ValueError(f"--max-elevation {args.max_elevation}: must be a finite elevation (m)")
-    check_search(lo, hi, args.tolerance, args.grid)  # before anything is printed or submitted
+    # Before anything is printed or submitted:
+    check_search(lo, hi, args.tolerance, args.grid, args.parallel or 1)
     out_dir = Path(args.out) if args.out else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)  # an unwritable place fails before any run
@@ -1690,7 +1720,7 @@ def _safe_level(args) -> int:
 
     if args.dry_run:
         # The grid's levels checked by the server, and the most runs the search takes.
-        from slidewave.safety import grid_levels, most_bisection_runs
+        from slidewave.safety import grid_levels, refinement_at_most
 
         levels = grid_levels(lo, hi, args.grid)
         checked, refused = [], []
@@ -1707,23 +1737,28 @@ def _safe_level(args) -> int:
             print("slidewave safe-level: the server refuses the scenario at these levels:\n"
                   + "\n".join(refused), file=sys.stderr)
             return EXIT_INPUT
-        more = most_bisection_runs(lo, hi, args.grid, args.tolerance)
+        info = _server_info_or_none(c)
+        per_round, per_round_why = _levels_per_round(args, info)
+        more, rounds = refinement_at_most(lo, hi, args.grid, args.tolerance, per_round)
         total = sum(v.fluid_particles * v.estimated_steps for _, v in checked)
         plan = {"search": search_id, "grid": [{"water_level": lv, "fluid_particles": v.fluid_particles,
                                                "estimated_steps": v.estimated_steps}
                                               for lv, v in checked],
-                "bisection_runs_at_most": more, "grid_particle_steps_at_least": total}
+                "bisection_runs_at_most": more, "levels_per_round": per_round,
+                "rounds_at_most": rounds, "grid_particle_steps_at_least": total}
         if confirming:  # the larger of the two ends: the finer run costs at most this
             lv, v = max(confirming, key=lambda x: x[1].fluid_particles * x[1].estimated_steps)
             plan["confirmation"] = {"dx": confirm_dx, "fluid_particles_at_most": v.fluid_particles,
                                     "estimated_steps": v.estimated_steps}
-        info = _server_info_or_none(c)
         plan["server"] = None if info is None else _server_now(info)
         if args.json:
             _emit(args, dict(plan, search=search_id))
         else:
+            how = (f"bisection to {args.tolerance:g} m" if per_round == 1 else
+                   f"in at most {plan['rounds_at_most']} rounds of up to {per_round} levels side "
+                   f"by side, to {args.tolerance:g} m ({per_round_why})")
             print(f"{search_id}: dry run, nothing submitted: {len(levels)} levels first, all valid, "
-                  f"then at most {more} more (bisection to {args.tolerance:g} m)")
+                  f"then at most {more} more ({how})")
             for lv, v in checked:
                 print(f"  water level {lv:10.3f} m: {v.fluid_particles} particles, at least "
                       f"{v.estimated_steps} steps")
@@ -1742,9 +1777,17 @@ def _safe_level(args) -> int:
               f"{args.max_elevation:g} m" + (" and no overtopping" if args.no_overtopping else "")
               + f", to {args.tolerance:g} m", flush=True)
     confirmation = None
+    per_round, per_round_why = _levels_per_round(args, _server_info_or_none(c))
+
+    def on_round(n: int, levels: list[float]) -> None:
+        if not args.json and per_round > 1:
+            print(f"round {n}: {len(levels)} level{'s' if len(levels) != 1 else ''} side by side "
+                  f"({per_round_why})", flush=True)
+
     try:
         check_confirmation()
-        r = highest_safe_level(evaluate, lo, hi, args.tolerance, args.max_elevation, args.grid)
+        r = highest_safe_level(evaluate, lo, hi, args.tolerance, args.max_elevation, args.grid,
+                               per_round, on_round)
         if confirm_dx is not None and r.safe_level is not None:
             if not args.json:
                 print(f"confirming {r.safe_level:.3f} m at dx = {confirm_dx:g} m (the search ran "
@@ -1787,7 +1830,9 @@ def _safe_level(args) -> int:
                   f"{r.evaluations[-1].elevation:.2f} m")
         else:
             print(f"highest safe water level: {r.safe_level:.3f} m "
-                  f"(unsafe at {r.unsafe_level:.3f} m; {len(r.evaluations)} runs)")
+                  f"(unsafe at {r.unsafe_level:.3f} m; {len(r.evaluations)} runs"
+                  + (f", {r.rounds} rounds after the first pass" if r.per_round > 1 else "")
+                  + ")")
         thin = [e for e in r.evaluations if 0 < e.overtopping_particles < FEW_PARTICLES]
         if thin:
             print(f"note: at {', '.join(f'{e.level:g}' for e in sorted(thin, key=lambda e: e.level))}"
@@ -1797,7 +1842,7 @@ def _safe_level(args) -> int:
         for kind, path in files.items():
             print(f"{kind:5} {path}")
         if not r.monotone:
-            print("warning: a safe level lies above an unsafe one in the grid: the run-up does "
+            print("warning: a safe level lies above an unsafe one among the runs: the run-up does "
                   "not grow steadily with the filling here; the answer is the highest safe level "
                   "below the lowest unsafe one", file=sys.stderr)
         if confirmation is not None:
@@ -1959,7 +2004,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "the fewest steps of each run); submit nothing")
     p = add("safe-level", cmd_safe_level,
             "the highest filling level whose wave stays at or below an elevation (grid, then "
-            "bisection)")
+            "bisection, or rounds of --parallel levels)")
     case_args(p)
     p.add_argument("--between", required=True, metavar="LO:HI",
                    help="range of site.water_level to search, m a.s.l.")
@@ -1971,9 +2016,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", type=int, default=5, metavar="N",
                    help="levels of the first, coarse pass, ends included (default 5); they "
                         "show whether the run-up grows with the filling")
+    p.add_argument("--parallel", type=int, default=None, metavar="K",
+                   help="after the first pass, rounds of up to K levels run side by side, each "
+                        "cutting the bracket into K + 1 parts (1: bisection; at most 32). Default: "
+                        "the server's slots, the jobs it runs at once (1 by default)")
     p.add_argument("--dry-run", action="store_true",
                    help="check the first pass's levels with the server and print the plan (their "
-                        "particles and fewest steps, the most bisection runs after); submit nothing")
+                        "particles and fewest steps, the most runs and rounds after); submit "
+                        "nothing")
     p.add_argument("--no-overtopping", action="store_true",
                    help="also unsafe if any water passes a crest probe")
     p.add_argument("--name", help="search id, also the jobs' 'safe-level' label; rerunning with "

@@ -2,11 +2,14 @@
 stays below a given elevation (a dam crest, a road, a freeboard line).
 
 `highest_safe_level` searches a filling range over runs of one scenario that
-differ only in `site.water_level`: a coarse grid first, then bisection. A level is
+differ only in `site.water_level`: a coarse grid first, then bisection (or, with
+`per_round` K > 1, rounds of K levels run side by side that cut the bracket into
+K + 1 parts: fewer rounds, so a sooner answer, on a server with the slots and
+cores to run them at once). A level is
 safe when the water reaches at most `max_elevation` on the run-up bank (its
 still-water level plus the run's maximum run-up) and, with `--no-overtopping`, no
 water passes any crest probe. Bisection assumes that a level above an unsafe one is
-unsafe too; the grid shows whether the runs bear that out
+unsafe too; the grid (and each round of K levels) shows whether the runs bear that out
 (`SafeLevelSearch.monotone`), and every evaluated level is returned.
 """
 
@@ -47,11 +50,14 @@ class SafeLevelSearch:
     # (None: none safe / none unsafe in the range).
     safe_level: float | None = None
     unsafe_level: float | None = None
+    rounds: int = 0  # refinement rounds after the grid (bisection: one run each)
+    refined_runs: int = 0  # the runs of those rounds
+    per_round: int = 1  # the most levels a round (highest_safe_level's per_round)
 
     @property
     def monotone(self) -> bool:
         """Every safe level lies below every unsafe one (bisection's assumption;
-        only the grid can break it, bisection keeps it)."""
+        only the grid or a round of several levels can break it, bisection keeps it)."""
         safe = [e.level for e in self.evaluations if e.safe]
         unsafe = [e.level for e in self.evaluations if not e.safe]
         return not safe or not unsafe or max(safe) < min(unsafe)
@@ -61,14 +67,17 @@ class SafeLevelSearch:
             "lo": self.lo, "hi": self.hi, "max_elevation": self.max_elevation,
             "tolerance": self.tolerance, "safe_level": self.safe_level,
             "unsafe_level": self.unsafe_level, "monotone": self.monotone,
+            "rounds": self.rounds, "refined_runs": self.refined_runs,
+            "per_round": self.per_round,
             "evaluations": [e.__dict__ for e in sorted(self.evaluations, key=lambda e: e.level)],
         }
 
 
 MAX_GRID = 200  # levels of the first pass, all submitted at once
+MAX_PER_ROUND = 32  # levels of a refinement round (--parallel)
 
 
-def check_search(lo: float, hi: float, tolerance: float, grid: int) -> None:
+def check_search(lo: float, hi: float, tolerance: float, grid: int, per_round: int = 1) -> None:
     """The search's arguments, refused with the command line's flag named."""
     if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
         raise ValueError(f"--between {lo}:{hi}: needs lo < hi")
@@ -76,6 +85,9 @@ def check_search(lo: float, hi: float, tolerance: float, grid: int) -> None:
         raise ValueError(f"--tolerance {tolerance}: must be a positive number (m)")
     if not 2 <= grid <= MAX_GRID:
         raise ValueError(f"--grid {grid}: must be from 2 (lo and hi) to {MAX_GRID} levels")
+    if not 1 <= per_round <= MAX_PER_ROUND:
+        raise ValueError(f"--parallel {per_round}: must be from 1 (bisection) to {MAX_PER_ROUND} "
+                         "levels a round")
 
 
 def grid_levels(lo: float, hi: float, grid: int) -> list[float]:
@@ -83,37 +95,82 @@ def grid_levels(lo: float, hi: float, grid: int) -> list[float]:
     return [lo + (hi - lo) * k / (grid - 1) for k in range(grid)]
 
 
-def most_bisection_runs(lo: float, hi: float, grid: int, tolerance: float) -> int:
-    """The most runs the bisection after the grid can take: the halvings of
-    the widest grid interval until it is within `tolerance`, counted as
+def round_levels(a: float, b: float, tolerance: float, per_round: int) -> list[float]:
+    """The levels of one refinement round between the safe level a and the
+    unsafe level b (b - a > tolerance): up to `per_round` of them, equally
+    spaced inside (a, b), and no more than the bracket needs: the fewest k
+    whose k + 1 parts, as computed, are all within the tolerance (0.3 m to
+    0.1 m is 2 levels in exact arithmetic, but 770.3 - 770 is
+    0.2999999999999545 m, whose thirds come out 0.1000000000000227 m: 3).
+    One level is the midpoint 0.5 (a + b), as bisection has always taken it."""
+    def cut(k: int) -> list[float]:
+        return [0.5 * (a + b)] if k == 1 else [a + (b - a) * i / (k + 1) for i in range(1, k + 1)]
+
+    k = min(per_round, max(1, math.ceil((b - a) / tolerance) - 1))
+    levels = cut(k)
+    while k < per_round:
+        ends = [a] + levels + [b]
+        if all(hi - lo <= tolerance for lo, hi in zip(ends, ends[1:])):
+            break
+        k += 1
+        levels = cut(k)
+    return levels
+
+
+def _narrowed(a: float, b: float, evaluations) -> tuple[float, float]:
+    """The bracket after a round: b the lowest unsafe level of the round below
+    b, a the highest safe level below that (conservative where a round is
+    not monotone: a safe level above an unsafe one is not taken)."""
+    for e in sorted(evaluations, key=lambda e: e.level):
+        if not e.safe and e.level < b:
+            b = e.level
+            break
+    a = max([a] + [e.level for e in evaluations if e.safe and e.level < b])
+    return a, b
+
+
+def refinement_at_most(lo: float, hi: float, grid: int, tolerance: float,
+                       per_round: int = 1) -> tuple[int, int]:
+    """The most runs and rounds the refinement after the grid can take: its
+    rounds on the widest grid interval until it is within `tolerance`, with
+    the levels each round takes (round_levels), counted as
     highest_safe_level's loop counts them (in floating point: 7.6 to 8.4 m in
     5 levels gives intervals of 0.20000000000000018 m, three halvings to
-    within 0.05 m, not two)."""
+    within 0.05 m, not two). The bracket is followed down its lowest part;
+    its other parts are as wide to round-off."""
     levels = grid_levels(lo, hi, grid)
-    most = 0
+    runs = rounds = 0
     for a, b in zip(levels, levels[1:]):
-        n = 0
+        n = r = 0
         while b - a > tolerance:
-            b = 0.5 * (a + b)
-            n += 1
-        most = max(most, n)
-    return most
+            step = round_levels(a, b, tolerance, per_round)
+            b = step[0]
+            n += len(step)
+            r += 1
+        runs, rounds = max(runs, n), max(rounds, r)
+    return runs, rounds
 
 
 def highest_safe_level(evaluate: Callable[[list[float]], list[Evaluation]], lo: float, hi: float,
                        tolerance: float, max_elevation: float = math.nan,
-                       grid: int = 5) -> SafeLevelSearch:
+                       grid: int = 5, per_round: int = 1,
+                       on_round: Callable[[int, list[float]], None] | None = None
+                       ) -> SafeLevelSearch:
     """`evaluate(levels)` runs (or looks up) the scenario at each level, in
     any order or at once, and returns their Evaluations. First a grid of
     `grid` levels from lo to hi (ends included), which shows whether the
-    run-up does grow with the filling; then bisection between the lowest
+    run-up does grow with the filling; then rounds between the lowest
     unsafe grid level and the highest safe level below it, down to
-    `tolerance` (m). With no unsafe level there the whole range is safe;
-    with lo unsafe none of it is. When the grid is not monotone the answer
-    is the conservative one (below the lowest unsafe level) and `monotone`
-    is False."""
-    check_search(lo, hi, tolerance, grid)
-    out = SafeLevelSearch(lo, hi, max_elevation, tolerance)
+    `tolerance` (m): bisection, or with `per_round` K > 1 up to K levels a
+    round, evaluated at once (round_levels), each round keeping the part
+    between the highest safe and the lowest unsafe level it found. With no
+    unsafe level there the whole range is safe; with lo unsafe none of it
+    is. When the grid or a round is not monotone the answer is the
+    conservative one (below the lowest unsafe level) and `monotone` is
+    False. `on_round(n, levels)` is told each refinement round (1, 2, ...)
+    before it is evaluated."""
+    check_search(lo, hi, tolerance, grid, per_round)
+    out = SafeLevelSearch(lo, hi, max_elevation, tolerance, per_round=per_round)
     out.evaluations.extend(evaluate(grid_levels(lo, hi, grid)))
     unsafe = sorted(e.level for e in out.evaluations if not e.safe)
     if not unsafe:
@@ -126,13 +183,14 @@ def highest_safe_level(evaluate: Callable[[list[float]], list[Evaluation]], lo: 
         return out
     a = max(below)
     while b - a > tolerance:
-        mid = 0.5 * (a + b)
-        (e,) = evaluate([mid])
-        out.evaluations.append(e)
-        if e.safe:
-            a = mid
-        else:
-            b = mid
+        levels = round_levels(a, b, tolerance, per_round)
+        out.rounds += 1
+        out.refined_runs += len(levels)
+        if on_round is not None:
+            on_round(out.rounds, levels)
+        found = evaluate(levels)
+        out.evaluations.extend(found)
+        a, b = _narrowed(a, b, found)
     out.safe_level, out.unsafe_level = a, b
     return out
 

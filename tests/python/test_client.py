@@ -1128,6 +1128,53 @@ def test_safe_level_grid_then_bisection_finds_the_threshold():
         highest_safe_level(evaluate, 770.0, 800.0, 0.0)
 
 
+def test_safe_level_rounds_of_several_levels_need_fewer_rounds_for_the_same_answer():
+    # --parallel K: after the grid, each round runs up to K levels at once and
+    # keeps the part of the bracket between its highest safe and lowest unsafe
+    # level. The answer is bisection's to the tolerance, in fewer rounds; K = 1
+    # is bisection, level for level.
+    from slidewave.safety import (Evaluation, highest_safe_level, refinement_at_most,
+                                  round_levels)
+
+    for threshold in (785.3, 786.01, 789.999, 792.4):
+        def evaluate(levels, calls):
+            calls.append(list(levels))
+            return [Evaluation(z, z, 0.0, z <= threshold) for z in levels]
+
+        bis_calls, par_calls = [], []
+        bis = highest_safe_level(lambda lv: evaluate(lv, bis_calls), 770.0, 800.0, 0.1, 880.0)
+        par = highest_safe_level(lambda lv: evaluate(lv, par_calls), 770.0, 800.0, 0.1, 880.0,
+                                 per_round=4)
+        for r in (bis, par):
+            assert r.safe_level <= threshold < r.unsafe_level
+            assert r.unsafe_level - r.safe_level <= 0.1
+            assert r.monotone
+        assert par_calls[0] == bis_calls[0]  # the same grid
+        # 7.5 m to 0.1 m: bisection halves it 7 times (one run each); rounds of
+        # 4 cut it into 5 parts: 1.5, 0.3, 0.06 m, three rounds.
+        assert (bis.rounds, bis.refined_runs) == (7, 7)
+        assert all(len(c) == 1 for c in bis_calls[1:])
+        assert par.rounds == 3 and len(par_calls) == 1 + 3
+        assert all(len(c) <= 4 for c in par_calls[1:])
+        assert par.refined_runs == sum(len(c) for c in par_calls[1:]) == len(par.evaluations) - 5
+        # The plan's "at most" bounds what the searches took.
+        assert refinement_at_most(770.0, 800.0, 5, 0.1) == (7, 7)
+        runs, rounds = refinement_at_most(770.0, 800.0, 5, 0.1, 4)
+        assert rounds == 3 and par.refined_runs <= runs
+    # The last round takes no more levels than the bracket needs.
+    assert round_levels(10.0, 10.25, 0.1, 8) == [10.0 + 0.25 / 3, 10.0 + 0.5 / 3]
+    assert round_levels(10.0, 11.0, 0.1, 1) == [10.5]  # the midpoint, as bisection's
+    # A round that is not monotone (its first round: unsafe at 786.5 m, safe at
+    # 788 m) keeps the conservative part: below its lowest unsafe level.
+    odd = highest_safe_level(
+        lambda levels: [Evaluation(z, 0.0, 0.0, z < 786.0 or 787.5 <= z <= 788.5)
+                        for z in levels], 770.0, 800.0, 0.1, per_round=4)
+    assert not odd.monotone
+    assert 785.9 <= odd.safe_level < 786.0 <= odd.unsafe_level <= 786.1
+    with pytest.raises(ValueError, match="--parallel 0"):
+        highest_safe_level(lambda lv: [], 770.0, 800.0, 1.0, per_round=0)
+
+
 def test_the_run_up_plot_knows_the_top_of_each_bank():
     # slidewave plot draws each bank's top above its still water, so that a run-up
     # flattened by the rim reads as the rim: the site bank's highest ground point,
@@ -1251,6 +1298,56 @@ def test_safe_level_dry_run_prints_the_checked_first_pass_and_submits_nothing(se
     assert "the server runs 1 job at a time on " in p.stdout, p.stdout
     assert (" cores, 1 running and 0 queued now (every client's; those queued at these runs' "
             "priority or higher start first)") in p.stdout, p.stdout
+
+
+def test_safe_level_parallel_runs_its_rounds_side_by_side_with_the_same_answer(server, tmp_path):
+    # --parallel 3 on the still lake of test_cli_safe_level_on_a_still_lake:
+    # the plan says its rounds, the search submits each round's levels at
+    # once (their jobs overlap in the queue), and the answer is 8.0 m to
+    # within a particle and the tolerance, as bisection's.
+    case = copy.deepcopy(TINY_RESERVOIR)
+    del case["landslides"]
+    case["numerics"]["duration"] = 0.2
+    path = tmp_path / "lake.json"
+    path.write_text(json.dumps(case))
+    common = ["safe-level", str(path), "--between", "7.6:8.4", "--max-elevation", "8.0",
+              "--tolerance", "0.05", "--parallel", "3"]
+    plan = json.loads(cli(server, *common, "--name", "lake-par", "--dry-run", "--json").stdout)
+    assert (plan["levels_per_round"], plan["rounds_at_most"]) == (3, 2)
+    assert plan["bisection_runs_at_most"] <= 6  # 0.2 m: 3 levels, then at most 3 more
+    p = cli(server, *common, "--name", "lake-par", "--out", str(tmp_path / "sl"))
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert "round 1: 3 levels side by side (--parallel)" in p.stdout, p.stdout
+    r = json.loads(cli(server, *common, "--name", "lake-par", "--json").stdout)  # the same runs
+    assert r["per_round"] == 3 and 1 <= r["rounds"] <= 2
+    assert r["refined_runs"] == len(r["evaluations"]) - 5
+    assert abs(r["safe_level"] - 8.0) <= 0.05 + 0.05 and r["unsafe_level"] - r["safe_level"] <= 0.05
+    jobs = Client(server.address).list(label="safe-level=lake-par")
+    assert len(jobs) == len(r["evaluations"])
+    md = (tmp_path / "sl" / "safe-level.md").read_text()
+    assert f"then {r['rounds']} round" in md and "of up to 3 levels side by side" in md, md
+    bad = cli(server, *common[:-1], "0")
+    assert bad.returncode == 2 and "--parallel 0: must be from 1 (bisection) to 32" in bad.stderr
+
+
+def test_safe_level_runs_as_many_levels_a_round_as_the_server_runs_jobs_at_once():
+    # The default --parallel: the server's slots (in its own process or as
+    # Slurm batch jobs), at most 32; bisection where the server does not say.
+    from types import SimpleNamespace as NS
+
+    from slidewave.__main__ import _levels_per_round
+
+    asked = NS(parallel=None)
+    assert _levels_per_round(asked, None)[0] == 1
+    assert _levels_per_round(asked, NS(executor="local", slots=1, cores=32)) == (
+        1, "the server runs 1 job at a time")
+    assert _levels_per_round(asked, NS(executor="local", slots=2, cores=2)) == (
+        2, "the server runs 2 jobs at a time")
+    assert _levels_per_round(asked, NS(executor="slurm", slots=12, cores=2)) == (
+        12, "the server runs 12 jobs at a time as Slurm batch jobs")
+    assert _levels_per_round(asked, NS(executor="slurm", slots=500, cores=2))[0] == 32
+    assert _levels_per_round(NS(parallel=5), NS(executor="local", slots=1, cores=2)) == (
+        5, "--parallel")
 
 
 def test_safe_level_vary_answers_for_each_slide_volume(server, tmp_path):
