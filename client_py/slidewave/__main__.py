@@ -25,6 +25,7 @@
   slidewave summary RESULT.h5                                  summarise a result file
   slidewave xdmf RESULT.h5                                     its XDMF for ParaView (after a rename)
   slidewave series RESULT.h5 [--out FILE.csv]                  its probe time series as CSV
+  slidewave envelope RESULT.h5 [--at X] [--plot FILE.png]       the highest water at any x
   slidewave impulse --speed 58 --thickness 12 --volume 2.2e5 --width 100 --depth 80 --angle 40 --density 1700
                                                                Heller & Hager's empirical wave (no server)
 
@@ -857,6 +858,82 @@ def cmd_series(args) -> int:
                 f"{out} ({len(r.time)} samples of {args.file})")
 
     return _result_command(args, "series", work)
+
+
+def cmd_envelope(args) -> int:
+    """The water's highest surface along the section (Result.envelope): its
+    highest column and wet stretch, the reading at each --at X (with the
+    ground's elevation and the water's depth over it for a site), --out a
+    CSV of every column, --plot a figure."""
+    import numpy as np
+
+    from slidewave import plots
+    from slidewave.results import envelope_table, write_series_csv
+
+    for flag, path, suffix in (("--out", args.out, ".csv"), ("--plot", args.plot, ".png")):
+        if path and Path(path).suffix.lower() != suffix:
+            print(f"slidewave envelope: {flag} {path}: must end in {suffix}", file=sys.stderr)
+            return EXIT_INPUT
+    for x in args.at or []:
+        if not math.isfinite(x):
+            print(f"slidewave envelope: --at {x}: must be a finite x (m)", file=sys.stderr)
+            return EXIT_INPUT
+
+    def work(r):
+        e = r.envelope
+        if e is None:
+            raise ValueError("no /envelope: written before 2026-12-24 (run it again, or "
+                             "read the gauges: slidewave series)")
+        what = f"the {e.material}" if e.material else "the fluid"
+        top = e.highest()
+        obj = {"path": str(args.file), "material": e.material, "dx": e.dx, "since": e.since,
+               "highest": None if top is None else dict(zip(("elevation", "x", "time"), top)),
+               "at": []}
+        lines = [f"{args.file}: the highest surface of {what}, columns of {e.dx:g} m"
+                 + (f", since t = {e.since:.4g} s (resumed from a file without it)"
+                    if e.since > 0 else "")]
+        if top is None:
+            lines.append(f"  {what} never reached any column")
+        else:
+            wet = np.nonzero(np.isfinite(e.elevation))[0]
+            lo, hi = e.x[wet[0]] - 0.5 * e.dx, e.x[wet[-1]] + 0.5 * e.dx
+            obj["wet_from"], obj["wet_to"] = float(lo), float(hi)
+            lines.append(f"  highest {top[0]:.2f} m at x = {top[1]:.4g} m (t = {top[2]:.4g} s); "
+                         f"wet from x = {lo:.4g} to {hi:.4g} m")
+        marks = []
+        for x in args.at or []:
+            z, t = e.at(x)
+            g = r.ground(np.array([x]))
+            ground = None if g is None or not np.isfinite(g[0]) else float(g[0])
+            item = {"x": x, "elevation": None if math.isnan(z) else z,
+                    "time": None if math.isnan(t) else t, "ground": ground,
+                    "depth": None if math.isnan(z) or ground is None else z - ground}
+            obj["at"].append(item)
+            if e.column(x) is None:
+                lines.append(f"  x = {x:g} m: outside the domain's columns")
+            elif math.isnan(z):
+                lines.append(f"  x = {x:g} m: dry all run"
+                             + (f" (ground {ground:.2f} m)" if ground is not None else ""))
+            else:
+                marks.append((x, z))
+                lines.append(f"  x = {x:g} m: highest water {z:.2f} m at t = {t:.4g} s"
+                             + (f"; ground {ground:.2f} m, {z - ground:.2f} m deep"
+                                if ground is not None else ""))
+        if args.out:
+            write_series_csv(r, args.out, envelope_table(r))
+            obj["csv"] = args.out
+            lines.append(f"csv  {args.out}")
+        if args.plot:
+            ground = r.ground(e.x)
+            level = r.scenario.get("site", {}).get("water_level")
+            plots.envelope_figure(e.x, e.elevation, args.plot, ground=ground,
+                                  water_level=None if level is None else float(level),
+                                  marks=marks, title=r.scenario.get("name", ""))
+            obj["plot"] = args.plot
+            lines.append(f"plot {args.plot}")
+        return obj, "\n".join(lines)
+
+    return _result_command(args, "envelope", work)
 
 
 def cmd_download(args) -> int:
@@ -2074,6 +2151,21 @@ def build_parser() -> argparse.ArgumentParser:
                     "bank is dry), 'overtopping NAME m2/m' per crest, 'kinetic_energy NAME J/m' "
                     "per material, removed. Numbers are the file's doubles to the bit.")
     p.add_argument("--out", metavar="FILE.csv", help="default: RESULT.csv beside the result")
+    p = on_a_result("envelope", cmd_envelope,
+                    "the highest the water's surface reached along the section, at any x "
+                    "(no server)",
+                    "Reads a result file's envelope: per column of width dx, the highest top of "
+                    "a particle of the site's water (every fluid without a site) with at least "
+                    "two fluid neighbours, at any probe sample, and when it was first reached. "
+                    "Prints its highest column and wet stretch, and with --at X the reading at "
+                    "X with the ground's elevation before the event and the water's depth over "
+                    "it (a road, a house, the dam's crest: any point, after the run). Results "
+                    "written before 2026-12-24 have no envelope (exit 2).")
+    p.add_argument("--at", type=float, action="append", metavar="X",
+                   help="the reading at this x, m (repeatable)")
+    p.add_argument("--out", metavar="FILE.csv",
+                   help="every column as CSV: x, elevation, time (and ground, depth for a site)")
+    p.add_argument("--plot", metavar="FILE.png", help="the envelope over the ground, as a figure")
     p = sub.add_parser(
         "impulse", help="Heller & Hager's empirical 2D impulse wave for a slide (no server)",
         description="The maximum wave of a slide entering still water by Heller & Hager's 2D "

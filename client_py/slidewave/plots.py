@@ -265,3 +265,34 @@ def site_figure(case: dict, path: str | Path, title: str = "") -> Path:
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return Path(path)
+
+
+def envelope_figure(x: np.ndarray, elevation: np.ndarray, path: str | Path,
+                    ground: np.ndarray | None = None, water_level: float | None = None,
+                    marks: list[tuple[float, float]] = (), title: str = "") -> Path:
+    """The water's highest surface along the section (Result.envelope), over
+    the ground before the event and the still-water level where known; each
+    of `marks` (x, elevation) a point read with --at."""
+    fig, ax = plt.subplots(figsize=(9, 4), dpi=110)
+    if ground is not None:
+        ok = np.isfinite(ground)
+        ax.fill_between(x[ok], ground[ok], np.nanmin(ground) - 0.05 * np.ptp(ground[ok]),
+                        color="0.8", label="ground before the event")
+        ax.plot(x[ok], ground[ok], color="0.35", lw=1.0)
+    if water_level is not None:
+        ax.axhline(water_level, color="tab:blue", lw=0.8, ls="--", label="still water")
+    ax.plot(x, elevation, color="tab:red", lw=1.4, label="highest water surface")
+    for mx, mz in marks:
+        if np.isfinite(mz):
+            ax.plot([mx], [mz], "o", color="tab:red", ms=4)
+            ax.annotate(f"{mz:.2f} m", (mx, mz), textcoords="offset points", xytext=(4, 6),
+                        fontsize=8)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("elevation (m)")
+    if title:
+        ax.set_title(title)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)

@@ -70,6 +70,43 @@ class Deposit:
         return self.top[material] - ground
 
 
+@dataclass
+class Envelope:
+    """The highest the water's surface reached over the run (the file's
+    /envelope, since 2026-12-24): per column of width dx from the domain's
+    left end, the highest top (centre + dx/2) of a particle of the site's
+    water (every fluid without a site) with at least two fluid neighbours
+    within 2h, at any probe sample, and the time it was first reached; NaN
+    where the water never was. A jet or a tongue counts (water was there), a
+    droplet thrown clear does not. Taken at the probe samples: a crest that
+    passes a column between two of them is read a little low."""
+
+    x: np.ndarray          # column centres, m
+    elevation: np.ndarray  # m a.s.l. (the case's z); NaN: dry all run
+    time: np.ndarray       # s, when first reached
+    dx: float
+    material: str          # the material it follows ("": every fluid)
+    since: float           # its first sample (> 0: resumed from a file without it)
+
+    def column(self, x: float) -> int | None:
+        """The index of the column holding x, or None outside them."""
+        k = int(math.floor((x - (self.x[0] - 0.5 * self.dx)) / self.dx)) if len(self.x) else -1
+        return k if 0 <= k < len(self.x) else None
+
+    def at(self, x: float) -> tuple[float, float]:
+        """(elevation, time) at x: its column's; NaN outside the columns or dry."""
+        k = self.column(x)
+        return (math.nan, math.nan) if k is None else (float(self.elevation[k]),
+                                                         float(self.time[k]))
+
+    def highest(self) -> tuple[float, float, float] | None:
+        """(elevation, x, time) of the highest column; None if all dry."""
+        if not np.isfinite(self.elevation).any():
+            return None
+        k = int(np.nanargmax(self.elevation))
+        return float(self.elevation[k]), float(self.x[k]), float(self.time[k])
+
+
 class Result:
     """A slidewave result file, read lazily with h5py."""
 
@@ -155,6 +192,16 @@ class Result:
         g = self._f["deposit"]
         names = [m for m in str(self.parameters.get("materials", "")).split(",") if m in g]
         return Deposit(g["x"][:], {m: g[m][:] for m in names}, float(self.parameters["dx"]))
+
+    @property
+    def envelope(self) -> Envelope | None:
+        """The water's highest surface over the run (Envelope); None in a file
+        written before 2026-12-24 (sixth session)."""
+        if "envelope" not in self._f:
+            return None
+        g = self._f["envelope"]
+        return Envelope(g["x"][:], g["elevation"][:], g["time"][:], float(g.attrs["dx"]),
+                        _plain(g.attrs.get("material", "")), float(g.attrs.get("since", 0.0)))
 
     def deposit_at(self, index: int) -> Deposit:
         """The deposit profile of any snapshot, by the rule the file's /deposit
@@ -484,6 +531,37 @@ def _deposit_lines(r: Result) -> list[str]:
     return out
 
 
+def _envelope_lines(r: Result) -> list[str]:
+    """The envelope's highest column and its wet stretch (slidewave envelope
+    reads it at any x)."""
+    e = r.envelope
+    if e is None:
+        return []
+    top = e.highest()
+    what = f"the {e.material}" if e.material else "the fluid"
+    if top is None:
+        return [f"  envelope: {what} never reached any column"]
+    wet = np.nonzero(np.isfinite(e.elevation))[0]
+    return [f"  envelope: {what} reached {top[0]:.2f} m at most (x = {top[1]:.4g} m, "
+            f"t = {top[2]:.4g} s), wet from x = {e.x[wet[0]] - 0.5 * e.dx:.4g} to "
+            f"{e.x[wet[-1]] + 0.5 * e.dx:.4g} m (slidewave envelope FILE --at X)"]
+
+
+def envelope_table(r: Result) -> tuple[list[str], np.ndarray]:
+    """The envelope as a table: x, elevation, time, and with a site the
+    ground before the event and the water's depth over it (elevation -
+    ground); NaN where dry."""
+    e = r.envelope
+    if e is None:
+        raise ValueError("no /envelope (a result written before 2026-12-24)")
+    names, cols = ["x", "elevation", "time"], [e.x, e.elevation, e.time]
+    ground = r.ground(e.x)
+    if ground is not None:
+        names += ["ground", "depth"]
+        cols += [ground, e.elevation - ground]
+    return names, np.column_stack(cols)
+
+
 def _by_particles(particles: int, returns: int) -> str:
     """" (by N particles)" where the put-backs were fewer particles (one held
     at the guard's plane counts at every step); nothing when not recorded
@@ -543,6 +621,7 @@ def _summary(r: Result, a: float | None) -> str:
     crests = _names(r, "crest_names", r.overtopping.shape[1], "crest")
     for k in range(r.overtopping.shape[1]):
         out.append(f"  overtopping past {crests[k]}: {r.overtopping[-1, k]:.4g} m2/m at the end")
+    out.extend(_envelope_lines(r))
     out.extend(_rest_lines(r))
     out.extend(_volume_lines(r))
     out.extend(_deposit_lines(r))
@@ -591,14 +670,15 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
     return [n for n, _ in cols], np.column_stack([np.asarray(c, dtype=float) for _, c in cols])
 
 
-def write_series_csv(r: Result, path: str | Path) -> Path:
+def write_series_csv(r: Result, path: str | Path, table=None) -> Path:
     """series_table as CSV, for a spreadsheet: a header row, one row per probe
     sample, numbers in Python's shortest round-trip form (the file's doubles
     to the bit), step and removed as integers; NaN and infinities (a dry
-    gauge or bank) as empty cells."""
+    gauge or bank) as empty cells. `table`: another (names, rows) to write
+    the same way (envelope_table)."""
     import csv
 
-    names, table = series_table(r)
+    names, table = table if table is not None else series_table(r)
     path = Path(path)
     with open(path, "w", newline="") as f:
         w = csv.writer(f)

@@ -514,6 +514,8 @@ double translateSite(const v1::Scenario& s, const std::map<std::string, int>& ma
     chk.fail("site.water_material",
              "'" + site.water_material() + "' is not the name of a material");
   }
+  // The surface envelope reads the water, not a slide's own top.
+  c.probes.surface_material = water.material;
   // Dams: crests with an elevation, each a solid 2 x layers spacings thick
   // downstream of its x, bounded by two faces with a band of wall particles
   // each (the bands meet in the middle), so that the fluid on either side

@@ -280,6 +280,9 @@ struct ProbeSettings {
   std::vector<std::string> gauge_names;  // their names (results, summaries); may be empty
   std::vector<RunupBank> runup;
   std::vector<Crest> crests;
+  // The surface envelope follows this material (-1: every fluid): a site's
+  // water, so that a slide's own top is not read as the wave's.
+  int surface_material = -1;
 };
 
 struct Case {

@@ -39,13 +39,16 @@ struct ProbeSample {
   double time = 0.0;
   std::int64_t step = 0;
   double dt = 0.0;
-  double front = 0.0;                       // surge front: max x of the bulk fluid, m
-  std::vector<double> gauges;               // free-surface elevation at each gauge, m (NaN: dry)
-  std::vector<double> runup;                // per bank, m above its still-water level (-inf: dry)
-  std::vector<double> overtopping;          // per crest, fluid volume beyond it, m2 per m
-  std::vector<double> kinetic_energy;       // per material, J per metre of width
-  std::vector<double> potential_energy;     // per material, relative to z = 0
-  std::int64_t removed = 0;                 // fluid particles removed so far
+  double front = 0.0;                    // surge front: max x of the bulk fluid, m
+  std::vector<double> gauges;            // free-surface elevation at each gauge, m (NaN: dry)
+  std::vector<double> runup;             // per bank, m above its still-water level (-inf: dry)
+  std::vector<double> overtopping;       // per crest, fluid volume beyond it, m2 per m
+  std::vector<double> kinetic_energy;    // per material, J per metre of width
+  std::vector<double> potential_energy;  // per material, relative to z = 0
+  std::int64_t removed = 0;              // fluid particles removed so far
+  // The water's surface by columns (surfaceTops, Simulation::surfaceColumns):
+  // the ResultFile's envelope; not streamed by the server.
+  std::vector<double> surface;
   std::vector<BodyState> bodies;            // per rigid body
   std::vector<double> body_kinetic_energy;  // per body, translation + rotation, J/m
 };

@@ -209,6 +209,14 @@ void ResultFile::setupDeposit(const Simulation& sim) {
   material_names_.clear();
   for (const Material& m : c.materials) material_names_.push_back(m.name);
   deposit_.assign(c.materials.size(), std::vector<double>(cols, std::nan("")));
+  env_cols_ = sim.surfaceColumns();
+  env_top_.assign(env_cols_.count, std::nan(""));
+  env_time_.assign(env_cols_.count, std::nan(""));
+  const int em = c.probes.surface_material;
+  env_material_ = em >= 0 && static_cast<std::size_t>(em) < c.materials.size()
+                      ? c.materials[static_cast<std::size_t>(em)].name
+                      : "";
+  env_since_ = 0.0;
 }
 
 template <class F>
@@ -302,6 +310,17 @@ void ResultFile::resume(const Simulation& sim) {
   h5::Handle ckg = h5::openGroup(root, kCheckpointSlots[ck_slot_]);
   const int next_snapshot = static_cast<int>(h5::attrInt(ckg.get(), "next_snapshot"));
   const double t_ck = h5::attrDouble(ckg.get(), "time");
+  // The envelope as of the checkpoint; a checkpoint from before 2026-12-24
+  // (sixth session) has none, and the envelope then starts at it ("since").
+  if (h5::exists(ckg.get(), "envelope_elevation") &&
+      h5::shape(ckg.get(), "envelope_elevation") ==
+          std::vector<hsize_t>{static_cast<hsize_t>(env_top_.size())}) {
+    env_top_ = h5::read<double>(ckg.get(), "envelope_elevation");
+    env_time_ = h5::read<double>(ckg.get(), "envelope_time");
+    env_since_ = h5::attrDouble(ckg.get(), "envelope_since");
+  } else {
+    env_since_ = t_ck;
+  }
   h5::Handle s = h5::openGroup(root, "series");
   t_ = h5::read<double>(s.get(), "time");
   dt_ = h5::read<double>(s.get(), "dt");
@@ -490,12 +509,21 @@ void ResultFile::onSample(const ProbeSample& s) {
     body_.insert(body_.end(), row, row + kBodySeries);
   }
   body_ke_.insert(body_ke_.end(), s.body_kinetic_energy.begin(), s.body_kinetic_energy.end());
+  const std::size_t cols = std::min(s.surface.size(), env_top_.size());
+  for (std::size_t k = 0; k < cols; ++k) {
+    const double v = s.surface[k], top = env_top_[k];
+    if (v > top || (std::isnan(top) && !std::isnan(v))) {  // the first time it is reached
+      env_top_[k] = v;
+      env_time_[k] = s.time;
+    }
+  }
 }
 
 std::uint64_t ResultFile::seriesBytes() const {
   const std::uint64_t columns =
       6 + gauges_ + 2 * materials_ + banks_ + crests_ + bodies_ * (kBodySeries + 1);
-  return 8 * columns * (t_.size() - std::min<std::size_t>(series_rows_, t_.size()));
+  return 8 * columns * (t_.size() - std::min<std::size_t>(series_rows_, t_.size())) +
+         3 * 8 * env_top_.size();  // the envelope, rewritten whole
 }
 
 void ResultFile::flushSeries() {
@@ -517,6 +545,17 @@ void ResultFile::flushSeries() {
     h5::write(g.get(), "body_kinetic_energy", body_ke_, {n, static_cast<hsize_t>(bodies_)}, from);
   }
   series_rows_ = n;
+  if (env_cols_.count > 0) {
+    h5::Handle e = h5::openOrCreateGroup(file_.get(), "envelope");
+    std::vector<double> x(env_cols_.count);
+    for (std::size_t k = 0; k < x.size(); ++k) x[k] = env_cols_.x0 + (k + 0.5) * env_cols_.dx;
+    h5::write(e.get(), "x", x);
+    h5::write(e.get(), "elevation", env_top_);
+    h5::write(e.get(), "time", env_time_);
+    h5::setAttr(e.get(), "dx", env_cols_.dx);
+    h5::setAttr(e.get(), "material", env_material_);
+    h5::setAttr(e.get(), "since", env_since_);
+  }
 }
 
 void ResultFile::onSnapshot(const Snapshot& s) {
@@ -651,6 +690,11 @@ void ResultFile::writeCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "removed_beyond", ck.removed_beyond);
   h5::setAttr(g.get(), "last_sample_step", ck.last_sample_step);
   h5::setAttr(g.get(), "last_snapshot_step", ck.last_snapshot_step);
+  if (!env_top_.empty()) {  // the envelope of the samples up to this checkpoint
+    h5::write(g.get(), "envelope_elevation", env_top_);
+    h5::write(g.get(), "envelope_time", env_time_);
+    h5::setAttr(g.get(), "envelope_since", env_since_);
+  }
   h5::sync(file_.get());  // the data on the disk before the mark: a power cut leaves
   h5::setAttr(g.get(), "complete", std::int64_t{1});  // either slot whole
   h5::sync(file_.get());

@@ -89,6 +89,14 @@ class ResultFile : public Observer {
   double dx_ = 0.0, x0_ = 0.0, support_ = 0.0;
   std::vector<std::string> material_names_;
   std::vector<std::vector<double>> deposit_;  // [material][column]
+  // The surface envelope: per column of Simulation::surfaceColumns, the
+  // highest ProbeSample::surface of the run so far and the time of its first
+  // sample; written with the series (/envelope) and into each checkpoint, so
+  // that a resumed run goes on from the checkpoint's envelope.
+  SurfaceColumns env_cols_;
+  std::vector<double> env_top_, env_time_;
+  std::string env_material_;  // the material it follows ("" every fluid)
+  double env_since_ = 0.0;    // its first sample's time (> 0: resumed from an older file)
 };
 
 std::string snapshotGroupName(int index);

@@ -1,7 +1,9 @@
 #include "probes/probes.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <functional>
+#include <limits>
 
 #include "build/geometry.hpp"
 
@@ -71,6 +73,44 @@ double runup(const ParticleSet& ps, const CellGrid& grid, double support, const 
     if (neighbourCount(ps, grid, i, support * support, min_neighbours) >= min_neighbours)
       return z + 0.5 * dx - bank.still_water_level;
   return -std::numeric_limits<double>::infinity();
+}
+
+SurfaceColumns SurfaceColumns::covering(const Vec& lo, const Vec& hi, double dx, const Vec& up) {
+  double a = std::numeric_limits<double>::infinity(), b = -a;
+  for (const double x : {lo[0], hi[0]})
+    for (const double z : {lo[kVertical], hi[kVertical]}) {
+      const double xf = x * up[kVertical] - z * up[0];
+      a = std::min(a, xf);
+      b = std::max(b, xf);
+    }
+  SurfaceColumns c;
+  c.x0 = a;
+  c.dx = dx;
+  c.count = dx > 0.0 && b > a ? static_cast<std::size_t>(std::ceil((b - a) / dx - 1e-9)) : 0;
+  return c;
+}
+
+void surfaceTops(const ParticleSet& ps, const CellGrid& grid, double support,
+                 const SurfaceColumns& cols, int material, int min_neighbours, const Vec& up,
+                 std::vector<double>& top) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  top.assign(cols.count, nan);
+  if (cols.count == 0) return;
+  const double s2 = support * support;
+  const long last = static_cast<long>(cols.count) - 1;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
+    if (material >= 0 && ps.material[i] != material) continue;
+    const double x = ps.r[0][i], z = ps.r[kVertical][i];
+    const double xf = x * up[kVertical] - z * up[0], e = x * up[0] + z * up[kVertical];
+    const long k = std::clamp(static_cast<long>(std::floor((xf - cols.x0) / cols.dx)), 0L, last);
+    double& t = top[static_cast<std::size_t>(k)];
+    const double v = e + 0.5 * cols.dx;
+    // Only a particle that would raise its column's top is checked for
+    // neighbours (nearly always the first one tried in the column).
+    if (!(v > t) && !std::isnan(t)) continue;
+    if (neighbourCount(ps, grid, i, s2, min_neighbours) >= min_neighbours) t = v;
+  }
 }
 
 double overtopping(const ParticleSet& ps, const Crest& crest) {

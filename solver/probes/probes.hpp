@@ -109,6 +109,26 @@ double surgeFront(const ParticleSet& ps, const CellGrid& grid, double support, d
 double runup(const ParticleSet& ps, const CellGrid& grid, double support, const RunupBank& bank,
              double dx, int min_neighbours = 2, const Vec& up = Vec::Unit(kVertical));
 
+// The columns of the surface envelope (ResultFile's /envelope): `count`
+// columns of width dx from x0, along the x of the frame of gravity (x, with
+// the default gravity; see gaugeElevation).
+struct SurfaceColumns {
+  double x0 = 0.0, dx = 0.0;
+  std::size_t count = 0;
+  // Those covering the corners of [lo, hi] in the frame of `up`.
+  static SurfaceColumns covering(const Vec& lo, const Vec& hi, double dx, const Vec& up);
+};
+
+// The water's surface by columns: in each column of `cols`, the elevation
+// r . up of the top (centre + dx/2, as for the run-up) of the highest fluid
+// particle of `material` (-1: every fluid) that has at least `min_neighbours`
+// fluid neighbours (images not counted) within the support, so that a
+// droplet thrown clear is not read; a jet or a sheet of particles in a line
+// is. NaN where there is none. Written into `top` (cols.count values).
+void surfaceTops(const ParticleSet& ps, const CellGrid& grid, double support,
+                 const SurfaceColumns& cols, int material, int min_neighbours, const Vec& up,
+                 std::vector<double>& top);
+
 // Fluid volume (m/rho, m2 per metre of width) beyond a crest, of the crest's
 // material if it names one; the caller adds what has left the domain there
 // (BoxCounters::removed_beyond).

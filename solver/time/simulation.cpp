@@ -76,6 +76,7 @@ Simulation::Simulation(const Case& c) : case_(c) {
   if (c.probes.front_region == ProbeSettings::kNoFront) front_ids_ = {0, 0};  // none
   accel_ = c.numerics.gravity + c.numerics.body_force;
   up_ = upOf(c.numerics.gravity);
+  surface_cols_ = SurfaceColumns::covering(c.domain.lo, c.domain.hi, c.numerics.dx, up_);
 
   const double support = 2.0 * h_;
   box_.configure(c.domain, support, accel_, c.probes.crests);
@@ -659,6 +660,8 @@ ProbeSample Simulation::sample() {
   });
   for (const RunupBank& b : case_.probes.runup)
     s.runup.push_back(runup(ps_, grid_, 2.0 * h_, b, case_.numerics.dx, 2, up_));
+  surfaceTops(ps_, grid_, 2.0 * h_, surface_cols_, case_.probes.surface_material, 2, up_,
+              s.surface);
   for (std::size_t k = 0; k < case_.probes.crests.size(); ++k)
     s.overtopping.push_back(overtopping(ps_, case_.probes.crests[k]) + counters_.removed_beyond[k]);
   s.kinetic_energy.assign(case_.materials.size(), 0.0);

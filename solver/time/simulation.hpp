@@ -18,6 +18,7 @@
 #include "neighbours/cell_grid.hpp"
 #include "physics/implicit_viscosity.hpp"
 #include "physics/rates.hpp"
+#include "probes/probes.hpp"
 
 namespace slidewave {
 
@@ -107,6 +108,8 @@ class Simulation {
   const BoxCounters& counters() const { return counters_; }
   const CellGrid& grid() const { return grid_; }
   const RigidBodies& bodies() const { return bodies_; }
+  // The columns of ProbeSample::surface: the domain's width in dx.
+  const SurfaceColumns& surfaceColumns() const { return surface_cols_; }
 
  private:
   void prepare();               // everything the first step needs from the initial state
@@ -176,6 +179,7 @@ class Simulation {
   bool wall_list_valid_ = false;  // no sort since wall_list_ was filled
   Vec accel_ = Vec::Zero();
   Vec up_ = Vec::Unit(kVertical);  // upOf(gravity): the probes' elevations
+  SurfaceColumns surface_cols_;
   std::size_t initial_fluid_ = 0;
   // The ids the front probe follows (ProbeSettings::front_region).
   std::array<std::uint64_t, 2> front_ids_{0, UINT64_MAX};

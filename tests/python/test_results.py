@@ -597,3 +597,85 @@ def test_put_backs_say_how_many_particles_they_are():
     assert _by_particles(1, 30) == " (by 1 particle)"
     assert _by_particles(20, 20) == ""  # each once: nothing to add
     assert _by_particles(0, 155) == ""  # a result written before it was counted
+
+
+def test_slidewave_envelope_reads_the_highest_water_at_any_x(run_binary, tmp_path):
+    # The envelope (/envelope) of the Pontesei section scaled down 100 times:
+    # per column of dx, the highest top of a water particle with neighbours
+    # over the run. At x it agrees with what the probes placed there read: the
+    # gauge's highest surface (a kernel fraction, not a particle's top) within
+    # dx/2, and over the opposite bank at least the run-up's elevation where the
+    # run-up was read. `--at X` reads it with the ground before the event and
+    # the depth; --out writes every column; --plot a figure; before the slide
+    # arrives the lake's columns stand at the filling level.
+    import csv
+
+    from test_client import TINY_RESERVOIR
+
+    case = json.loads(json.dumps(TINY_RESERVOIR))
+    case["probes"]["gauges"] = [{"name": "lake", "x": 3.2}, {"name": "shore", "x": 3.8}]
+    out = tmp_path / "tiny.h5"
+    p = subprocess.run([run_binary, write_case(tmp_path, case), "--out", out, "--quiet"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr + p.stdout
+    with Result(out) as r:
+        e = r.envelope
+        dx = 0.05
+        assert e.dx == dx and e.material == "water" and e.since == 0.0
+        assert np.allclose(np.diff(e.x), dx) and e.x[0] == pytest.approx(
+            float(r.parameters["domain_lo"][0]) + dx / 2)
+        for k, x in enumerate(np.atleast_1d(r.parameters["gauge_x"])):
+            z, _ = e.at(float(x))
+            assert abs(z - np.nanmax(r.gauges[:, k])) <= dx / 2, (x, z, np.nanmax(r.gauges[:, k]))
+        reached = float(np.atleast_1d(r.parameters["still_water_level"])[0]) + r.runup[:, 0].max()
+        bank = (e.x > 3.4) & (e.x < 5.6)
+        assert np.nanmax(e.elevation[bank]) >= reached - 1e-9
+        # Nowhere below the filling level where the lake was.
+        lake = (e.x > 2.1) & (e.x < 4.1)  # the lake at 7.87 m: x = 1.99 to 4.24 m
+        assert np.all(e.elevation[lake] >= 7.87 - dx / 2)
+        ground = r.ground(e.x)
+        top, x_top, t_top = e.highest()
+        assert top == np.nanmax(e.elevation)
+    p = subprocess.run([sys.executable, "-m", "slidewave", "envelope", str(out), "--at", "3.8",
+                        "--at", "99", "--out", str(tmp_path / "e.csv"), "--plot",
+                        str(tmp_path / "e.png"), "--json"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    j = json.loads(p.stdout)
+    assert j["highest"] == {"elevation": top, "x": x_top, "time": t_top}
+    at = j["at"][0]
+    k = int(np.floor((3.8 - (e.x[0] - dx / 2)) / dx))
+    assert (at["elevation"], at["time"]) == (e.elevation[k], e.time[k])
+    assert at["ground"] == pytest.approx(7.3 + (3.8 - 3.4) * 1.5 / 2.2)
+    assert at["depth"] == pytest.approx(at["elevation"] - at["ground"])
+    assert j["at"][1] == {"x": 99.0, "elevation": None, "time": None, "ground": None,
+                          "depth": None}
+    rows = list(csv.reader(open(tmp_path / "e.csv")))
+    assert rows[0] == ["x", "elevation", "time", "ground", "depth"]
+    assert len(rows) == 1 + len(e.x)
+    got = np.array([float(v) if v else np.nan for v in (row[1] for row in rows[1:])])
+    np.testing.assert_array_equal(got, e.elevation)
+    np.testing.assert_array_equal(np.array([float(v) if v else np.nan
+                                            for v in (row[3] for row in rows[1:])]), ground)
+    assert (tmp_path / "e.png").stat().st_size > 1000
+    text = subprocess.run([sys.executable, "-m", "slidewave", "envelope", str(out), "--at", "3.8",
+                           "--at", "99"], capture_output=True, text=True).stdout
+    assert f"  x = 3.8 m: highest water {at['elevation']:.2f} m at t = " in text, text
+    assert "  x = 99 m: outside the domain's columns" in text
+    summary = subprocess.run([sys.executable, "-m", "slidewave", "summary", str(out)],
+                             capture_output=True, text=True).stdout
+    assert f"  envelope: the water reached {top:.2f} m at most (x = {x_top:.4g} m" in summary
+    # Refused before anything is read or written: an --out that is not .csv, a
+    # result without an envelope.
+    bad = subprocess.run([sys.executable, "-m", "slidewave", "envelope", str(out), "--out",
+                          str(tmp_path / "case.json")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "--out" in bad.stderr and "must end in .csv" in bad.stderr
+    old = tmp_path / "old.h5"
+    import shutil
+    shutil.copy(out, old)
+    with h5py.File(old, "a") as f:
+        del f["envelope"]
+    bad = subprocess.run([sys.executable, "-m", "slidewave", "envelope", str(old)],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "no /envelope" in bad.stderr
+    with Result(old) as r:
+        assert r.envelope is None

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "build/case_builder.hpp"
@@ -101,6 +102,53 @@ TEST(Runup, IsMinusInfinityOnADryBank) {
   Observer none;
   sim.run(none, 1);
   EXPECT_EQ(sim.sample().runup[0], -std::numeric_limits<double>::infinity());
+}
+
+// The surface by columns (the envelope's sample): water at rest reads its
+// level in every column, to the lattice; a droplet above it is not read, nor
+// a pair (one neighbour each), a tongue of three in a line is (its top has
+// two within the support); a dry column is NaN.
+TEST(SurfaceTops, ReadTheWaterLevelInEveryColumnAndSkipALoneDroplet) {
+  Case c = tankAtRest();
+  c.domain.hi = Vec(0.5, 0.3);  // 0.1 m dry beyond the water
+  Simulation sim(c);
+  ParticleSet& ps = sim.initialParticles();
+  auto add = [&](double x, double z) {
+    const std::size_t k = ps.size();
+    ps.resize(k + 1);
+    ps.copy(0, k);
+    ps.r[0][k] = x;
+    ps.r[kVertical][k] = z;
+    ps.id[k] = 100000 + k;
+  };
+  add(0.105, 0.27);  // a droplet over column 10
+  add(0.155, 0.26);  // a pair over column 15
+  add(0.155, 0.25);
+  add(0.255, 0.26);  // a tongue of three over column 25
+  add(0.255, 0.25);
+  add(0.255, 0.24);
+  Observer none;
+  sim.run(none, 1);
+  const SurfaceColumns& cols = sim.surfaceColumns();
+  ASSERT_EQ(cols.count, 50u);
+  EXPECT_EQ(cols.x0, 0.0);
+  EXPECT_EQ(cols.dx, 0.01);
+  const std::vector<double> top = sim.sample().surface;
+  ASSERT_EQ(top.size(), 50u);
+  for (std::size_t k = 0; k < 40; ++k) {
+    if (k == 25) continue;
+    // The top particle's cell ends at the still-water level (one step: < 1e-4 m).
+    EXPECT_NEAR(top[k], 0.2, 1e-4) << "column " << k;
+  }
+  // The tongue's top particle's top (centre + dx/2).
+  EXPECT_NEAR(top[25], 0.265, 1e-4);
+  for (std::size_t k = 40; k < 50; ++k) EXPECT_TRUE(std::isnan(top[k])) << "column " << k;
+  // Only the material asked for: a slide's own top is not the water's.
+  std::vector<double> none_of_it;
+  surfaceTops(sim.particles(), sim.grid(), 2.0 * sim.h(), cols, 1, 2, Vec::Unit(kVertical),
+              none_of_it);
+  EXPECT_TRUE(
+      std::all_of(none_of_it.begin(), none_of_it.end(), [](double v) { return std::isnan(v); }));
 }
 
 // A lattice of water 0.2 m deep over x in [0, 0.4] (dx = 0.01 m), on three

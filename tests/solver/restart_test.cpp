@@ -349,3 +349,100 @@ TEST(Restart, ResultsDoNotDependOnTheThreadCount) {
 
 }  // namespace
 }  // namespace slidewave
+
+namespace slidewave {
+namespace {
+
+// The surface envelope (/envelope) of a dam break, run whole and as two
+// halves with a restart between: the same to the bit (the resumed run goes
+// on from the checkpoint's envelope, not from nothing). And what it must be:
+// over the column at the start the column's height (its first sample), at
+// least the final surface everywhere, and wet as far as the front went.
+TEST(Restart, TheSurfaceEnvelopeGoesOnFromTheCheckpoint) {
+  Case c = testing::damBreak(0.1, 0.2, 0.6, 0.005, 0.2);
+  c.output.probe_interval = 0.005;
+  c.output.checkpoint_interval = 0.05;
+  struct Envelope {
+    std::vector<double> x, top, time, front;
+  };
+  auto read = [](const std::string& path) {
+    h5::Handle f = h5::openFile(path, false);
+    h5::Handle e = h5::openGroup(f.get(), "envelope");
+    h5::Handle s = h5::openGroup(f.get(), "series");
+    return Envelope{h5::read<double>(e.get(), "x"), h5::read<double>(e.get(), "elevation"),
+                    h5::read<double>(e.get(), "time"), h5::read<double>(s.get(), "front")};
+  };
+  const std::string whole_path = testing::tempPath("envelope-whole.h5");
+  std::vector<double> final_surface;
+  {
+    Simulation sim(c);
+    ResultFile file(whole_path, sim, std::map<std::string, std::string>{});
+    ObserverList obs;
+    obs.add(&file);
+    const RunSummary s = sim.run(obs);
+    ASSERT_EQ(s.status, RunStatus::kCompleted);
+    file.finish(s);
+    final_surface = sim.sample().surface;
+  }
+  const std::string split_path = testing::tempPath("envelope-split.h5");
+  {
+    Simulation first(c);
+    ResultFile file(split_path, first, std::map<std::string, std::string>{});
+    ObserverList obs;
+    obs.add(&file);
+    const RunSummary s = first.run(obs, 1500);
+    ASSERT_EQ(s.status, RunStatus::kPaused);
+    file.finish(s);
+  }
+  {
+    Simulation second(c);
+    second.restore(ResultFile::readCheckpoint(split_path));
+    ASSERT_GT(second.time(), 0.05);
+    ResultFile file(split_path, second, ResultFile::Resume{});
+    ObserverList obs;
+    obs.add(&file);
+    const RunSummary s = second.run(obs);
+    ASSERT_EQ(s.status, RunStatus::kCompleted);
+    file.finish(s);
+  }
+  const Envelope a = read(whole_path), b = read(split_path);
+  ASSERT_EQ(a.x.size(), 120u);  // 0.6 m in columns of 0.005 m
+  EXPECT_DOUBLE_EQ(a.x[0], 0.0025);
+  ASSERT_EQ(a.top.size(), b.top.size());
+  for (std::size_t k = 0; k < a.top.size(); ++k) {
+    if (std::isnan(a.top[k])) {
+      EXPECT_TRUE(std::isnan(b.top[k])) << "column " << k;
+      continue;
+    }
+    EXPECT_EQ(a.top[k], b.top[k]) << "column " << k;
+    EXPECT_EQ(a.time[k], b.time[k]) << "column " << k;
+  }
+  // Over the column: its height 0.2 m, reached at the first sample.
+  for (std::size_t k = 0; k < 20; ++k) {
+    EXPECT_NEAR(a.top[k], 0.2, 1e-9) << "column " << k;
+    EXPECT_EQ(a.time[k], 0.0) << "column " << k;
+  }
+  // Nowhere below the surface at the end.
+  ASSERT_EQ(final_surface.size(), a.top.size());
+  for (std::size_t k = 0; k < a.top.size(); ++k) {
+    if (!std::isnan(final_surface[k])) {
+      EXPECT_GE(a.top[k], final_surface[k]) << "column " << k;
+    }
+  }
+  // Wet as far as the front went (the front: 3 neighbours, the envelope 2),
+  // and dry beyond it by no more than a column.
+  const double farthest = *std::max_element(a.front.begin(), a.front.end());
+  ASSERT_GT(farthest, 0.3);   // the surge ran 0.2 m and more
+  ASSERT_LT(farthest, 0.55);  // short of the far wall
+  std::size_t last_wet = 0;
+  for (std::size_t k = 0; k < a.top.size(); ++k)
+    if (!std::isnan(a.top[k])) last_wet = k;
+  EXPECT_GE(a.x[last_wet] + 0.0025, farthest - 1e-9);
+  for (const std::string& p : {whole_path, split_path}) {
+    std::remove(p.c_str());
+    std::remove((p.substr(0, p.size() - 3) + ".xdmf").c_str());
+  }
+}
+
+}  // namespace
+}  // namespace slidewave
