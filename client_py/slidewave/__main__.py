@@ -1454,6 +1454,24 @@ def cmd_impulse(args) -> int:
 FEW_PARTICLES = 5  # overtopping this thin is named in particles (safe-level)
 
 
+def _limits_text(args, on: str = "") -> str:
+    """safe-level's criteria in words: "the wave at or below 880 m, gauge road
+    at or below 805 m and no overtopping"."""
+    parts = []
+    if args.max_elevation is not None:
+        parts.append(f"the wave at or below {args.max_elevation:g} m" + (f" on {on}" if on else ""))
+    limits = getattr(args, "gauge_limits", None)
+    if limits is None:  # --vary's table: the raw NAME=Z (each search has parsed them)
+        limits = {g.partition("=")[0]: g.partition("=")[2] for g in args.gauge_below or []}
+    for name, z in limits.items():
+        parts.append(f"gauge {name} at or below {z if isinstance(z, str) else f'{z:g}'} m")
+    if args.no_overtopping:
+        parts.append("no overtopping")
+    if not parts:
+        return "no limit"
+    return ", ".join(parts[:-1]) + (" and " if len(parts) > 1 else "") + parts[-1]
+
+
 def _refinement_text(r) -> str:
     """How a search went on after its first pass, in words."""
     if r.rounds == 0:
@@ -1471,8 +1489,16 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
     runup = base["probes"]["runup"][0]
     bank = runup.get("name") or runup.get("bank") or "the first run-up probe"
     num = base.get("numerics", {})
-    limit = (f"{args.max_elevation:g} m a.s.l. on {bank}"
-             + (", and no water past any crest probe" if args.no_overtopping else ""))
+    limit_lines = []
+    if args.max_elevation is not None:
+        limit_lines.append(f"- The wave must stay at or below {args.max_elevation:g} m a.s.l. on "
+                           f"{bank}" + (", and no water past any crest probe"
+                                        if args.no_overtopping else "") + ".")
+    elif args.no_overtopping:
+        limit_lines.append("- No water may pass any crest probe.")
+    for name, z in (getattr(args, "gauge_limits", None) or {}).items():
+        limit_lines.append(f"- The water's surface at gauge {name} must stay at or below "
+                           f"{z:g} m a.s.l.")
     if r.safe_level is None:
         answer = f"**No safe level** in {r.lo:g}-{r.hi:g} m: the lowest level is unsafe."
     elif r.unsafe_level is None:
@@ -1481,8 +1507,7 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
         answer = (f"**Highest safe filling level: {r.safe_level:.3f} m a.s.l.** (unsafe at "
                   f"{r.unsafe_level:.3f} m).")
     lines = [f"# Highest safe filling level: {search_id}", "",
-             _record_case(args, base),
-             f"- The wave must stay at or below {limit}.",
+             _record_case(args, base), *limit_lines,
              f"- Searched: `site.water_level` from {r.lo:g} to {r.hi:g} m, to {r.tolerance:g} m "
              f"({args.grid} levels first, then {_refinement_text(r)}); {len(r.evaluations)} "
              "runs.",
@@ -1499,13 +1524,17 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
     elif confirm_dx is None:
         lines += ["Not confirmed at a finer spacing (`--confirm-dx`): the run-up grows as dx "
                   "falls on sections like this one (docs/validation.md).", ""]
+    gauges = list(getattr(args, "gauge_limits", None) or {})
     lines += ["| water level (m) | the wave reaches (m) | top of the bank (m) | overtopping "
-              "(m2/m) | verdict | job |", "|---|---|---|---|---|---|"]
+              "(m2/m) | " + "".join(f"gauge {g} (m) | " for g in gauges) + "verdict | job |",
+              "|---|---|---|---|" + "---|" * len(gauges) + "---|---|"]
     for e in sorted(r.evaluations, key=lambda e: e.level):
         top = "" if e.capped_at is None else f"{e.capped_at:.2f}" + (
             " (below the limit: undecided)" if e.undecided else " (reached)")
+        cells = "".join(("dry" if math.isnan(e.gauges.get(g, math.nan)) else
+                         f"{e.gauges[g]:.2f}") + " | " for g in gauges)
         lines.append(f"| {e.level:.3f} | {e.elevation:.2f} | {top} | {e.overtopping:.3g} | "
-                     f"{'safe' if e.safe else 'UNSAFE'} | `{e.job}` |")
+                     f"{cells}{'safe' if e.safe else 'UNSAFE'} | `{e.job}` |")
     lines += ["", "![elevation reached against filling level](safe-level.png)", "",
               "What the answer rests on:", ""]
     if not r.monotone:
@@ -1538,14 +1567,17 @@ def _write_safe_level(r, out: Path, search_id: str, args, report: str | None = N
     rows = sorted(r.evaluations, key=lambda e: e.level)
     with open(table, "w", newline="") as f:
         w = csv.writer(f)
+        gauges = list(getattr(args, "gauge_limits", None) or {})
         w.writerow(["water_level", "max_elevation", "overtopping", "overtopping_particles",
-                    "safe", "job", "status", "capped_at", "undecided"])
+                    "safe", "job", "status", "capped_at", "undecided"]
+                   + [f"gauge {g}" for g in gauges])
         for e in rows:
             w.writerow([e.level, e.elevation, e.overtopping, e.overtopping_particles,
                         int(e.safe), e.job, e.status,
-                        "" if e.capped_at is None else e.capped_at, int(e.undecided)])
-    title = (f"{search_id}: at or below {args.max_elevation:g} m"
-             + (", no overtopping" if args.no_overtopping else ""))
+                        "" if e.capped_at is None else e.capped_at, int(e.undecided)]
+                       + ["" if math.isnan(e.gauges.get(g, math.nan)) else e.gauges[g]
+                          for g in gauges])
+    title = f"{search_id}: {_limits_text(args)}"
     figure = plots.safe_level_figure(rows, args.max_elevation, r.safe_level, r.unsafe_level,
                                      out / "safe-level.png", title)
     files = {"table": str(table), "plot": str(figure)}
@@ -1563,9 +1595,11 @@ def _level_line(e) -> str:
     if e.capped_at is not None:
         capped = f", the top of the bank ({e.capped_at:.2f} m)" + (
             ", below the elevation asked: undecided, counted" if e.undecided else "")
+    gauges = "".join(f", gauge {g} " + ("dry" if math.isnan(z) else f"{z:.2f} m")
+                     for g, z in e.gauges.items())
     return (f"  water level {e.level:9.3f} m: the wave reaches {e.elevation:8.2f} m{capped}, "
-            f"overtopping {e.overtopping:8.3g} m2/m{few} -> {'safe' if e.safe else 'UNSAFE'}"
-            f"  ({e.job})")
+            f"overtopping {e.overtopping:8.3g} m2/m{few}{gauges} -> "
+            f"{'safe' if e.safe else 'UNSAFE'}  ({e.job})")
 
 
 def _emit(args, obj: dict) -> None:
@@ -1645,8 +1679,7 @@ def cmd_safe_level(args) -> int:
                           "searches": [dict(zip(names, combo), result=f) for combo, f in rows]},
                          indent=2))
         return max(codes)
-    print(f"highest safe water level by {', '.join(names)} (the wave at or below "
-          f"{args.max_elevation:g} m" + (", no overtopping" if args.no_overtopping else "") + "):")
+    print(f"highest safe water level by {', '.join(names)} ({_limits_text(args)}):")
     for t in table:
         if t["runs"] is None:
             what = "no answer (the search stopped: above)"
@@ -1666,8 +1699,9 @@ def cmd_safe_level(args) -> int:
 def _safe_level(args) -> int:
     """One search (cmd_safe_level). With `args.collect` (a list, --vary) its
     result goes there, and with --json not to stdout."""
-    from slidewave.safety import (Evaluation, bank_tops, check_search, highest_safe_level, judge,
-                                  reached_elevation)
+    from slidewave.safety import (Evaluation, bank_tops, check_search, gauge_maxima,
+                                  gauges_over_limits, highest_safe_level, judge,
+                                  parse_gauge_limits, reached_elevation)
     from slidewave.scenario import set_path
 
     base = _load_case(args)
@@ -1682,8 +1716,14 @@ def _safe_level(args) -> int:
         lo, hi = float(lo), float(hi)
     except ValueError:
         raise ValueError(f"--between {args.between}: LO and HI must be numbers (m)") from None
-    if not math.isfinite(args.max_elevation):
+    if args.max_elevation is not None and not math.isfinite(args.max_elevation):
         raise ValueError(f"--max-elevation {args.max_elevation}: must be a finite elevation (m)")
+    args.gauge_limits = parse_gauge_limits(args.gauge_below,
+                                           _scenario_names(base.get("probes", {}), "gauges",
+                                                           "gauge"))
+    if args.max_elevation is None and not args.gauge_limits and not args.no_overtopping:
+        raise ValueError("safe-level: say what is safe: --max-elevation Z (on the run-up bank), "
+                         "--gauge-below NAME=Z or --no-overtopping")
     # Before anything is printed or submitted:
     check_search(lo, hi, args.tolerance, args.grid, args.parallel or 1)
     out_dir = Path(args.out) if args.out else None
@@ -1785,10 +1825,13 @@ def _safe_level(args) -> int:
                 over = float(sum(s.overtopping)) if len(s.overtopping) else 0.0
                 spacing = float(sc["numerics"]["dx"])
                 ru = float(s.max_runup[0]) if len(s.max_runup) else -math.inf
-                safe, capped_at, undecided = judge(elevation, over, ru, bank_tops(sc)[0], spacing,
-                                                   args.max_elevation, args.no_overtopping)
+                gauges = gauge_maxima(s, args.gauge_limits)
+                safe, capped_at, undecided = judge(
+                    elevation, over, ru, bank_tops(sc)[0], spacing, args.max_elevation,
+                    args.no_overtopping, bool(gauges_over_limits(gauges, args.gauge_limits)))
                 out.append(Evaluation(level, elevation, over, safe, job.id, job.state,
-                                      round(over / (spacing * spacing), 3), capped_at, undecided))
+                                      round(over / (spacing * spacing), 3), capped_at, undecided,
+                                      gauges))
         bar.close()
         if not args.json:
             for e in out:
@@ -1850,9 +1893,8 @@ def _safe_level(args) -> int:
                 print(_server_now_text(info))
         return EXIT_OK
     if not args.json:
-        print(f"{search_id}: highest water level in [{lo}, {hi}] m with the wave at or below "
-              f"{args.max_elevation:g} m" + (" and no overtopping" if args.no_overtopping else "")
-              + f", to {args.tolerance:g} m", flush=True)
+        print(f"{search_id}: highest water level in [{lo}, {hi}] m with {_limits_text(args)}, "
+              f"to {args.tolerance:g} m", flush=True)
     confirmation = None
     per_round, per_round_why = _levels_per_round(args, _server_info_or_none(c))
 
@@ -1893,8 +1935,10 @@ def _safe_level(args) -> int:
         if r.safe_level is None:
             first = min(r.evaluations, key=lambda e: e.level)
             why = []
-            if first.elevation > args.max_elevation:
+            if args.max_elevation is not None and first.elevation > args.max_elevation:
                 why.append(f"the wave reaches {first.elevation:.2f} m")
+            for g in gauges_over_limits(first.gauges, args.gauge_limits):
+                why.append(f"the water at gauge {g} reaches {first.gauges[g]:.2f} m")
             if first.undecided:
                 why.append(f"the wave reaches the top of the bank ({first.capped_at:.2f} m), which "
                            f"ends below {args.max_elevation:g} m: the run cannot show it stays "
@@ -1925,13 +1969,17 @@ def _safe_level(args) -> int:
         if confirmation is not None:
             if confirmation.safe:
                 print(f"confirmed at dx = {confirm_dx:g} m: the wave reaches "
-                      f"{confirmation.elevation:.2f} m at {r.safe_level:.3f} m "
-                      f"({args.max_elevation - confirmation.elevation:.2f} m below the limit)")
+                      f"{confirmation.elevation:.2f} m at {r.safe_level:.3f} m"
+                      + (f" ({args.max_elevation - confirmation.elevation:.2f} m below the limit)"
+                         if args.max_elevation is not None else ""))
             else:
                 print(f"NOT confirmed at dx = {confirm_dx:g} m: at {r.safe_level:.3f} m the wave "
                       f"reaches {confirmation.elevation:.2f} m"
                       + (f" and {confirmation.overtopping:.3g} m2/m pass the crest probes"
                          if args.no_overtopping and confirmation.overtopping > 0 else "")
+                      + "".join(f", the water at gauge {g} {confirmation.gauges[g]:.2f} m"
+                                for g in gauges_over_limits(confirmation.gauges,
+                                                            args.gauge_limits))
                       + f": the answer depends on the resolution; search again at the finer "
                       f"spacing, e.g. --set numerics.dx={confirm_dx:g} --between "
                       f"{lo:g}:{r.safe_level:.6g}")
@@ -2085,9 +2133,13 @@ def build_parser() -> argparse.ArgumentParser:
     case_args(p)
     p.add_argument("--between", required=True, metavar="LO:HI",
                    help="range of site.water_level to search, m a.s.l.")
-    p.add_argument("--max-elevation", required=True, type=float, metavar="Z",
+    p.add_argument("--max-elevation", type=float, metavar="Z",
                    help="the wave must not reach above Z on the run-up bank (e.g. the crest "
                         "minus the freeboard), m a.s.l.")
+    p.add_argument("--gauge-below", action="append", metavar="NAME=Z",
+                   help="also unsafe where the water's surface at gauge NAME (probes.gauges) "
+                        "rises above Z m a.s.l.: a road, a house, a bridge deck (repeatable). "
+                        "At least one of --max-elevation, --gauge-below, --no-overtopping")
     p.add_argument("--tolerance", type=float, default=1.0, metavar="M",
                    help="stop when the safe and unsafe levels are this close (default 1 m)")
     p.add_argument("--grid", type=int, default=5, metavar="N",

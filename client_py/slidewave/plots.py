@@ -145,7 +145,8 @@ def sweep_figure(rows: list[dict], x_key: str, path: str | Path, group_keys: lis
     return Path(path)
 
 
-def safe_level_figure(evaluations: list, limit: float, safe: float | None, unsafe: float | None,
+def safe_level_figure(evaluations: list, limit: float | None, safe: float | None,
+                      unsafe: float | None,
                       path: str | Path, title: str = "") -> Path:
     """safe-level's runs: the elevation the wave reached against the filling
     level, safe ones filled, unsafe ones as crosses, open circles where water
@@ -160,7 +161,8 @@ def safe_level_figure(evaluations: list, limit: float, safe: float | None, unsaf
                     markerfacecolor="white" if over else "tab:green")
         else:
             ax.plot(e.level, e.elevation, "x", color="tab:red", ms=8, mew=2)
-    ax.axhline(limit, ls="--", color="tab:red", lw=1, label=f"limit {limit:g} m")
+    if limit is not None:  # None: no limit on the bank (gauges or overtopping decide)
+        ax.axhline(limit, ls="--", color="tab:red", lw=1, label=f"limit {limit:g} m")
     if safe is not None and unsafe is not None:
         ax.axvspan(safe, unsafe, color="tab:orange", alpha=0.25,
                    label=f"highest safe level {safe:.6g} m (unsafe at {unsafe:.6g} m)")

@@ -37,6 +37,9 @@ class Evaluation:
     # (judge: counted unsafe).
     capped_at: float | None = None
     undecided: bool = False
+    # The highest surface of each gauge given a limit (--gauge-below), m a.s.l.;
+    # NaN where the gauge stayed dry.
+    gauges: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -236,19 +239,68 @@ def capped_text(run_up: float, top: float | None, dx: float) -> str:
 
 
 def judge(elevation: float, overtopping: float, run_up: float, top: float | None, dx: float,
-          max_elevation: float, no_overtopping: bool = False):
+          max_elevation: float | None, no_overtopping: bool = False,
+          gauges_over: bool = False):
     """(safe, capped_at, undecided) for one run of safe-level. Safe: the wave
-    reaches at most max_elevation (and, with no_overtopping, nothing passes a
-    crest). A run-up capped at the top of its bank (over_the_top) says only
-    that the wave got there: where that top lies below max_elevation the run
-    cannot show the wave stays under it, and it counts as unsafe (undecided;
-    the ground profile must reach above max_elevation to decide)."""
+    reaches at most max_elevation (None: no limit on the run-up bank), with
+    no_overtopping nothing passes a crest, and no gauge given a limit rises
+    above it (gauges_over, gauges_over_limits). A run-up capped at the top of
+    its bank (over_the_top) says only that the wave got there: where that top
+    lies below max_elevation the run cannot show the wave stays under it, and
+    it counts as unsafe (undecided; the ground profile must reach above
+    max_elevation to decide)."""
     # elevation = the probe's still water + run_up (reached_elevation)
     capped_at = elevation - run_up + top if over_the_top(run_up, top, dx) else None
-    undecided = capped_at is not None and capped_at < max_elevation
-    safe = (elevation <= max_elevation and not (no_overtopping and overtopping > 0.0)
-            and not undecided)
+    undecided = (max_elevation is not None and capped_at is not None
+                 and capped_at < max_elevation)
+    safe = ((max_elevation is None or elevation <= max_elevation)
+            and not (no_overtopping and overtopping > 0.0) and not undecided
+            and not gauges_over)
     return safe, capped_at, undecided
+
+
+def parse_gauge_limits(specs: list[str] | None, names: list[str]) -> dict[str, float]:
+    """--gauge-below NAME=Z (repeatable) as {NAME: Z}: the gauge's highest
+    surface must stay at or below Z m a.s.l. NAME one of the scenario's gauges
+    (`names`, as the server names them: "gauge<i>" if unnamed)."""
+    out: dict[str, float] = {}
+    for spec in specs or []:
+        name, sep, value = spec.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--gauge-below {spec}: expected NAME=Z (a gauge's name and an "
+                             "elevation, m)")
+        if name not in names:
+            known = ", ".join(names) if names else "none: the case has no probes.gauges"
+            raise ValueError(f"--gauge-below {spec}: no gauge '{name}' in the case (its gauges: "
+                             f"{known})")
+        try:
+            z = float(value)
+        except ValueError:
+            raise ValueError(f"--gauge-below {spec}: '{value}' is not an elevation (m)") from None
+        if not math.isfinite(z):
+            raise ValueError(f"--gauge-below {spec}: the elevation must be finite (m)")
+        if name in out:
+            raise ValueError(f"--gauge-below {spec}: gauge '{name}' given twice")
+        out[name] = z
+    return out
+
+
+def gauge_maxima(summary, limits: dict[str, float]) -> dict[str, float]:
+    """The highest surface (m a.s.l.; NaN: dry) of each gauge in `limits`,
+    from a job summary's gauge_names and max_gauge."""
+    names = list(summary.gauge_names)
+    highest = list(summary.max_gauge)
+    out = {}
+    for name in limits:
+        k = names.index(name) if name in names else -1
+        out[name] = float(highest[k]) if 0 <= k < len(highest) else math.nan
+    return out
+
+
+def gauges_over_limits(maxima: dict[str, float], limits: dict[str, float]) -> list[str]:
+    """The gauges whose highest surface rose above their limit (a dry gauge,
+    NaN, is within it)."""
+    return [n for n, z in limits.items() if maxima.get(n, math.nan) > z]
 
 
 def reached_elevation(summary, scenario: dict) -> float:

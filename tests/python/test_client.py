@@ -3,6 +3,7 @@
 import copy
 import csv
 import json
+import math
 import os
 import re
 import signal
@@ -1348,6 +1349,82 @@ def test_safe_level_runs_as_many_levels_a_round_as_the_server_runs_jobs_at_once(
     assert _levels_per_round(asked, NS(executor="slurm", slots=500, cores=2))[0] == 32
     assert _levels_per_round(NS(parallel=5), NS(executor="local", slots=1, cores=2)) == (
         5, "--parallel")
+
+
+def test_safe_level_judges_by_a_gauge_where_asked():
+    # --gauge-below NAME=Z: unsafe where that gauge's highest surface rises
+    # above Z (a dry gauge, NaN, is within it); --max-elevation may then be
+    # left out (no limit on the run-up bank, and no "undecided" capped run).
+    from types import SimpleNamespace as NS
+
+    from slidewave.safety import (gauge_maxima, gauges_over_limits, judge,
+                                  parse_gauge_limits)
+
+    names = ["lake", "road", "gauge2"]
+    assert parse_gauge_limits(["road=805", "gauge2=790.5"], names) == {"road": 805.0,
+                                                                        "gauge2": 790.5}
+    for bad, why in (("road", "expected NAME=Z"), ("house=1", "no gauge 'house' in the case "
+                     "(its gauges: lake, road, gauge2)"), ("road=x", "'x' is not an elevation"),
+                     ("road=inf", "must be finite")):
+        with pytest.raises(ValueError, match=re.escape(why)):
+            parse_gauge_limits([bad], names)
+    with pytest.raises(ValueError, match="given twice"):
+        parse_gauge_limits(["road=1", "road=2"], names)
+    with pytest.raises(ValueError, match=re.escape("none: the case has no probes.gauges")):
+        parse_gauge_limits(["road=1"], [])
+    summary = NS(gauge_names=["lake", "road", "gauge2"], max_gauge=[791.0, float("nan"), 792.0])
+    limits = {"road": 805.0, "gauge2": 791.5}
+    m = gauge_maxima(summary, limits)
+    assert math.isnan(m["road"]) and m["gauge2"] == 792.0
+    assert gauges_over_limits(m, limits) == ["gauge2"]
+    assert gauges_over_limits(m, {"road": 805.0}) == []  # dry: within its limit
+    # judge: a run-up capped at the bank's top is undecided only against a bank limit.
+    assert judge(880.0, 0.0, 93.0, 93.0, 2.0, None) == (True, 880.0, False)
+    assert judge(880.0, 0.0, 93.0, 93.0, 2.0, 890.0) == (False, 880.0, True)
+    assert judge(850.0, 0.0, 63.0, 93.0, 2.0, None, gauges_over=True)[0] is False
+    assert judge(850.0, 5.0, 63.0, 93.0, 2.0, None, no_overtopping=True)[0] is False
+    assert judge(850.0, 0.0, 63.0, 93.0, 2.0, 860.0)[0] is True
+    # In words, as the command prints them.
+    from slidewave.__main__ import _limits_text
+    assert _limits_text(NS(max_elevation=880.0, gauge_limits={"road": 805.0},
+                           no_overtopping=True)) == (
+        "the wave at or below 880 m, gauge road at or below 805 m and no overtopping")
+    assert _limits_text(NS(max_elevation=None, gauge_limits=None, gauge_below=["road=805"],
+                           no_overtopping=False)) == "gauge road at or below 805 m"
+
+
+def test_cli_safe_level_by_a_gauge_on_a_still_lake(server, tmp_path):
+    # No slide: the gauge in the lake reads the filling level, so the highest
+    # level whose lake stays at or below 8.0 m there is 8.0 m to within the
+    # tolerance and a particle, with no limit on the run-up bank.
+    case = copy.deepcopy(TINY_RESERVOIR)
+    del case["landslides"]
+    case["numerics"]["duration"] = 0.2
+    case["probes"]["gauges"] = [{"name": "lake", "x": 3.2}]
+    path = tmp_path / "lake.json"
+    path.write_text(json.dumps(case))
+    common = ["safe-level", str(path), "--between", "7.6:8.4", "--tolerance", "0.05",
+              "--name", "lake-gauge"]
+    p = cli(server, *common, "--gauge-below", "lake=8.0", "--out", str(tmp_path / "sl"))
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert "with gauge lake at or below 8 m, to 0.05 m" in p.stdout, p.stdout
+    assert ", gauge lake 7.6" in p.stdout, p.stdout  # each run's reading
+    r = json.loads(cli(server, *common, "--gauge-below", "lake=8.0", "--json").stdout)
+    assert abs(r["safe_level"] - 8.0) <= 0.05 + 0.05, r["safe_level"]
+    assert r["max_elevation"] is None
+    for e in r["evaluations"]:
+        assert e["safe"] == (e["gauges"]["lake"] <= 8.0)
+        assert abs(e["gauges"]["lake"] - e["level"]) <= 0.05  # the lake stands at its level
+    rows = list(csv.DictReader(open(tmp_path / "sl" / "safe-level.csv")))
+    assert all(abs(float(x["gauge lake"]) - float(x["water_level"])) <= 0.05 for x in rows)
+    md = (tmp_path / "sl" / "safe-level.md").read_text()
+    assert "- The water's surface at gauge lake must stay at or below 8 m a.s.l.\n" in md, md
+    assert "| gauge lake (m) |" in md and "The wave must stay" not in md
+    # Refused before anything runs: an unknown gauge, and no criterion at all.
+    bad = cli(server, *common, "--gauge-below", "road=805")
+    assert bad.returncode == 2 and "no gauge 'road' in the case (its gauges: lake)" in bad.stderr
+    bad = cli(server, *common)
+    assert bad.returncode == 2 and "say what is safe" in bad.stderr
 
 
 def test_safe_level_vary_answers_for_each_slide_volume(server, tmp_path):
