@@ -1321,7 +1321,7 @@ def cmd_sweep(args) -> int:
     bar.update_to(sum(done_t.values()))
     bar.close()
 
-    from slidewave.safety import bank_tops, over_the_top, reached_elevation
+    from slidewave.safety import bank_tops, gauge_maxima, over_the_top, reached_elevation
 
     rows = []
     for combo, jid, _ in jobs:
@@ -1348,6 +1348,13 @@ def cmd_sweep(args) -> int:
                             if ru is not None else None),
             "wall_seconds": s.wall_seconds if s is not None else None,
         })
+        # Each gauge's highest surface (m a.s.l.; empty where dry), as safe-level
+        # --gauge-below judges it.
+        gauge_names = _scenario_names(base.get("probes", {}), "gauges", "gauge")
+        highest = (gauge_maxima(s, dict.fromkeys(gauge_names)) if s is not None
+                   else dict.fromkeys(gauge_names, math.nan))
+        for g in gauge_names:
+            row[f"gauge {g}"] = None if math.isnan(highest[g]) else highest[g]
         rows.append(row)
     table = out / "sweep.csv"
     with open(table, "w", newline="") as f:

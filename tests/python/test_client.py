@@ -747,7 +747,9 @@ def test_status_of_a_running_job_gives_its_maxima_so_far(server, tmp_path):
 
 def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     case = tmp_path / "case.json"
-    case.write_text(json.dumps(TINY_RESERVOIR))
+    with_gauge = copy.deepcopy(TINY_RESERVOIR)
+    with_gauge["probes"]["gauges"] = [{"name": "shore", "x": 3.8}]
+    case.write_text(json.dumps(with_gauge))
     p = cli(server, "sweep", str(case), "--vary", "water_level=7.80,7.95",
             "--vary", "slide.volume=0.5,0.6", "--out", str(tmp_path / "sw"))
     assert p.returncode == 0, p.stderr + p.stdout
@@ -761,6 +763,10 @@ def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     # still-water level is the site's).
     for r in rows:
         assert float(r["max_elevation"]) == float(r["water_level"]) + float(r["max_runup"])
+        # The gauge's highest surface (safe-level --gauge-below's reading): the
+        # shore of the lake, at or above its filling level.
+        assert float(r["gauge shore"]) >= float(r["water_level"]) - 0.025, r
+        assert float(r["gauge shore"]) <= float(r["max_elevation"]) + 0.05, r
     assert "reaches" in p.stdout
     # Which run-ups reached the top of the opposite bank (8.8 m: capped there), by
     # the rule of safety.over_the_top, in the table and starred in the text.
