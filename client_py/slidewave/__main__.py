@@ -517,8 +517,7 @@ def cmd_ground(args) -> int:
     for given, what in ((args.survey, "the survey"), (args.failure_surface, "the failure surface")):
         if args.out and given and Path(args.out).resolve() == Path(given).resolve():
             raise ValueError(f"--out {args.out}: is {what} itself")
-    if args.out and Path(args.out).suffix.lower() != ".json":  # a survey.csv replaced
-        raise ValueError(f"--out {args.out}: must end in .json (a case file)")
+    _require_suffix("--out", args.out, ".json", "a case file")  # not a survey.csv replaced
     if args.simplify is not None and not (math.isfinite(args.simplify) and args.simplify > 0):
         raise ValueError(f"--simplify {args.simplify:g}: must be a positive length (m)")
     base = load(args.case)
@@ -588,8 +587,7 @@ def cmd_preview(args) -> int:
 
     case = _load_case(args)
     out = Path(args.out) if args.out else Path(Path(args.case).stem + ".png")
-    if out.suffix.lower() != ".png":  # `--out case.json` would replace the case file
-        raise ValueError(f"--out {out}: must end in .png")
+    _require_suffix("--out", out, ".png")
     plots.site_figure(case, out)
     _out(args, {"path": str(out)}, f"{out}: {args.case} as given (the ground, the filling level, "
          "the slides, the probes)")
@@ -833,6 +831,13 @@ def _result_command(args, name: str, work) -> int:
     return EXIT_OK
 
 
+def _require_suffix(flag: str, path, suffix: str, what: str = "") -> None:
+    """An output path that must end in `suffix` (a case file given to --out
+    would be replaced), refused naming the flag (ValueError: exit 2)."""
+    if path and Path(path).suffix.lower() != suffix:
+        raise ValueError(f"{flag} {path}: must end in {suffix}" + (f" ({what})" if what else ""))
+
+
 def cmd_xdmf(args) -> int:
     from slidewave.results import write_xdmf
 
@@ -848,9 +853,7 @@ def cmd_series(args) -> int:
     from slidewave.results import write_series_csv
 
     out = Path(args.out) if args.out else Path(args.file).with_suffix(".csv")
-    if out.suffix.lower() != ".csv":  # `--out case.json` would replace the case file
-        print(f"slidewave series: --out {out}: must end in .csv", file=sys.stderr)
-        return EXIT_INPUT
+    _require_suffix("--out", out, ".csv")
 
     def work(r):
         write_series_csv(r, out)
@@ -870,14 +873,11 @@ def cmd_envelope(args) -> int:
     from slidewave import plots
     from slidewave.results import envelope_table, write_series_csv
 
-    for flag, path, suffix in (("--out", args.out, ".csv"), ("--plot", args.plot, ".png")):
-        if path and Path(path).suffix.lower() != suffix:
-            print(f"slidewave envelope: {flag} {path}: must end in {suffix}", file=sys.stderr)
-            return EXIT_INPUT
+    _require_suffix("--out", args.out, ".csv")
+    _require_suffix("--plot", args.plot, ".png")
     for x in args.at or []:
         if not math.isfinite(x):
-            print(f"slidewave envelope: --at {x}: must be a finite x (m)", file=sys.stderr)
-            return EXIT_INPUT
+            raise ValueError(f"--at {x}: must be a finite x (m)")
 
     def work(r):
         e = r.envelope

@@ -669,6 +669,9 @@ def test_slidewave_envelope_reads_the_highest_water_at_any_x(run_binary, tmp_pat
     bad = subprocess.run([sys.executable, "-m", "slidewave", "envelope", str(out), "--out",
                           str(tmp_path / "case.json")], capture_output=True, text=True)
     assert bad.returncode == 2 and "--out" in bad.stderr and "must end in .csv" in bad.stderr
+    bad = subprocess.run([sys.executable, "-m", "slidewave", "envelope", str(out), "--at", "nan"],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "--at nan: must be a finite x (m)" in bad.stderr
     old = tmp_path / "old.h5"
     import shutil
     shutil.copy(out, old)
