@@ -4,12 +4,13 @@ stays below a given elevation (a dam crest, a road, a freeboard line).
 `highest_safe_level` searches a filling range over runs of one scenario that
 differ only in `site.water_level`: a coarse grid first, then bisection (or, with
 `per_round` K > 1, rounds of K levels run side by side that cut the bracket into
-K + 1 parts: fewer rounds, so a sooner answer, on a server with the slots and
-cores to run them at once). A level is
-safe when the water reaches at most `max_elevation` on the run-up bank (its
-still-water level plus the run's maximum run-up) and, with `--no-overtopping`, no
-water passes any crest probe. Bisection assumes that a level above an unsafe one is
-unsafe too; the grid (and each round of K levels) shows whether the runs bear that out
+K + 1 parts: fewer rounds, so a sooner answer, on a server with the slots to run
+them at once). A level is safe (`judge`) when the water reaches at most
+`max_elevation` on the run-up bank (its still-water level plus the run's maximum
+run-up; None: no limit there), with `--no-overtopping` no water passes any crest
+probe, and with `--gauge-below NAME=Z` no such gauge's highest surface rises above
+Z. Bisection assumes that a level above an unsafe one is unsafe too; the grid (and
+each round of K levels) shows whether the runs bear that out
 (`SafeLevelSearch.monotone`), and every evaluated level is returned.
 """
 

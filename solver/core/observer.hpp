@@ -2,6 +2,7 @@
 // How a run talks to the outside world without knowing it: the terminal
 // runner, the result-file writer and the server's event log are observers.
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,23 @@ struct BodyState {
 };
 
 // One sample of every probe.
+// The wet columns of one sample of the water's surface (surfaceTops,
+// probes/probes.hpp): their indices in ascending order and their tops.
+// Sparse, so that a sample costs what the particles do, not the columns (a
+// domain kilometres wide at a fine dx).
+struct SurfaceSample {
+  std::vector<std::int32_t> column;
+  std::vector<double> top;
+  // All `count` columns, NaN where dry.
+  std::vector<double> dense(std::size_t count) const {
+    std::vector<double> out(count, std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t k = 0; k < column.size(); ++k)
+      if (static_cast<std::size_t>(column[k]) < count)
+        out[static_cast<std::size_t>(column[k])] = top[k];
+    return out;
+  }
+};
+
 struct ProbeSample {
   double time = 0.0;
   std::int64_t step = 0;
@@ -46,9 +64,9 @@ struct ProbeSample {
   std::vector<double> kinetic_energy;    // per material, J per metre of width
   std::vector<double> potential_energy;  // per material, relative to z = 0
   std::int64_t removed = 0;              // fluid particles removed so far
-  // The water's surface by columns (surfaceTops, Simulation::surfaceColumns):
-  // the ResultFile's envelope; not streamed by the server.
-  std::vector<double> surface;
+  // The water's surface by columns (surfaceTops, Simulation::surfaceColumns),
+  // its wet columns: the ResultFile's envelope; not streamed by the server.
+  SurfaceSample surface;
   std::vector<BodyState> bodies;            // per rigid body
   std::vector<double> body_kinetic_energy;  // per body, translation + rotation, J/m
 };

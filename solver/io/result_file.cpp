@@ -509,10 +509,11 @@ void ResultFile::onSample(const ProbeSample& s) {
     body_.insert(body_.end(), row, row + kBodySeries);
   }
   body_ke_.insert(body_ke_.end(), s.body_kinetic_energy.begin(), s.body_kinetic_energy.end());
-  const std::size_t cols = std::min(s.surface.size(), env_top_.size());
-  for (std::size_t k = 0; k < cols; ++k) {
-    const double v = s.surface[k], top = env_top_[k];
-    if (v > top || (std::isnan(top) && !std::isnan(v))) {  // the first time it is reached
+  for (std::size_t j = 0; j < s.surface.column.size(); ++j) {
+    const auto k = static_cast<std::size_t>(s.surface.column[j]);
+    if (k >= env_top_.size()) continue;
+    const double v = s.surface.top[j], top = env_top_[k];
+    if (v > top || std::isnan(top)) {  // higher, or the first time the column is wet
       env_top_[k] = v;
       env_time_[k] = s.time;
     }

@@ -92,10 +92,12 @@ SurfaceColumns SurfaceColumns::covering(const Vec& lo, const Vec& hi, double dx,
 
 void surfaceTops(const ParticleSet& ps, const CellGrid& grid, double support,
                  const SurfaceColumns& cols, int material, int min_neighbours, const Vec& up,
-                 std::vector<double>& top) {
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  top.assign(cols.count, nan);
+                 std::vector<double>& scratch, SurfaceSample& out) {
+  out.column.clear();
+  out.top.clear();
   if (cols.count == 0) return;
+  if (scratch.size() != cols.count)
+    scratch.assign(cols.count, std::numeric_limits<double>::quiet_NaN());
   const double s2 = support * support;
   const long last = static_cast<long>(cols.count) - 1;
   for (std::size_t i = 0; i < ps.size(); ++i) {
@@ -104,12 +106,21 @@ void surfaceTops(const ParticleSet& ps, const CellGrid& grid, double support,
     const double x = ps.r[0][i], z = ps.r[kVertical][i];
     const double xf = x * up[kVertical] - z * up[0], e = x * up[0] + z * up[kVertical];
     const long k = std::clamp(static_cast<long>(std::floor((xf - cols.x0) / cols.dx)), 0L, last);
-    double& t = top[static_cast<std::size_t>(k)];
+    double& t = scratch[static_cast<std::size_t>(k)];
     const double v = e + 0.5 * cols.dx;
     // Only a particle that would raise its column's top is checked for
     // neighbours (nearly always the first one tried in the column).
-    if (!(v > t) && !std::isnan(t)) continue;
-    if (neighbourCount(ps, grid, i, s2, min_neighbours) >= min_neighbours) t = v;
+    const bool dry = std::isnan(t);
+    if (!dry && !(v > t)) continue;
+    if (neighbourCount(ps, grid, i, s2, min_neighbours) < min_neighbours) continue;
+    if (dry) out.column.push_back(static_cast<std::int32_t>(k));
+    t = v;
+  }
+  std::sort(out.column.begin(), out.column.end());
+  out.top.reserve(out.column.size());
+  for (const std::int32_t k : out.column) {
+    out.top.push_back(scratch[static_cast<std::size_t>(k)]);
+    scratch[static_cast<std::size_t>(k)] = std::numeric_limits<double>::quiet_NaN();
   }
 }
 

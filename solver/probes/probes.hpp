@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/case.hpp"
+#include "core/observer.hpp"
 #include "core/particles.hpp"
 #include "neighbours/cell_grid.hpp"
 
@@ -124,10 +125,11 @@ struct SurfaceColumns {
 // particle of `material` (-1: every fluid) that has at least `min_neighbours`
 // fluid neighbours (images not counted) within the support, so that a
 // droplet thrown clear is not read; a jet or a sheet of particles in a line
-// is. NaN where there is none. Written into `top` (cols.count values).
+// is. The dry columns are left out of `out`. `scratch`: cols.count values,
+// NaN on entry (sized on first use) and again on return.
 void surfaceTops(const ParticleSet& ps, const CellGrid& grid, double support,
                  const SurfaceColumns& cols, int material, int min_neighbours, const Vec& up,
-                 std::vector<double>& top);
+                 std::vector<double>& scratch, SurfaceSample& out);
 
 // Fluid volume (m/rho, m2 per metre of width) beyond a crest, of the crest's
 // material if it names one; the caller adds what has left the domain there

@@ -661,7 +661,7 @@ ProbeSample Simulation::sample() {
   for (const RunupBank& b : case_.probes.runup)
     s.runup.push_back(runup(ps_, grid_, 2.0 * h_, b, case_.numerics.dx, 2, up_));
   surfaceTops(ps_, grid_, 2.0 * h_, surface_cols_, case_.probes.surface_material, 2, up_,
-              s.surface);
+              surface_scratch_, s.surface);
   for (std::size_t k = 0; k < case_.probes.crests.size(); ++k)
     s.overtopping.push_back(overtopping(ps_, case_.probes.crests[k]) + counters_.removed_beyond[k]);
   s.kinetic_energy.assign(case_.materials.size(), 0.0);

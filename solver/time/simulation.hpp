@@ -180,6 +180,7 @@ class Simulation {
   Vec accel_ = Vec::Zero();
   Vec up_ = Vec::Unit(kVertical);  // upOf(gravity): the probes' elevations
   SurfaceColumns surface_cols_;
+  std::vector<double> surface_scratch_;  // surfaceTops' columns, NaN between samples
   std::size_t initial_fluid_ = 0;
   // The ids the front probe follows (ProbeSettings::front_region).
   std::array<std::uint64_t, 2> front_ids_{0, UINT64_MAX};

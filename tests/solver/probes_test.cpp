@@ -133,7 +133,9 @@ TEST(SurfaceTops, ReadTheWaterLevelInEveryColumnAndSkipALoneDroplet) {
   ASSERT_EQ(cols.count, 50u);
   EXPECT_EQ(cols.x0, 0.0);
   EXPECT_EQ(cols.dx, 0.01);
-  const std::vector<double> top = sim.sample().surface;
+  const SurfaceSample wet = sim.sample().surface;
+  ASSERT_TRUE(std::is_sorted(wet.column.begin(), wet.column.end()));
+  const std::vector<double> top = wet.dense(cols.count);
   ASSERT_EQ(top.size(), 50u);
   for (std::size_t k = 0; k < 40; ++k) {
     if (k == 25) continue;
@@ -144,11 +146,16 @@ TEST(SurfaceTops, ReadTheWaterLevelInEveryColumnAndSkipALoneDroplet) {
   EXPECT_NEAR(top[25], 0.265, 1e-4);
   for (std::size_t k = 40; k < 50; ++k) EXPECT_TRUE(std::isnan(top[k])) << "column " << k;
   // Only the material asked for: a slide's own top is not the water's.
-  std::vector<double> none_of_it;
-  surfaceTops(sim.particles(), sim.grid(), 2.0 * sim.h(), cols, 1, 2, Vec::Unit(kVertical),
+  std::vector<double> scratch;
+  SurfaceSample none_of_it;
+  surfaceTops(sim.particles(), sim.grid(), 2.0 * sim.h(), cols, 1, 2, Vec::Unit(kVertical), scratch,
               none_of_it);
-  EXPECT_TRUE(
-      std::all_of(none_of_it.begin(), none_of_it.end(), [](double v) { return std::isnan(v); }));
+  EXPECT_TRUE(none_of_it.column.empty() && none_of_it.top.empty());
+  // The scratch columns are NaN again after a sample, for the next one.
+  surfaceTops(sim.particles(), sim.grid(), 2.0 * sim.h(), cols, 0, 2, Vec::Unit(kVertical), scratch,
+              none_of_it);
+  EXPECT_EQ(none_of_it.column.size(), 40u);  // the water's (the tongue stands over one)
+  EXPECT_TRUE(std::all_of(scratch.begin(), scratch.end(), [](double v) { return std::isnan(v); }));
 }
 
 // A lattice of water 0.2 m deep over x in [0, 0.4] (dx = 0.01 m), on three

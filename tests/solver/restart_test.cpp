@@ -382,7 +382,7 @@ TEST(Restart, TheSurfaceEnvelopeGoesOnFromTheCheckpoint) {
     const RunSummary s = sim.run(obs);
     ASSERT_EQ(s.status, RunStatus::kCompleted);
     file.finish(s);
-    final_surface = sim.sample().surface;
+    final_surface = sim.sample().surface.dense(sim.surfaceColumns().count);
   }
   const std::string split_path = testing::tempPath("envelope-split.h5");
   {
