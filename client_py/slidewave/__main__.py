@@ -25,7 +25,7 @@
   slidewave summary RESULT.h5                                  summarise a result file
   slidewave xdmf RESULT.h5                                     its XDMF for ParaView (after a rename)
   slidewave series RESULT.h5 [--out FILE.csv]                  its probe time series as CSV
-  slidewave envelope RESULT.h5 [--at X] [--plot FILE.png]       the highest water at any x
+  slidewave envelope RESULT.h5 [B.h5 ...] [--at X] [--plot F.png]  the highest water at any x
   slidewave impulse --speed 58 --thickness 12 --volume 2.2e5 --width 100 --depth 80 --angle 40 --density 1700
                                                                Heller & Hager's empirical wave (no server)
 
@@ -864,32 +864,39 @@ def cmd_series(args) -> int:
 
 
 def cmd_envelope(args) -> int:
-    """The water's highest surface along the section (Result.envelope): its
-    highest column and wet stretch, the reading at each --at X (with the
-    ground's elevation and the water's depth over it for a site), --out a
-    CSV of every column, --plot a figure."""
+    """The water's highest surface along the section (Result.envelope) of one
+    result or several (the same site at other fillings, other slides): per
+    result its highest column and wet stretch and the reading at each --at X
+    (with the ground's elevation and the water's depth over it for a site);
+    --out a CSV of every column (one result), --plot a figure of them all."""
     import numpy as np
 
     from slidewave import plots
-    from slidewave.results import envelope_table, write_series_csv
+    from slidewave.results import Result, envelope_table, write_series_csv
 
     _require_suffix("--out", args.out, ".csv")
     _require_suffix("--plot", args.plot, ".png")
+    if args.out and len(args.files) > 1:
+        raise ValueError(f"--out {args.out}: writes one result's columns; give one RESULT.h5 "
+                         f"(here {len(args.files)})")
     for x in args.at or []:
         if not math.isfinite(x):
             raise ValueError(f"--at {x}: must be a finite x (m)")
 
-    def work(r):
+    def one(path: str, r) -> tuple[dict, list[str], dict]:
         e = r.envelope
         if e is None:
             raise ValueError("no /envelope: written before 2026-12-24 (run it again, or "
                              "read the gauges: slidewave series)")
         what = f"the {e.material}" if e.material else "the fluid"
         top = e.highest()
-        obj = {"path": str(args.file), "material": e.material, "dx": e.dx, "since": e.since,
+        level = r.scenario.get("site", {}).get("water_level")
+        obj = {"path": path, "material": e.material, "dx": e.dx, "since": e.since,
+               "water_level": level,
                "highest": None if top is None else dict(zip(("elevation", "x", "time"), top)),
                "at": []}
-        lines = [f"{args.file}: the highest surface of {what}, columns of {e.dx:g} m"
+        lines = [f"{path}: the highest surface of {what}, columns of {e.dx:g} m"
+                 + (f", filling {float(level):g} m" if level is not None else "")
                  + (f", since t = {e.since:.4g} s (resumed from a file without it)"
                     if e.since > 0 else "")]
         if top is None:
@@ -905,10 +912,9 @@ def cmd_envelope(args) -> int:
             z, t = e.at(x)
             g = r.ground(np.array([x]))
             ground = None if g is None or not np.isfinite(g[0]) else float(g[0])
-            item = {"x": x, "elevation": None if math.isnan(z) else z,
-                    "time": None if math.isnan(t) else t, "ground": ground,
-                    "depth": None if math.isnan(z) or ground is None else z - ground}
-            obj["at"].append(item)
+            obj["at"].append({"x": x, "elevation": None if math.isnan(z) else z,
+                              "time": None if math.isnan(t) else t, "ground": ground,
+                              "depth": None if math.isnan(z) or ground is None else z - ground})
             if e.column(x) is None:
                 lines.append(f"  x = {x:g} m: outside the domain's columns")
             elif math.isnan(z):
@@ -923,17 +929,32 @@ def cmd_envelope(args) -> int:
             write_series_csv(r, args.out, envelope_table(r))
             obj["csv"] = args.out
             lines.append(f"csv  {args.out}")
-        if args.plot:
-            ground = r.ground(e.x)
-            level = r.scenario.get("site", {}).get("water_level")
-            plots.envelope_figure(e.x, e.elevation, args.plot, ground=ground,
-                                  water_level=None if level is None else float(level),
-                                  marks=marks, title=r.scenario.get("name", ""))
-            obj["plot"] = args.plot
-            lines.append(f"plot {args.plot}")
-        return obj, "\n".join(lines)
+        label = r.scenario.get("name") or Path(path).stem
+        curve = {"label": label + (f" at {float(level):g} m" if level is not None else ""),
+                 "x": e.x, "elevation": e.elevation, "marks": marks,
+                 "water_level": None if level is None else float(level),
+                 "ground": r.ground(e.x)}
+        return obj, lines, curve
 
-    return _result_command(args, "envelope", work)
+    objs, text, curves = [], [], []
+    for path in args.files:
+        try:
+            with Result(path) as r:
+                obj, lines, curve = one(path, r)
+        except (OSError, KeyError, ValueError) as e:
+            print(f"slidewave envelope: {path}: {e}", file=sys.stderr)
+            return EXIT_INPUT
+        objs.append(obj)
+        text += lines
+        curves.append(curve)
+    if args.plot:
+        plots.envelope_figure(curves, args.plot,
+                              title=curves[0]["label"] if len(curves) == 1 else "")
+        for o in objs:
+            o["plot"] = args.plot
+        text.append(f"plot {args.plot}")
+    _out(args, objs[0] if len(objs) == 1 else {"results": objs}, "\n".join(text))
+    return EXIT_OK
 
 
 def cmd_download(args) -> int:
@@ -2210,21 +2231,28 @@ def build_parser() -> argparse.ArgumentParser:
                     "bank is dry), 'overtopping NAME m2/m' per crest, 'kinetic_energy NAME J/m' "
                     "per material, removed. Numbers are the file's doubles to the bit.")
     p.add_argument("--out", metavar="FILE.csv", help="default: RESULT.csv beside the result")
-    p = on_a_result("envelope", cmd_envelope,
-                    "the highest the water's surface reached along the section, at any x "
-                    "(no server)",
-                    "Reads a result file's envelope: per column of width dx, the highest top of "
+    p = sub.add_parser(
+        "envelope", help="the highest the water's surface reached along the section, at any x, "
+        "of one result or several (no server)",
+        description="Reads result files' envelopes: per column of width dx, the highest top of "
                     "a particle of the site's water (every fluid without a site) with at least "
                     "two fluid neighbours, at any probe sample, and when it was first reached. "
-                    "Prints its highest column and wet stretch, and with --at X the reading at "
-                    "X with the ground's elevation before the event and the water's depth over "
-                    "it (a road, a house, the dam's crest: any point, after the run). Results "
-                    "written before 2026-12-24 have no envelope (exit 2).")
+                    "Prints each result's highest column and wet stretch, and with --at X the "
+                    "reading at X with the ground's elevation before the event and the water's "
+                    "depth over it (a road, a house, the dam's crest: any point, after the run). "
+                    "Several results (the same site at other fillings) are compared in one "
+                    "--plot. Results written before 2026-12-24 have no envelope (exit 2).")
+    p.add_argument("files", nargs="+", metavar="RESULT.h5")
+    p.add_argument("--json", action="store_true",
+                   help="machine-readable output on stdout (several results: {\"results\": [...]})")
+    p.set_defaults(fn=cmd_envelope)
     p.add_argument("--at", type=float, action="append", metavar="X",
                    help="the reading at this x, m (repeatable)")
     p.add_argument("--out", metavar="FILE.csv",
-                   help="every column as CSV: x, elevation, time (and ground, depth for a site)")
-    p.add_argument("--plot", metavar="FILE.png", help="the envelope over the ground, as a figure")
+                   help="every column as CSV: x, elevation, time (and ground, depth for a site); "
+                        "one result only")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="the envelopes over the ground, as a figure")
     p = sub.add_parser(
         "impulse", help="Heller & Hager's empirical 2D impulse wave for a slide (no server)",
         description="The maximum wave of a slide entering still water by Heller & Hager's 2D "

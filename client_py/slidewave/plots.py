@@ -269,26 +269,33 @@ def site_figure(case: dict, path: str | Path, title: str = "") -> Path:
     return Path(path)
 
 
-def envelope_figure(x: np.ndarray, elevation: np.ndarray, path: str | Path,
-                    ground: np.ndarray | None = None, water_level: float | None = None,
-                    marks: list[tuple[float, float]] = (), title: str = "") -> Path:
-    """The water's highest surface along the section (Result.envelope), over
-    the ground before the event and the still-water level where known; each
-    of `marks` (x, elevation) a point read with --at."""
+def envelope_figure(curves: list[dict], path: str | Path, title: str = "") -> Path:
+    """The water's highest surface along the section (Result.envelope), one
+    curve per result (dict: label, x, elevation, and optionally water_level,
+    marks [(x, elevation)] read with --at, ground at x), over the ground
+    before the event of the first that has one; each still-water level
+    dashed in its curve's colour."""
     fig, ax = plt.subplots(figsize=(9, 4), dpi=110)
+    ground = next((c for c in curves if c.get("ground") is not None), None)
     if ground is not None:
-        ok = np.isfinite(ground)
-        ax.fill_between(x[ok], ground[ok], np.nanmin(ground) - 0.05 * np.ptp(ground[ok]),
-                        color="0.8", label="ground before the event")
-        ax.plot(x[ok], ground[ok], color="0.35", lw=1.0)
-    if water_level is not None:
-        ax.axhline(water_level, color="tab:blue", lw=0.8, ls="--", label="still water")
-    ax.plot(x, elevation, color="tab:red", lw=1.4, label="highest water surface")
-    for mx, mz in marks:
-        if np.isfinite(mz):
-            ax.plot([mx], [mz], "o", color="tab:red", ms=4)
-            ax.annotate(f"{mz:.2f} m", (mx, mz), textcoords="offset points", xytext=(4, 6),
-                        fontsize=8)
+        x, g = ground["x"], ground["ground"]
+        ok = np.isfinite(g)
+        ax.fill_between(x[ok], g[ok], np.nanmin(g) - 0.05 * np.ptp(g[ok]), color="0.8",
+                        label="ground before the event")
+        ax.plot(x[ok], g[ok], color="0.35", lw=1.0)
+    colours = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"]
+    for k, c in enumerate(curves):
+        colour = colours[k % len(colours)]
+        ax.plot(c["x"], c["elevation"], color=colour, lw=1.4,
+                label=f"highest water surface{': ' + c['label'] if len(curves) > 1 else ''}")
+        if c.get("water_level") is not None:
+            ax.axhline(c["water_level"], color=colour, lw=0.8, ls="--",
+                       label="still water" + (f": {c['label']}" if len(curves) > 1 else ""))
+        for mx, mz in c.get("marks", []):
+            if np.isfinite(mz):
+                ax.plot([mx], [mz], "o", color=colour, ms=4)
+                ax.annotate(f"{mz:.2f} m", (mx, mz), textcoords="offset points",
+                            xytext=(4, 6 + 10 * k), fontsize=8, color=colour)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("elevation (m)")
     if title:

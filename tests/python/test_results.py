@@ -672,6 +672,19 @@ def test_slidewave_envelope_reads_the_highest_water_at_any_x(run_binary, tmp_pat
     bad = subprocess.run([sys.executable, "-m", "slidewave", "envelope", str(out), "--at", "nan"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "--at nan: must be a finite x (m)" in bad.stderr
+    # Several results: each read as alone, in the order given, one figure of them all;
+    # --out takes one.
+    p = subprocess.run([sys.executable, "-m", "slidewave", "envelope", str(out), str(out), "--at",
+                        "3.8", "--plot", str(tmp_path / "two.png"), "--json"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    both = json.loads(p.stdout)["results"]
+    assert [b["at"] for b in both] == [j["at"][:1], j["at"][:1]]
+    assert both[0]["water_level"] == 7.87
+    assert (tmp_path / "two.png").stat().st_size > 1000
+    bad = subprocess.run([sys.executable, "-m", "slidewave", "envelope", str(out), str(out),
+                          "--out", str(tmp_path / "x.csv")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "writes one result's columns" in bad.stderr
     old = tmp_path / "old.h5"
     import shutil
     shutil.copy(out, old)
