@@ -26,6 +26,7 @@
   slidewave xdmf RESULT.h5                                     its XDMF for ParaView (after a rename)
   slidewave series RESULT.h5 [--out FILE.csv]                  its probe time series as CSV
   slidewave envelope RESULT.h5 [B.h5 ...] [--at X] [--plot F.png]  the highest water at any x
+  slidewave report RESULT.h5 --out DIR                         the run as a record for the file
   slidewave impulse --speed 58 --thickness 12 --volume 2.2e5 --width 100 --depth 80 --angle 40 --density 1700
                                                                Heller & Hager's empirical wave (no server)
 
@@ -954,6 +955,116 @@ def cmd_envelope(args) -> int:
             o["plot"] = args.plot
         text.append(f"plot {args.plot}")
     _out(args, objs[0] if len(objs) == 1 else {"results": objs}, "\n".join(text))
+    return EXIT_OK
+
+
+def _run_report(r, path: str, out: Path, figures: list[str]) -> str:
+    """report.md: one run as a record for the file (what ran, what it found,
+    the pictures), in Markdown."""
+    from slidewave.results import _summary
+
+    sc = r.scenario
+    site, num = sc.get("site", {}), sc.get("numerics", {})
+    lines = [f"# Run: {sc.get('name') or Path(path).stem}", ""]
+    if sc.get("description"):
+        lines += [sc["description"], ""]
+    lines.append(f"- Result: `{path}`; the scenario it ran: [scenario.json](scenario.json) "
+                 "(a case file: `slidewave submit scenario.json` runs it again).")
+    if site:
+        lines.append(f"- Filling level {site.get('water_level', 0):g} m a.s.l.; ground of "
+                     f"{len(site.get('ground', []))} points.")
+    materials = {m.get("name", f"material{k}"): m for k, m in enumerate(sc.get("materials", []))}
+    for k, ls in enumerate(sc.get("landslides", [])):
+        m = materials.get(ls.get("material", ""), {})
+        rh = m.get("rheology", {})
+        layer = ls.get("layer")
+        def amount(v) -> str:  # 3,000,000 m3 rather than 3e+06; 0.6 as it is
+            v = float(v)
+            return f"{v:,.0f}" if abs(v) >= 100 else f"{v:g}"
+
+        shape = (f"a layer on {layer.get('bank')} from {layer.get('z_bottom', 0):g} to "
+                 f"{layer.get('z_top', 0):g} m, {amount(layer.get('volume', 0))} m3 on a "
+                 f"{amount(layer.get('width', 0))} m front" if layer else "a polygon")
+        lines.append(f"- Slide {k}: {shape}; {ls.get('material', '')}, "
+                     f"{m.get('density', 0):g} kg/m3"
+                     + (f", yield stress {rh['yield_stress']:g} Pa, consistency "
+                        f"{rh.get('consistency', 0):g} Pa s" if "yield_stress" in rh else "")
+                     + ".")
+    lines.append(f"- Resolution: dx = {float(r.parameters.get('dx', num.get('dx', 0))):g} m, "
+                 f"h = {float(r.parameters.get('h', 0)):g} m, sound speed "
+                 f"{float(r.parameters.get('sound_speed', 0)):.4g} m/s; "
+                 f"{float(r.parameters.get('t_end', 0)):g} s of flow.")
+    lines += ["", "What it found (`slidewave summary`):", "", "```text",
+              _summary(r, None).replace(str(r.path), Path(path).name), "```", ""]
+    captions = {"runup.png": "Run-up on each bank against time (the top of the bank dashed).",
+                "envelope.png": "The highest the water reached along the section, over the "
+                                "ground before the event.",
+                "bodies.png": "The rigid bodies' motion."}
+    for f in figures:
+        if f.startswith("snapshot-"):
+            continue
+        lines += [captions.get(f, ""), "", f"![{f}]({f})", ""]
+    snaps = [f for f in figures if f.startswith("snapshot-")]
+    if snaps:
+        lines += ["Four stages (snapshots):", ""] + [f"![{f}]({f})" for f in snaps] + [""]
+    lines += ["- A 2D section in the vertical plane (per metre of width) after Gallati, "
+              "Braschi & Falappi (2005): read it with the site's 3D geometry and the "
+              "uncertainty of the slide's volume and rheology; the run-up is not converged in "
+              "dx on sections like Pontesei's (docs/validation.md).", "",
+              f"Computed by slidewave {r.build or '(build not recorded)'}"
+              + (f", run on by {', '.join(r.continued_by_builds)}" if r.continued_by_builds
+                 else "") + "; " + _record_signature([]).split("; ", 1)[1], ""]
+    return "\n".join(lines)
+
+
+def cmd_report(args) -> int:
+    """One result as a record for the file: DIR/report.md with the summary,
+    the run-up curve, the envelope, four snapshots and the scenario."""
+    from slidewave import plots
+    from slidewave.results import Result
+    from slidewave.safety import bank_tops
+
+    out = Path(args.out)
+    try:
+        with Result(args.file) as r:
+            out.mkdir(parents=True, exist_ok=True)
+            sc = r.scenario
+            (out / "scenario.json").write_text(json.dumps(sc, indent=2) + "\n")
+            figures = []
+            name = sc.get("name") or Path(args.file).stem
+            if r.runup.shape[1]:
+                banks = [b for b in str(r.parameters.get("runup_banks", "")).split(",") if b]
+                plots.runup_figure(r.time, r.runup, out / "runup.png", title=name, names=banks,
+                                   tops=bank_tops(sc))
+                figures.append("runup.png")
+            e = r.envelope
+            if e is not None:
+                level = sc.get("site", {}).get("water_level")
+                plots.envelope_figure([{"label": name, "x": e.x, "elevation": e.elevation,
+                                        "water_level": None if level is None else float(level),
+                                        "ground": r.ground(e.x)}], out / "envelope.png",
+                                      title=name)
+                figures.append("envelope.png")
+            if r.bodies.shape[1]:
+                plots.body_figure(r.time, r.bodies, out / "bodies.png", title=name,
+                                  names=_scenario_names(sc, "bodies", "body"))
+                figures.append("bodies.png")
+            n = r.snapshot_count
+            materials = _scenario_names(sc)
+            for i in sorted({0, n // 3, 2 * n // 3, n - 1}) if n else []:
+                s = r.snapshot(i)
+                f = f"snapshot-{i:04d}.png"
+                plots.frame({"position": s.position, "kind": s.kind, "material": s.material,
+                             "velocity": s.velocity, "time": s.time}, out / f,
+                            materials=materials, title=f"{name}  t = {s.time:.2f} s")
+                figures.append(f)
+            report = out / "report.md"
+            report.write_text(_run_report(r, args.file, out, figures))
+    except (OSError, KeyError, ValueError) as e:
+        print(f"slidewave report: {args.file}: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    files = [str(report)] + [str(out / f) for f in figures] + [str(out / "scenario.json")]
+    _out(args, {"report": str(report), "files": files}, "\n".join(files))
     return EXIT_OK
 
 
@@ -2231,6 +2342,14 @@ def build_parser() -> argparse.ArgumentParser:
                     "bank is dry), 'overtopping NAME m2/m' per crest, 'kinetic_energy NAME J/m' "
                     "per material, removed. Numbers are the file's doubles to the bit.")
     p.add_argument("--out", metavar="FILE.csv", help="default: RESULT.csv beside the result")
+    p = on_a_result("report", cmd_report,
+                    "one result as a record for the file: a Markdown report with its summary "
+                    "and pictures (no server)",
+                    "Writes DIR/report.md: what ran (the scenario's site, slides and "
+                    "resolution, the build), what it found (slidewave summary), the run-up "
+                    "curve, the envelope over the ground, the bodies' motion where there are "
+                    "any, four snapshots, and DIR/scenario.json, the case that runs it again.")
+    p.add_argument("--out", required=True, metavar="DIR", help="the report's directory")
     p = sub.add_parser(
         "envelope", help="the highest the water's surface reached along the section, at any x, "
         "of one result or several (no server)",

@@ -695,3 +695,43 @@ def test_slidewave_envelope_reads_the_highest_water_at_any_x(run_binary, tmp_pat
     assert bad.returncode == 2 and "no /envelope" in bad.stderr
     with Result(old) as r:
         assert r.envelope is None
+
+
+def test_slidewave_report_writes_a_run_as_a_record_for_the_file(run_binary, tmp_path):
+    # slidewave report RESULT.h5 --out DIR: report.md (what ran, the summary,
+    # the pictures), its figures, and scenario.json, the case that runs it
+    # again (the scenario the result recorded).
+    from test_client import TINY_RESERVOIR
+
+    out = tmp_path / "tiny.h5"
+    p = subprocess.run([run_binary, write_case(tmp_path, TINY_RESERVOIR), "--out", out, "--quiet"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr + p.stdout
+    d = tmp_path / "report"
+    p = subprocess.run([sys.executable, "-m", "slidewave", "report", str(out), "--out", str(d),
+                        "--json"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    files = json.loads(p.stdout)["files"]
+    md = (d / "report.md").read_text()
+    assert md.startswith("# Run: tiny-reservoir\n"), md
+    assert "- Filling level 7.87 m a.s.l.; ground of 4 points.\n" in md, md
+    assert ("- Slide 0: a layer on slide_bank from 7.9 to 8.9 m, 0.6 m3 on a 1 m front; slide, "
+            "2000 kg/m3, yield stress 15 Pa, consistency 1 Pa s.") in md, md
+    with Result(out) as r:
+        from slidewave.results import _summary
+        want = _summary(r, None).replace(str(out), "tiny.h5")
+        assert json.loads((d / "scenario.json").read_text()) == r.scenario
+    assert "```text\n" + want + "\n```" in md
+    for f in ("runup.png", "envelope.png", "snapshot-0000.png"):
+        assert f"![{f}]({f})" in md and (d / f).stat().st_size > 1000, f
+        assert str(d / f) in files
+    assert "bodies.png" not in md  # no rigid body
+    shots = sorted(x.name for x in d.glob("snapshot-*.png"))
+    assert len(shots) == 4, shots
+    # The scenario it wrote is a case file that runs as it is.
+    v = subprocess.run([run_binary, d / "scenario.json", "--validate"], capture_output=True,
+                       text=True)
+    assert v.returncode == 0, v.stderr + v.stdout
+    bad = subprocess.run([sys.executable, "-m", "slidewave", "report", str(tmp_path / "nope.h5"),
+                          "--out", str(d)], capture_output=True, text=True)
+    assert bad.returncode == 2 and "nope.h5" in bad.stderr
