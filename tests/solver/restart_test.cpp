@@ -438,7 +438,56 @@ TEST(Restart, TheSurfaceEnvelopeGoesOnFromTheCheckpoint) {
   for (std::size_t k = 0; k < a.top.size(); ++k)
     if (!std::isnan(a.top[k])) last_wet = k;
   EXPECT_GE(a.x[last_wet] + 0.0025, farthest - 1e-9);
-  for (const std::string& p : {whole_path, split_path}) {
+
+  // A result whose checkpoints carry no envelope (written before it existed):
+  // the resumed run's envelope starts at the checkpoint and says so (since).
+  const std::string old_path = testing::tempPath("envelope-old.h5");
+  double resumed_at = 0.0;
+  {
+    Simulation first(c);
+    ResultFile file(old_path, first, std::map<std::string, std::string>{});
+    ObserverList obs;
+    obs.add(&file);
+    const RunSummary s = first.run(obs, 1500);
+    ASSERT_EQ(s.status, RunStatus::kPaused);
+    file.finish(s);
+  }
+  {
+    h5::Handle f = h5::openFile(old_path, true);
+    for (const char* slot : {"checkpoint", "checkpoint_1"}) {
+      if (!h5::exists(f.get(), slot)) continue;
+      h5::Handle g = h5::openGroup(f.get(), slot);
+      h5::remove(g.get(), "envelope_elevation");
+      h5::remove(g.get(), "envelope_time");
+    }
+  }
+  {
+    Simulation second(c);
+    second.restore(ResultFile::readCheckpoint(old_path));
+    resumed_at = second.time();
+    ResultFile file(old_path, second, ResultFile::Resume{});
+    ObserverList obs;
+    obs.add(&file);
+    const RunSummary s = second.run(obs);
+    ASSERT_EQ(s.status, RunStatus::kCompleted);
+    file.finish(s);
+  }
+  {
+    h5::Handle f = h5::openFile(old_path, false);
+    h5::Handle e = h5::openGroup(f.get(), "envelope");
+    EXPECT_EQ(h5::attrDouble(e.get(), "since"), resumed_at);
+    const std::vector<double> top = h5::read<double>(e.get(), "elevation");
+    const std::vector<double> when = h5::read<double>(e.get(), "time");
+    // The column had collapsed by then: its first columns read lower than its
+    // 0.2 m, and nothing is dated before the resumption.
+    EXPECT_LT(top[0], 0.2 - 0.01);
+    for (std::size_t k = 0; k < when.size(); ++k) {
+      if (!std::isnan(when[k])) {
+        EXPECT_GE(when[k], resumed_at) << "column " << k;
+      }
+    }
+  }
+  for (const std::string& p : {whole_path, split_path, old_path}) {
     std::remove(p.c_str());
     std::remove((p.substr(0, p.size() - 3) + ".xdmf").c_str());
   }
