@@ -958,7 +958,13 @@ def cmd_envelope(args) -> int:
     return EXIT_OK
 
 
-def _run_report(r, path: str, out: Path, figures: list[str]) -> str:
+def _amount(v) -> str:
+    """A volume or a width for a record: 3,000,000 rather than 3e+06; 0.6 as it is."""
+    v = float(v)
+    return f"{v:,.0f}" if abs(v) >= 100 else f"{v:g}"
+
+
+def _run_report(r, path: str, figures: list[str]) -> str:
     """report.md: one run as a record for the file (what ran, what it found,
     the pictures), in Markdown."""
     from slidewave.results import _summary
@@ -978,13 +984,9 @@ def _run_report(r, path: str, out: Path, figures: list[str]) -> str:
         m = materials.get(ls.get("material", ""), {})
         rh = m.get("rheology", {})
         layer = ls.get("layer")
-        def amount(v) -> str:  # 3,000,000 m3 rather than 3e+06; 0.6 as it is
-            v = float(v)
-            return f"{v:,.0f}" if abs(v) >= 100 else f"{v:g}"
-
         shape = (f"a layer on {layer.get('bank')} from {layer.get('z_bottom', 0):g} to "
-                 f"{layer.get('z_top', 0):g} m, {amount(layer.get('volume', 0))} m3 on a "
-                 f"{amount(layer.get('width', 0))} m front" if layer else "a polygon")
+                 f"{layer.get('z_top', 0):g} m, {_amount(layer.get('volume', 0))} m3 on a "
+                 f"{_amount(layer.get('width', 0))} m front" if layer else "a polygon")
         lines.append(f"- Slide {k}: {shape}; {ls.get('material', '')}, "
                      f"{m.get('density', 0):g} kg/m3"
                      + (f", yield stress {rh['yield_stress']:g} Pa, consistency "
@@ -1011,9 +1013,9 @@ def _run_report(r, path: str, out: Path, figures: list[str]) -> str:
               "Braschi & Falappi (2005): read it with the site's 3D geometry and the "
               "uncertainty of the slide's volume and rheology; the run-up is not converged in "
               "dx on sections like Pontesei's (docs/validation.md).", "",
-              f"Computed by slidewave {r.build or '(build not recorded)'}"
-              + (f", run on by {', '.join(r.continued_by_builds)}" if r.continued_by_builds
-                 else "") + "; " + _record_signature([]).split("; ", 1)[1], ""]
+              _record_signature([], computed_by=f"slidewave {r.build or '(build not recorded)'}"
+                                + (f", run on by {', '.join(r.continued_by_builds)}"
+                                   if r.continued_by_builds else "")), ""]
     return "\n".join(lines)
 
 
@@ -1059,7 +1061,7 @@ def cmd_report(args) -> int:
                             materials=materials, title=f"{name}  t = {s.time:.2f} s")
                 figures.append(f)
             report = out / "report.md"
-            report.write_text(_run_report(r, args.file, out, figures))
+            report.write_text(_run_report(r, args.file, figures))
     except (OSError, KeyError, ValueError) as e:
         print(f"slidewave report: {args.file}: {e}", file=sys.stderr)
         return EXIT_INPUT
@@ -1259,14 +1261,16 @@ def _record_case(args, base: dict) -> str:
                if getattr(args, "section", None) else ""))
 
 
-def _record_signature(builds: list[str]) -> str:
-    """A record's last line: the server builds that computed it, the client
-    that wrote it, and when."""
+def _record_signature(builds: list[str], computed_by: str | None = None) -> str:
+    """A record's last line: the server builds that computed it (or
+    `computed_by`, in words), the client that wrote it, and when."""
     import datetime
 
     from slidewave import __version__ as client_version
 
-    return (f"Computed by slidewave-server {', '.join(builds) or '(build not reported)'}; "
+    if computed_by is None:
+        computed_by = f"slidewave-server {', '.join(builds) or '(build not reported)'}"
+    return (f"Computed by {computed_by}; "
             f"written by the slidewave client {client_version} on "
             f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC.")
 
@@ -1456,6 +1460,7 @@ def cmd_sweep(args) -> int:
     from slidewave.safety import bank_tops, gauge_maxima, over_the_top, reached_elevation
 
     rows = []
+    gauge_names = _scenario_names(base.get("probes", {}), "gauges", "gauge")
     for combo, jid, _ in jobs:
         job = finals.get(jid)
         s = job.summary if job else None
@@ -1482,7 +1487,6 @@ def cmd_sweep(args) -> int:
         })
         # Each gauge's highest surface (m a.s.l.; empty where dry), as safe-level
         # --gauge-below judges it.
-        gauge_names = _scenario_names(base.get("probes", {}), "gauges", "gauge")
         highest = (gauge_maxima(s, dict.fromkeys(gauge_names)) if s is not None
                    else dict.fromkeys(gauge_names, math.nan))
         for g in gauge_names:
@@ -1593,12 +1597,12 @@ def cmd_impulse(args) -> int:
 FEW_PARTICLES = 5  # overtopping this thin is named in particles (safe-level)
 
 
-def _limits_text(args, on: str = "") -> str:
+def _limits_text(args) -> str:
     """safe-level's criteria in words: "the wave at or below 880 m, gauge road
     at or below 805 m and no overtopping"."""
     parts = []
     if args.max_elevation is not None:
-        parts.append(f"the wave at or below {args.max_elevation:g} m" + (f" on {on}" if on else ""))
+        parts.append(f"the wave at or below {args.max_elevation:g} m")
     limits = getattr(args, "gauge_limits", None)
     if limits is None:  # --vary's table: the raw NAME=Z (each search has parsed them)
         limits = {g.partition("=")[0]: g.partition("=")[2] for g in args.gauge_below or []}

@@ -35,7 +35,6 @@ struct BodyState {
   Vec contact_impulse = Vec::Zero();
 };
 
-// One sample of every probe.
 // The wet columns of one sample of the water's surface (surfaceTops,
 // probes/probes.hpp): their indices in ascending order and their tops.
 // Sparse, so that a sample costs what the particles do, not the columns (a
@@ -53,6 +52,7 @@ struct SurfaceSample {
   }
 };
 
+// One sample of every probe.
 struct ProbeSample {
   double time = 0.0;
   std::int64_t step = 0;

@@ -199,7 +199,7 @@ std::string snapshotGroupName(int index) {
   return os.str();
 }
 
-void ResultFile::setupDeposit(const Simulation& sim) {
+void ResultFile::setupColumns(const Simulation& sim) {
   const Case& c = sim.spec();
   dx_ = c.numerics.dx;
   support_ = 2.0 * sim.h();
@@ -251,7 +251,7 @@ void ResultFile::create(const Simulation& sim, const std::map<std::string, std::
   banks_ = sim.spec().probes.runup.size();
   crests_ = sim.spec().probes.crests.size();
   bodies_ = sim.spec().bodies.size();
-  setupDeposit(sim);
+  setupColumns(sim);
   const hid_t root = file_.get();
   h5::setAttr(root, "format", std::string("slidewave-result"));
   h5::setAttr(root, "format_version", kFormatVersion);
@@ -303,7 +303,7 @@ void ResultFile::resume(const Simulation& sim) {
   banks_ = sim.spec().probes.runup.size();
   crests_ = sim.spec().probes.crests.size();
   bodies_ = sim.spec().bodies.size();
-  setupDeposit(sim);
+  setupColumns(sim);
   const hid_t root = file_.get();
   ck_slot_ = newestCheckpoint(root);
   if (ck_slot_ < 0) throw h5::Error(path_ + ": no complete checkpoint to resume from");

@@ -59,7 +59,7 @@ class ResultFile : public Observer {
   void writeCheckpoint(const Checkpoint& ck);
   void writeEnd(const RunSummary& sum);
   void writeParameters(const Simulation& sim);
-  void setupDeposit(const Simulation& sim);
+  void setupColumns(const Simulation& sim);  // the deposit's and the envelope's
   void flushSeries();
   void writeXdmf() const;
 
