@@ -1019,54 +1019,58 @@ def _run_report(r, path: str, figures: list[str]) -> str:
     return "\n".join(lines)
 
 
-def cmd_report(args) -> int:
-    """One result as a record for the file: DIR/report.md with the summary,
-    the run-up curve, the envelope, four snapshots and the scenario."""
+def _write_report(path: str, out: Path) -> list[str]:
+    """One result as a record for the file in `out`: report.md (first of the
+    files returned), its figures and scenario.json. OSError, KeyError,
+    ValueError for a file that is not a readable result."""
     from slidewave import plots
     from slidewave.results import Result
     from slidewave.safety import bank_tops
 
-    out = Path(args.out)
+    with Result(path) as r:
+        out.mkdir(parents=True, exist_ok=True)
+        sc = r.scenario
+        (out / "scenario.json").write_text(json.dumps(sc, indent=2) + "\n")
+        figures = []
+        name = sc.get("name") or Path(path).stem
+        if r.runup.shape[1]:
+            banks = [b for b in str(r.parameters.get("runup_banks", "")).split(",") if b]
+            plots.runup_figure(r.time, r.runup, out / "runup.png", title=name, names=banks,
+                               tops=bank_tops(sc))
+            figures.append("runup.png")
+        e = r.envelope
+        if e is not None:
+            level = sc.get("site", {}).get("water_level")
+            plots.envelope_figure([{"label": name, "x": e.x, "elevation": e.elevation,
+                                    "water_level": None if level is None else float(level),
+                                    "ground": r.ground(e.x)}], out / "envelope.png", title=name)
+            figures.append("envelope.png")
+        if r.bodies.shape[1]:
+            plots.body_figure(r.time, r.bodies, out / "bodies.png", title=name,
+                              names=_scenario_names(sc, "bodies", "body"))
+            figures.append("bodies.png")
+        n = r.snapshot_count
+        materials = _scenario_names(sc)
+        for i in sorted({0, n // 3, 2 * n // 3, n - 1}) if n else []:
+            snap = r.snapshot(i)
+            f = f"snapshot-{i:04d}.png"
+            plots.frame({"position": snap.position, "kind": snap.kind, "material": snap.material,
+                         "velocity": snap.velocity, "time": snap.time}, out / f,
+                        materials=materials, title=f"{name}  t = {snap.time:.2f} s")
+            figures.append(f)
+        (out / "report.md").write_text(_run_report(r, path, figures))
+    return [str(out / "report.md")] + [str(out / f) for f in figures] + [str(out / "scenario.json")]
+
+
+def cmd_report(args) -> int:
+    """One result as a record for the file: DIR/report.md with the summary,
+    the run-up curve, the envelope, four snapshots and the scenario."""
     try:
-        with Result(args.file) as r:
-            out.mkdir(parents=True, exist_ok=True)
-            sc = r.scenario
-            (out / "scenario.json").write_text(json.dumps(sc, indent=2) + "\n")
-            figures = []
-            name = sc.get("name") or Path(args.file).stem
-            if r.runup.shape[1]:
-                banks = [b for b in str(r.parameters.get("runup_banks", "")).split(",") if b]
-                plots.runup_figure(r.time, r.runup, out / "runup.png", title=name, names=banks,
-                                   tops=bank_tops(sc))
-                figures.append("runup.png")
-            e = r.envelope
-            if e is not None:
-                level = sc.get("site", {}).get("water_level")
-                plots.envelope_figure([{"label": name, "x": e.x, "elevation": e.elevation,
-                                        "water_level": None if level is None else float(level),
-                                        "ground": r.ground(e.x)}], out / "envelope.png",
-                                      title=name)
-                figures.append("envelope.png")
-            if r.bodies.shape[1]:
-                plots.body_figure(r.time, r.bodies, out / "bodies.png", title=name,
-                                  names=_scenario_names(sc, "bodies", "body"))
-                figures.append("bodies.png")
-            n = r.snapshot_count
-            materials = _scenario_names(sc)
-            for i in sorted({0, n // 3, 2 * n // 3, n - 1}) if n else []:
-                s = r.snapshot(i)
-                f = f"snapshot-{i:04d}.png"
-                plots.frame({"position": s.position, "kind": s.kind, "material": s.material,
-                             "velocity": s.velocity, "time": s.time}, out / f,
-                            materials=materials, title=f"{name}  t = {s.time:.2f} s")
-                figures.append(f)
-            report = out / "report.md"
-            report.write_text(_run_report(r, args.file, figures))
+        files = _write_report(args.file, Path(args.out))
     except (OSError, KeyError, ValueError) as e:
         print(f"slidewave report: {args.file}: {e}", file=sys.stderr)
         return EXIT_INPUT
-    files = [str(report)] + [str(out / f) for f in figures] + [str(out / "scenario.json")]
-    _out(args, {"report": str(report), "files": files}, "\n".join(files))
+    _out(args, {"report": files[0], "files": files}, "\n".join(files))
     return EXIT_OK
 
 
@@ -1545,12 +1549,20 @@ def cmd_run(args) -> int:
     job, sc = c.with_scenario(job.id)
     if not args.json:
         print(_job_text(job, sc))
-    out = c.download(job.id, args.download) if args.download and job.done else None
+    # --report without --download: the result goes into the report's directory.
+    where = args.download or (str(Path(args.report) / f"{job.id}.h5") if args.report else None)
+    if where and args.report:
+        Path(args.report).mkdir(parents=True, exist_ok=True)
+    out = c.download(job.id, where) if where and job.done else None
+    report = _write_report(str(out), Path(args.report))[0] if out and args.report else None
     if args.json:
         print(json.dumps({"kind": "job", "job": job.to_dict(),
-                          "result": str(out) if out is not None else None}), flush=True)
+                          "result": str(out) if out is not None else None,
+                          "report": report}), flush=True)
     elif out is not None:
         print(f"  result: {out} (ParaView: {out.with_suffix('.xdmf')})")
+        if report:
+            print(f"  report: {report}")
     return _exit_for(job)
 
 
@@ -2319,6 +2331,9 @@ def build_parser() -> argparse.ArgumentParser:
             "JSON lines, the events, then the job)")
     case_args(p)
     p.add_argument("--download", metavar="FILE", help="save the HDF5 result here")
+    p.add_argument("--report", metavar="DIR",
+                   help="and write the run as a record for the file there (slidewave report; "
+                        "the result goes there too without --download)")
     p.add_argument("--quiet", action="store_true", help="state changes only")
     p = sub.add_parser("summary", help="summarise a result file (no server needed)")
     p.add_argument("file")

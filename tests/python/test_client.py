@@ -311,6 +311,29 @@ def test_the_ci_example_checks_a_case_against_a_limit_with_a_server_of_its_own(r
     assert [p.name for p in tmp_path.iterdir()] == ["tiny.json"]
 
 
+def test_run_with_report_downloads_the_result_and_writes_its_record(server, tmp_path):
+    # `run CASE --report DIR`: the job followed to its end, its result
+    # downloaded into DIR (no --download given) and DIR/report.md written from
+    # it, as `slidewave report` writes it; with --download the result goes there.
+    case = tmp_path / "tiny.json"
+    case.write_text(json.dumps(TINY_RESERVOIR))
+    p = cli(server, "run", str(case), "--quiet", "--report", str(tmp_path / "rep"))
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert f"  report: {tmp_path / 'rep' / 'report.md'}" in p.stdout, p.stdout
+    results = list((tmp_path / "rep").glob("j*.h5"))
+    assert len(results) == 1, list((tmp_path / "rep").iterdir())
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert md.startswith("# Run: tiny-reservoir\n") and "![envelope.png](envelope.png)" in md
+    assert "Computed by slidewave 0." in md, md
+    p = cli(server, "run", str(case), "--quiet", "--download", str(tmp_path / "r.h5"),
+            "--report", str(tmp_path / "rep2"), "--json")
+    assert p.returncode == 0, p.stderr
+    last = json.loads(p.stdout.strip().splitlines()[-1])
+    assert last["result"] == str(tmp_path / "r.h5")
+    assert last["report"] == str(tmp_path / "rep2" / "report.md")
+    assert not list((tmp_path / "rep2").glob("*.h5"))
+
+
 def test_cancel_and_delete_take_a_whole_sweep_by_its_label(server):
     # One slot: a finished run, a running one and a queued one of sweep "s",
     # and a job of another label. cancel --label stops the two live ones;
