@@ -1554,7 +1554,9 @@ def cmd_run(args) -> int:
     if where and args.report:
         Path(args.report).mkdir(parents=True, exist_ok=True)
     out = c.download(job.id, where) if where and job.done else None
-    report = _write_report(str(out), Path(args.report))[0] if out and args.report else None
+    # A record for the file of a run that ended: not of one that failed or was cancelled.
+    report = (_write_report(str(out), Path(args.report))[0]
+              if out and args.report and job.state == "SUCCEEDED" else None)
     if args.json:
         print(json.dumps({"kind": "job", "job": job.to_dict(),
                           "result": str(out) if out is not None else None,
@@ -1563,6 +1565,8 @@ def cmd_run(args) -> int:
         print(f"  result: {out} (ParaView: {out.with_suffix('.xdmf')})")
         if report:
             print(f"  report: {report}")
+        elif args.report:
+            print(f"  report: none, the job ended {job.state}")
     return _exit_for(job)
 
 

@@ -73,7 +73,10 @@ class SafeLevelSearch:
             "unsafe_level": self.unsafe_level, "monotone": self.monotone,
             "rounds": self.rounds, "refined_runs": self.refined_runs,
             "per_round": self.per_round,
-            "evaluations": [e.__dict__ for e in sorted(self.evaluations, key=lambda e: e.level)],
+            # A dry gauge (NaN) as null: --json stays strict JSON.
+            "evaluations": [dict(e.__dict__, gauges={k: None if math.isnan(v) else v
+                                                     for k, v in e.gauges.items()})
+                            for e in sorted(self.evaluations, key=lambda e: e.level)],
         }
 
 

@@ -1413,6 +1413,12 @@ def test_safe_level_judges_by_a_gauge_where_asked():
     assert judge(850.0, 0.0, 63.0, 93.0, 2.0, None, gauges_over=True)[0] is False
     assert judge(850.0, 5.0, 63.0, 93.0, 2.0, None, no_overtopping=True)[0] is False
     assert judge(850.0, 0.0, 63.0, 93.0, 2.0, 860.0)[0] is True
+    # A dry gauge is null in --json, which stays strict JSON.
+    from slidewave.safety import Evaluation, SafeLevelSearch
+    search = SafeLevelSearch(770.0, 800.0, None, 1.0, [Evaluation(780.0, 850.0, 0.0, True,
+                                                                  gauges={"road": m["road"]})])
+    assert json.loads(json.dumps(search.to_dict(), allow_nan=False))["evaluations"][0][
+        "gauges"] == {"road": None}
     # In words, as the command prints them.
     from slidewave.__main__ import _limits_text
     assert _limits_text(NS(max_elevation=880.0, gauge_limits={"road": 805.0},
