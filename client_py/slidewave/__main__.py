@@ -864,6 +864,18 @@ def cmd_series(args) -> int:
     return _result_command(args, "series", work)
 
 
+def _envelope_curve(r, path: str, marks=(), with_level: bool = False) -> dict:
+    """A result's envelope as plots.envelope_figure draws it: labelled by its
+    scenario's name (and filling level, `with_level`), over its ground."""
+    e, sc = r.envelope, r.scenario
+    level = sc.get("site", {}).get("water_level")
+    label = sc.get("name") or Path(path).stem
+    if with_level and level is not None:
+        label += f" at {float(level):g} m"
+    return {"label": label, "x": e.x, "elevation": e.elevation, "marks": list(marks),
+            "water_level": None if level is None else float(level), "ground": r.ground(e.x)}
+
+
 def cmd_envelope(args) -> int:
     """The water's highest surface along the section (Result.envelope) of one
     result or several (the same site at other fillings, other slides): per
@@ -930,12 +942,7 @@ def cmd_envelope(args) -> int:
             write_series_csv(r, args.out, envelope_table(r))
             obj["csv"] = args.out
             lines.append(f"csv  {args.out}")
-        label = r.scenario.get("name") or Path(path).stem
-        curve = {"label": label + (f" at {float(level):g} m" if level is not None else ""),
-                 "x": e.x, "elevation": e.elevation, "marks": marks,
-                 "water_level": None if level is None else float(level),
-                 "ground": r.ground(e.x)}
-        return obj, lines, curve
+        return obj, lines, _envelope_curve(r, path, marks, with_level=True)
 
     objs, text, curves = [], [], []
     for path in args.files:
@@ -1038,12 +1045,8 @@ def _write_report(path: str, out: Path) -> list[str]:
             plots.runup_figure(r.time, r.runup, out / "runup.png", title=name, names=banks,
                                tops=bank_tops(sc))
             figures.append("runup.png")
-        e = r.envelope
-        if e is not None:
-            level = sc.get("site", {}).get("water_level")
-            plots.envelope_figure([{"label": name, "x": e.x, "elevation": e.elevation,
-                                    "water_level": None if level is None else float(level),
-                                    "ground": r.ground(e.x)}], out / "envelope.png", title=name)
+        if r.envelope is not None:
+            plots.envelope_figure([_envelope_curve(r, path)], out / "envelope.png", title=name)
             figures.append("envelope.png")
         if r.bodies.shape[1]:
             plots.body_figure(r.time, r.bodies, out / "bodies.png", title=name,

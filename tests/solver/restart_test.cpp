@@ -353,6 +353,22 @@ TEST(Restart, ResultsDoNotDependOnTheThreadCount) {
 namespace slidewave {
 namespace {
 
+// Runs `sim` with its result written to `path` (a new file, or with `resume`
+// the file it was restored from) for at most `steps` steps (0: to the end).
+RunStatus runWritingResult(Simulation& sim, const std::string& path, bool resume,
+                           std::int64_t steps = 0) {
+  std::optional<ResultFile> file;
+  if (resume)
+    file.emplace(path, sim, ResultFile::Resume{});
+  else
+    file.emplace(path, sim, std::map<std::string, std::string>{});
+  ObserverList obs;
+  obs.add(&*file);
+  const RunSummary s = sim.run(obs, steps);
+  file->finish(s);
+  return s.status;
+}
+
 // The surface envelope (/envelope) of a dam break, run whole and as two
 // halves with a restart between: the same to the bit (the resumed run goes
 // on from the checkpoint's envelope, not from nothing). And what it must be:
@@ -376,34 +392,17 @@ TEST(Restart, TheSurfaceEnvelopeGoesOnFromTheCheckpoint) {
   std::vector<double> final_surface;
   {
     Simulation sim(c);
-    ResultFile file(whole_path, sim, std::map<std::string, std::string>{});
-    ObserverList obs;
-    obs.add(&file);
-    const RunSummary s = sim.run(obs);
-    ASSERT_EQ(s.status, RunStatus::kCompleted);
-    file.finish(s);
+    ASSERT_EQ(runWritingResult(sim, whole_path, false), RunStatus::kCompleted);
     final_surface = sim.sample().surface.dense(sim.surfaceColumns().count);
   }
   const std::string split_path = testing::tempPath("envelope-split.h5");
   {
     Simulation first(c);
-    ResultFile file(split_path, first, std::map<std::string, std::string>{});
-    ObserverList obs;
-    obs.add(&file);
-    const RunSummary s = first.run(obs, 1500);
-    ASSERT_EQ(s.status, RunStatus::kPaused);
-    file.finish(s);
-  }
-  {
+    ASSERT_EQ(runWritingResult(first, split_path, false, 1500), RunStatus::kPaused);
     Simulation second(c);
     second.restore(ResultFile::readCheckpoint(split_path));
     ASSERT_GT(second.time(), 0.05);
-    ResultFile file(split_path, second, ResultFile::Resume{});
-    ObserverList obs;
-    obs.add(&file);
-    const RunSummary s = second.run(obs);
-    ASSERT_EQ(s.status, RunStatus::kCompleted);
-    file.finish(s);
+    ASSERT_EQ(runWritingResult(second, split_path, true), RunStatus::kCompleted);
   }
   const Envelope a = read(whole_path), b = read(split_path);
   ASSERT_EQ(a.x.size(), 120u);  // 0.6 m in columns of 0.005 m
@@ -445,12 +444,7 @@ TEST(Restart, TheSurfaceEnvelopeGoesOnFromTheCheckpoint) {
   double resumed_at = 0.0;
   {
     Simulation first(c);
-    ResultFile file(old_path, first, std::map<std::string, std::string>{});
-    ObserverList obs;
-    obs.add(&file);
-    const RunSummary s = first.run(obs, 1500);
-    ASSERT_EQ(s.status, RunStatus::kPaused);
-    file.finish(s);
+    ASSERT_EQ(runWritingResult(first, old_path, false, 1500), RunStatus::kPaused);
   }
   {
     h5::Handle f = h5::openFile(old_path, true);
@@ -465,12 +459,7 @@ TEST(Restart, TheSurfaceEnvelopeGoesOnFromTheCheckpoint) {
     Simulation second(c);
     second.restore(ResultFile::readCheckpoint(old_path));
     resumed_at = second.time();
-    ResultFile file(old_path, second, ResultFile::Resume{});
-    ObserverList obs;
-    obs.add(&file);
-    const RunSummary s = second.run(obs);
-    ASSERT_EQ(s.status, RunStatus::kCompleted);
-    file.finish(s);
+    ASSERT_EQ(runWritingResult(second, old_path, true), RunStatus::kCompleted);
   }
   {
     h5::Handle f = h5::openFile(old_path, false);
