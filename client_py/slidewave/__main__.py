@@ -181,6 +181,7 @@ def _place_text(n: int) -> str:
 def _job_text(job, scenario: dict | None = None) -> str:
     """The job as `status` prints it; with its scenario, a run-up that reached
     the top of its bank says so (safety.over_the_top)."""
+    from slidewave.results import envelope_lines
     from slidewave.safety import bank_tops
 
     tops = bank_tops(scenario) if scenario else []
@@ -210,6 +211,7 @@ def _job_text(job, scenario: dict | None = None) -> str:
                          f"{s.max_front_time:.4f} s"
                          + (" (the slide runs towards -x)" if s.front_towards_negative else ""))
         lines += _probe_lines(s, tops, dx)
+        lines += envelope_lines(s.envelope, "safe-level --water-below X=Z judges by it")
         for k, (peak, since) in enumerate(zip(s.peak_kinetic_energy, s.at_rest_since)):
             name = s.materials[k] if k < len(s.materials) else f"material {k}"
             lines.append(f"  {name}: kinetic energy peak {peak:.3g} J/m; " + (
@@ -1616,6 +1618,31 @@ def cmd_impulse(args) -> int:
 FEW_PARTICLES = 5  # overtopping this thin is named in particles (safe-level)
 
 
+def _point_limits(args, e=None) -> list[tuple[str, str, float, float]]:
+    """safe-level's limits at a gauge (--gauge-below) or at a place or stretch
+    of the section (--water-below), each as (column, where, limit, reading):
+    its column name in the tables ("gauge road", "water x=400:500"), where in
+    words ("gauge road", "x = 400 to 500 m"), its elevation, and the highest
+    surface the run `e` (an Evaluation) read there (NaN: dry, or no run)."""
+    from slidewave.safety import stretch_text
+
+    out = []
+    for name, z in (getattr(args, "gauge_limits", None) or {}).items():
+        out.append((f"gauge {name}", f"gauge {name}", z,
+                    e.gauges.get(name, math.nan) if e is not None else math.nan))
+    for key, (x1, x2, z) in (getattr(args, "water_limits", None) or {}).items():
+        out.append((f"water x={key}", stretch_text(x1, x2), z,
+                    e.water.get(key, math.nan) if e is not None else math.nan))
+    return out
+
+
+def _over_text(args, e) -> list[str]:
+    """Each point limit the run `e` broke: "the water at gauge road reaches
+    806.10 m"."""
+    return [f"the water at {where} reaches {v:.2f} m" for _, where, z, v in _point_limits(args, e)
+            if v > z]
+
+
 def _limits_text(args) -> str:
     """safe-level's criteria in words: "the wave at or below 880 m, gauge road
     at or below 805 m and no overtopping"."""
@@ -1627,6 +1654,15 @@ def _limits_text(args) -> str:
         limits = {g.partition("=")[0]: g.partition("=")[2] for g in args.gauge_below or []}
     for name, z in limits.items():
         parts.append(f"gauge {name} at or below {z if isinstance(z, str) else f'{z:g}'} m")
+    water = getattr(args, "water_limits", None)
+    if water is None:  # --vary's table: the raw X1:X2=Z
+        for spec in getattr(args, "water_below", None) or []:
+            where, _, z = spec.rpartition("=")
+            parts.append(f"the water at x = {where.replace(':', ' to ')} m at or below {z} m")
+    else:
+        from slidewave.safety import stretch_text
+        for x1, x2, z in water.values():
+            parts.append(f"the water at {stretch_text(x1, x2)} at or below {z:g} m")
     if args.no_overtopping:
         parts.append("no overtopping")
     if not parts:
@@ -1658,9 +1694,11 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
                                         if args.no_overtopping else "") + ".")
     elif args.no_overtopping:
         limit_lines.append("- No water may pass any crest probe.")
-    for name, z in (getattr(args, "gauge_limits", None) or {}).items():
-        limit_lines.append(f"- The water's surface at gauge {name} must stay at or below "
-                           f"{z:g} m a.s.l.")
+    for _, where, z, _ in _point_limits(args):
+        limit_lines.append(f"- The water's surface at {where} must stay at or below "
+                           f"{z:g} m a.s.l." + (" (the highest it reached over the run, from the "
+                                                "job's envelope)" if where.startswith("x =")
+                                                else ""))
     if r.safe_level is None:
         answer = f"**No safe level** in {r.lo:g}-{r.hi:g} m: the lowest level is unsafe."
     elif r.unsafe_level is None:
@@ -1686,15 +1724,15 @@ def _safe_level_report(r, search_id: str, args, base: dict, confirmation, confir
     elif confirm_dx is None:
         lines += ["Not confirmed at a finer spacing (`--confirm-dx`): the run-up grows as dx "
                   "falls on sections like this one (docs/validation.md).", ""]
-    gauges = list(getattr(args, "gauge_limits", None) or {})
+    points = [col for col, _, _, _ in _point_limits(args)]
     lines += ["| water level (m) | the wave reaches (m) | top of the bank (m) | overtopping "
-              "(m2/m) | " + "".join(f"gauge {g} (m) | " for g in gauges) + "verdict | job |",
-              "|---|---|---|---|" + "---|" * len(gauges) + "---|---|"]
+              "(m2/m) | " + "".join(f"{col} (m) | " for col in points) + "verdict | job |",
+              "|---|---|---|---|" + "---|" * len(points) + "---|---|"]
     for e in sorted(r.evaluations, key=lambda e: e.level):
         top = "" if e.capped_at is None else f"{e.capped_at:.2f}" + (
             " (below the limit: undecided)" if e.undecided else " (reached)")
-        cells = "".join(("dry" if math.isnan(e.gauges.get(g, math.nan)) else
-                         f"{e.gauges[g]:.2f}") + " | " for g in gauges)
+        cells = "".join(("dry" if math.isnan(v) else f"{v:.2f}") + " | "
+                        for _, _, _, v in _point_limits(args, e))
         lines.append(f"| {e.level:.3f} | {e.elevation:.2f} | {top} | {e.overtopping:.3g} | "
                      f"{cells}{'safe' if e.safe else 'UNSAFE'} | `{e.job}` |")
     lines += ["", "![elevation reached against filling level](safe-level.png)", "",
@@ -1729,16 +1767,14 @@ def _write_safe_level(r, out: Path, search_id: str, args, report: str | None = N
     rows = sorted(r.evaluations, key=lambda e: e.level)
     with open(table, "w", newline="") as f:
         w = csv.writer(f)
-        gauges = list(getattr(args, "gauge_limits", None) or {})
         w.writerow(["water_level", "max_elevation", "overtopping", "overtopping_particles",
                     "safe", "job", "status", "capped_at", "undecided"]
-                   + [f"gauge {g}" for g in gauges])
+                   + [col for col, _, _, _ in _point_limits(args)])
         for e in rows:
             w.writerow([e.level, e.elevation, e.overtopping, e.overtopping_particles,
                         int(e.safe), e.job, e.status,
                         "" if e.capped_at is None else e.capped_at, int(e.undecided)]
-                       + ["" if math.isnan(e.gauges.get(g, math.nan)) else e.gauges[g]
-                          for g in gauges])
+                       + ["" if math.isnan(v) else v for _, _, _, v in _point_limits(args, e)])
     title = f"{search_id}: {_limits_text(args)}"
     figure = plots.safe_level_figure(rows, args.max_elevation, r.safe_level, r.unsafe_level,
                                      out / "safe-level.png", title)
@@ -1759,6 +1795,8 @@ def _level_line(e) -> str:
             ", below the elevation asked: undecided, counted" if e.undecided else "")
     gauges = "".join(f", gauge {g} " + ("dry" if math.isnan(z) else f"{z:.2f} m")
                      for g, z in e.gauges.items())
+    gauges += "".join(f", water x={k} " + ("dry" if math.isnan(z) else f"{z:.2f} m")
+                      for k, z in e.water.items())
     return (f"  water level {e.level:9.3f} m: the wave reaches {e.elevation:8.2f} m{capped}, "
             f"overtopping {e.overtopping:8.3g} m2/m{few}{gauges} -> "
             f"{'safe' if e.safe else 'UNSAFE'}  ({e.job})")
@@ -1863,7 +1901,8 @@ def _safe_level(args) -> int:
     result goes there, and with --json not to stdout."""
     from slidewave.safety import (Evaluation, bank_tops, check_search, gauge_maxima,
                                   gauges_over_limits, highest_safe_level, judge,
-                                  parse_gauge_limits, reached_elevation)
+                                  parse_gauge_limits, parse_water_limits, reached_elevation,
+                                  water_maxima)
     from slidewave.scenario import set_path
 
     base = _load_case(args)
@@ -1883,9 +1922,13 @@ def _safe_level(args) -> int:
     args.gauge_limits = parse_gauge_limits(args.gauge_below,
                                            _scenario_names(base.get("probes", {}), "gauges",
                                                            "gauge"))
-    if args.max_elevation is None and not args.gauge_limits and not args.no_overtopping:
+    ground_x = [float(p["x"]) for p in base["site"].get("ground", [])]
+    args.water_limits = parse_water_limits(args.water_below,
+                                           (min(ground_x), max(ground_x)) if ground_x else None)
+    if (args.max_elevation is None and not args.gauge_limits and not args.water_limits
+            and not args.no_overtopping):
         raise ValueError("safe-level: say what is safe: --max-elevation Z (on the run-up bank), "
-                         "--gauge-below NAME=Z or --no-overtopping")
+                         "--gauge-below NAME=Z, --water-below X1:X2=Z or --no-overtopping")
     # Before anything is printed or submitted:
     check_search(lo, hi, args.tolerance, args.grid, args.parallel or 1)
     out_dir = Path(args.out) if args.out else None
@@ -1988,12 +2031,19 @@ def _safe_level(args) -> int:
                 spacing = float(sc["numerics"]["dx"])
                 ru = float(s.max_runup[0]) if len(s.max_runup) else -math.inf
                 gauges = gauge_maxima(s, args.gauge_limits)
+                try:
+                    water = water_maxima(s, args.water_limits)
+                except RuntimeError:
+                    bar.close()
+                    raise
+                over_points = bool(gauges_over_limits(gauges, args.gauge_limits)) or any(
+                    water[k] > z for k, (_, _, z) in args.water_limits.items())
                 safe, capped_at, undecided = judge(
                     elevation, over, ru, bank_tops(sc)[0], spacing, args.max_elevation,
-                    args.no_overtopping, bool(gauges_over_limits(gauges, args.gauge_limits)))
+                    args.no_overtopping, over_points)
                 out.append(Evaluation(level, elevation, over, safe, job.id, job.state,
                                       round(over / (spacing * spacing), 3), capped_at, undecided,
-                                      gauges))
+                                      gauges, water))
         bar.close()
         if not args.json:
             for e in out:
@@ -2090,7 +2140,7 @@ def _safe_level(args) -> int:
                                                      confirm_dx, builds))
     result = dict(r.to_dict(), search=search_id, **files)
     if confirmation is not None:
-        result["confirmation"] = dict(confirmation.__dict__, dx=confirm_dx)
+        result["confirmation"] = dict(confirmation.to_dict(), dx=confirm_dx)
     if args.json or getattr(args, "collect", None) is not None:  # --vary's table: these
         _emit(args, result)
     if not args.json:
@@ -2099,8 +2149,7 @@ def _safe_level(args) -> int:
             why = []
             if args.max_elevation is not None and first.elevation > args.max_elevation:
                 why.append(f"the wave reaches {first.elevation:.2f} m")
-            for g in gauges_over_limits(first.gauges, args.gauge_limits):
-                why.append(f"the water at gauge {g} reaches {first.gauges[g]:.2f} m")
+            why += _over_text(args, first)
             if first.undecided:
                 why.append(f"the wave reaches the top of the bank ({first.capped_at:.2f} m), which "
                            f"ends below {args.max_elevation:g} m: the run cannot show it stays "
@@ -2139,9 +2188,7 @@ def _safe_level(args) -> int:
                       f"reaches {confirmation.elevation:.2f} m"
                       + (f" and {confirmation.overtopping:.3g} m2/m pass the crest probes"
                          if args.no_overtopping and confirmation.overtopping > 0 else "")
-                      + "".join(f", the water at gauge {g} {confirmation.gauges[g]:.2f} m"
-                                for g in gauges_over_limits(confirmation.gauges,
-                                                            args.gauge_limits))
+                      + "".join(f", {t}" for t in _over_text(args, confirmation))
                       + f": the answer depends on the resolution; search again at the finer "
                       f"spacing, e.g. --set numerics.dx={confirm_dx:g} --between "
                       f"{lo:g}:{r.safe_level:.6g}")
@@ -2301,7 +2348,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gauge-below", action="append", metavar="NAME=Z",
                    help="also unsafe where the water's surface at gauge NAME (probes.gauges) "
                         "rises above Z m a.s.l.: a road, a house, a bridge deck (repeatable). "
-                        "At least one of --max-elevation, --gauge-below, --no-overtopping")
+                        "At least one of --max-elevation, --gauge-below, --water-below, "
+                        "--no-overtopping")
+    p.add_argument("--water-below", action="append", metavar="X1:X2=Z",
+                   help="also unsafe where the water's highest surface over the run (the job's "
+                        "envelope, per column of dx) rises above Z m a.s.l. anywhere from x = X1 "
+                        "to X2 (X=Z: in the column holding X): a village or a road along the "
+                        "section, no gauge needed in the case (repeatable)")
     p.add_argument("--tolerance", type=float, default=1.0, metavar="M",
                    help="stop when the safe and unsafe levels are this close (default 1 m)")
     p.add_argument("--grid", type=int, default=5, metavar="N",

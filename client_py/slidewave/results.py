@@ -21,6 +21,7 @@ import h5py
 import numpy as np
 
 from slidewave.safety import bank_tops, capped_text
+from slidewave.types import Envelope  # noqa: F401  (Result.envelope; it was defined here)
 
 _MARTIN_MOYCE = Path(__file__).resolve().parents[2] / "tests/data/martin_moyce_1952_front.csv"
 
@@ -68,43 +69,6 @@ class Deposit:
         """Its top above `ground` (elevations at x), m: NaN where it is absent.
         Where water or another material lies under it, that is counted too."""
         return self.top[material] - ground
-
-
-@dataclass
-class Envelope:
-    """The highest the water's surface reached over the run (the file's
-    /envelope, since 2026-12-24): per column of width dx from the domain's
-    left end, the highest top (centre + dx/2) of a particle of the site's
-    water (every fluid without a site) with at least two fluid neighbours
-    within 2h, at any probe sample, and the time it was first reached; NaN
-    where the water never was. A jet or a tongue counts (water was there), a
-    droplet thrown clear does not. Taken at the probe samples: a crest that
-    passes a column between two of them is read a little low."""
-
-    x: np.ndarray          # column centres, m
-    elevation: np.ndarray  # m a.s.l. (the case's z); NaN: dry all run
-    time: np.ndarray       # s, when first reached
-    dx: float
-    material: str          # the material it follows ("": every fluid)
-    since: float           # its first sample (> 0: resumed from a file without it)
-
-    def column(self, x: float) -> int | None:
-        """The index of the column holding x, or None outside them."""
-        k = int(math.floor((x - (self.x[0] - 0.5 * self.dx)) / self.dx)) if len(self.x) else -1
-        return k if 0 <= k < len(self.x) else None
-
-    def at(self, x: float) -> tuple[float, float]:
-        """(elevation, time) at x: its column's; NaN outside the columns or dry."""
-        k = self.column(x)
-        return (math.nan, math.nan) if k is None else (float(self.elevation[k]),
-                                                         float(self.time[k]))
-
-    def highest(self) -> tuple[float, float, float] | None:
-        """(elevation, x, time) of the highest column; None if all dry."""
-        if not np.isfinite(self.elevation).any():
-            return None
-        k = int(np.nanargmax(self.elevation))
-        return float(self.elevation[k]), float(self.x[k]), float(self.time[k])
 
 
 class Result:
@@ -531,10 +495,9 @@ def _deposit_lines(r: Result) -> list[str]:
     return out
 
 
-def _envelope_lines(r: Result) -> list[str]:
-    """The envelope's highest column and its wet stretch (slidewave envelope
-    reads it at any x)."""
-    e = r.envelope
+def envelope_lines(e: Envelope | None, hint: str = "slidewave envelope FILE --at X") -> list[str]:
+    """The envelope's highest column and its wet stretch, with where to read
+    it at any x (`hint`): a result's (`summary`) or a job's (`status`)."""
     if e is None:
         return []
     top = e.highest()
@@ -544,7 +507,7 @@ def _envelope_lines(r: Result) -> list[str]:
     wet = np.nonzero(np.isfinite(e.elevation))[0]
     return [f"  envelope: {what} reached {top[0]:.2f} m at most (x = {top[1]:.4g} m, "
             f"t = {top[2]:.4g} s), wet from x = {e.x[wet[0]] - 0.5 * e.dx:.4g} to "
-            f"{e.x[wet[-1]] + 0.5 * e.dx:.4g} m (slidewave envelope FILE --at X)"]
+            f"{e.x[wet[-1]] + 0.5 * e.dx:.4g} m ({hint})"]
 
 
 def envelope_table(r: Result) -> tuple[list[str], np.ndarray]:
@@ -621,7 +584,7 @@ def _summary(r: Result, a: float | None) -> str:
     crests = _names(r, "crest_names", r.overtopping.shape[1], "crest")
     for k in range(r.overtopping.shape[1]):
         out.append(f"  overtopping past {crests[k]}: {r.overtopping[-1, k]:.4g} m2/m at the end")
-    out.extend(_envelope_lines(r))
+    out.extend(envelope_lines(r.envelope))
     out.extend(_rest_lines(r))
     out.extend(_volume_lines(r))
     out.extend(_deposit_lines(r))

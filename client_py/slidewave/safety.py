@@ -9,7 +9,8 @@ them at once). A level is safe (`judge`) when the water reaches at most
 `max_elevation` on the run-up bank (its still-water level plus the run's maximum
 run-up; None: no limit there), with `--no-overtopping` no water passes any crest
 probe, and with `--gauge-below NAME=Z` no such gauge's highest surface rises above
-Z. Bisection assumes that a level above an unsafe one is unsafe too; the grid (and
+Z, and with `--water-below X1:X2=Z` the water's highest surface over the run (the
+job's envelope) stays at or below Z from X1 to X2. Bisection assumes that a level above an unsafe one is unsafe too; the grid (and
 each round of K levels) shows whether the runs bear that out
 (`SafeLevelSearch.monotone`), and every evaluated level is returned.
 """
@@ -41,6 +42,15 @@ class Evaluation:
     # The highest surface of each gauge given a limit (--gauge-below), m a.s.l.;
     # NaN where the gauge stayed dry.
     gauges: dict[str, float] = field(default_factory=dict)
+    # The highest surface at each place or stretch given a limit
+    # (--water-below, by its "X" or "X1:X2"), m a.s.l.; NaN where dry.
+    water: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """Its fields; a dry reading (NaN) as null, so that --json stays strict JSON."""
+        def readings(d: dict) -> dict:
+            return {k: None if math.isnan(v) else v for k, v in d.items()}
+        return dict(self.__dict__, gauges=readings(self.gauges), water=readings(self.water))
 
 
 @dataclass
@@ -74,8 +84,7 @@ class SafeLevelSearch:
             "rounds": self.rounds, "refined_runs": self.refined_runs,
             "per_round": self.per_round,
             # A dry gauge (NaN) as null: --json stays strict JSON.
-            "evaluations": [dict(e.__dict__, gauges={k: None if math.isnan(v) else v
-                                                     for k, v in e.gauges.items()})
+            "evaluations": [e.to_dict()
                             for e in sorted(self.evaluations, key=lambda e: e.level)],
         }
 
@@ -305,6 +314,61 @@ def gauges_over_limits(maxima: dict[str, float], limits: dict[str, float]) -> li
     """The gauges whose highest surface rose above their limit (a dry gauge,
     NaN, is within it)."""
     return [n for n, z in limits.items() if maxima.get(n, math.nan) > z]
+
+
+def parse_water_limits(specs: list[str] | None,
+                       x_range: tuple[float, float] | None = None) -> dict[str, tuple]:
+    """--water-below X=Z or X1:X2=Z (repeatable) as {"X" or "X1:X2": (x1, x2,
+    Z)}: the water's highest surface over the run (the job's envelope) must
+    stay at or below Z m a.s.l. in the column holding X, or in every column
+    that overlaps [X1, X2]. `x_range`: the site's ground from end to end, which
+    the stretch must lie within."""
+    out: dict[str, tuple] = {}
+    for spec in specs or []:
+        where, sep, value = spec.rpartition("=")
+        if not sep or not where:
+            raise ValueError(f"--water-below {spec}: expected X=Z or X1:X2=Z (a place or a "
+                             "stretch across the section, m, and an elevation, m)")
+        parts = where.split(":")
+        try:
+            xs = [float(v) for v in parts]
+        except ValueError:
+            raise ValueError(f"--water-below {spec}: '{where}' is not X or X1:X2 (m)") from None
+        if len(xs) > 2 or not all(math.isfinite(x) for x in xs):
+            raise ValueError(f"--water-below {spec}: '{where}' is not X or X1:X2 (finite, m)")
+        x1, x2 = (xs[0], xs[0]) if len(xs) == 1 else (min(xs), max(xs))
+        try:
+            z = float(value)
+        except ValueError:
+            raise ValueError(f"--water-below {spec}: '{value}' is not an elevation (m)") from None
+        if not math.isfinite(z):
+            raise ValueError(f"--water-below {spec}: the elevation must be finite (m)")
+        if x_range is not None and (x1 < x_range[0] or x2 > x_range[1]):
+            raise ValueError(f"--water-below {spec}: x must lie on the site's ground, from "
+                             f"{x_range[0]:g} to {x_range[1]:g} m")
+        key = f"{x1:g}" if x1 == x2 else f"{x1:g}:{x2:g}"
+        if key in out:
+            raise ValueError(f"--water-below {spec}: {key} given twice")
+        out[key] = (x1, x2, z)
+    return out
+
+
+def water_maxima(summary, limits: dict[str, tuple]) -> dict[str, float]:
+    """The highest surface (m a.s.l.; NaN: dry) at each place or stretch of
+    `limits` (parse_water_limits), from a finished job's envelope."""
+    if not limits:
+        return {}
+    e = getattr(summary, "envelope", None)
+    if e is None:
+        raise RuntimeError("the job's summary has no envelope (a server before 2026-12-25): "
+                           "--water-below needs a newer server; --gauge-below NAME=Z judges by "
+                           "a gauge placed in the case")
+    return {key: e.highest_between(x1, x2) for key, (x1, x2, _) in limits.items()}
+
+
+def stretch_text(x1: float, x2: float) -> str:
+    """x = 400 m, or x = 400 to 500 m."""
+    return f"x = {x1:g} m" if x1 == x2 else f"x = {x1:g} to {x2:g} m"
 
 
 def reached_elevation(summary, scenario: dict) -> float:

@@ -15,6 +15,74 @@ TERMINAL_STATES = {"SUCCEEDED", "FAILED", "CANCELLED"}
 
 
 @dataclass
+class Envelope:
+    """The highest the water's surface reached over the run (the file's
+    /envelope, since 2026-12-24): per column of width dx from the domain's
+    left end, the highest top (centre + dx/2) of a particle of the site's
+    water (every fluid without a site) with at least two fluid neighbours
+    within 2h, at any probe sample, and the time it was first reached; NaN
+    where the water never was. A jet or a tongue counts (water was there), a
+    droplet thrown clear does not. Taken at the probe samples: a crest that
+    passes a column between two of them is read a little low."""
+
+    x: np.ndarray          # column centres, m
+    elevation: np.ndarray  # m a.s.l. (the case's z); NaN: dry all run
+    time: np.ndarray       # s, when first reached
+    dx: float
+    material: str          # the material it follows ("": every fluid)
+    since: float           # its first sample (> 0: resumed from a file without it)
+    # The run's columns merged into one of these: 1, except in a job summary
+    # of a stretch wetter than 10,000 columns (SurfaceEnvelope.merged).
+    merged: int = 1
+
+    def column(self, x: float) -> int | None:
+        """The index of the column holding x, or None outside them."""
+        k = int(math.floor((x - (self.x[0] - 0.5 * self.dx)) / self.dx)) if len(self.x) else -1
+        return k if 0 <= k < len(self.x) else None
+
+    def at(self, x: float) -> tuple[float, float]:
+        """(elevation, time) at x: its column's; NaN outside the columns or dry."""
+        k = self.column(x)
+        return (math.nan, math.nan) if k is None else (float(self.elevation[k]),
+                                                         float(self.time[k]))
+
+    def highest(self) -> tuple[float, float, float] | None:
+        """(elevation, x, time) of the highest column; None if all dry."""
+        if not np.isfinite(self.elevation).any():
+            return None
+        k = int(np.nanargmax(self.elevation))
+        return float(self.elevation[k]), float(self.x[k]), float(self.time[k])
+
+    def highest_between(self, x1: float, x2: float) -> float:
+        """The highest elevation (m a.s.l.) of the columns that overlap
+        [x1, x2] (x1 = x2: the column holding x); NaN where all of them
+        stayed dry or none lies there."""
+        lo, hi = min(x1, x2), max(x1, x2)
+        half = 0.5 * self.dx
+        sel = (self.x + half > lo) & (self.x - half <= hi)
+        if lo == hi:
+            k = self.column(lo)
+            sel = np.zeros(len(self.x), bool)
+            if k is not None:
+                sel[k] = True
+        vals = self.elevation[sel]
+        return float(np.nanmax(vals)) if np.isfinite(vals).any() else math.nan
+
+    @classmethod
+    def from_pb(cls, e) -> "Envelope":
+        """From a job summary's SurfaceEnvelope (its wet stretch)."""
+        n = len(e.elevation)
+        return cls(e.x_first + e.dx * np.arange(n), np.array(e.elevation, float),
+                   np.array(e.time, float), e.dx, e.material, e.since, max(1, e.merged))
+
+    def to_dict(self) -> dict:
+        return {"x_first": float(self.x[0]) if len(self.x) else None, "dx": self.dx,
+                "elevation": [_json_float(v) for v in self.elevation.tolist()],
+                "time": [_json_float(v) for v in self.time.tolist()],
+                "material": self.material, "since": self.since, "merged": self.merged}
+
+
+@dataclass
 class JobSummary:
     """What a finished (or running) job measured so far."""
 
@@ -53,6 +121,10 @@ class JobSummary:
     # How many particles ground_returns are (one held at the guard's plane
     # counts once per step in ground_returns); 0 from servers before 2026-12-24.
     ground_returned_particles: int = 0
+    # The water's highest surface along the section over the run, its wet
+    # stretch (a finished job's; None while it runs, for a result without one
+    # and from servers before 2026-12-25).
+    envelope: Envelope | None = None
 
     @classmethod
     def from_pb(cls, s) -> "JobSummary":
@@ -63,12 +135,15 @@ class JobSummary:
                    np.array(s.peak_kinetic_energy), np.array(s.at_rest_since),
                    list(s.materials), list(s.runup_names), list(s.gauge_names),
                    list(s.crest_names), np.array(s.runup_still_water_level), s.build,
-                   s.front_towards_negative, s.ground_returned_particles)
+                   s.front_towards_negative, s.ground_returned_particles,
+                   Envelope.from_pb(s.envelope) if s.HasField("envelope") else None)
 
     def to_dict(self) -> dict:
         d = dict(self.__dict__)
         for k, v in d.items():
-            if isinstance(v, np.ndarray):
+            if isinstance(v, Envelope):
+                d[k] = v.to_dict()
+            elif isinstance(v, np.ndarray):
                 d[k] = [_json_float(x) for x in v.tolist()]
             elif isinstance(v, float):
                 d[k] = _json_float(v)

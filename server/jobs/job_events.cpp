@@ -157,6 +157,37 @@ void addRunFields(const v1::JobSummary& run, v1::JobSummary& js) {
   js.set_build(run.build());
 }
 
+void putEnvelope(const ResultFile::Envelope& env, v1::JobSummary& js) {
+  js.clear_envelope();
+  const std::size_t n = env.elevation.size();
+  std::size_t first = n, last = 0;
+  for (std::size_t k = 0; k < n; ++k)
+    if (std::isfinite(env.elevation[k])) {
+      first = std::min(first, k);
+      last = k;
+    }
+  if (first == n || env.x.size() != n || env.time.size() != n) return;
+  const std::size_t wet = last - first + 1;
+  const std::size_t merged = (wet + kEnvelopeColumns - 1) / kEnvelopeColumns;
+  v1::SurfaceEnvelope* out = js.mutable_envelope();
+  out->set_dx(env.dx * static_cast<double>(merged));
+  // The centre of a merged column: the middle of the run's columns it holds.
+  out->set_x_first(env.x[first] + 0.5 * env.dx * static_cast<double>(merged - 1));
+  out->set_material(env.material);
+  out->set_since(env.since);
+  out->set_merged(static_cast<std::int32_t>(merged));
+  for (std::size_t b = first; b <= last; b += merged) {
+    double top = std::numeric_limits<double>::quiet_NaN(), when = top;
+    for (std::size_t k = b; k < std::min(b + merged, last + 1); ++k)
+      if (std::isfinite(env.elevation[k]) && !(env.elevation[k] <= top)) {
+        top = env.elevation[k];
+        when = env.time[k];
+      }
+    out->add_elevation(top);
+    out->add_time(when);
+  }
+}
+
 EventFileWriter::EventFileWriter(const std::string& path, double duration) : duration_(duration) {
   f_ = std::fopen(path.c_str(), "ae");
   if (!f_) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/observer.hpp"
+#include "io/result_file.hpp"
 #include "slidewave/v1/service.pb.h"
 #include "time/simulation.hpp"
 
@@ -36,6 +37,14 @@ void foldSample(const v1::SampleEvent& s, const bool* front_negative, v1::JobSum
 // The probes' names and the run-up probes' still-water levels, where their
 // numbers match the maxima's (a job with no sample yet has none).
 void nameProbes(const v1::Scenario& sc, v1::JobSummary& js);
+
+// The water's highest surface over the run (a result file's envelope) into
+// the job summary (JobSummary.envelope): its wet stretch, from the first to
+// the last column the water reached, with at most kEnvelopeColumns columns
+// (wider stretches merge `merged` neighbouring columns into one: the highest
+// of them and when). Nothing where the envelope is empty or all dry.
+inline constexpr std::size_t kEnvelopeColumns = 10000;
+void putEnvelope(const ResultFile::Envelope& env, v1::JobSummary& js);
 
 // Since when a sampled quantity (a material's kinetic energy) has stayed
 // below `share` of its peak, fed the samples in time order: the time of the

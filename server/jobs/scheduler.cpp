@@ -483,6 +483,7 @@ void Scheduler::runJob(const JobRecord& rec) {
     v1::JobSummary js = rec.summary;
     summarizeSamples(store_, rec, spec.probes.front_negative, js);
     addRunFields(runFields(sum), js);
+    putEnvelope(file->envelope(), js);
     if (opts_.metrics)
       opts_.metrics->jobEnded(
           sum.wall_seconds,
@@ -602,6 +603,17 @@ void Scheduler::requeueAfterDiskTrouble(const std::string& id, const std::string
             which + " (" + what + "); the job resumes from its last checkpoint when it can");
 }
 
+void Scheduler::envelopeOfBatchJob(const std::string& id, v1::JobSummary& js) {
+  // The batch job wrote it into the result file; a file that cannot be read
+  // leaves the summary without it (the job's outcome is the batch job's).
+  try {
+    putEnvelope(ResultFile::readEnvelope(resultPath(id)), js);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "slidewave-server: job %s: no envelope in its summary: %s\n", id.c_str(),
+                 e.what());
+  }
+}
+
 void Scheduler::runOnSlurm(const JobRecord& rec, const Case& spec,
                            const std::atomic<bool>& cancel) {
   v1::Scenario sc = rec.scenario;
@@ -633,6 +645,7 @@ void Scheduler::runOnSlurm(const JobRecord& rec, const Case& spec,
     summarizeSamples(store_, rec, spec.probes.front_negative, js);
     const v1::JobSummary& run = out.run;
     addRunFields(run, js);
+    envelopeOfBatchJob(rec.id, js);
     if (opts_.metrics && run.steps() > 0)
       opts_.metrics->jobEnded(run.wall_seconds(),  // this batch job's particle-steps:
                               run.particle_steps_per_second() * run.wall_seconds(),

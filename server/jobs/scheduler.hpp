@@ -97,6 +97,8 @@ class Scheduler {
   void startFromTheJobItContinues(const JobRecord& rec);
   // spec: the job's translated scenario (its duration, the front's way).
   void runOnSlurm(const JobRecord& rec, const Case& spec, const std::atomic<bool>& cancel);
+  // The envelope a batch job wrote into the job's result file, into `js`.
+  void envelopeOfBatchJob(const std::string& id, v1::JobSummary& js);
   void recordEnd(const std::string& id, v1::JobState state, const std::string& reason,
                  const v1::JobSummary* summary = nullptr);
   static void storeTrouble(const std::string& what);  // logs a failed store write

@@ -547,16 +547,44 @@ void ResultFile::flushSeries() {
   }
   series_rows_ = n;
   if (env_cols_.count > 0) {
+    const Envelope env = envelope();
     h5::Handle e = h5::openOrCreateGroup(file_.get(), "envelope");
-    std::vector<double> x(env_cols_.count);
-    for (std::size_t k = 0; k < x.size(); ++k) x[k] = env_cols_.x0 + (k + 0.5) * env_cols_.dx;
-    h5::write(e.get(), "x", x);
-    h5::write(e.get(), "elevation", env_top_);
-    h5::write(e.get(), "time", env_time_);
-    h5::setAttr(e.get(), "dx", env_cols_.dx);
-    h5::setAttr(e.get(), "material", env_material_);
-    h5::setAttr(e.get(), "since", env_since_);
+    h5::write(e.get(), "x", env.x);
+    h5::write(e.get(), "elevation", env.elevation);
+    h5::write(e.get(), "time", env.time);
+    h5::setAttr(e.get(), "dx", env.dx);
+    h5::setAttr(e.get(), "material", env.material);
+    h5::setAttr(e.get(), "since", env.since);
   }
+}
+
+ResultFile::Envelope ResultFile::envelope() const {
+  Envelope env;
+  if (env_cols_.count == 0) return env;
+  env.x.resize(env_cols_.count);
+  for (std::size_t k = 0; k < env.x.size(); ++k) env.x[k] = env_cols_.x0 + (k + 0.5) * env_cols_.dx;
+  env.elevation = env_top_;
+  env.time = env_time_;
+  env.dx = env_cols_.dx;
+  env.since = env_since_;
+  env.material = env_material_;
+  return env;
+}
+
+ResultFile::Envelope ResultFile::readEnvelope(const std::string& path) {
+  Envelope env;
+  h5::Handle f = h5::openFile(path, false);
+  if (!h5::exists(f.get(), "envelope")) return env;
+  h5::Handle e = h5::openGroup(f.get(), "envelope");
+  env.x = h5::read<double>(e.get(), "x");
+  env.elevation = h5::read<double>(e.get(), "elevation");
+  env.time = h5::read<double>(e.get(), "time");
+  env.dx = h5::attrDouble(e.get(), "dx");
+  env.since = h5::attrDouble(e.get(), "since");
+  env.material = h5::attrString(e.get(), "material");
+  if (env.elevation.size() != env.x.size() || env.time.size() != env.x.size())
+    throw h5::Error(path + ": /envelope's x, elevation and time differ in length");
+  return env;
 }
 
 void ResultFile::onSnapshot(const Snapshot& s) {

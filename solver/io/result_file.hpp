@@ -38,6 +38,20 @@ class ResultFile : public Observer {
   // the file or the attribute is missing.
   static std::string readRootAttribute(const std::string& path, const std::string& name);
 
+  // The water's highest surface per column over the run (/envelope): the
+  // column centres, the highest elevation (NaN: dry all run) and when it was
+  // first reached. Empty (no columns) for a file or a run without one.
+  struct Envelope {
+    std::vector<double> x, elevation, time;
+    double dx = 0.0, since = 0.0;
+    std::string material;
+  };
+  // The file's, as last flushed (at a checkpoint or the end); empty where the
+  // file has none (written before 2026-12-24, sixth session).
+  static Envelope readEnvelope(const std::string& path);
+  // This writer's, up to its latest sample.
+  Envelope envelope() const;
+
   void onSample(const ProbeSample& s) override;
   void onSnapshot(const Snapshot& s) override;
   void onCheckpoint(const Checkpoint& ck) override;

@@ -1462,6 +1462,109 @@ def test_cli_safe_level_by_a_gauge_on_a_still_lake(server, tmp_path):
     assert bad.returncode == 2 and "say what is safe" in bad.stderr
 
 
+def test_safe_level_judges_by_the_water_along_a_stretch_where_asked():
+    # --water-below X=Z or X1:X2=Z: unsafe where the job's envelope (the
+    # water's highest surface per column) rises above Z in the column holding
+    # X, or in any column overlapping [X1, X2]; dry is within it.
+    from types import SimpleNamespace as NS
+
+    from slidewave.safety import Evaluation, parse_water_limits, water_maxima
+    from slidewave.types import Envelope
+
+    assert parse_water_limits(["400:500=850", "380=836.5", "520:450=900"], (0.0, 560.0)) == {
+        "400:500": (400.0, 500.0, 850.0), "380": (380.0, 380.0, 836.5),
+        "450:520": (450.0, 520.0, 900.0)}
+    for bad, why in (("400:500", "expected X=Z or X1:X2=Z"), ("=850", "expected X=Z"),
+                     ("a:b=850", "'a:b' is not X or X1:X2"), ("1:2:3=850", "not X or X1:X2"),
+                     ("400=x", "'x' is not an elevation"), ("400=nan", "must be finite"),
+                     ("inf=850", "finite"),
+                     ("-10:50=850", "x must lie on the site's ground, from 0 to 560 m"),
+                     ("500:600=850", "from 0 to 560 m")):
+        with pytest.raises(ValueError, match=re.escape(why)):
+            parse_water_limits([bad], (0.0, 560.0))
+    with pytest.raises(ValueError, match=re.escape("400:500 given twice")):
+        parse_water_limits(["400:500=850", "500:400=860"], (0.0, 560.0))
+    # Columns of 2 m centred at 401, 403, ...: 10 columns from x = 400 to 420.
+    nan = float("nan")
+    e = Envelope(400.0 + 2.0 * np.arange(10) + 1.0,
+                 np.array([nan, 830, 835, 841, nan, nan, 838, 850.5, nan, nan]),
+                 np.zeros(10), 2.0, "water", 0.0)
+    assert e.highest_between(400.0, 420.0) == 850.5
+    assert e.highest_between(402.0, 407.9) == 841.0   # columns 1, 2 and 3
+    assert e.highest_between(406.0, 406.0) == 841.0   # the column holding 406 m
+    assert e.highest_between(407.999, 412.0) == 841.0  # column 3 overlaps, 4 and 5 dry
+    assert math.isnan(e.highest_between(408.0, 411.9))  # dry columns only
+    assert math.isnan(e.highest_between(430.0, 440.0))  # none there
+    limits = parse_water_limits(["402:407.9=840", "408:411=800", "413=850"])
+    summary = NS(envelope=e)
+    m = water_maxima(summary, limits)
+    assert m["402:407.9"] == 841.0 and math.isnan(m["408:411"]) and m["413"] == 838.0
+    with pytest.raises(RuntimeError, match=re.escape("the job's summary has no envelope")):
+        water_maxima(NS(envelope=None), limits)
+    assert water_maxima(NS(envelope=None), {}) == {}
+    # Strict JSON: a dry reading is null.
+    ev = Evaluation(780.0, 850.0, 0.0, True, water=m)
+    assert json.loads(json.dumps(ev.to_dict(), allow_nan=False))["water"] == {
+        "402:407.9": 841.0, "408:411": None, "413": 838.0}
+    from slidewave.__main__ import _limits_text, _over_text
+    args = NS(max_elevation=None, gauge_limits={}, water_limits=limits, no_overtopping=False)
+    assert _limits_text(args) == ("the water at x = 402 to 407.9 m at or below 840 m, the water "
+                                  "at x = 408 to 411 m at or below 800 m and the water at x = "
+                                  "413 m at or below 850 m")
+    assert _over_text(args, ev) == ["the water at x = 402 to 407.9 m reaches 841.00 m"]
+    assert _limits_text(NS(max_elevation=880.0, gauge_limits=None, gauge_below=None,
+                           water_limits=None, water_below=["400:500=850"],
+                           no_overtopping=False)) == (
+        "the wave at or below 880 m and the water at x = 400 to 500 m at or below 850 m")
+
+
+def test_cli_safe_level_by_the_water_along_a_stretch_of_a_still_lake(server, tmp_path):
+    # No slide, no gauge: the water over x = 3.0-3.4 m stands at the filling
+    # level, so the highest level whose water stays at or below 8.0 m there is
+    # 8.0 m to within the tolerance and a particle. Each job's summary carries
+    # the envelope of its result file, its wet stretch.
+    case = copy.deepcopy(TINY_RESERVOIR)
+    del case["landslides"]
+    case["numerics"]["duration"] = 0.2
+    path = tmp_path / "lake.json"
+    path.write_text(json.dumps(case))
+    common = ["safe-level", str(path), "--between", "7.6:8.4", "--tolerance", "0.05",
+              "--name", "lake-water"]
+    p = cli(server, *common, "--water-below", "3.0:3.4=8.0", "--out", str(tmp_path / "sl"))
+    assert p.returncode == 0, p.stderr + p.stdout
+    assert "with the water at x = 3 to 3.4 m at or below 8 m, to 0.05 m" in p.stdout, p.stdout
+    assert ", water x=3:3.4 7.60 m" in p.stdout, p.stdout
+    r = json.loads(cli(server, *common, "--water-below", "3.0:3.4=8.0", "--json").stdout)
+    assert abs(r["safe_level"] - 8.0) <= 0.05 + 0.05, r["safe_level"]
+    for e in r["evaluations"]:
+        assert e["safe"] == (e["water"]["3:3.4"] <= 8.0)
+        assert abs(e["water"]["3:3.4"] - e["level"]) <= 0.05  # the lake stands at its level
+    rows = list(csv.DictReader(open(tmp_path / "sl" / "safe-level.csv")))
+    assert all(abs(float(x["water x=3:3.4"]) - float(x["water_level"])) <= 0.05 for x in rows)
+    md = (tmp_path / "sl" / "safe-level.md").read_text()
+    assert "- The water's surface at x = 3 to 3.4 m must stay at or below 8 m a.s.l." in md, md
+    assert "| water x=3:3.4 (m) |" in md
+    # The summary's envelope is the result file's, over the stretch it wetted.
+    from slidewave.results import Result
+    c = Client(server.address)
+    job = c.get(r["evaluations"][0]["job"])
+    got = job.summary.envelope
+    assert got is not None and got.merged == 1 and got.material == "water"
+    c.download(job.id, tmp_path / "r.h5")
+    want = Result(tmp_path / "r.h5").envelope
+    wet = np.nonzero(np.isfinite(want.elevation))[0]
+    assert np.allclose(got.x, want.x[wet[0]:wet[-1] + 1], rtol=0, atol=1e-9)
+    assert np.array_equal(got.elevation, want.elevation[wet[0]:wet[-1] + 1], equal_nan=True)
+    st = cli(server, "status", job.id)
+    assert re.search(r"envelope: the water reached 7\.60 m at most .* wet from x = ", st.stdout), \
+        st.stdout
+    # Refused before anything runs: off the ground, and a bad form.
+    bad = cli(server, *common, "--water-below", "9:10=8")
+    assert bad.returncode == 2 and "x must lie on the site's ground, from 0 to 5.6 m" in bad.stderr
+    bad = cli(server, *common, "--water-below", "3.2")
+    assert bad.returncode == 2 and "expected X=Z or X1:X2=Z" in bad.stderr
+
+
 def test_safe_level_vary_answers_for_each_slide_volume(server, tmp_path):
     # --vary slide.volume=...: one search per volume (each its own name, label
     # and files under DIR/<value>/), then a table of the answers; each search

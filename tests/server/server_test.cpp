@@ -21,6 +21,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "io/h5.hpp"
+#include "io/result_file.hpp"
 #include "scenario/scenario.hpp"
 #include "server/job_client.hpp"
 #include "server/server_process.hpp"
@@ -157,6 +158,28 @@ TEST(Server, RunsAJobAndStreamsItsWholeHistory) {
         std::ios::binary);
     const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     ASSERT_EQ(static_cast<std::int64_t>(file.size()), total);
+    // The summary's envelope is the file's, its wet stretch, bit for bit.
+    const ResultFile::Envelope env = ResultFile::readEnvelope(
+        slidewave::testing::tempPath("server-run") + "/jobs/" + job.id() + "/result.h5");
+    ASSERT_TRUE(done.summary().has_envelope());
+    const v1::SurfaceEnvelope& se = done.summary().envelope();
+    std::size_t first = 0;
+    while (first < env.elevation.size() && std::isnan(env.elevation[first])) ++first;
+    ASSERT_LT(first, env.elevation.size());
+    EXPECT_EQ(se.merged(), 1);
+    EXPECT_EQ(se.dx(), env.dx);
+    EXPECT_EQ(se.x_first(), env.x[first]);
+    ASSERT_GE(se.elevation_size(), 5);  // the column 0.1 m wide and more of the tank
+    ASSERT_LE(first + se.elevation_size(), env.elevation.size());
+    for (int k = 0; k < se.elevation_size(); ++k) {
+      const double want = env.elevation[first + k];
+      if (std::isnan(want)) {
+        EXPECT_TRUE(std::isnan(se.elevation(k))) << k;
+      } else {
+        EXPECT_EQ(se.elevation(k), want) << k;
+        EXPECT_EQ(se.time(k), env.time[first + k]) << k;
+      }
+    }
     for (const std::int64_t from : {total / 3, total}) {
       grpc::ClientContext octx;
       dr.set_offset(from);

@@ -152,6 +152,10 @@ void expectSameResult(const v1::JobSummary& got, const v1::JobSummary& ref) {
   for (int k = 0; k < ref.max_gauge_size(); ++k) EXPECT_EQ(got.max_gauge(k), ref.max_gauge(k));
   EXPECT_EQ(got.snapshots(), ref.snapshots());
   EXPECT_EQ(got.fluid_particles(), ref.fluid_particles());
+  // The envelope, read back from the batch job's result file (a local job's
+  // from its writer), the same to the bit.
+  EXPECT_TRUE(got.has_envelope());
+  EXPECT_EQ(got.envelope().SerializeAsString(), ref.envelope().SerializeAsString());
 }
 
 // Follows the job to its end: every event once and in order, SUCCEEDED

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <string>
 
 #include "jobs/job_events.hpp"
@@ -227,6 +228,68 @@ TEST(JobSummary, AMaterialIsAtRestFromTheSampleAfterItsLastAboveOnePercentOfTheP
 
 namespace slidewave::server {
 namespace {
+
+// The envelope in a job summary: the wet stretch of the result's columns,
+// bit for bit, and a stretch wetter than kEnvelopeColumns merged into wider
+// columns holding the highest of theirs and its time.
+TEST(JobSummary, CarriesTheWetStretchOfTheEnvelopeMergedWhereItIsVeryWide) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  ResultFile::Envelope env;
+  env.dx = 2.0;
+  env.material = "water";
+  for (int k = 0; k < 8; ++k) {
+    env.x.push_back(10.0 + 2.0 * k + 1.0);
+    env.time.push_back(0.5 * k);
+  }
+  env.elevation = {nan, nan, 801.0, nan, 803.5, 802.0, nan, nan};
+  v1::JobSummary js;
+  putEnvelope(env, js);
+  ASSERT_TRUE(js.has_envelope());
+  const v1::SurfaceEnvelope& e = js.envelope();
+  EXPECT_EQ(e.dx(), 2.0);
+  EXPECT_EQ(e.merged(), 1);
+  EXPECT_EQ(e.x_first(), 15.0);  // the centre of the first wet column
+  EXPECT_EQ(e.material(), "water");
+  ASSERT_EQ(e.elevation_size(), 4);  // columns 2 to 5, the dry one between kept
+  EXPECT_EQ(e.elevation(0), 801.0);
+  EXPECT_TRUE(std::isnan(e.elevation(1)));
+  EXPECT_EQ(e.elevation(2), 803.5);
+  EXPECT_EQ(e.time(2), 2.0);
+  EXPECT_EQ(e.elevation(3), 802.0);
+
+  // 25,000 wet columns: merged by 3 into 8,334, each the highest of its three.
+  ResultFile::Envelope wide;
+  wide.dx = 0.5;
+  for (int k = 0; k < 25000; ++k) {
+    wide.x.push_back(-100.0 + 0.5 * k + 0.25);
+    wide.elevation.push_back(700.0 + (k % 7));
+    wide.time.push_back(0.001 * k);
+  }
+  putEnvelope(wide, js);
+  const v1::SurfaceEnvelope& m = js.envelope();
+  EXPECT_EQ(m.merged(), 3);
+  EXPECT_EQ(m.dx(), 1.5);
+  EXPECT_EQ(m.x_first(), -100.0 + 0.75);  // the middle of the first three
+  ASSERT_EQ(m.elevation_size(), 8334);
+  for (int b = 0; b < m.elevation_size(); ++b) {
+    double top = -1.0, when = -1.0;
+    for (int k = 3 * b; k < std::min(3 * b + 3, 25000); ++k)
+      if (wide.elevation[k] > top) {
+        top = wide.elevation[k];
+        when = wide.time[k];
+      }
+    ASSERT_EQ(m.elevation(b), top) << b;
+    ASSERT_EQ(m.time(b), when) << b;
+  }
+
+  // All dry, or none: no envelope (the one before is cleared).
+  ResultFile::Envelope dry = env;
+  dry.elevation.assign(8, nan);
+  putEnvelope(dry, js);
+  EXPECT_FALSE(js.has_envelope());
+  putEnvelope(ResultFile::Envelope{}, js);
+  EXPECT_FALSE(js.has_envelope());
+}
 
 // A run's counts reach the job summary (local runs through runFields, batch
 // jobs through their summary line, both through addRunFields): the fluid
