@@ -866,16 +866,19 @@ def cmd_series(args) -> int:
     return _result_command(args, "series", work)
 
 
-def _envelope_curve(r, path: str, marks=(), with_level: bool = False) -> dict:
-    """A result's envelope as plots.envelope_figure draws it: labelled by its
-    scenario's name (and filling level, `with_level`), over its ground."""
-    e, sc = r.envelope, r.scenario
+def _envelope_curve(e, sc: dict, label: str, marks=(), with_level: bool = False) -> dict:
+    """An envelope (a result's, or a job summary's) as plots.envelope_figure
+    draws it: labelled by its scenario's name or `label` (and filling level,
+    `with_level`), over the scenario's ground."""
+    from slidewave.results import site_ground
+
     level = sc.get("site", {}).get("water_level")
-    label = sc.get("name") or Path(path).stem
+    label = sc.get("name") or label
     if with_level and level is not None:
         label += f" at {float(level):g} m"
     return {"label": label, "x": e.x, "elevation": e.elevation, "marks": list(marks),
-            "water_level": None if level is None else float(level), "ground": r.ground(e.x)}
+            "water_level": None if level is None else float(level),
+            "ground": site_ground(sc, e.x)}
 
 
 def cmd_envelope(args) -> int:
@@ -944,7 +947,8 @@ def cmd_envelope(args) -> int:
             write_series_csv(r, args.out, envelope_table(r))
             obj["csv"] = args.out
             lines.append(f"csv  {args.out}")
-        return obj, lines, _envelope_curve(r, path, marks, with_level=True)
+        return obj, lines, _envelope_curve(r.envelope, r.scenario, Path(path).stem, marks,
+                                           with_level=True)
 
     objs, text, curves = [], [], []
     for path in args.files:
@@ -1048,7 +1052,8 @@ def _write_report(path: str, out: Path) -> list[str]:
                                tops=bank_tops(sc))
             figures.append("runup.png")
         if r.envelope is not None:
-            plots.envelope_figure([_envelope_curve(r, path)], out / "envelope.png", title=name)
+            plots.envelope_figure([_envelope_curve(r.envelope, r.scenario, Path(path).stem)],
+                                  out / "envelope.png", title=name)
             figures.append("envelope.png")
         if r.bodies.shape[1]:
             plots.body_figure(r.time, r.bodies, out / "bodies.png", title=name,
@@ -1124,6 +1129,14 @@ def cmd_plot(args) -> int:
         files.append(plots.body_figure(bodies.time, bodies.bodies, out / "bodies.png",
                                        title=f"{job.scenario_name} ({job.id[:8]})",
                                        names=_scenario_names(sc, "bodies", "body")))
+    if job.summary.envelope is not None:  # a finished job's (JobSummary.envelope)
+        e = job.summary.envelope
+        ground_x = [float(p.get("x", 0.0)) for p in sc.get("site", {}).get("ground", [])]
+        if ground_x:  # its wet stretch, drawn across the whole site
+            e = e.padded(min(ground_x), max(ground_x))
+        files.append(plots.envelope_figure(
+            [_envelope_curve(e, sc, job.id[:8])], out / "envelope.png",
+            title=f"{job.scenario_name} ({job.id[:8]}): the highest water surface"))
     n = job.summary.snapshots if job.done else snapshots_in(events)
     picks = sorted({0, n // 3, 2 * n // 3, n - 1}) if n else []
     for i in picks:
@@ -2316,7 +2329,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("job")
     p.add_argument("--out", metavar="FILE", help="default: JOB.h5; a directory gets JOB.h5 in it, "
                    "missing parent directories are made; FILE.xdmf is written beside it")
-    p = add("plot", cmd_plot, "run-up curve, rigid-body trajectories (if any) and four snapshots as PNG files")
+    p = add("plot", cmd_plot, "run-up curve, the highest water surface (a finished job), "
+            "rigid-body trajectories (if any) and four snapshots as PNG files")
     p.add_argument("job")
     p.add_argument("--out", metavar="DIR", help="default: JOB-plots/")
     p.add_argument("--colour", choices=["material", "speed"], default="material")

@@ -71,6 +71,17 @@ class Deposit:
         return self.top[material] - ground
 
 
+def site_ground(scenario: dict, x: np.ndarray) -> np.ndarray | None:
+    """A scenario's ground elevation at x (its site's profile before the
+    event), NaN beyond its ends; None for a case without a site."""
+    pts = scenario.get("site", {}).get("ground", [])
+    if len(pts) < 2:
+        return None
+    gx = np.array([float(p.get("x", 0.0)) for p in pts])
+    gz = np.array([float(p.get("z", 0.0)) for p in pts])
+    return np.interp(x, gx, gz, left=np.nan, right=np.nan)
+
+
 class Result:
     """A slidewave result file, read lazily with h5py."""
 
@@ -196,12 +207,7 @@ class Result:
     def ground(self, x: np.ndarray) -> np.ndarray | None:
         """The site's ground elevation at x (the scenario's profile before the
         event), NaN beyond its ends; None for a case without a site."""
-        pts = self.scenario.get("site", {}).get("ground", [])
-        if len(pts) < 2:
-            return None
-        gx = np.array([float(p.get("x", 0.0)) for p in pts])
-        gz = np.array([float(p.get("z", 0.0)) for p in pts])
-        return np.interp(x, gx, gz, left=np.nan, right=np.nan)
+        return site_ground(self.scenario, x)
 
     def shepard(self, index: int) -> np.ndarray:
         """Per fluid particle of snapshot `index` (in the order of

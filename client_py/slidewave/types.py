@@ -68,6 +68,19 @@ class Envelope:
         vals = self.elevation[sel]
         return float(np.nanmax(vals)) if np.isfinite(vals).any() else math.nan
 
+    def padded(self, x_lo: float, x_hi: float) -> "Envelope":
+        """The same columns, continued dry (NaN) on either side to cover
+        [x_lo, x_hi]: a job summary's wet stretch drawn across its whole site."""
+        if not len(self.x):
+            return self
+        left = max(0, int(math.ceil((self.x[0] - 0.5 * self.dx - x_lo) / self.dx - 1e-9)))
+        right = max(0, int(math.ceil((x_hi - (self.x[-1] + 0.5 * self.dx)) / self.dx - 1e-9)))
+        x = self.x[0] + self.dx * np.arange(-left, len(self.x) + right)
+        pad = (np.full(left, np.nan), np.full(right, np.nan))
+        return Envelope(x, np.concatenate([pad[0], self.elevation, pad[1]]),
+                        np.concatenate([pad[0], self.time, pad[1]]), self.dx, self.material,
+                        self.since, self.merged)
+
     @classmethod
     def from_pb(cls, e) -> "Envelope":
         """From a job summary's SurfaceEnvelope (its wet stretch)."""

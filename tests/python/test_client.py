@@ -541,6 +541,9 @@ def test_cli_submit_watch_status_plot_render(server, tmp_path):
     p = cli(server, "plot", job["id"], "--out", str(tmp_path / "plots"))
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "plots" / "runup.png").stat().st_size > 1000
+    # The summary's envelope over the ground (a finished job's).
+    assert (tmp_path / "plots" / "envelope.png").stat().st_size > 1000
+    assert str(tmp_path / "plots" / "envelope.png") in p.stdout
     p = cli(server, "render", job["id"], "--out", str(tmp_path / "frames"), "--colour", "speed")
     assert p.returncode == 0, p.stderr
     assert len(list((tmp_path / "frames").glob("frame-*.png"))) == job["summary"]["snapshots"]
@@ -1495,6 +1498,12 @@ def test_safe_level_judges_by_the_water_along_a_stretch_where_asked():
     assert e.highest_between(407.999, 412.0) == 841.0  # column 3 overlaps, 4 and 5 dry
     assert math.isnan(e.highest_between(408.0, 411.9))  # dry columns only
     assert math.isnan(e.highest_between(430.0, 440.0))  # none there
+    # Continued dry across a site (slidewave plot JOB draws it so).
+    p = e.padded(395.0, 423.0)
+    assert np.allclose(p.x, 395.0 + 2.0 * np.arange(15)) and p.x[3] == e.x[0]
+    assert np.isnan(p.elevation[:3]).all() and np.isnan(p.elevation[-2:]).all()
+    assert np.array_equal(p.elevation[3:13], e.elevation, equal_nan=True)
+    assert np.array_equal(e.padded(401.0, 410.0).x, e.x)  # already covered
     limits = parse_water_limits(["402:407.9=840", "408:411=800", "413=850"])
     summary = NS(envelope=e)
     m = water_maxima(summary, limits)
