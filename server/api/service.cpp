@@ -308,7 +308,13 @@ grpc::Status SimulationServiceImpl::ListJobs(grpc::ServerContext* ctx,
   const bool more = static_cast<int>(jobs.size()) > size;
   if (more) jobs.resize(size);
   const std::vector<std::string> queue = store_.queueOrder();  // once for the page
-  for (const auto& j : jobs) *out->add_jobs() = jobProto(j, &queue);
+  for (const auto& j : jobs) {
+    v1::Job* job = out->add_jobs();
+    *job = jobProto(j, &queue);
+    // The envelope stays with GetJob (up to 10,000 columns a job): a page of
+    // 500 would otherwise pass gRPC's 4 MB message limit.
+    job->mutable_summary()->clear_envelope();
+  }
   if (more) out->set_next_page_token(std::to_string(jobs.back().order));
   return grpc::Status::OK;
 }

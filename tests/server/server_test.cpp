@@ -171,6 +171,16 @@ TEST(Server, RunsAJobAndStreamsItsWholeHistory) {
     EXPECT_EQ(se.x_first(), env.x[first]);
     ASSERT_GE(se.elevation_size(), 5);  // the column 0.1 m wide and more of the tank
     ASSERT_LE(first + se.elevation_size(), env.elevation.size());
+    {  // ListJobs leaves it out (GetJob has it): a page stays small.
+      grpc::ClientContext lctx;
+      v1::ListJobsRequest lr;
+      v1::ListJobsResponse listed;
+      ASSERT_TRUE(srv.stub().ListJobs(&lctx, lr, &listed).ok());
+      ASSERT_EQ(listed.jobs_size(), 1);
+      EXPECT_EQ(listed.jobs(0).id(), job.id());
+      EXPECT_EQ(listed.jobs(0).summary().steps(), done.summary().steps());
+      EXPECT_FALSE(listed.jobs(0).summary().has_envelope());
+    }
     for (int k = 0; k < se.elevation_size(); ++k) {
       const double want = env.elevation[first + k];
       if (std::isnan(want)) {
