@@ -1305,9 +1305,10 @@ def _sweep_report(sweep_id: str, args, base: dict, names: list[str], rows: list[
         return "-" if v is None else format(v, fmt)
 
     site = any(r["max_elevation"] is not None for r in rows)
+    water = [k for k in rows[0] if k.startswith("water x=")]  # --water-at
     head = names + ["status", "max run-up (m)", "at t (s)"] + (["reaches (m a.s.l.)"] if site
-                                                                 else []) + ["overtopping (m2/m)",
-                                                                             "job"]
+                                                                 else []) + ["overtopping (m2/m)"]
+    head += [f"{k} (m)" for k in water] + ["job"]
     lines = [f"# Sweep {sweep_id}", "",
              _record_case(args, base),
              "- Varied: " + "; ".join(f"`--vary {v}`" for v in args.vary)
@@ -1320,7 +1321,7 @@ def _sweep_report(sweep_id: str, args, base: dict, names: list[str], rows: list[
             r["status"], num(r["max_runup"], ".2f") + (" (top of the bank)" if r["at_bank_top"]
                                                        else ""),
             num(r["max_runup_time"], ".1f")] + ([num(r["max_elevation"], ".2f")] if site else []) + [
-            num(r["overtopping"], ".3g"), f"`{r['job']}`"]
+            num(r["overtopping"], ".3g")] + [num(r[k], ".2f") for k in water] + [f"`{r['job']}`"]
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "![run-up against the varied parameter](sweep.png)", ""]
     if any(r["at_bank_top"] for r in rows):
@@ -1348,6 +1349,12 @@ def cmd_sweep(args) -> int:
         raise ValueError(f"--vary: the values make {runs} runs, at most {MAX_VARY_VALUES} in one "
                          "sweep (split it; each part under its own --name)")
     grid = list(itertools.product(*[vals for _, vals in varied]))
+    from slidewave.safety import parse_water_places
+
+    ground_x = [float(p["x"]) for p in base.get("site", {}).get("ground", [])]
+    if args.water_at and not ground_x:
+        raise ValueError(f"--water-at: {args.case} has no site (site.ground) to read the water on")
+    places = parse_water_places(args.water_at, (min(ground_x), max(ground_x)) if ground_x else None)
     c = _client(args)
     sweep_id = args.name or f"sweep-{uuid.uuid4().hex[:8]}"
     out = Path(args.out or sweep_id)
@@ -1479,9 +1486,11 @@ def cmd_sweep(args) -> int:
     bar.update_to(sum(done_t.values()))
     bar.close()
 
-    from slidewave.safety import bank_tops, gauge_maxima, over_the_top, reached_elevation
+    from slidewave.safety import (bank_tops, gauge_maxima, over_the_top, reached_elevation,
+                                  water_maxima)
 
     rows = []
+    no_envelope = []  # runs whose summary has none (an older server): their water columns empty
     gauge_names = _scenario_names(base.get("probes", {}), "gauges", "gauge")
     for combo, jid, _ in jobs:
         job = finals.get(jid)
@@ -1513,6 +1522,16 @@ def cmd_sweep(args) -> int:
                    else dict.fromkeys(gauge_names, math.nan))
         for g in gauge_names:
             row[f"gauge {g}"] = None if math.isnan(highest[g]) else highest[g]
+        # The water's highest surface at each --water-at place (the job's
+        # envelope; empty where dry), as safe-level --water-below judges it.
+        water = dict.fromkeys(places, math.nan)
+        if places and s is not None and s.steps:
+            if s.envelope is None:
+                no_envelope.append(jid)
+            else:
+                water = water_maxima(s, places)
+        for key in places:
+            row[f"water x={key}"] = None if math.isnan(water[key]) else water[key]
         rows.append(row)
     table = out / "sweep.csv"
     with open(table, "w", newline="") as f:
@@ -1547,6 +1566,10 @@ def cmd_sweep(args) -> int:
         print(f"table {table}\nplot  {figure}\nreport {report}")
     for jid, e in errors:
         print(f"slidewave: job {jid}: {e}", file=sys.stderr)
+    if no_envelope:
+        print(f"slidewave: {len(no_envelope)} run{'s' if len(no_envelope) > 1 else ''} came back "
+              "without an envelope (a server before 2026-12-25): their --water-at columns are "
+              "empty", file=sys.stderr)
     ok = all(r["status"] == "SUCCEEDED" for r in rows) and not errors
     return EXIT_OK if ok else EXIT_JOB_FAILED
 
@@ -2344,6 +2367,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vary", action="append", required=True, metavar="NAME=A:B:STEP|V1,V2",
                    help="a parameter and its values, e.g. water_level=780:800:5; repeatable")
     p.add_argument("--out", metavar="DIR", help="for sweep.csv and sweep.png (default: the sweep id)")
+    p.add_argument("--water-at", action="append", metavar="X1:X2",
+                   help="a column 'water x=X1:X2' in sweep.csv and sweep.md: the highest the "
+                        "water's surface reached over the run anywhere from x = X1 to X2 (X: in "
+                        "the column holding X), from the job's envelope; empty where dry "
+                        "(repeatable; a site case)")
     p.add_argument("--name", help="sweep id, also the jobs' 'sweep' label; rerunning with the "
                                   "same id reuses the runs that ended and finishes the "
                                   "cancelled ones (default: random)")

@@ -316,6 +316,42 @@ def gauges_over_limits(maxima: dict[str, float], limits: dict[str, float]) -> li
     return [n for n, z in limits.items() if maxima.get(n, math.nan) > z]
 
 
+def parse_place(where: str, spec: str, flag: str,
+                x_range: tuple[float, float] | None = None) -> tuple[float, float]:
+    """A place X or a stretch X1:X2 across the section (m) as (x1, x2), x1 <=
+    x2; ValueError naming `flag` and `spec` where it is not one, or lies off
+    the site's ground (`x_range`, its ends)."""
+    try:
+        xs = [float(v) for v in where.split(":")]
+    except ValueError:
+        raise ValueError(f"{flag} {spec}: '{where}' is not X or X1:X2 (m)") from None
+    if len(xs) > 2 or not all(math.isfinite(x) for x in xs):
+        raise ValueError(f"{flag} {spec}: '{where}' is not X or X1:X2 (finite, m)")
+    x1, x2 = (xs[0], xs[0]) if len(xs) == 1 else (min(xs), max(xs))
+    if x_range is not None and (x1 < x_range[0] or x2 > x_range[1]):
+        raise ValueError(f"{flag} {spec}: x must lie on the site's ground, from "
+                         f"{x_range[0]:g} to {x_range[1]:g} m")
+    return x1, x2
+
+
+def place_key(x1: float, x2: float) -> str:
+    """"400" or "400:500": how a place names its column ("water x=400:500")."""
+    return f"{x1:g}" if x1 == x2 else f"{x1:g}:{x2:g}"
+
+
+def parse_water_places(specs: list[str] | None,
+                       x_range: tuple[float, float] | None = None) -> dict[str, tuple]:
+    """sweep --water-at X or X1:X2 (repeatable) as {key: (x1, x2)} (place_key)."""
+    out: dict[str, tuple] = {}
+    for spec in specs or []:
+        x1, x2 = parse_place(spec, spec, "--water-at", x_range)
+        key = place_key(x1, x2)
+        if key in out:
+            raise ValueError(f"--water-at {spec}: {key} given twice")
+        out[key] = (x1, x2)
+    return out
+
+
 def parse_water_limits(specs: list[str] | None,
                        x_range: tuple[float, float] | None = None) -> dict[str, tuple]:
     """--water-below X=Z or X1:X2=Z (repeatable) as {"X" or "X1:X2": (x1, x2,
@@ -329,24 +365,14 @@ def parse_water_limits(specs: list[str] | None,
         if not sep or not where:
             raise ValueError(f"--water-below {spec}: expected X=Z or X1:X2=Z (a place or a "
                              "stretch across the section, m, and an elevation, m)")
-        parts = where.split(":")
-        try:
-            xs = [float(v) for v in parts]
-        except ValueError:
-            raise ValueError(f"--water-below {spec}: '{where}' is not X or X1:X2 (m)") from None
-        if len(xs) > 2 or not all(math.isfinite(x) for x in xs):
-            raise ValueError(f"--water-below {spec}: '{where}' is not X or X1:X2 (finite, m)")
-        x1, x2 = (xs[0], xs[0]) if len(xs) == 1 else (min(xs), max(xs))
+        x1, x2 = parse_place(where, spec, "--water-below", x_range)
         try:
             z = float(value)
         except ValueError:
             raise ValueError(f"--water-below {spec}: '{value}' is not an elevation (m)") from None
         if not math.isfinite(z):
             raise ValueError(f"--water-below {spec}: the elevation must be finite (m)")
-        if x_range is not None and (x1 < x_range[0] or x2 > x_range[1]):
-            raise ValueError(f"--water-below {spec}: x must lie on the site's ground, from "
-                             f"{x_range[0]:g} to {x_range[1]:g} m")
-        key = f"{x1:g}" if x1 == x2 else f"{x1:g}:{x2:g}"
+        key = place_key(x1, x2)
         if key in out:
             raise ValueError(f"--water-below {spec}: {key} given twice")
         out[key] = (x1, x2, z)
@@ -355,7 +381,8 @@ def parse_water_limits(specs: list[str] | None,
 
 def water_maxima(summary, limits: dict[str, tuple]) -> dict[str, float]:
     """The highest surface (m a.s.l.; NaN: dry) at each place or stretch of
-    `limits` (parse_water_limits), from a finished job's envelope."""
+    `limits` (parse_water_limits, or parse_water_places), from a finished
+    job's envelope."""
     if not limits:
         return {}
     e = getattr(summary, "envelope", None)
@@ -363,7 +390,7 @@ def water_maxima(summary, limits: dict[str, tuple]) -> dict[str, float]:
         raise RuntimeError("the job's summary has no envelope (a server before 2026-12-25): "
                            "--water-below needs a newer server; --gauge-below NAME=Z judges by "
                            "a gauge placed in the case")
-    return {key: e.highest_between(x1, x2) for key, (x1, x2, _) in limits.items()}
+    return {key: e.highest_between(place[0], place[1]) for key, place in limits.items()}
 
 
 def stretch_text(x1: float, x2: float) -> str:

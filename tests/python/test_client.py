@@ -777,7 +777,8 @@ def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     with_gauge["probes"]["gauges"] = [{"name": "shore", "x": 3.8}]
     case.write_text(json.dumps(with_gauge))
     p = cli(server, "sweep", str(case), "--vary", "water_level=7.80,7.95",
-            "--vary", "slide.volume=0.5,0.6", "--out", str(tmp_path / "sw"))
+            "--vary", "slide.volume=0.5,0.6", "--water-at", "3.4:5.6", "--water-at", "3.8",
+            "--out", str(tmp_path / "sw"))
     assert p.returncode == 0, p.stderr + p.stdout
     rows = list(csv.DictReader(open(tmp_path / "sw" / "sweep.csv")))
     assert len(rows) == 4
@@ -793,6 +794,12 @@ def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
         # shore of the lake, at or above its filling level.
         assert float(r["gauge shore"]) >= float(r["water_level"]) - 0.025, r
         assert float(r["gauge shore"]) <= float(r["max_elevation"]) + 0.05, r
+        # --water-at: the job's envelope over the opposite bank is at least the
+        # run-up's elevation (the same particles, read over every column of the
+        # bank), and at the gauge's x within dx/2 of the gauge's reading (the
+        # kernel's surface against the top of the highest particle).
+        assert float(r["water x=3.4:5.6"]) >= float(r["max_elevation"]) - 1e-9, r
+        assert abs(float(r["water x=3.8"]) - float(r["gauge shore"])) <= 0.025 + 1e-9, r
     assert "reaches" in p.stdout
     # Which run-ups reached the top of the opposite bank (8.8 m: capped there), by
     # the rule of safety.over_the_top, in the table and starred in the text.
@@ -812,6 +819,12 @@ def test_cli_sweep_writes_its_table_and_plot(server, tmp_path):
     for r in rows:
         line = [ln for ln in table if r["job"] in ln][0]
         assert f"| {float(r['max_elevation']):.2f} |" in line, line
+        assert f"| {float(r['water x=3.4:5.6']):.2f} | {float(r['water x=3.8']):.2f} | `" in line
+    assert "| water x=3.4:5.6 (m) | water x=3.8 (m) | job |" in md, md
+    # Refused before anything is submitted: off the ground; a case without a site.
+    bad = cli(server, "sweep", str(case), "--vary", "water_level=7.8", "--water-at", "6:7")
+    assert bad.returncode == 2 and "--water-at 6:7: x must lie on the site's ground, from 0 to " \
+        "5.6 m" in bad.stderr, bad.stderr
     assert "![run-up against the varied parameter](sweep.png)" in md
     assert "Computed by slidewave-server 0." in md
 
