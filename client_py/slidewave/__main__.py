@@ -870,15 +870,22 @@ def _envelope_curve(e, sc: dict, label: str, marks=(), with_level: bool = False)
     """An envelope (a result's, or a job summary's) as plots.envelope_figure
     draws it: labelled by its scenario's name or `label` (and filling level,
     `with_level`), over the scenario's ground."""
+    import numpy as np
+
     from slidewave.results import site_ground
 
     level = sc.get("site", {}).get("water_level")
     label = sc.get("name") or label
     if with_level and level is not None:
         label += f" at {float(level):g} m"
+    dams = []  # crest probes with an elevation: a dam the builder raised from the ground
+    for c in sc.get("probes", {}).get("crests", []):
+        foot = site_ground(sc, np.array([float(c.get("x", 0.0))]))
+        if c.get("elevation") is not None and foot is not None and np.isfinite(foot[0]):
+            dams.append((float(c.get("x", 0.0)), float(foot[0]), float(c["elevation"])))
     return {"label": label, "x": e.x, "elevation": e.elevation, "marks": list(marks),
             "water_level": None if level is None else float(level),
-            "ground": site_ground(sc, e.x)}
+            "ground": site_ground(sc, e.x), "dams": dams}
 
 
 def cmd_envelope(args) -> int:

@@ -272,9 +272,9 @@ def site_figure(case: dict, path: str | Path, title: str = "") -> Path:
 def envelope_figure(curves: list[dict], path: str | Path, title: str = "") -> Path:
     """The water's highest surface along the section (Result.envelope), one
     curve per result (dict: label, x, elevation, and optionally water_level,
-    marks [(x, elevation)] read with --at, ground at x), over the ground
-    before the event of the first that has one; each still-water level
-    dashed in its curve's colour."""
+    marks [(x, elevation)] read with --at, ground at x, dams [(x, foot,
+    crest)]), over the ground before the event (and its dams) of the first
+    that has one; each still-water level dashed in its curve's colour."""
     fig, ax = plt.subplots(figsize=(9, 4), dpi=110)
     ground = next((c for c in curves if c.get("ground") is not None), None)
     if ground is not None:
@@ -283,6 +283,9 @@ def envelope_figure(curves: list[dict], path: str | Path, title: str = "") -> Pa
         ax.fill_between(x[ok], g[ok], np.nanmin(g) - 0.05 * np.ptp(g[ok]), color="0.8",
                         label="ground before the event")
         ax.plot(x[ok], g[ok], color="0.35", lw=1.0)
+        for k, (dx_, z0, z1) in enumerate(ground.get("dams", [])):  # crests with an elevation
+            ax.plot([dx_, dx_], [z0, z1], color="0.3", lw=4,
+                    label=f"dam crest {z1:g} m" if k == 0 else None)
     colours = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"]
     for k, c in enumerate(curves):
         colour = colours[k % len(colours)]
