@@ -272,26 +272,40 @@ def judge(elevation: float, overtopping: float, run_up: float, top: float | None
     return safe, capped_at, undecided
 
 
+def _limit_parts(spec: str, flag: str, expected: str) -> tuple[str, str]:
+    """A limit WHERE=Z split at its last "=" (a gauge's name may hold one),
+    else a ValueError naming `flag`, `spec` and the form `expected`."""
+    where, sep, value = spec.rpartition("=")
+    if not sep or not where:
+        raise ValueError(f"{flag} {spec}: expected {expected}")
+    return where, value
+
+
+def _elevation(value: str, spec: str, flag: str) -> float:
+    """The Z of a limit NAME=Z or X=Z: a finite elevation (m), else a
+    ValueError naming `flag` and `spec`."""
+    try:
+        z = float(value)
+    except ValueError:
+        raise ValueError(f"{flag} {spec}: '{value}' is not an elevation (m)") from None
+    if not math.isfinite(z):
+        raise ValueError(f"{flag} {spec}: the elevation must be finite (m)")
+    return z
+
+
 def parse_gauge_limits(specs: list[str] | None, names: list[str]) -> dict[str, float]:
     """--gauge-below NAME=Z (repeatable) as {NAME: Z}: the gauge's highest
     surface must stay at or below Z m a.s.l. NAME one of the scenario's gauges
     (`names`, as the server names them: "gauge<i>" if unnamed)."""
     out: dict[str, float] = {}
     for spec in specs or []:
-        name, sep, value = spec.partition("=")
-        if not sep or not name:
-            raise ValueError(f"--gauge-below {spec}: expected NAME=Z (a gauge's name and an "
-                             "elevation, m)")
+        name, value = _limit_parts(spec, "--gauge-below",
+                                   "NAME=Z (a gauge's name and an elevation, m)")
         if name not in names:
             known = ", ".join(names) if names else "none: the case has no probes.gauges"
             raise ValueError(f"--gauge-below {spec}: no gauge '{name}' in the case (its gauges: "
                              f"{known})")
-        try:
-            z = float(value)
-        except ValueError:
-            raise ValueError(f"--gauge-below {spec}: '{value}' is not an elevation (m)") from None
-        if not math.isfinite(z):
-            raise ValueError(f"--gauge-below {spec}: the elevation must be finite (m)")
+        z = _elevation(value, spec, "--gauge-below")
         if name in out:
             raise ValueError(f"--gauge-below {spec}: gauge '{name}' given twice")
         out[name] = z
@@ -361,17 +375,10 @@ def parse_water_limits(specs: list[str] | None,
     the stretch must lie within."""
     out: dict[str, tuple] = {}
     for spec in specs or []:
-        where, sep, value = spec.rpartition("=")
-        if not sep or not where:
-            raise ValueError(f"--water-below {spec}: expected X=Z or X1:X2=Z (a place or a "
-                             "stretch across the section, m, and an elevation, m)")
+        where, value = _limit_parts(spec, "--water-below", "X=Z or X1:X2=Z (a place or a "
+                                    "stretch across the section, m, and an elevation, m)")
         x1, x2 = parse_place(where, spec, "--water-below", x_range)
-        try:
-            z = float(value)
-        except ValueError:
-            raise ValueError(f"--water-below {spec}: '{value}' is not an elevation (m)") from None
-        if not math.isfinite(z):
-            raise ValueError(f"--water-below {spec}: the elevation must be finite (m)")
+        z = _elevation(value, spec, "--water-below")
         key = place_key(x1, x2)
         if key in out:
             raise ValueError(f"--water-below {spec}: {key} given twice")

@@ -1444,30 +1444,48 @@ def test_safe_level_judges_by_a_gauge_where_asked():
                            no_overtopping=False)) == "gauge road at or below 805 m"
 
 
+def _still_lake_search(tmp_path, name: str, gauges: list | None = None) -> list[str]:
+    """safe-level's arguments for TINY_RESERVOIR without its slide (a lake at
+    rest for 0.2 s, with `gauges`), searched over 7.6-8.4 m to 0.05 m."""
+    case = copy.deepcopy(TINY_RESERVOIR)
+    del case["landslides"]
+    case["numerics"]["duration"] = 0.2
+    if gauges:
+        case["probes"]["gauges"] = gauges
+    path = tmp_path / "lake.json"
+    path.write_text(json.dumps(case))
+    return ["safe-level", str(path), "--between", "7.6:8.4", "--tolerance", "0.05", "--name", name]
+
+
+def _expect_the_still_lakes_answer(server, tmp_path, common, limit, reading, column) -> dict:
+    """The still lake's search (_still_lake_search) against 8.0 m by `limit`
+    (a flag and its value): the answer is 8.0 m to within the tolerance and a
+    particle (dx = 0.05 m), and every run reads the lake at its filling level
+    (`reading` of its --json evaluation, `column` of the safe-level.csv its run
+    with --out DIR/sl wrote) and is safe where that is at or below 8.0 m.
+    Returns the --json result."""
+    r = json.loads(cli(server, *common, *limit, "--json").stdout)
+    assert abs(r["safe_level"] - 8.0) <= 0.05 + 0.05, r["safe_level"]
+    for e in r["evaluations"]:
+        assert e["safe"] == (reading(e) <= 8.0)
+        assert abs(reading(e) - e["level"]) <= 0.05  # the lake stands at its level
+    rows = list(csv.DictReader(open(tmp_path / "sl" / "safe-level.csv")))
+    assert all(abs(float(x[column]) - float(x["water_level"])) <= 0.05 for x in rows)
+    return r
+
+
 def test_cli_safe_level_by_a_gauge_on_a_still_lake(server, tmp_path):
     # No slide: the gauge in the lake reads the filling level, so the highest
     # level whose lake stays at or below 8.0 m there is 8.0 m to within the
     # tolerance and a particle, with no limit on the run-up bank.
-    case = copy.deepcopy(TINY_RESERVOIR)
-    del case["landslides"]
-    case["numerics"]["duration"] = 0.2
-    case["probes"]["gauges"] = [{"name": "lake", "x": 3.2}]
-    path = tmp_path / "lake.json"
-    path.write_text(json.dumps(case))
-    common = ["safe-level", str(path), "--between", "7.6:8.4", "--tolerance", "0.05",
-              "--name", "lake-gauge"]
+    common = _still_lake_search(tmp_path, "lake-gauge", [{"name": "lake", "x": 3.2}])
     p = cli(server, *common, "--gauge-below", "lake=8.0", "--out", str(tmp_path / "sl"))
     assert p.returncode == 0, p.stderr + p.stdout
     assert "with gauge lake at or below 8 m, to 0.05 m" in p.stdout, p.stdout
     assert ", gauge lake 7.6" in p.stdout, p.stdout  # each run's reading
-    r = json.loads(cli(server, *common, "--gauge-below", "lake=8.0", "--json").stdout)
-    assert abs(r["safe_level"] - 8.0) <= 0.05 + 0.05, r["safe_level"]
+    r = _expect_the_still_lakes_answer(server, tmp_path, common, ["--gauge-below", "lake=8.0"],
+                                       lambda e: e["gauges"]["lake"], "gauge lake")
     assert r["max_elevation"] is None
-    for e in r["evaluations"]:
-        assert e["safe"] == (e["gauges"]["lake"] <= 8.0)
-        assert abs(e["gauges"]["lake"] - e["level"]) <= 0.05  # the lake stands at its level
-    rows = list(csv.DictReader(open(tmp_path / "sl" / "safe-level.csv")))
-    assert all(abs(float(x["gauge lake"]) - float(x["water_level"])) <= 0.05 for x in rows)
     md = (tmp_path / "sl" / "safe-level.md").read_text()
     assert "- The water's surface at gauge lake must stay at or below 8 m a.s.l.\n" in md, md
     assert "| gauge lake (m) |" in md and "The wave must stay" not in md
@@ -1545,24 +1563,13 @@ def test_cli_safe_level_by_the_water_along_a_stretch_of_a_still_lake(server, tmp
     # level, so the highest level whose water stays at or below 8.0 m there is
     # 8.0 m to within the tolerance and a particle. Each job's summary carries
     # the envelope of its result file, its wet stretch.
-    case = copy.deepcopy(TINY_RESERVOIR)
-    del case["landslides"]
-    case["numerics"]["duration"] = 0.2
-    path = tmp_path / "lake.json"
-    path.write_text(json.dumps(case))
-    common = ["safe-level", str(path), "--between", "7.6:8.4", "--tolerance", "0.05",
-              "--name", "lake-water"]
+    common = _still_lake_search(tmp_path, "lake-water")
     p = cli(server, *common, "--water-below", "3.0:3.4=8.0", "--out", str(tmp_path / "sl"))
     assert p.returncode == 0, p.stderr + p.stdout
     assert "with the water at x = 3 to 3.4 m at or below 8 m, to 0.05 m" in p.stdout, p.stdout
     assert ", water x=3:3.4 7.60 m" in p.stdout, p.stdout
-    r = json.loads(cli(server, *common, "--water-below", "3.0:3.4=8.0", "--json").stdout)
-    assert abs(r["safe_level"] - 8.0) <= 0.05 + 0.05, r["safe_level"]
-    for e in r["evaluations"]:
-        assert e["safe"] == (e["water"]["3:3.4"] <= 8.0)
-        assert abs(e["water"]["3:3.4"] - e["level"]) <= 0.05  # the lake stands at its level
-    rows = list(csv.DictReader(open(tmp_path / "sl" / "safe-level.csv")))
-    assert all(abs(float(x["water x=3:3.4"]) - float(x["water_level"])) <= 0.05 for x in rows)
+    r = _expect_the_still_lakes_answer(server, tmp_path, common, ["--water-below", "3.0:3.4=8.0"],
+                                       lambda e: e["water"]["3:3.4"], "water x=3:3.4")
     md = (tmp_path / "sl" / "safe-level.md").read_text()
     assert "- The water's surface at x = 3 to 3.4 m must stay at or below 8 m a.s.l." in md, md
     assert "| water x=3:3.4 (m) |" in md
