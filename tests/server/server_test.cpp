@@ -822,6 +822,11 @@ TEST(Server, AServerKilledWhileWritingACheckpointStillGetsTheJobRight) {
   ASSERT_EQ(cut.summary().max_gauge_size(), ref.summary().max_gauge_size());
   for (int k = 0; k < ref.summary().max_gauge_size(); ++k)
     EXPECT_EQ(cut.summary().max_gauge(k), ref.summary().max_gauge(k));
+  // The envelope goes on from the checkpoint's: the uninterrupted run's, to the bit.
+  ASSERT_TRUE(cut.summary().has_envelope());
+  EXPECT_EQ(cut.summary().envelope().since(), 0.0);
+  EXPECT_EQ(cut.summary().envelope().SerializeAsString(),
+            ref.summary().envelope().SerializeAsString());
 }
 
 // continue_job: a finished job is run on to a longer duration by a new job,
@@ -867,6 +872,19 @@ void expectTheAnswerOfAStraightRun(ServerProcess& srv, const v1::Job& done,
   ASSERT_EQ(done.summary().peak_kinetic_energy_size(), 1);
   EXPECT_NEAR(done.summary().peak_kinetic_energy(0), ref.summary().peak_kinetic_energy(0),
               1e-6 * ref.summary().peak_kinetic_energy(0));
+  // The envelope of the whole run, the first job's part included: the same
+  // wet stretch, each column within 1e-3 dx.
+  ASSERT_TRUE(done.summary().has_envelope());
+  const v1::SurfaceEnvelope &de = done.summary().envelope(), &re = ref.summary().envelope();
+  EXPECT_EQ(de.x_first(), re.x_first());
+  ASSERT_EQ(de.elevation_size(), re.elevation_size());
+  for (int k = 0; k < re.elevation_size(); ++k) {
+    if (std::isnan(re.elevation(k))) {
+      EXPECT_TRUE(std::isnan(de.elevation(k))) << k;
+    } else {
+      EXPECT_NEAR(de.elevation(k), re.elevation(k), 1e-3 * dx) << k;
+    }
+  }
 }
 
 // A continuation is checked against the limits as it will run: with the
