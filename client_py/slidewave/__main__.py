@@ -2206,7 +2206,8 @@ def _safe_level(args) -> int:
         else:
             print(f"highest safe water level: {r.safe_level:.3f} m "
                   f"(unsafe at {r.unsafe_level:.3f} m; {len(r.evaluations)} runs"
-                  + (f", {r.rounds} rounds after the first pass" if r.per_round > 1 else "")
+                  + (f", {r.rounds} round{'s' if r.rounds != 1 else ''} after the first pass"
+                     if r.per_round > 1 else "")
                   + ")")
         thin = [e for e in r.evaluations if 0 < e.overtopping_particles < FEW_PARTICLES]
         if thin:
