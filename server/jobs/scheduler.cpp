@@ -606,6 +606,8 @@ void Scheduler::requeueAfterDiskTrouble(const std::string& id, const std::string
 void Scheduler::envelopeOfBatchJob(const std::string& id, v1::JobSummary& js) {
   // The batch job wrote it into the result file; a file that cannot be read
   // leaves the summary without it (the job's outcome is the batch job's).
+  std::error_code ec;
+  if (!std::filesystem::exists(resultPath(id), ec)) return;  // it never wrote one
   try {
     putEnvelope(ResultFile::readEnvelope(resultPath(id)), js);
   } catch (const std::exception& e) {
