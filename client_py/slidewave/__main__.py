@@ -25,7 +25,7 @@
   slidewave summary RESULT.h5                                  summarise a result file
   slidewave xdmf RESULT.h5                                     its XDMF for ParaView (after a rename)
   slidewave series RESULT.h5 [--out FILE.csv]                  its probe time series as CSV
-  slidewave envelope RESULT.h5 [B.h5 ...] [--at X] [--plot F.png]  the highest water at any x
+  slidewave envelope RESULT.h5|JOB [B.h5 ...] [--at X] [--plot F.png]  the highest water at any x
   slidewave report RESULT.h5 --out DIR                         the run as a record for the file
   slidewave impulse --speed 58 --thickness 12 --volume 2.2e5 --width 100 --depth 80 --angle 40 --density 1700
                                                                Heller & Hager's empirical wave (no server)
@@ -47,6 +47,7 @@ import itertools
 import json
 import math
 import os
+import re
 import sys
 import threading
 import time
@@ -888,11 +889,44 @@ def _envelope_curve(e, sc: dict, label: str, marks=(), with_level: bool = False)
             "ground": site_ground(sc, e.x), "dams": dams}
 
 
+class _JobEnvelope:
+    """A finished job's envelope (JobSummary.envelope, its wet stretch
+    continued dry across the site) read as `slidewave envelope` reads a
+    result file's: .envelope, .scenario, .ground(x)."""
+
+    def __init__(self, client, job_id: str):
+        job, self.scenario = client.with_scenario(job_id)
+        e = job.summary.envelope
+        if e is None:
+            raise ValueError(f"job {job_id} ({job.state}) has no envelope in its summary: "
+                             + ("it has not finished" if job.state in ("QUEUED", "RUNNING") else
+                                "a server before 2026-12-25, or a result written before "
+                                "2026-12-24; slidewave download JOB, then slidewave envelope "
+                                "FILE"))
+        ground_x = [float(p.get("x", 0.0)) for p in self.scenario.get("site", {}).get("ground", [])]
+        self.envelope = e.padded(min(ground_x), max(ground_x)) if ground_x else e
+
+    def ground(self, x):
+        from slidewave.results import site_ground
+
+        return site_ground(self.scenario, x)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+JOB_ID = re.compile(r"j[0-9a-f]{16}")  # the server's job ids (service.cpp, newJobId)
+
+
 def cmd_envelope(args) -> int:
     """The water's highest surface along the section (Result.envelope) of one
-    result or several (the same site at other fillings, other slides): per
-    result its highest column and wet stretch and the reading at each --at X
-    (with the ground's elevation and the water's depth over it for a site);
+    result or several (the same site at other fillings, other slides), each a
+    result file or a finished job (its summary's envelope, from the server):
+    per result its highest column and wet stretch and the reading at each --at
+    X (with the ground's elevation and the water's depth over it for a site);
     --out a CSV of every column (one result), --plot a figure of them all."""
     import numpy as np
 
@@ -958,9 +992,15 @@ def cmd_envelope(args) -> int:
                                            with_level=True)
 
     objs, text, curves = [], [], []
+    client = None
     for path in args.files:
         try:
-            with Result(path) as r:
+            if not Path(path).exists() and JOB_ID.fullmatch(path):
+                client = client or _client(args)
+                source = _JobEnvelope(client, path)
+            else:
+                source = Result(path)
+            with source as r:
                 obj, lines, curve = one(path, r)
         except (OSError, KeyError, ValueError) as e:
             print(f"slidewave envelope: {path}: {e}", file=sys.stderr)
@@ -2480,9 +2520,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "any, four snapshots, and DIR/scenario.json, the case that runs it again.")
     p.add_argument("--out", required=True, metavar="DIR", help="the report's directory")
     p = sub.add_parser(
-        "envelope", help="the highest the water's surface reached along the section, at any x, "
-        "of one result or several (no server)",
-        description="Reads result files' envelopes: per column of width dx, the highest top of "
+        "envelope", parents=[common], help="the highest the water's surface reached along the "
+        "section, at any x, of one result or several (a file: no server) or of finished jobs",
+        description="Reads result files' envelopes (or a finished job's, JOB for RESULT.h5: its "
+                    "summary's, from the server): per column of width dx, the highest top of "
                     "a particle of the site's water (every fluid without a site) with at least "
                     "two fluid neighbours, at any probe sample, and when it was first reached. "
                     "Prints each result's highest column and wet stretch, and with --at X the "
@@ -2490,9 +2531,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "depth over it (a road, a house, the dam's crest: any point, after the run). "
                     "Several results (the same site at other fillings) are compared in one "
                     "--plot. Results written before 2026-12-24 have no envelope (exit 2).")
-    p.add_argument("files", nargs="+", metavar="RESULT.h5")
-    p.add_argument("--json", action="store_true",
-                   help="machine-readable output on stdout (several results: {\"results\": [...]})")
+    p.add_argument("files", nargs="+", metavar="RESULT.h5|JOB",
+                   help="result files or job ids (a finished job's envelope from the server); "
+                        "--json: several give {\"results\": [...]}")
     p.set_defaults(fn=cmd_envelope)
     p.add_argument("--at", type=float, action="append", metavar="X",
                    help="the reading at this x, m (repeatable)")

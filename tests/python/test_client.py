@@ -1558,6 +1558,20 @@ def test_safe_level_judges_by_the_water_along_a_stretch_where_asked():
         "the wave at or below 880 m and the water at x = 400 to 500 m at or below 850 m")
 
 
+def test_envelope_of_a_job_without_one_says_why():
+    # A job still running, or one from a server before the summary had it.
+    from types import SimpleNamespace as NS
+
+    from slidewave.__main__ import _JobEnvelope
+    for state, why in (("RUNNING", "it has not finished"),
+                       ("SUCCEEDED", "a server before 2026-12-25")):
+        job = NS(state=state, summary=NS(envelope=None))
+        client = NS(with_scenario=lambda jid, job=job: (job, {}))
+        with pytest.raises(ValueError, match=re.escape(f"job j1 ({state}) has no envelope in its "
+                                                       f"summary: {why}")):
+            _JobEnvelope(client, "j1")
+
+
 def test_cli_safe_level_by_the_water_along_a_stretch_of_a_still_lake(server, tmp_path):
     # No slide, no gauge: the water over x = 3.0-3.4 m stands at the filling
     # level, so the highest level whose water stays at or below 8.0 m there is
@@ -1584,6 +1598,27 @@ def test_cli_safe_level_by_the_water_along_a_stretch_of_a_still_lake(server, tmp
     wet = np.nonzero(np.isfinite(want.elevation))[0]
     assert np.allclose(got.x, want.x[wet[0]:wet[-1] + 1], rtol=0, atol=1e-9)
     assert np.array_equal(got.elevation, want.elevation[wet[0]:wet[-1] + 1], equal_nan=True)
+    # slidewave envelope JOB reads the same as the downloaded file (the
+    # summary's stretch continued dry across the site), a file and a job side
+    # by side; a job the server does not have is exit 5.
+    by_job = json.loads(cli(server, "envelope", job.id, "--at", "3.2", "--at", "0.5",
+                            "--json").stdout)
+    by_file = json.loads(cli(server, "envelope", str(tmp_path / "r.h5"), "--at", "3.2", "--at",
+                             "0.5", "--json").stdout)
+    for key in ("at", "water_level", "material", "dx"):
+        assert by_job[key] == by_file[key], key
+    for key in ("elevation", "time"):
+        assert by_job["highest"][key] == by_file["highest"][key], key
+    for got_x, want_x in ((by_job["highest"]["x"], by_file["highest"]["x"]),
+                          (by_job["wet_from"], by_file["wet_from"]),
+                          (by_job["wet_to"], by_file["wet_to"])):
+        assert got_x == pytest.approx(want_x, abs=1e-9)  # column centres, by another sum
+    assert by_job["at"][1]["elevation"] is None and by_job["at"][1]["ground"] is not None
+    both = cli(server, "envelope", job.id, str(tmp_path / "r.h5"), "--plot",
+               str(tmp_path / "both.png"))
+    assert both.returncode == 0 and both.stdout.count("the highest surface of the water") == 2
+    assert (tmp_path / "both.png").stat().st_size > 1000
+    assert cli(server, "envelope", "j0123456789abcdef").returncode == 5
     st = cli(server, "status", job.id)
     assert re.search(r"envelope: the water reached 7\.60 m at most .* wet from x = ", st.stdout), \
         st.stdout
