@@ -900,9 +900,9 @@ class _JobEnvelope:
         if e is None:
             raise ValueError(f"job {job_id} ({job.state}) has no envelope in its summary: "
                              + ("it has not finished" if job.state in ("QUEUED", "RUNNING") else
-                                "a server before 2026-12-25, or a result written before "
-                                "2026-12-24; slidewave download JOB, then slidewave envelope "
-                                "FILE"))
+                                "a server before 2026-12-24 (seventh session), or a result "
+                                "written before 2026-12-24; slidewave download JOB, then "
+                                "slidewave envelope FILE"))
         ground_x = [float(p.get("x", 0.0)) for p in self.scenario.get("site", {}).get("ground", [])]
         self.envelope = e.padded(min(ground_x), max(ground_x)) if ground_x else e
 
@@ -1615,8 +1615,8 @@ def cmd_sweep(args) -> int:
         print(f"slidewave: job {jid}: {e}", file=sys.stderr)
     if no_envelope:
         print(f"slidewave: {len(no_envelope)} run{'s' if len(no_envelope) > 1 else ''} came back "
-              "without an envelope (a server before 2026-12-25): their --water-at columns are "
-              "empty", file=sys.stderr)
+              "without an envelope (a server older than the seventh session of 2026-12-24): "
+              "their --water-at columns are empty", file=sys.stderr)
     ok = all(r["status"] == "SUCCEEDED" for r in rows) and not errors
     return EXIT_OK if ok else EXIT_JOB_FAILED
 

@@ -394,9 +394,9 @@ def water_maxima(summary, limits: dict[str, tuple]) -> dict[str, float]:
         return {}
     e = getattr(summary, "envelope", None)
     if e is None:
-        raise RuntimeError("the job's summary has no envelope (a server before 2026-12-25): "
-                           "--water-below needs a newer server; --gauge-below NAME=Z judges by "
-                           "a gauge placed in the case")
+        raise RuntimeError("the job's summary has no envelope (a server older than the seventh "
+                           "session of 2026-12-24): --water-below needs a newer server; "
+                           "--gauge-below NAME=Z judges by a gauge placed in the case")
     return {key: e.highest_between(place[0], place[1]) for key, place in limits.items()}
 
 

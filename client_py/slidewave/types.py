@@ -136,7 +136,7 @@ class JobSummary:
     ground_returned_particles: int = 0
     # The water's highest surface along the section over the run, its wet
     # stretch (a finished job's; None while it runs, for a result without one
-    # and from servers before 2026-12-25).
+    # and from servers older than the seventh session of 2026-12-24).
     envelope: Envelope | None = None
 
     @classmethod

@@ -1564,7 +1564,7 @@ def test_envelope_of_a_job_without_one_says_why():
 
     from slidewave.__main__ import _JobEnvelope
     for state, why in (("RUNNING", "it has not finished"),
-                       ("SUCCEEDED", "a server before 2026-12-25")):
+                       ("SUCCEEDED", "a server before 2026-12-24 (seventh session)")):
         job = NS(state=state, summary=NS(envelope=None))
         client = NS(with_scenario=lambda jid, job=job: (job, {}))
         with pytest.raises(ValueError, match=re.escape(f"job j1 ({state}) has no envelope in its "
