@@ -26,7 +26,7 @@
   slidewave xdmf RESULT.h5                                     its XDMF for ParaView (after a rename)
   slidewave series RESULT.h5 [--out FILE.csv]                  its probe time series as CSV
   slidewave envelope RESULT.h5|JOB [B.h5 ...] [--at X] [--plot F.png]  the highest water at any x
-  slidewave report RESULT.h5 --out DIR                         the run as a record for the file
+  slidewave report RESULT.h5|JOB --out DIR                     the run as a record for the file
   slidewave impulse --speed 58 --thickness 12 --volume 2.2e5 --width 100 --depth 80 --angle 40 --density 1700
                                                                Heller & Hager's empirical wave (no server)
 
@@ -1121,9 +1121,22 @@ def _write_report(path: str, out: Path) -> list[str]:
 
 def cmd_report(args) -> int:
     """One result as a record for the file: DIR/report.md with the summary,
-    the run-up curve, the envelope, four snapshots and the scenario."""
+    the run-up curve, the envelope, four snapshots and the scenario. A job id
+    for the file (a job that succeeded): its result downloaded into DIR first,
+    as `run --report` does."""
+    path = args.file
+    if not Path(path).exists() and JOB_ID.fullmatch(path):
+        c = _client(args)
+        job = c.get(path)
+        if job.state != "SUCCEEDED":
+            raise ValueError(f"job {path} is {job.state}: a report is written for a job that "
+                             "succeeded (slidewave status JOB says why it did not)" if job.done
+                             else f"job {path} is {job.state}: a report is written once it has "
+                             "succeeded (slidewave watch JOB, then again)")
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        path = str(c.download(path, Path(args.out) / f"{path}.h5"))
     try:
-        files = _write_report(args.file, Path(args.out))
+        files = _write_report(path, Path(args.out))
     except (OSError, KeyError, ValueError) as e:
         print(f"slidewave report: {args.file}: {e}", file=sys.stderr)
         return EXIT_INPUT
@@ -2511,13 +2524,17 @@ def build_parser() -> argparse.ArgumentParser:
                     "bank is dry), 'overtopping NAME m2/m' per crest, 'kinetic_energy NAME J/m' "
                     "per material, removed. Numbers are the file's doubles to the bit.")
     p.add_argument("--out", metavar="FILE.csv", help="default: RESULT.csv beside the result")
-    p = on_a_result("report", cmd_report,
-                    "one result as a record for the file: a Markdown report with its summary "
-                    "and pictures (no server)",
-                    "Writes DIR/report.md: what ran (the scenario's site, slides and "
+    p = sub.add_parser(
+        "report", parents=[common], help="one result as a record for the file: a Markdown "
+        "report with its summary and pictures (a file: no server; or a job that succeeded)",
+        description="Writes DIR/report.md: what ran (the scenario's site, slides and "
                     "resolution, the build), what it found (slidewave summary), the run-up "
                     "curve, the envelope over the ground, the bodies' motion where there are "
-                    "any, four snapshots, and DIR/scenario.json, the case that runs it again.")
+                    "any, four snapshots, and DIR/scenario.json, the case that runs it again. "
+                    "JOB for RESULT.h5: a job that succeeded, its result downloaded into DIR "
+                    "first (DIR/JOB.h5).")
+    p.add_argument("file", metavar="RESULT.h5|JOB")
+    p.set_defaults(fn=cmd_report)
     p.add_argument("--out", required=True, metavar="DIR", help="the report's directory")
     p = sub.add_parser(
         "envelope", parents=[common], help="the highest the water's surface reached along the "

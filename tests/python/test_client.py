@@ -332,6 +332,27 @@ def test_run_with_report_downloads_the_result_and_writes_its_record(server, tmp_
     assert last["result"] == str(tmp_path / "r.h5")
     assert last["report"] == str(tmp_path / "rep2" / "report.md")
     assert not list((tmp_path / "rep2").glob("*.h5"))
+    # `report JOB --out DIR`: a job that succeeded, afterwards; its result
+    # downloaded into DIR/JOB.h5 and the same report as run --report wrote.
+    job = last["job"]["id"]
+    p = cli(server, "report", job, "--out", str(tmp_path / "rep3"))
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "rep3" / f"{job}.h5").exists()
+    md3 = (tmp_path / "rep3" / "report.md").read_text()
+    def strip(text: str, name: str) -> str:  # the lines that name the result file
+        return "\n".join(ln.replace(name, "FILE") for ln in text.splitlines()
+                         if "Result:" not in ln)
+    assert strip(md3, f"{job}.h5") == strip((tmp_path / "rep2" / "report.md").read_text(),
+                                            "r.h5")
+    # One that did not succeed is refused, nothing downloaded.
+    c = Client(server.address)
+    slow = c.submit(dict(TINY_RESERVOIR, numerics=dict(TINY_RESERVOIR["numerics"], duration=30)))
+    c.cancel(slow.id)
+    c.wait(slow.id)
+    p = cli(server, "report", slow.id, "--out", str(tmp_path / "rep4"))
+    assert p.returncode == 2 and f"job {slow.id} is CANCELLED: a report is written for a " \
+        "job that succeeded" in p.stderr, p.stderr
+    assert not (tmp_path / "rep4").exists()
 
 
 def test_cancel_and_delete_take_a_whole_sweep_by_its_label(server):
