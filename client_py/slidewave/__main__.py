@@ -889,6 +889,12 @@ def _envelope_curve(e, sc: dict, label: str, marks=(), with_level: bool = False)
             "ground": site_ground(sc, e.x), "dams": dams}
 
 
+def _ground_ends(scenario: dict) -> tuple[float, float] | None:
+    """The x of the site's ground from end to end (None without a site)."""
+    xs = [float(p.get("x", 0.0)) for p in scenario.get("site", {}).get("ground", [])]
+    return (min(xs), max(xs)) if xs else None
+
+
 class _JobEnvelope:
     """A finished job's envelope (JobSummary.envelope, its wet stretch
     continued dry across the site) read as `slidewave envelope` reads a
@@ -903,8 +909,8 @@ class _JobEnvelope:
                                 "a server before 2026-12-24 (seventh session), or a result "
                                 "written before 2026-12-24; slidewave download JOB, then "
                                 "slidewave envelope FILE"))
-        ground_x = [float(p.get("x", 0.0)) for p in self.scenario.get("site", {}).get("ground", [])]
-        self.envelope = e.padded(min(ground_x), max(ground_x)) if ground_x else e
+        ends = _ground_ends(self.scenario)
+        self.envelope = e.padded(*ends) if ends else e
 
     def ground(self, x):
         from slidewave.results import site_ground
@@ -1191,9 +1197,9 @@ def cmd_plot(args) -> int:
                                        names=_scenario_names(sc, "bodies", "body")))
     if job.summary.envelope is not None:  # a finished job's (JobSummary.envelope)
         e = job.summary.envelope
-        ground_x = [float(p.get("x", 0.0)) for p in sc.get("site", {}).get("ground", [])]
-        if ground_x:  # its wet stretch, drawn across the whole site
-            e = e.padded(min(ground_x), max(ground_x))
+        ends = _ground_ends(sc)
+        if ends:  # its wet stretch, drawn across the whole site
+            e = e.padded(*ends)
         files.append(plots.envelope_figure(
             [_envelope_curve(e, sc, job.id[:8])], out / "envelope.png",
             title=f"{job.scenario_name} ({job.id[:8]}): the highest water surface"))
@@ -1411,10 +1417,10 @@ def cmd_sweep(args) -> int:
     grid = list(itertools.product(*[vals for _, vals in varied]))
     from slidewave.safety import parse_water_places
 
-    ground_x = [float(p["x"]) for p in base.get("site", {}).get("ground", [])]
-    if args.water_at and not ground_x:
+    ends = _ground_ends(base)
+    if args.water_at and not ends:
         raise ValueError(f"--water-at: {args.case} has no site (site.ground) to read the water on")
-    places = parse_water_places(args.water_at, (min(ground_x), max(ground_x)) if ground_x else None)
+    places = parse_water_places(args.water_at, ends)
     c = _client(args)
     sweep_id = args.name or f"sweep-{uuid.uuid4().hex[:8]}"
     out = Path(args.out or sweep_id)
@@ -2018,9 +2024,7 @@ def _safe_level(args) -> int:
     args.gauge_limits = parse_gauge_limits(args.gauge_below,
                                            _scenario_names(base.get("probes", {}), "gauges",
                                                            "gauge"))
-    ground_x = [float(p["x"]) for p in base["site"].get("ground", [])]
-    args.water_limits = parse_water_limits(args.water_below,
-                                           (min(ground_x), max(ground_x)) if ground_x else None)
+    args.water_limits = parse_water_limits(args.water_below, _ground_ends(base))
     if (args.max_elevation is None and not args.gauge_limits and not args.water_limits
             and not args.no_overtopping):
         raise ValueError("safe-level: say what is safe: --max-elevation Z (on the run-up bank), "
