@@ -1177,10 +1177,18 @@ TEST(Server, AFullDiskStopsNoServerAndLosesNoJob) {
   ASSERT_TRUE(srv.alive()) << "the server ended";
   const v1::Job stuck = get(srv, job.id());  // still answering
   EXPECT_EQ(stuck.id(), job.id());
-  // Stopped by the full store, which cannot record that either: it says so.
-  EXPECT_EQ(stuck.state(), v1::RUNNING);
-  EXPECT_NE(stuck.waiting().find("the job store cannot record its end yet"), std::string::npos)
-      << stuck.waiting();
+  // Stopped by the full store, which mostly cannot record that either: it
+  // says so. A write to SQLite's log can also fail once and the next one
+  // succeed (the log checkpointed in between): the job's return to the
+  // queue is then recorded, and it says why it waits (seen once in a full
+  // CI run, 2026-12-24, seventh session). Either way it is not lost.
+  if (stuck.state() == v1::QUEUED) {
+    EXPECT_NE(stuck.waiting().find("full disk"), std::string::npos) << stuck.waiting();
+  } else {
+    EXPECT_EQ(stuck.state(), v1::RUNNING);
+    EXPECT_NE(stuck.waiting().find("the job store cannot record its end yet"), std::string::npos)
+        << stuck.waiting();
+  }
   srv.setFileSizeLimit(0);
   srv.restart();
   const auto evs = watch(srv, job.id());
