@@ -927,6 +927,12 @@ class _JobEnvelope:
 JOB_ID = re.compile(r"j[0-9a-f]{16}")  # the server's job ids (service.cpp, newJobId)
 
 
+def _names_a_job(path: str) -> bool:
+    """A RESULT.h5|JOB argument that is a job's id, not a file (a file by
+    that name is read as the file)."""
+    return not Path(path).exists() and JOB_ID.fullmatch(path) is not None
+
+
 def cmd_envelope(args) -> int:
     """The water's highest surface along the section (Result.envelope) of one
     result or several (the same site at other fillings, other slides), each a
@@ -1001,7 +1007,7 @@ def cmd_envelope(args) -> int:
     client = None
     for path in args.files:
         try:
-            if not Path(path).exists() and JOB_ID.fullmatch(path):
+            if _names_a_job(path):
                 client = client or _client(args)
                 source = _JobEnvelope(client, path)
             else:
@@ -1131,7 +1137,7 @@ def cmd_report(args) -> int:
     for the file (a job that succeeded): its result downloaded into DIR first,
     as `run --report` does."""
     path = args.file
-    if not Path(path).exists() and JOB_ID.fullmatch(path):
+    if _names_a_job(path):
         c = _client(args)
         job = c.get(path)
         if job.state != "SUCCEEDED":

@@ -83,7 +83,6 @@ class SafeLevelSearch:
             "unsafe_level": self.unsafe_level, "monotone": self.monotone,
             "rounds": self.rounds, "refined_runs": self.refined_runs,
             "per_round": self.per_round,
-            # A dry gauge (NaN) as null: --json stays strict JSON.
             "evaluations": [e.to_dict()
                             for e in sorted(self.evaluations, key=lambda e: e.level)],
         }

@@ -58,14 +58,10 @@ class Envelope:
         [x1, x2] (x1 = x2: the column holding x); NaN where all of them
         stayed dry or none lies there."""
         lo, hi = min(x1, x2), max(x1, x2)
-        half = 0.5 * self.dx
-        sel = (self.x + half > lo) & (self.x - half <= hi)
         if lo == hi:
-            k = self.column(lo)
-            sel = np.zeros(len(self.x), bool)
-            if k is not None:
-                sel[k] = True
-        vals = self.elevation[sel]
+            return self.at(lo)[0]
+        half = 0.5 * self.dx
+        vals = self.elevation[(self.x + half > lo) & (self.x - half <= hi)]
         return float(np.nanmax(vals)) if np.isfinite(vals).any() else math.nan
 
     def padded(self, x_lo: float, x_hi: float) -> "Envelope":
