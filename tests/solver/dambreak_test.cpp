@@ -38,6 +38,24 @@ std::vector<std::pair<double, double>> martinMoyce() {
   return out;
 }
 
+// The rows of tests/data/koshizuka_oka_1996_front.csv whose source is `source`
+// ("experiment" or "mps").
+std::vector<std::pair<double, double>> koshizukaOka(const std::string& source) {
+  std::ifstream in(testing::sourcePath("tests/data/koshizuka_oka_1996_front.csv"));
+  std::vector<std::pair<double, double>> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line.rfind("source,", 0) == 0) continue;
+    std::istringstream ss(line);
+    std::string name, T, Z;
+    std::getline(ss, name, ',');
+    std::getline(ss, T, ',');
+    std::getline(ss, Z, ',');
+    if (name == source) out.emplace_back(std::stod(T), std::stod(Z));
+  }
+  return out;
+}
+
 // cases/dambreak.json (column a x 2a, a = 0.05715 m, 40 particles across)
 // against Martin & Moyce (1952), tests/data/martin_moyce_1952_front.csv.
 class DamBreak : public ::testing::Test {
@@ -61,7 +79,7 @@ class DamBreak : public ::testing::Test {
 };
 Front* DamBreak::front_ = nullptr;
 
-// One run, two checks (one test, so that CTest runs the simulation once).
+// One run, three checks (one test, so that CTest runs the simulation once).
 //
 // 1. The front celerity dZ/dT between T = 1.2 and T = 3.35 is within 10 % of
 //    the experiment's: it is set by the gravity-inertia balance and does not
@@ -74,6 +92,15 @@ Front* DamBreak::front_ = nullptr;
 //    gravity, pressure or wall term is off by far more (a stalled or
 //    free-falling front by > 50 %). The 10 % is not met; see
 //    docs/validation.md.
+// 3. Positions for 0.5 <= T <= 3 against the MPS computation of Koshizuka &
+//    Oka (1996), the same column and the same model (inviscid, nearly
+//    incompressible, free-slip walls) by another particle method, which leads
+//    the experiments as this solver does (their own experiment lags it by
+//    9-24 %): within 4 %. Measured 0.8-2.3 %; their points are digitised to
+//    about 0.02 in Z (1 % at Z = 2). Gravity 10 % low or 5 % high (the front's
+//    clock off by 5 % or 2.5 %) gives -4.4 % or +4.9 % (computed from this
+//    run's series): either fails. Before T = 0.5 the front has moved less than
+//    0.2 a and the digitising error is a large part of it.
 TEST_F(DamBreak, FrontMatchesMartinMoyce) {
   const auto ref = martinMoyce();
   ASSERT_EQ(ref.size(), 12u);
@@ -90,6 +117,19 @@ TEST_F(DamBreak, FrontMatchesMartinMoyce) {
     EXPECT_LT((z - Zref) / Zref, 0.22)
         << "T = " << T << ": SPH Z = " << z << ", experiment " << Zref;
   }
+
+  const auto mps = koshizukaOka("mps");
+  ASSERT_EQ(mps.size(), 18u);
+  int compared = 0;
+  for (const auto& [T, Zref] : mps) {
+    if (T < 0.5 || T > 3.0) continue;
+    ++compared;
+    const double z = Z(T);
+    EXPECT_NEAR(z, Zref, 0.04 * Zref)
+        << "T = " << T << ": SPH Z = " << z << ", MPS (Koshizuka & Oka 1996) " << Zref;
+  }
+  EXPECT_EQ(compared, 15);
+  ASSERT_EQ(koshizukaOka("experiment").size(), 9u);  // docs/validation.md compares with it
 }
 
 }  // namespace
