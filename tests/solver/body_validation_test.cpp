@@ -108,13 +108,19 @@ TEST(NeutralBody, StaysPutInStillWaterBothStrategies) {
 namespace slidewave {
 namespace {
 
-// Lowest body particle and highest centre-line gauge over a run.
+// Lowest body particle, highest centre-line gauge and the energies over a run.
 struct CaseRecorder : testing::BodyRecorder {
   double lowest = 1e9;
   std::vector<std::vector<double>> gauges;
+  std::vector<double> fluid_energy, body_kinetic;  // every material's KE + PE; body 0's KE
   void onSample(const ProbeSample& p) override {
     BodyRecorder::onSample(p);
     gauges.push_back(p.gauges);
+    double e = 0.0;
+    for (std::size_t m = 0; m < p.kinetic_energy.size(); ++m)
+      e += p.kinetic_energy[m] + p.potential_energy[m];
+    fluid_energy.push_back(e);
+    if (!p.bodies.empty()) body_kinetic.push_back(p.body_kinetic_energy[0]);
   }
   void onSnapshot(const Snapshot& s) override {
     for (std::size_t i = 0; i < s.count; ++i)
@@ -132,6 +138,15 @@ struct CaseRecorder : testing::BodyRecorder {
 // never goes below the bottom by more than 1 % of dx; after it passes,
 // the two lateral streams meet above it and raise the centre-line surface
 // above the still water (the paper's central wave; measured 0.43 m).
+//
+// The energy of fluid and cylinder together, on the way down (the samples
+// before it touches): the potential energy the cylinder releases goes into
+// the water's kinetic and potential energy and its own kinetic energy, less
+// what the viscous and diffusive terms dissipate. No step may create energy:
+// E - E(0) <= 0.1 % of what the fall releases (measured -8e-6 at most, at the
+// first sample); and the loss stays under 3 % of it (measured 1.4 %: 1.9 J of
+// 139.9 J). A body that feels 5 % less than the force it exerts on the water
+// gains energy and fails the first.
 TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
   Case c = testing::loadCase("cases/cylinder-tank.json");
   c.numerics.t_end = 0.45;
@@ -152,6 +167,25 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
   }
   RecordProperty("t_bottom", std::to_string(t_bottom));
   RecordProperty("centre_wave", std::to_string(centre_peak));
+  const double M = sim.bodies().info()[0].mass, g = 9.81;
+  auto energy = [&](std::size_t k) {
+    return rec.fluid_energy[k] + rec.body_kinetic[k] + M * g * rec.s[k].x[1];
+  };
+  ASSERT_EQ(rec.fluid_energy.size(), rec.t.size());
+  ASSERT_EQ(rec.body_kinetic.size(), rec.t.size());
+  std::size_t k_bottom = 0;
+  while (k_bottom < rec.t.size() && rec.t[k_bottom] < t_bottom) ++k_bottom;
+  ASSERT_GT(k_bottom, 100u);  // samples every 2 ms over 0.3 s
+  const double released = M * g * (rec.s[0].x[1] - rec.s[k_bottom].x[1]);
+  EXPECT_GT(released, 130.0);  // M g 0.2025 m
+  double gained = -1e300, lost = 0.0;
+  for (std::size_t k = 1; k < k_bottom; ++k) {
+    gained = std::max(gained, energy(k) - energy(0));
+    lost = std::max(lost, energy(0) - energy(k));
+  }
+  RecordProperty("energy_lost_fraction", std::to_string(lost / released));
+  EXPECT_LT(gained, 1e-3 * released);
+  EXPECT_LT(lost, 0.03 * released);
   EXPECT_GT(t_bottom, 0.256);
   EXPECT_LT(t_bottom, 0.45);
   EXPECT_GT(centre_peak, 0.28 + 0.03);
