@@ -98,6 +98,11 @@ class Result:
         self.gauges: np.ndarray = s["gauges"][:]
         self.kinetic_energy: np.ndarray = s["kinetic_energy"][:]
         self.potential_energy: np.ndarray = s["potential_energy"][:]
+        # The elastic energy of the weakly compressible fluid per material
+        # (docs/physics.md, "Energy"); NaN in files written before 2026-12-25
+        # (eleventh session), which do not have it.
+        self.internal_energy: np.ndarray = (s["internal_energy"][:] if "internal_energy" in s
+                                            else np.full(self.kinetic_energy.shape, np.nan))
         self.removed: np.ndarray = s["removed"][:]
         # Run-up per bank (m above still water; -inf while dry) and overtopping
         # volume per crest (m2 per m); empty columns in files without them.

@@ -63,6 +63,7 @@ struct ProbeSample {
   std::vector<double> overtopping;       // per crest, fluid volume beyond it, m2 per m
   std::vector<double> kinetic_energy;    // per material, J per metre of width
   std::vector<double> potential_energy;  // per material, relative to z = 0
+  std::vector<double> internal_energy;   // per material, elastic (Eos::internalEnergy)
   std::int64_t removed = 0;              // fluid particles removed so far
   // The water's surface by columns (surfaceTops, Simulation::surfaceColumns),
   // its wet columns: the ResultFile's envelope; not streamed by the server.

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 #include <utility>
 #include <vector>
@@ -328,6 +329,11 @@ void ResultFile::resume(const Simulation& sim) {
   gauge_ = h5::read<double>(s.get(), "gauges");
   ke_ = h5::read<double>(s.get(), "kinetic_energy");
   pe_ = h5::read<double>(s.get(), "potential_energy");
+  // Absent from files before 2026-12-25 (eleventh session): NaN up to the
+  // checkpoint, the resumed run's values after it.
+  ie_ = h5::exists(s.get(), "internal_energy")
+            ? h5::read<double>(s.get(), "internal_energy")
+            : std::vector<double>(t_.size() * materials_, std::numeric_limits<double>::quiet_NaN());
   runup_ = h5::read<double>(s.get(), "runup");
   over_ = h5::read<double>(s.get(), "overtopping");
   step_ = h5::read<std::int64_t>(s.get(), "step");
@@ -343,6 +349,7 @@ void ResultFile::resume(const Simulation& sim) {
   gauge_.resize(keep * gauges_);
   ke_.resize(keep * materials_);
   pe_.resize(keep * materials_);
+  ie_.resize(keep * materials_);
   runup_.resize(keep * banks_);
   over_.resize(keep * crests_);
   if (bodies_ > 0) {
@@ -503,6 +510,7 @@ void ResultFile::onSample(const ProbeSample& s) {
   gauge_.insert(gauge_.end(), s.gauges.begin(), s.gauges.end());
   ke_.insert(ke_.end(), s.kinetic_energy.begin(), s.kinetic_energy.end());
   pe_.insert(pe_.end(), s.potential_energy.begin(), s.potential_energy.end());
+  ie_.insert(ie_.end(), s.internal_energy.begin(), s.internal_energy.end());
   runup_.insert(runup_.end(), s.runup.begin(), s.runup.end());
   over_.insert(over_.end(), s.overtopping.begin(), s.overtopping.end());
   for (const BodyState& b : s.bodies) {
@@ -524,7 +532,7 @@ void ResultFile::onSample(const ProbeSample& s) {
 
 std::uint64_t ResultFile::seriesBytes() const {
   const std::uint64_t columns =
-      6 + gauges_ + 2 * materials_ + banks_ + crests_ + bodies_ * (kBodySeries + 1);
+      6 + gauges_ + 3 * materials_ + banks_ + crests_ + bodies_ * (kBodySeries + 1);
   return 8 * columns * (t_.size() - std::min<std::size_t>(series_rows_, t_.size())) +
          3 * 8 * env_top_.size();  // the envelope, rewritten whole
 }
@@ -541,6 +549,7 @@ void ResultFile::flushSeries() {
   h5::write(g.get(), "gauges", gauge_, {n, static_cast<hsize_t>(gauges_)}, from);
   h5::write(g.get(), "kinetic_energy", ke_, {n, static_cast<hsize_t>(materials_)}, from);
   h5::write(g.get(), "potential_energy", pe_, {n, static_cast<hsize_t>(materials_)}, from);
+  h5::write(g.get(), "internal_energy", ie_, {n, static_cast<hsize_t>(materials_)}, from);
   h5::write(g.get(), "runup", runup_, {n, static_cast<hsize_t>(banks_)}, from);
   h5::write(g.get(), "overtopping", over_, {n, static_cast<hsize_t>(crests_)}, from);
   if (bodies_ > 0) {

@@ -135,10 +135,12 @@ double overtopping(const ParticleSet& ps, const Crest& crest) {
   return v;
 }
 
-void energies(const ParticleSet& ps, const Vec& accel, std::vector<double>& kinetic,
-              std::vector<double>& potential) {
+void energies(const ParticleSet& ps, const Vec& accel, const std::vector<Eos>& eos,
+              std::vector<double>& kinetic, std::vector<double>& potential,
+              std::vector<double>& internal) {
   std::fill(kinetic.begin(), kinetic.end(), 0.0);
   std::fill(potential.begin(), potential.end(), 0.0);
+  std::fill(internal.begin(), internal.end(), 0.0);
   for (std::size_t i = 0; i < ps.size(); ++i) {
     if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
     double v2 = 0.0, ar = 0.0;
@@ -148,6 +150,7 @@ void energies(const ParticleSet& ps, const Vec& accel, std::vector<double>& kine
     }
     kinetic[ps.material[i]] += 0.5 * ps.m[i] * v2;
     potential[ps.material[i]] -= ps.m[i] * ar;
+    internal[ps.material[i]] += ps.m[i] * eos[ps.material[i]].internalEnergy(ps.rho[i]);
   }
 }
 

@@ -10,6 +10,7 @@
 #include "core/observer.hpp"
 #include "core/particles.hpp"
 #include "neighbours/cell_grid.hpp"
+#include "physics/eos.hpp"
 
 namespace slidewave {
 
@@ -138,9 +139,12 @@ void surfaceTops(const ParticleSet& ps, const CellGrid& grid, double support,
 // (BoxCounters::removed_beyond).
 double overtopping(const ParticleSet& ps, const Crest& crest);
 
-// Kinetic and potential energy per material (J per metre of width);
-// potential relative to the origin, -m accel.r.
-void energies(const ParticleSet& ps, const Vec& accel, std::vector<double>& kinetic,
-              std::vector<double>& potential);
+// Kinetic, potential and internal energy per material (J per metre of
+// width); potential relative to the origin, -m accel.r; internal the
+// elastic energy of the weakly compressible fluid, m Eos::internalEnergy(rho),
+// with eos[material].
+void energies(const ParticleSet& ps, const Vec& accel, const std::vector<Eos>& eos,
+              std::vector<double>& kinetic, std::vector<double>& potential,
+              std::vector<double>& internal);
 
 }  // namespace slidewave

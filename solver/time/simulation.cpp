@@ -686,7 +686,8 @@ ProbeSample Simulation::sample() {
     s.overtopping.push_back(overtopping(ps_, case_.probes.crests[k]) + counters_.removed_beyond[k]);
   s.kinetic_energy.assign(case_.materials.size(), 0.0);
   s.potential_energy.assign(case_.materials.size(), 0.0);
-  energies(ps_, accel_, s.kinetic_energy, s.potential_energy);
+  s.internal_energy.assign(case_.materials.size(), 0.0);
+  energies(ps_, accel_, eos_, s.kinetic_energy, s.potential_energy, s.internal_energy);
   s.bodies = bodies_.states();
   for (std::size_t b = 0; b < bodies_.size(); ++b)
     s.body_kinetic_energy.push_back(bodies_.kineticEnergy(b));

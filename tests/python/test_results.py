@@ -2,6 +2,7 @@
 
 import fcntl
 import json
+import shutil
 import os
 import resource
 import signal
@@ -76,10 +77,27 @@ def test_result_reader(result_file):
         gain = r.kinetic_energy[-1, 0] - r.kinetic_energy[0, 0]
         loss = r.potential_energy[0, 0] - r.potential_energy[-1, 0]
         assert 0 < gain < loss
+        # The elastic energy of the hydrostatic start is there, and with it
+        # the budget still shows no energy made: kinetic and internal
+        # gained at every sample under the potential released.
+        assert r.internal_energy.shape == r.kinetic_energy.shape
+        assert np.all(r.internal_energy >= 0) and r.internal_energy[0, 0] > 0
+        total = r.kinetic_energy[:, 0] + r.internal_energy[:, 0] + r.potential_energy[:, 0]
+        assert np.all(total[1:] < total[0])
         # Gauge near the back wall starts at the column height.
         assert abs(r.gauges[0, 0] - 0.2) < 0.005
         assert np.isnan(r.gauges[0, 1])  # x = 0.35 is dry at t = 0
         assert r.parameters["dx"] == 0.005
+
+
+def test_a_result_written_before_the_internal_energy_reads_it_as_nan(result_file, tmp_path):
+    old = tmp_path / "old.h5"
+    shutil.copy(result_file, old)
+    with h5py.File(old, "a") as f:
+        del f["series/internal_energy"]
+    with Result(old) as r:
+        assert r.internal_energy.shape == r.kinetic_energy.shape
+        assert np.all(np.isnan(r.internal_energy))
 
 
 def test_summary_command(result_file, capsys):

@@ -112,13 +112,14 @@ namespace {
 struct CaseRecorder : testing::BodyRecorder {
   double lowest = 1e9;
   std::vector<std::vector<double>> gauges;
-  std::vector<double> fluid_energy, body_kinetic;  // every material's KE + PE; body 0's KE
+  // Every material's kinetic, potential and internal energy; body 0's KE.
+  std::vector<double> fluid_energy, body_kinetic;
   void onSample(const ProbeSample& p) override {
     BodyRecorder::onSample(p);
     gauges.push_back(p.gauges);
     double e = 0.0;
     for (std::size_t m = 0; m < p.kinetic_energy.size(); ++m)
-      e += p.kinetic_energy[m] + p.potential_energy[m];
+      e += p.kinetic_energy[m] + p.potential_energy[m] + p.internal_energy[m];
     fluid_energy.push_back(e);
     if (!p.bodies.empty()) body_kinetic.push_back(p.body_kinetic_energy[0]);
   }
@@ -141,12 +142,13 @@ struct CaseRecorder : testing::BodyRecorder {
 //
 // The energy of fluid and cylinder together, on the way down (the samples
 // before it touches): the potential energy the cylinder releases goes into
-// the water's kinetic and potential energy and its own kinetic energy, less
-// what the viscous and diffusive terms dissipate. No step may create energy:
-// E - E(0) <= 0.1 % of what the fall releases (measured -8e-6 at most, at the
-// first sample); and the loss stays under 3 % of it (measured 1.4 %: 1.9 J of
-// 139.9 J). A body that feels 5 % less than the force it exerts on the water
-// gains energy and fails the first.
+// the water's kinetic, potential and internal (elastic) energy and its own
+// kinetic energy, less what the viscous and diffusive terms dissipate. No
+// step may create energy: E - E(0) <= 0.1 % of what the fall releases
+// (measured: never above E(0), -5e-8 of it at the first sample); and the loss
+// stays under 3 % of it (measured 1.4 %: 2.0 J of 139.9 J). A body that
+// feels 5 % less than the force it exerts on the water gains energy and
+// fails the first; 5 % more fails the second.
 TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
   Case c = testing::loadCase("cases/cylinder-tank.json");
   c.numerics.t_end = 0.45;
@@ -210,6 +212,15 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // (docs/validation.md): which end a run reaches is chaotic, so the test asks none of them.
 // The surface waves on either side differ (asymmetric impact): the highest surface at
 // x = 1 m and x = 4 m in the first 1.5 s differ by more than a spacing.
+// Energy: until the block's surface comes within a spacing of the bottom
+// (0.83 s), the total of the fluids' kinetic, potential and internal energy
+// and the block's kinetic and potential energy falls from each sample (every
+// 10 ms) to the next: measured, it never rises (2.9 kJ/m are gone by 0.85 s,
+// to the splash, the breaking and the viscous dense layer); the test allows a rise of 1e-4 of the
+// block's initial kinetic energy. Counted without the internal energy, the total rose by 512 J/m in
+// 0.40-0.45 s as the impact's compression was given back. At the touch (0.86 s) the total rises
+// once by 36 J/m (0.8 %; probably the contact lifting the block out of the bottom,
+// docs/validation.md), which the check leaves out.
 TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   Case c = testing::loadCase("cases/block-two-layer.json");
   const double dx = c.numerics.dx;
@@ -236,6 +247,22 @@ TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
     }
   }
   late_ke /= late;
+  // The block's lowest surface point: its centre less the half-width and
+  // half-height (0.25, 0.5 m, upright at the start) turned by its angle.
+  double rise = -1e300;
+  for (std::size_t k = 1; k < rec.t.size(); ++k) {
+    const BodyState& s = rec.s[k];
+    const double low =
+        s.x[1] - (0.25 * std::abs(std::sin(s.angle)) + 0.5 * std::abs(std::cos(s.angle)));
+    if (low < dx) break;
+    auto energy = [&](std::size_t j) {
+      return rec.fluid_energy[j] + rec.body_kinetic[j] + info.mass * 9.81 * rec.s[j].x[1];
+    };
+    rise = std::max(rise, energy(k) - energy(k - 1));
+  }
+  RecordProperty("largest_energy_rise_before_touch", std::to_string(rise));
+  EXPECT_GT(rise, -1e299) << "the block must fall for some samples before it touches";
+  EXPECT_LT(rise, 1e-4 * ke0);
   RecordProperty("late_kinetic_energy_fraction", std::to_string(late_ke / ke0));
   RecordProperty("highest_centre_after_1_5s", std::to_string(highest_late));
   RecordProperty("final_angle_deg", std::to_string(rec.s.back().angle * 180.0 / M_PI));

@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "kernels/kernels.hpp"
+#include "physics/eos.hpp"
 #include "solver/test_cases.hpp"
 #include "time/simulation.hpp"
 
@@ -252,6 +254,124 @@ TEST(Conservation, MomentumIsConservedInAPeriodicBox) {
   // below any real imbalance (a one-sided force would give ~1e-2).
   EXPECT_GT(scale1, 0.1 * scale0) << "the velocity field must still be there";
   for (int d = 0; d < kDim; ++d) EXPECT_NEAR(p1[d], p0[d], 1e-11 * scale0) << "axis " << d;
+}
+
+// Kinetic plus internal energy of every material at each probe sample.
+struct EnergyRecorder : Observer {
+  std::vector<double> kinetic, internal;
+  void onSample(const ProbeSample& p) override {
+    double k = 0.0, e = 0.0;
+    for (std::size_t m = 0; m < p.kinetic_energy.size(); ++m) {
+      k += p.kinetic_energy[m];
+      e += p.internal_energy[m];
+    }
+    kinetic.push_back(k);
+    internal.push_back(e);
+  }
+};
+
+// Eos::internalEnergy is the integral of p / rho^2 from rho0, with the
+// pressure as Eos::pressure gives it (its floor included): against Simpson's
+// rule on 20,000 intervals (error ~1e-16 of the result for these smooth
+// integrands; the kink at the floor's density is an interval's end), to 1e-9.
+TEST(Eos, InternalEnergyIsTheWorkOfCompressionFromRho0) {
+  auto simpson = [](const Eos& e, double a, double b) {
+    const int n = 20000;
+    const double h = (b - a) / n;
+    auto f = [&](double r) { return e.pressure(r) / (r * r); };
+    double sum = f(a) + f(b);
+    for (int k = 1; k < n; ++k) sum += (k % 2 ? 4.0 : 2.0) * f(a + k * h);
+    return sum * h / 3.0;
+  };
+  for (EosKind kind : {EosKind::kLinear, EosKind::kTait}) {
+    for (double p_min : {-std::numeric_limits<double>::infinity(), -5e4, 0.0}) {
+      Eos e;
+      e.kind = kind;
+      e.rho0 = 1000.0;
+      e.c2 = 100.0 * 100.0;
+      e.p_min = p_min;
+      EXPECT_EQ(e.internalEnergy(1000.0), 0.0);
+      const double rf = e.floorDensity();
+      if (std::isfinite(p_min)) {
+        EXPECT_NEAR(e.pressure(rf), p_min, 1e-6 * e.c2);
+      }
+      for (double rho : {850.0, 990.0, 999.9, 1000.1, 1010.0, 1100.0}) {
+        // Integrated in two parts where the floor's kink lies between.
+        const bool kink = rho < rf && rf < 1000.0;
+        const double ref = kink           ? -(simpson(e, rf, 1000.0) + simpson(e, rho, rf))
+                           : rho < 1000.0 ? -simpson(e, rho, 1000.0)
+                                          : simpson(e, 1000.0, rho);
+        const double got = e.internalEnergy(rho);
+        EXPECT_NEAR(got, ref, 1e-9 * std::abs(ref) + 1e-12)
+            << (kind == EosKind::kLinear ? "linear" : "Tait") << ", p_min " << p_min << ", rho "
+            << rho;
+        EXPECT_GE(got, 0.0);
+      }
+    }
+  }
+}
+
+// The same box with no viscosity of any kind and no density diffusion: the
+// symmetric pressure term of (4) and the continuity equation (8) exchange
+// kinetic and internal (elastic) energy exactly in the pairs (docs/physics.md,
+// "Energy"), and velocity Verlet keeps their sum to O(dt^2) without drift. A
+// velocity field of long compressive and shearing waves (0.02 m/s, c = 10 m/s)
+// puts half its kinetic energy into compression and back every acoustic
+// period (0.02 s). Both EOS, 1,200 steps (0.18 s, 9 periods). Measured: the sum
+// within 6.4e-4 (linear) and 6.8e-4 (Tait) of the initial kinetic energy, the
+// same in the run's first and last quarter; at half the step 1.6e-4: the
+// integrator's O(dt^2), not a leak. Bound 1e-3. The pressure term of (4) 2 %
+// too strong gives 7.5e-3 and the continuity rate 2 % too large 1.1e-2 (tried,
+// 2026-12-25): both fail. (A random velocity per particle steepens into
+// lattice-scale shocks that nothing here damps: 15 % in 400 steps.)
+TEST(Conservation, KineticPlusInternalEnergyIsConservedWithoutViscosity) {
+  for (EosKind eos : {EosKind::kLinear, EosKind::kTait}) {
+    Case c;
+    c.domain.lo = Vec(0.0, 0.0);
+    c.domain.hi = Vec(0.2, 0.2);
+    c.domain.walls = {WallKind::kPeriodic, WallKind::kPeriodic, WallKind::kPeriodic,
+                      WallKind::kPeriodic};
+    c.regions.push_back({{Vec(0, 0), Vec(0.2, 0), Vec(0.2, 0.2), Vec(0, 0.2)}, 0, Vec::Zero()});
+    c.materials[0].eos = eos;
+    c.materials[0].viscosity = 0.0;
+    c.numerics.laminar_viscosity = false;
+    c.numerics.artificial_viscosity = 0.0;
+    c.numerics.diffusion = DiffusionKind::kNone;
+    c.numerics.dx = 0.005;
+    c.numerics.gravity = Vec::Zero();
+    c.numerics.sound_speed = 10.0;
+    c.numerics.t_end = 1.0;
+    c.numerics.max_steps = 1200;
+    c.output.probe_interval = 1e-9;  // every step
+    Simulation sim(c);
+    ParticleSet& ps = sim.initialParticles();
+    const double k2 = 2.0 * M_PI / 0.2;
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      const double x = ps.r[0][i], z = ps.r[kVertical][i];
+      ps.v[0][i] = 0.02 * std::sin(k2 * x) + 0.02 * std::sin(k2 * z);
+      ps.v[kVertical][i] = 0.02 * std::cos(2.0 * k2 * z + 0.4) + 0.02 * std::sin(k2 * x);
+    }
+    EnergyRecorder rec;
+    const RunSummary s = sim.run(rec);
+    ASSERT_EQ(s.status, RunStatus::kCompleted) << s.message;
+    ASSERT_EQ(s.steps, 1200);
+    ASSERT_GT(rec.kinetic.size(), 300u);
+    const double k0 = rec.kinetic[0], e0 = rec.kinetic[0] + rec.internal[0];
+    double worst = 0.0, worst_first = 0.0, worst_last = 0.0, most_internal = 0.0;
+    const std::size_t n_s = rec.kinetic.size();
+    for (std::size_t k = 0; k < n_s; ++k) {
+      const double err = std::abs(rec.kinetic[k] + rec.internal[k] - e0);
+      worst = std::max(worst, err);
+      if (k < n_s / 4) worst_first = std::max(worst_first, err);
+      if (k >= 3 * n_s / 4) worst_last = std::max(worst_last, err);
+      most_internal = std::max(most_internal, rec.internal[k]);
+    }
+    const char* name = eos == EosKind::kLinear ? "linear" : "Tait";
+    RecordProperty(std::string("energy_error_") + name, std::to_string(worst / k0));
+    EXPECT_GT(most_internal, 0.1 * k0) << name << ": the exchange must take place";
+    EXPECT_LT(worst, 1e-3 * k0) << name;
+    EXPECT_LT(worst_last, 2.0 * worst_first + 1e-6 * k0) << name << ": no drift";
+  }
 }
 
 }  // namespace

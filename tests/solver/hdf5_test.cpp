@@ -54,9 +54,12 @@ TEST(ResultFile, IsReadBackWithTheSameContent) {
   EXPECT_EQ(h5::shape(s.get(), "gauges"), (std::vector<hsize_t>{t.size(), 2}));
   const auto gauges = h5::read<double>(s.get(), "gauges");
   const auto front = h5::read<double>(s.get(), "front");
+  EXPECT_EQ(h5::shape(s.get(), "internal_energy"), (std::vector<hsize_t>{t.size(), 1}));
+  const auto internal = h5::read<double>(s.get(), "internal_energy");
   for (std::size_t k = 0; k < t.size(); ++k) {
     EXPECT_EQ(t[k], rec.samples[k].time);
     EXPECT_EQ(front[k], rec.samples[k].front);
+    EXPECT_EQ(internal[k], rec.samples[k].internal_energy.at(0));
     for (int g = 0; g < 2; ++g) {
       const double a = gauges[2 * k + g], b = rec.samples[k].gauges[g];
       EXPECT_TRUE(a == b || (std::isnan(a) && std::isnan(b))) << k << ": " << a << " vs " << b;

@@ -369,6 +369,67 @@ RunStatus runWritingResult(Simulation& sim, const std::string& path, bool resume
   return s.status;
 }
 
+// /series/internal_energy across a restart: a dam break run whole and as two
+// halves gives the same series to the bit; and a file written before the
+// series existed (the dataset removed after the first half) resumes with NaN
+// up to the checkpoint and the run's values after it.
+TEST(Restart, TheInternalEnergySeriesGoesOnFromTheCheckpoint) {
+  Case c = testing::damBreak(0.1, 0.2, 0.6, 0.005, 0.1);
+  c.output.probe_interval = 0.005;
+  c.output.checkpoint_interval = 0.03;
+  auto read = [](const std::string& path) {
+    h5::Handle f = h5::openFile(path, false);
+    h5::Handle s = h5::openGroup(f.get(), "series");
+    EXPECT_EQ(h5::shape(s.get(), "internal_energy"),
+              (std::vector<hsize_t>{h5::shape(s.get(), "time")[0], 1}));
+    return std::make_pair(h5::read<double>(s.get(), "time"),
+                          h5::read<double>(s.get(), "internal_energy"));
+  };
+  const std::string whole_path = testing::tempPath("internal-whole.h5");
+  {
+    Simulation sim(c);
+    ASSERT_EQ(runWritingResult(sim, whole_path, false), RunStatus::kCompleted);
+  }
+  const auto [t, whole] = read(whole_path);
+  ASSERT_GT(t.size(), 15u);
+  EXPECT_GT(whole[0], 0.0);  // the hydrostatic column's compression
+  for (bool old_file : {false, true}) {
+    const std::string path = testing::tempPath("internal-split.h5");
+    double t_ck = 0.0;
+    {
+      Simulation first(c);
+      ASSERT_EQ(runWritingResult(first, path, false, 700), RunStatus::kPaused);
+      Simulation second(c);
+      const Checkpoint ck = ResultFile::readCheckpoint(path);
+      t_ck = ck.time;
+      second.restore(ck);
+      ASSERT_GT(t_ck, 0.02);
+      if (old_file) {
+        h5::Handle f = h5::openFile(path, true);
+        h5::Handle s = h5::openGroup(f.get(), "series");
+        h5::remove(s.get(), "internal_energy");
+      }
+      ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
+    }
+    const auto [t2, split] = read(path);
+    ASSERT_EQ(t2, t);
+    int nans = 0;
+    for (std::size_t k = 0; k < t.size(); ++k) {
+      if (old_file && t[k] <= t_ck) {
+        EXPECT_TRUE(std::isnan(split[k])) << "t = " << t[k];
+        ++nans;
+      } else {
+        EXPECT_EQ(split[k], whole[k]) << "t = " << t[k] << (old_file ? " (old file)" : "");
+      }
+    }
+    if (old_file) {
+      EXPECT_GT(nans, 3);
+    }
+    std::remove(path.c_str());
+  }
+  std::remove(whole_path.c_str());
+}
+
 // The surface envelope (/envelope) of a dam break, run whole and as two
 // halves with a restart between: the same to the bit (the resumed run goes
 // on from the checkpoint's envelope, not from nothing). And what it must be:
