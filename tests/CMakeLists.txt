@@ -60,6 +60,10 @@ slidewave_test_suite(solver_unit_tests unit 300
   scenario/scenario_test.cpp
 )
 
+# The hot loop allocates nothing (a counting operator new for the whole
+# executable, hence its own): label "unit".
+slidewave_test_suite(solver_allocation_tests unit 300 solver/allocation_test.cpp)
+
 # Physics validations against reference data (minutes): label "validation".
 slidewave_test_suite(solver_validation_tests validation 1800
   solver/hydrostatic_test.cpp
