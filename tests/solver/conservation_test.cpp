@@ -206,10 +206,9 @@ TEST(Volume, ASlideRecordingItsStretchFillsTheAreaItsDensitySays) {
   EXPECT_LT(slideShepardMedian(false), 0.95) << "the option changed nothing";
 }
 
-// Fully periodic box without gravity and a random velocity field: pressure,
-// laminar and artificial viscous forces are pairwise antisymmetric, so the
-// total momentum is conserved to round-off.
-TEST(Conservation, MomentumIsConservedInAPeriodicBox) {
+// A fully periodic box 0.2 m square of water without gravity, dx = 0.005 m,
+// c = 10 m/s.
+Case periodicBox() {
   Case c;
   c.domain.lo = Vec(0.0, 0.0);
   c.domain.hi = Vec(0.2, 0.2);
@@ -219,6 +218,14 @@ TEST(Conservation, MomentumIsConservedInAPeriodicBox) {
   c.numerics.dx = 0.005;
   c.numerics.gravity = Vec::Zero();
   c.numerics.sound_speed = 10.0;
+  return c;
+}
+
+// Fully periodic box without gravity and a random velocity field: pressure,
+// laminar and artificial viscous forces are pairwise antisymmetric, so the
+// total momentum is conserved to round-off.
+TEST(Conservation, MomentumIsConservedInAPeriodicBox) {
+  Case c = periodicBox();
   c.numerics.artificial_viscosity = 0.05;
   c.materials[0].viscosity = 0.05;
   c.numerics.t_end = 1.0;
@@ -326,20 +333,12 @@ TEST(Eos, InternalEnergyIsTheWorkOfCompressionFromRho0) {
 // lattice-scale shocks that nothing here damps: 15 % in 400 steps.)
 TEST(Conservation, KineticPlusInternalEnergyIsConservedWithoutViscosity) {
   for (EosKind eos : {EosKind::kLinear, EosKind::kTait}) {
-    Case c;
-    c.domain.lo = Vec(0.0, 0.0);
-    c.domain.hi = Vec(0.2, 0.2);
-    c.domain.walls = {WallKind::kPeriodic, WallKind::kPeriodic, WallKind::kPeriodic,
-                      WallKind::kPeriodic};
-    c.regions.push_back({{Vec(0, 0), Vec(0.2, 0), Vec(0.2, 0.2), Vec(0, 0.2)}, 0, Vec::Zero()});
+    Case c = periodicBox();
     c.materials[0].eos = eos;
     c.materials[0].viscosity = 0.0;
     c.numerics.laminar_viscosity = false;
     c.numerics.artificial_viscosity = 0.0;
     c.numerics.diffusion = DiffusionKind::kNone;
-    c.numerics.dx = 0.005;
-    c.numerics.gravity = Vec::Zero();
-    c.numerics.sound_speed = 10.0;
     c.numerics.t_end = 1.0;
     c.numerics.max_steps = 1200;
     c.output.probe_interval = 1e-9;  // every step
