@@ -219,8 +219,8 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // to the splash, the breaking and the viscous dense layer); the test allows a rise of 1e-4 of the
 // block's initial kinetic energy. Counted without the internal energy, the total rose by 512 J/m in
 // 0.40-0.45 s as the impact's compression was given back. At the touch (0.86 s) the total rises
-// once by 36 J/m (0.8 %; probably the contact lifting the block out of the bottom,
-// docs/validation.md), which the check leaves out.
+// once by 36 J/m (0.8 %: the dense fluid squeezed out of the closing gap under the
+// block, docs/validation.md), which the check leaves out.
 TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   Case c = testing::loadCase("cases/block-two-layer.json");
   const double dx = c.numerics.dx;
