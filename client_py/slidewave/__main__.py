@@ -2654,7 +2654,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("summary", help="summarise a result file (no server needed)")
     p.add_argument("file")
     p.add_argument("--martin-moyce", metavar="A", type=float,
-                   help="compare the front with Martin & Moyce (1952) for a column of width A (m)")
+                   help="compare the front with Martin & Moyce (1952) and Koshizuka & Oka's (1996) MPS "
+                        "computation for a column of width A (m)")
     p.set_defaults(fn=None)
     def on_a_result(name, fn, help_, description):  # a command on a result file, no server
         p = sub.add_parser(name, help=help_, description=description)

@@ -24,6 +24,7 @@ from slidewave.safety import bank_tops, capped_text
 from slidewave.types import Envelope  # noqa: F401  (Result.envelope; it was defined here)
 
 _MARTIN_MOYCE = Path(__file__).resolve().parents[2] / "tests/data/martin_moyce_1952_front.csv"
+_KOSHIZUKA_OKA = Path(__file__).resolve().parents[2] / "tests/data/koshizuka_oka_1996_front.csv"
 
 
 @dataclass
@@ -347,6 +348,16 @@ def martin_moyce() -> np.ndarray:
     return np.loadtxt(_MARTIN_MOYCE, delimiter=",", comments=("#", "T"))
 
 
+def koshizuka_oka_mps() -> np.ndarray:
+    """Koshizuka & Oka's (1996) MPS computation of the same dam break: rows of
+    (T, Z) (docs/validation.md)."""
+    import csv
+
+    with open(_KOSHIZUKA_OKA) as f:
+        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))][1:]
+    return np.array([(float(t), float(z)) for src, t, z in rows if src == "mps"])
+
+
 def rest_since(t, e, share: float = 0.01) -> float:
     """Since when a kinetic-energy series `e` (at times `t`) has stayed below
     `share` of its peak: the first sample after the last one at or above it;
@@ -569,13 +580,19 @@ def _summary(r: Result, a: float | None) -> str:
         g = 9.81
         T = r.time * math.sqrt(2 * g / a)
         Z = r.front / a
-        out.append("  surge front, Z = x/a against T = t sqrt(2g/a) (Martin & Moyce 1952):")
-        out.append("      T    Z(exp)   Z(SPH)   diff")
+        out.append("  surge front, Z = x/a against T = t sqrt(2g/a) (Martin & Moyce 1952; MPS:")
+        out.append("  Koshizuka & Oka 1996's computation of the same column, docs/validation.md):")
+        out.append("      T    Z(exp)   Z(SPH)   diff    Z(MPS)   diff")
+        mps = koshizuka_oka_mps()
         for Tm, Zm in martin_moyce():
             if Tm > T[-1]:
                 break
             z = float(np.interp(Tm, T, Z))
-            out.append(f"  {Tm:6.3f}  {Zm:7.3f}  {z:7.3f}  {100 * (z - Zm) / Zm:+5.1f}%")
+            line = f"  {Tm:6.3f}  {Zm:7.3f}  {z:7.3f}  {100 * (z - Zm) / Zm:+5.1f}%"
+            if mps[0, 0] <= Tm <= mps[-1, 0]:
+                zk = float(np.interp(Tm, mps[:, 0], mps[:, 1]))
+                line += f"  {zk:7.3f}  {100 * (z - zk) / zk:+5.1f}%"
+            out.append(line)
     elif math.isfinite(r.farthest_front()[0]):  # none for a site without a slide
         x, t = r.farthest_front()
         out.append(f"  front: farthest at x = {x:.4g} m at t = {t:.4g} s"
@@ -683,7 +700,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="slidewave-results", description="Summarise a slidewave result file.")
     ap.add_argument("file", help="result file (.h5) written by slidewave-run")
     ap.add_argument("--martin-moyce", metavar="A", type=float,
-                    help="compare the surge front with Martin & Moyce (1952) for a column of width A (m)")
+                    help="compare the surge front with Martin & Moyce (1952) and Koshizuka & "
+                         "Oka's (1996) MPS computation for a column of width A (m)")
     args = ap.parse_args(argv)
     a = args.martin_moyce
     if a is not None and not (math.isfinite(a) and a > 0):

@@ -105,6 +105,12 @@ def test_summary_command(result_file, capsys):
 
     assert main([str(result_file), "--martin-moyce", "0.1"]) == 0
     out = capsys.readouterr().out
+    # The front against Martin & Moyce, and against Koshizuka & Oka's MPS
+    # where it has points (T <= 2.943): its Z interpolated, at T = 0.832
+    # between (0.778, 1.351) and (0.958, 1.512).
+    rows = [line.split() for line in out.splitlines() if line.startswith("   0.832")]
+    assert len(rows) == 1 and len(rows[0]) == 6, out
+    assert rows[0][4] == f"{1.351 + (0.832 - 0.778) / (0.958 - 0.778) * (1.512 - 1.351):.3f}"
     # Probes by their names; an unnamed one by kind and index.
     assert "back (gauge at x = 0.05 m): max elevation 0.2" in out
     assert "gauge1 (gauge at x = 0.35 m): max elevation" in out
