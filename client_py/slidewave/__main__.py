@@ -2675,8 +2675,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "Writes the probe time series of a result file as CSV, one row per sample: "
                     "time_s, step, dt_s, front_m, 'gauge NAME m' per gauge (empty where dry), "
                     "'runup NAME m' per run-up probe (above its still water; empty while the "
-                    "bank is dry), 'overtopping NAME m2/m' per crest, 'kinetic_energy NAME J/m' "
-                    "per material, removed. Numbers are the file's doubles to the bit.")
+                    "bank is dry), 'overtopping NAME m2/m' per crest, 'kinetic_energy NAME J/m', "
+                    "'potential_energy NAME J/m' and 'internal_energy NAME J/m' per material "
+                    "(the energy budget; internal energy empty in files written before "
+                    "2026-12-25), removed. Numbers are the file's doubles to the bit.")
     p.add_argument("--out", metavar="FILE.csv", help="default: RESULT.csv beside the result")
     p = sub.add_parser(
         "report", parents=[common], help="one result as a record for the file: a Markdown "

@@ -649,7 +649,9 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
     gauge "gauge <name> m" (free-surface elevation; NaN where dry), per run-up
     probe "runup <name> m" (above its still water; -inf while the bank is
     dry), per crest "overtopping <name> m2/m", per material "kinetic_energy
-    <name> J/m", removed (particles so far)."""
+    <name> J/m", then "potential_energy <name> J/m" and "internal_energy <name>
+    J/m" per material (the energy budget; empty cells where a file written
+    before 2026-12-25 has no internal energy), removed (particles so far)."""
     cols = [("time_s", r.time), ("step", r.step), ("dt_s", r.dt), ("front_m", r.front)]
     gauges = _names(r, "gauge_names", r.gauges.shape[1] if r.gauges.ndim == 2 else 0, "gauge")
     cols += [(f"gauge {n} m", r.gauges[:, k]) for k, n in enumerate(gauges)]
@@ -664,6 +666,9 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
     if len(mats) != ke.shape[1]:
         mats = [f"material{k}" for k in range(ke.shape[1])]
     cols += [(f"kinetic_energy {n} J/m", ke[:, k]) for k, n in enumerate(mats)]
+    for name, e in (("potential_energy", r.potential_energy), ("internal_energy", r.internal_energy)):
+        e = e if e.ndim == 2 else e[:, None]
+        cols += [(f"{name} {n} J/m", e[:, k]) for k, n in enumerate(mats)]
     cols.append(("removed", r.removed))
     return [n for n, _ in cols], np.column_stack([np.asarray(c, dtype=float) for _, c in cols])
 

@@ -98,6 +98,11 @@ def test_a_result_written_before_the_internal_energy_reads_it_as_nan(result_file
     with Result(old) as r:
         assert r.internal_energy.shape == r.kinetic_energy.shape
         assert np.all(np.isnan(r.internal_energy))
+        # slidewave series: the column is there, empty (NaN) throughout.
+        from slidewave.results import series_table
+        names, table = series_table(r)
+        assert np.all(np.isnan(table[:, names.index("internal_energy water J/m")]))
+        assert not np.any(np.isnan(table[:, names.index("potential_energy water J/m")]))
 
 
 def test_summary_command(result_file, capsys):
@@ -592,12 +597,14 @@ def test_slidewave_series_writes_the_probe_series_as_csv(result_file, tmp_path):
     assert p.returncode == 0, p.stderr
     rows = list(csv.reader(open(out)))
     assert rows[0] == ["time_s", "step", "dt_s", "front_m", "gauge back m", "gauge gauge1 m",
-                       "overtopping weir m2/m", "kinetic_energy water J/m", "removed"]
+                       "overtopping weir m2/m", "kinetic_energy water J/m",
+                       "potential_energy water J/m", "internal_energy water J/m", "removed"]
     with Result(result_file) as r:
         assert len(rows) == 1 + len(r.time)
         assert p.stdout.startswith(f"{out} ({len(r.time)} samples of {result_file})")
         want = [r.time, r.step, r.dt, r.front, r.gauges[:, 0], r.gauges[:, 1],
-                r.overtopping[:, 0], r.kinetic_energy[:, 0], r.removed]
+                r.overtopping[:, 0], r.kinetic_energy[:, 0], r.potential_energy[:, 0],
+                r.internal_energy[:, 0], r.removed]
     for k, column in enumerate(want):
         got = np.array([float(row[k]) if row[k] else np.nan for row in rows[1:]])
         np.testing.assert_array_equal(got, np.asarray(column, dtype=float))
