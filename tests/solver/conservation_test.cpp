@@ -263,18 +263,21 @@ TEST(Conservation, MomentumIsConservedInAPeriodicBox) {
   for (int d = 0; d < kDim; ++d) EXPECT_NEAR(p1[d], p0[d], 1e-11 * scale0) << "axis " << d;
 }
 
-// Kinetic plus internal energy of every material at each probe sample.
+// Kinetic, potential and internal energy of all materials at each probe sample.
 struct EnergyRecorder : Observer {
-  std::vector<double> kinetic, internal;
+  std::vector<double> kinetic, potential, internal;
   void onSample(const ProbeSample& p) override {
-    double k = 0.0, e = 0.0;
+    double k = 0.0, v = 0.0, e = 0.0;
     for (std::size_t m = 0; m < p.kinetic_energy.size(); ++m) {
       k += p.kinetic_energy[m];
+      v += p.potential_energy[m];
       e += p.internal_energy[m];
     }
     kinetic.push_back(k);
+    potential.push_back(v);
     internal.push_back(e);
   }
+  double total(std::size_t k) const { return kinetic[k] + potential[k] + internal[k]; }
 };
 
 // Eos::internalEnergy is the integral of p / rho^2 from rho0, with the
@@ -355,11 +358,11 @@ TEST(Conservation, KineticPlusInternalEnergyIsConservedWithoutViscosity) {
     ASSERT_EQ(s.status, RunStatus::kCompleted) << s.message;
     ASSERT_EQ(s.steps, 1200);
     ASSERT_GT(rec.kinetic.size(), 300u);
-    const double k0 = rec.kinetic[0], e0 = rec.kinetic[0] + rec.internal[0];
+    const double k0 = rec.kinetic[0], e0 = rec.total(0);
     double worst = 0.0, worst_first = 0.0, worst_last = 0.0, most_internal = 0.0;
     const std::size_t n_s = rec.kinetic.size();
     for (std::size_t k = 0; k < n_s; ++k) {
-      const double err = std::abs(rec.kinetic[k] + rec.internal[k] - e0);
+      const double err = std::abs(rec.total(k) - e0);
       worst = std::max(worst, err);
       if (k < n_s / 4) worst_first = std::max(worst_first, err);
       if (k >= 3 * n_s / 4) worst_last = std::max(worst_last, err);
@@ -371,6 +374,68 @@ TEST(Conservation, KineticPlusInternalEnergyIsConservedWithoutViscosity) {
     EXPECT_LT(worst, 1e-3 * k0) << name;
     EXPECT_LT(worst_last, 2.0 * worst_first + 1e-6 * k0) << name << ": no drift";
   }
+}
+
+// Walls do no work: the Martin & Moyce column (20 particles across) collapsing
+// without viscosity or density diffusion to T = 2.2 (the front at Z = 3), once
+// in the box with mirror (image) walls and once on terrain wall particles
+// along the back wall and the bed (Adami et al. 2012; an open box around
+// them). What the column's potential energy releases (1.97 J/m) goes into
+// kinetic and internal energy; the sum of the three may drift only by what
+// the walls do. Measured, the largest |E - E(0)| over the 1 ms samples: 0.10 %
+// (mirror walls) and 0.28 % (terrain walls: their pressure is extrapolated
+// from the fluid, not a pair's reaction) of the release; bound 1 %. Tried
+// (2026-12-25): terrain walls entering the continuity sum with the mirrored
+// fluid velocity (the code before 2026-12-21, which let fluid creep into
+// them) drift 1.4 % and fail; images whose normal velocity is not reversed
+// fail by far. A wall pressure 20 % off, or its hydrostatic part reversed,
+// drifts only 0.4-0.5 %: a free-slip wall's normal force does little work,
+// and the hydrostatic tank test is the one for the wall pressure.
+TEST(Conservation, WallsDoNoWorkOnACollapsingColumnWithoutDissipation) {
+  const double a = 0.05715;
+  auto check = [&](Case c, const char* walls) {
+    c.materials[0].viscosity = 0.0;
+    c.numerics.laminar_viscosity = false;
+    c.numerics.artificial_viscosity = 0.0;
+    c.numerics.diffusion = DiffusionKind::kNone;
+    c.numerics.dx = a / 20.0;
+    c.numerics.t_end = 2.2 / std::sqrt(2.0 * 9.81 / a);
+    c.output.probe_interval = 0.001;
+    Simulation sim(c);
+    EnergyRecorder rec;
+    const RunSummary s = sim.run(rec);
+    ASSERT_EQ(s.status, RunStatus::kCompleted) << walls << ": " << s.message;
+    ASSERT_EQ(s.removed, 0) << walls;
+    const std::size_t n = rec.kinetic.size();
+    ASSERT_GT(n, 100u) << walls;
+    const double released = rec.potential[0] - rec.potential[n - 1];
+    EXPECT_GT(released, 1.9) << walls << ": the column must collapse";
+    double worst = 0.0;
+    for (std::size_t k = 0; k < n; ++k)
+      worst = std::max(worst, std::abs(rec.total(k) - rec.total(0)));
+    RecordProperty(std::string("energy_drift_") + walls, std::to_string(worst / released));
+    EXPECT_LT(worst, 0.01 * released) << walls;
+  };
+  check(testing::loadCase("cases/dambreak.json"), "mirror");
+  v1::Scenario sc;
+  std::string error;
+  ASSERT_TRUE(scenario::parseJson(R"({
+    "name": "column on terrain walls",
+    "domain": {"lower": {"x": -0.02, "z": -0.02}, "upper": {"x": 0.9144, "z": 0.2286},
+               "left": "WALL_OPEN", "right": "WALL_OPEN", "bottom": "WALL_OPEN", "top": "WALL_OPEN"},
+    "materials": [{"name": "water", "density": 1000.0}],
+    "fluids": [{"material": "water",
+                "rectangle": {"lower": {"x": 0.0, "z": 0.0}, "upper": {"x": 0.05715, "z": 0.1143}}}],
+    "terrain": [{"points": [{"x": 0.0, "z": 0.2}, {"x": 0.0, "z": 0.0}, {"x": 0.9, "z": 0.0}],
+                 "condition": "WALL_FREE_SLIP"}],
+    "numerics": {"dx": 0.0028575, "kernel": "KERNEL_WENDLAND_C2", "sound_speed_factor": 15,
+                 "duration": 0.1}
+  })",
+                                  sc, error))
+      << error;
+  const scenario::Translation tr = scenario::translate(sc);
+  ASSERT_TRUE(tr.ok()) << scenario::formatErrors(tr.errors);
+  check(tr.spec, "terrain");
 }
 
 }  // namespace
