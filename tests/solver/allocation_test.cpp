@@ -27,6 +27,11 @@ namespace {
 std::atomic<long> g_allocations{0};
 }
 
+// These are the replacements of the global allocation functions: each
+// delete frees what its new took from malloc, which GCC's
+// -Wmismatched-new-delete cannot tell from a mismatch in some builds.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 void* operator new(std::size_t n) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
   if (void* p = std::malloc(n ? n : 1)) return p;
@@ -53,6 +58,7 @@ void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
 
 namespace slidewave {
 namespace {
