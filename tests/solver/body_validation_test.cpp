@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "solver/body_cases.hpp"
 #include "solver/test_cases.hpp"
@@ -249,19 +250,20 @@ TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   late_ke /= late;
   // The block's lowest surface point: its centre less the half-width and
   // half-height (0.25, 0.5 m, upright at the start) turned by its angle.
-  double rise = -1e300;
-  for (std::size_t k = 1; k < rec.t.size(); ++k) {
-    const BodyState& s = rec.s[k];
+  auto energy = [&](std::size_t j) {
+    return rec.fluid_energy[j] + rec.body_kinetic[j] + info.mass * 9.81 * rec.s[j].x[1];
+  };
+  double rise = -std::numeric_limits<double>::infinity();
+  std::size_t before_touch = 1;
+  for (; before_touch < rec.t.size(); ++before_touch) {
+    const BodyState& s = rec.s[before_touch];
     const double low =
         s.x[1] - (0.25 * std::abs(std::sin(s.angle)) + 0.5 * std::abs(std::cos(s.angle)));
     if (low < dx) break;
-    auto energy = [&](std::size_t j) {
-      return rec.fluid_energy[j] + rec.body_kinetic[j] + info.mass * 9.81 * rec.s[j].x[1];
-    };
-    rise = std::max(rise, energy(k) - energy(k - 1));
+    rise = std::max(rise, energy(before_touch) - energy(before_touch - 1));
   }
   RecordProperty("largest_energy_rise_before_touch", std::to_string(rise));
-  EXPECT_GT(rise, -1e299) << "the block must fall for some samples before it touches";
+  EXPECT_GT(before_touch, 50u) << "the block must fall for half a second before it touches";
   EXPECT_LT(rise, 1e-4 * ke0);
   RecordProperty("late_kinetic_energy_fraction", std::to_string(late_ke / ke0));
   RecordProperty("highest_centre_after_1_5s", std::to_string(highest_late));
