@@ -452,6 +452,35 @@ def _volume_lines(r: Result) -> list[str]:
             + " (1: the fluid fills the area its mass at its density says; below 1: more)"]
 
 
+def _energy_lines(r: Result) -> list[str]:
+    """The fluids' energy budget (docs/physics.md, "Energy"): the potential
+    energy released from the first sample to the last, where it is at the end
+    (kinetic, internal), what is gone (dissipated, or carried out of the domain
+    by removed particles), and the largest rise of the total between two
+    samples, which a run without energy sources keeps near zero. None for a
+    file without the internal energy (written before 2026-12-25) or with
+    rigid bodies (their energy is not all in the file)."""
+    ie = np.asarray(r.internal_energy)
+    if len(r.time) < 2 or ie.size == 0 or np.isnan(ie).any() or r.bodies.shape[1] > 0:
+        return []
+    ke = np.asarray(r.kinetic_energy).reshape(len(r.time), -1).sum(axis=1)
+    pe = np.asarray(r.potential_energy).reshape(len(r.time), -1).sum(axis=1)
+    ie = ie.reshape(len(r.time), -1).sum(axis=1)
+    total = ke + pe + ie
+    released = pe[0] - pe[-1]
+    if not released > 0:
+        return []  # nothing fell: a budget against a release says nothing
+    gone = total[0] - total[-1]
+    rise = max(0.0, float(np.max(np.diff(total))))
+    return [f"  energy: {released:.4g} J/m of potential energy released; at the end kinetic "
+            f"{ke[-1]:.4g} and internal {ie[-1]:.4g} J/m ({ie[0]:.4g} at the start); "
+            f"{gone:.4g} J/m ({100 * gone / released:.3g} %) dissipated or carried out "
+            f"({int(r.removed[-1])} particles removed); "
+            + ("the total never rose from one sample to the next" if rise == 0 else
+               f"the total rose from one sample to the next by at most "
+               f"{100 * rise / released:.2g} % of the release")]
+
+
 def _rest_lines(r: Result, share: float = 0.01) -> list[str]:
     """Per material: its kinetic energy's peak, and since when it has stayed
     below `share` of it. A single sample below says little: the Pontesei
@@ -621,6 +650,7 @@ def _summary(r: Result, a: float | None) -> str:
         out.append(f"  overtopping past {crests[k]}: {col[-1]:.4g} m2/m at the end" + most)
     out.extend(envelope_lines(r.envelope))
     out.extend(_rest_lines(r))
+    out.extend(_energy_lines(r))
     out.extend(_volume_lines(r))
     out.extend(_deposit_lines(r))
     body_names = [b for b in str(r.parameters.get("bodies", "")).split(",") if b]

@@ -105,6 +105,38 @@ def test_a_result_written_before_the_internal_energy_reads_it_as_nan(result_file
         assert not np.any(np.isnan(table[:, names.index("potential_energy water J/m")]))
 
 
+def test_the_summary_gives_the_fluids_energy_budget(result_file, tmp_path):
+    # What the potential energy released became: kinetic and internal at the
+    # end, the rest gone; and the largest rise of the total between samples.
+    from types import SimpleNamespace
+
+    from slidewave.results import _energy_lines
+
+    t = np.arange(4.0)
+    def budget(pe, ke, ie, bodies=0):
+        return _energy_lines(SimpleNamespace(
+            time=t, kinetic_energy=np.array(ke)[:, None], potential_energy=np.array(pe)[:, None],
+            internal_energy=np.array(ie)[:, None], removed=np.array([0, 0, 1, 2]),
+            bodies=np.zeros((4, bodies, 9))))
+    # Released 10 J/m; at the end 6 kinetic + 1 internal (0.5 at the start):
+    # 3.5 J/m gone; the total 10.5, 9.5, 10.0, 7.0: a rise of 0.5 (5 %).
+    line, = budget([10.0, 4.0, 2.0, 0.0], [0.0, 5.0, 7.0, 6.0], [0.5, 0.5, 1.0, 1.0])
+    assert line == ("  energy: 10 J/m of potential energy released; at the end kinetic 6 and "
+                    "internal 1 J/m (0.5 at the start); 3.5 J/m (35 %) dissipated or carried "
+                    "out (2 particles removed); the total rose from one sample to the next by "
+                    "at most 5 % of the release"), line
+    line, = budget([10.0, 4.0, 2.0, 0.0], [0.0, 5.0, 6.0, 6.0], [0.5, 0.5, 1.0, 1.0])
+    assert line.endswith("the total never rose from one sample to the next"), line
+    assert budget([10.0, 4.0, 2.0, 0.0], [0.0, 5.0, 6.0, 6.0], [np.nan] * 4) == []  # an old file
+    assert budget([10.0, 4.0, 2.0, 0.0], [0.0, 5.0, 6.0, 6.0], [0.5] * 4, bodies=1) == []
+    assert budget([0.0, 1.0, 2.0, 3.0], [0.0] * 4, [0.5] * 4) == []  # nothing fell
+    # The small dam break's own line, from its series.
+    with Result(result_file) as r:
+        line, = _energy_lines(r)
+        released = r.potential_energy[0, 0] - r.potential_energy[-1, 0]
+        assert line.startswith(f"  energy: {released:.4g} J/m of potential energy released"), line
+
+
 def test_summary_command(result_file, capsys):
     from slidewave.results import main
 
