@@ -459,7 +459,8 @@ def _energy_lines(r: Result) -> list[str]:
     by removed particles), and the largest rise of the total between two
     samples, which a run without energy sources keeps near zero. None for a
     file without the internal energy (written before 2026-12-25) or with
-    rigid bodies (their energy is not all in the file)."""
+    rigid bodies (the series give their kinetic energy, not their potential
+    energy, and the fluids' budget alone would count their work as a loss)."""
     ie = np.asarray(r.internal_energy)
     if len(r.time) < 2 or ie.size == 0 or np.isnan(ie).any() or r.bodies.shape[1] > 0:
         return []
