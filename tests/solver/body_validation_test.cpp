@@ -124,6 +124,11 @@ struct CaseRecorder : testing::BodyRecorder {
     fluid_energy.push_back(e);
     if (!p.bodies.empty()) body_kinetic.push_back(p.body_kinetic_energy[0]);
   }
+  // The total at sample k: the fluids' energy, body 0's kinetic energy and
+  // its potential energy M g z (gravity -9.81 along z, as in both cases).
+  double totalEnergy(std::size_t k, double body_mass) const {
+    return fluid_energy[k] + body_kinetic[k] + body_mass * 9.81 * s[k].x[1];
+  }
   void onSnapshot(const Snapshot& s) override {
     for (std::size_t i = 0; i < s.count; ++i)
       if (s.kind[i] == static_cast<std::int32_t>(Kind::kBody))
@@ -171,9 +176,7 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
   RecordProperty("t_bottom", std::to_string(t_bottom));
   RecordProperty("centre_wave", std::to_string(centre_peak));
   const double M = sim.bodies().info()[0].mass, g = 9.81;
-  auto energy = [&](std::size_t k) {
-    return rec.fluid_energy[k] + rec.body_kinetic[k] + M * g * rec.s[k].x[1];
-  };
+  auto energy = [&](std::size_t k) { return rec.totalEnergy(k, M); };
   ASSERT_EQ(rec.fluid_energy.size(), rec.t.size());
   ASSERT_EQ(rec.body_kinetic.size(), rec.t.size());
   std::size_t k_bottom = 0;
@@ -250,9 +253,7 @@ TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   late_ke /= late;
   // The block's lowest surface point: its centre less the half-width and
   // half-height (0.25, 0.5 m, upright at the start) turned by its angle.
-  auto energy = [&](std::size_t j) {
-    return rec.fluid_energy[j] + rec.body_kinetic[j] + info.mass * 9.81 * rec.s[j].x[1];
-  };
+  auto energy = [&](std::size_t j) { return rec.totalEnergy(j, info.mass); };
   double rise = -std::numeric_limits<double>::infinity();
   std::size_t before_touch = 1;
   for (; before_touch < rec.t.size(); ++before_touch) {
