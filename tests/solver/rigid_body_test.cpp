@@ -212,6 +212,55 @@ TEST(RigidBody, RestsOnASlopeWithFrictionSlidesWithoutAndNeverPenetrates) {
   }
 }
 
+// Coulomb sliding, no fluid: a box released at rest on a 1:4 terrain line
+// (theta = 14.04 deg), its face on the line, slides down it with the constant
+// acceleration g (sin theta - mu cos theta) while mu < tan theta = 0.25. The
+// contact's normal impulse cancels the weight's normal part and its friction
+// impulse is mu times that, at the half steps of velocity Verlet, which is
+// exact for a constant acceleration: the distance along the line follows
+// a t^2 / 2 to round-off (measured 3e-13 to 1.1e-12 relative over 0.05-0.6 s;
+// bound 1e-9). A friction coefficient 1 % off misses by 0.7 % and 4 % (mu 0.1,
+// 0.2) and fails (tried). The body does
+// not turn (1e-14 rad measured, bound 1e-9) and never leaves the line: a body of
+// particles has its lowest row on the lattice, up to a spacing from the line, and
+// drops onto it in the first steps, so its normal offset is taken from 0.05 s on.
+TEST(RigidBody, SlidesDownAnInclineAsCoulombFrictionSays) {
+  const double theta = std::atan2(0.5, 2.0);
+  const Vec t(std::cos(theta), std::sin(theta)), n(-std::sin(theta), std::cos(theta));
+  for (BodyModel model : {BodyModel::kBoundary, BodyModel::kParticles}) {
+    for (double mu : {0.0, 0.1, 0.2}) {
+      Case c = emptyBox(2.0, {kOpen, kOpen, kOpen, kOpen}, 0.02, 0.6, 20.0);
+      c.output.probe_interval = 0.01;
+      TerrainLine slope;
+      slope.points = {Vec(0.0, 0.0), Vec(2.0, 0.5)};  // the open side above it
+      c.terrain = {slope};
+      RigidBody b;
+      b.model = model;
+      b.density = 2000.0;
+      b.friction = mu;
+      b.shapes = {rectangle(Vec(1.6, 0.4) + 0.05 * n, 0.2, 0.1, theta)};  // its face on the line
+      c.bodies = {b};
+      Simulation sim(c);
+      BodyRecorder rec;
+      const RunSummary sum = sim.run(rec);
+      ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
+      const double a = 9.81 * (std::sin(theta) - mu * std::cos(theta));
+      ASSERT_GT(rec.t.size(), 50u);
+      std::size_t k0 = 0;
+      while (rec.t[k0] < 0.05 - 1e-9) ++k0;
+      for (std::size_t k = k0; k < rec.t.size(); ++k) {
+        const Vec d = rec.s[k].x - rec.s[0].x;
+        const double expected = 0.5 * a * rec.t[k] * rec.t[k];
+        EXPECT_NEAR(-d.dot(t), expected, 1e-9 * expected)
+            << "model " << static_cast<int>(model) << ", mu " << mu << ", t = " << rec.t[k];
+        EXPECT_NEAR((rec.s[k].x - rec.s[k0].x).dot(n), 0.0, 1e-9)
+            << "model " << static_cast<int>(model) << ", mu " << mu << ", t = " << rec.t[k];
+        EXPECT_NEAR(rec.s[k].angle, 0.0, 1e-9) << "t = " << rec.t[k];
+      }
+    }
+  }
+}
+
 // A body resting on the bottom wall, no fluid: it stays where it is, and
 // the wall's contact impulse J is the external impulse of the momentum
 // balance M v(t) = M v(0) - M g t + J, to 1e-9 relative. (Contacts are
