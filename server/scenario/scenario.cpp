@@ -850,18 +850,23 @@ void translateBodies(const v1::Scenario& s, const Domain* domain, double dx, Che
     const WallKind w = lineSlip(in.surface(), f + ".surface", chk);
     b.no_slip = w == WallKind::kNoSlip;
     // Not starting in the ground: its outline (polygon or box corners, a
-    // circle's 16 points) must be on the open side of every terrain line.
+    // circle's 16 points) must be on the open side of every terrain line. A
+    // body set down on a bank touches it: up to 1e-3 dx behind a line (the
+    // rounding of its coordinates) counts as on it, and the first step's
+    // contact puts it on the line.
+    const double touching = 1e-3 * dx;
     for (std::size_t k = 0; k < b.shapes.size(); ++k) {
       const std::vector<Vec> outline = shapeOutline(b.shapes[k]);
       bool buried = false;
       for (const TerrainLine& line : c.terrain)
         for (const Vec& q : outline) {
           const LineSide side = sideOfLine(q, line.points);
-          buried = buried || (side.within && side.signed_distance < 0.0 &&
+          buried = buried || (side.within && side.signed_distance < -touching &&
                               -side.signed_distance < line.solid);  // beyond a dam: not in it
         }
       if (buried)
-        chk.fail(at(f + ".shapes", k), "lies partly in the ground (behind a terrain line)");
+        chk.fail(at(f + ".shapes", k),
+                 "lies partly in the ground (behind a terrain line by more than 1e-3 numerics.dx)");
     }
     if (in.layers() != 0 && chk.range(f + ".layers", in.layers(), 1, 8)) b.layers = in.layers();
     if (in.has_friction() && chk.range(f + ".friction", in.friction(), 0.0, 2.0))

@@ -387,6 +387,12 @@ TEST(Scenario, InvalidRigidBodiesNameTheField) {
         << formatErrors(fromJson(j).errors);
     j.replace(j.find("\"z\": 0.65"), 9, "\"z\": 0.75");
     EXPECT_TRUE(fromJson(j).ok()) << formatErrors(fromJson(j).errors);
+    // Set down on the line: up to 1e-3 dx (2e-5 m) in counts as touching it.
+    j.replace(j.find("\"z\": 0.75"), 9, "\"z\": 0.69999");  // 1e-5 m in
+    EXPECT_TRUE(fromJson(j).ok()) << formatErrors(fromJson(j).errors);
+    j.replace(j.find("\"z\": 0.69999"), 12, "\"z\": 0.69997");  // 3e-5 m in
+    EXPECT_TRUE(hasError(fromJson(j), "bodies[0].shapes[0]", "in the ground"))
+        << formatErrors(fromJson(j).errors);
   }
   // A particle body counts towards the particle limit: the fluid's 625
   // particles pass a limit of 1000, with a 0.8 x 0.4 m body (800 more) they do not.

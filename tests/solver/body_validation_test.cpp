@@ -276,5 +276,115 @@ TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   EXPECT_LT(rec.s.back().x[0], 5.0);
 }
 
+// cases/pontesei-rockslab.json, to 40 s: a rock slab (40 x 20 m, 2600 kg/m3,
+// Coulomb friction 0.4) released at rest with its face on the Pontesei slide
+// bank (theta = atan(170 / 300) = 29.5 deg), a moving-boundary body on
+// terrain wall particles, the lake at 787 m. No reference series exists for
+// such a slab; the test checks what mechanics bound:
+// - Until a water particle comes within the kernel's reach of it (the fluid's
+//   force on it is exactly zero until then), it slides as Coulomb friction
+//   says, s = g (sin theta - mu cos theta) t^2 / 2 along the bank, to round-off
+//   (bound 1e-9 relative, as RigidBody.SlidesDownAnIncline..., plus 1e-8 m: the
+//   case file's corners lie on the bank to 1e-8 m, and the slab, 5e-10 rad off
+//   it, moves 5e-10 m/s faster, 3e-10 m in the first 0.6 s), neither turning
+//   nor leaving the bank (1e-9 rad, 1e-6 m). Its lower front
+//   corner starts 143.3 m along the bank from the shore (x = 199.4 m) and the
+//   kernel reaches 2h = 6 m, so that stretch ends at 130-150 m (measured
+//   139.4 m at 14.0 s, at 17.3 m/s).
+// - It never goes into the ground: no corner more than 1 % of dx behind the
+//   bank (the contact holds its surface on the line; measured 1e-8 m).
+// - It comes to rest on the bank under water (measured at x = 275.2 m, from
+//   21.5 s): over the last 10 s its centre moves less than 1 cm, and its top
+//   is below the lake. (It stops on the 29.5 deg bank with mu = 0.4 < tan
+//   theta because no water gets under it: the lake presses its top face onto
+//   the bank, with no uplift under its base; docs/validation.md.)
+// - Energy, while it slides (until its speed falls below 5 cm/s, at 22.1 s):
+//   the water's kinetic, potential and internal energy and the slab's kinetic
+//   and potential energy never rise from one sample (0.1 s) to the next by
+//   more than 1e-5 of the potential energy the slab releases (2.5 GJ/m):
+//   Coulomb friction, the splash and the diffusive terms only take energy
+//   (measured: never a rise, the smallest fall 53 kJ/m). The friction takes
+//   about 12 MJ/m a sample at speed, which hides a body feeling 5 % less than
+//   the force it exerts on the water (tried: it passes); the tank cases above
+//   test that coupling. After the stop the total rises at three samples, by
+//   at most 2.4 MJ/m (1e-3 of the release, at 22.2 s): water thrown against the
+//   slab's back face is compressed by several per cent within half a spacing
+//   of it and thrown off at up to 50 m/s (docs/validation.md); left out.
+// - A wave runs up the opposite bank, 140 m away: more than 20 m above the
+//   lake (measured 50.9 m at 29.2 s).
+TEST(RockSlab, SlidesAsCoulombSaysUntilTheLakeThenStopsOnTheBankAndRaisesAWave) {
+  Case c = testing::loadCase("cases/pontesei-rockslab.json");
+  c.numerics.t_end = 40.0;
+  const double dx = c.numerics.dx, g = 9.81, mu = 0.4, W = 40.0, H = 20.0;
+  struct Recorder : CaseRecorder {
+    std::vector<double> runup;
+    void onSample(const ProbeSample& p) override {
+      CaseRecorder::onSample(p);
+      runup.push_back(p.runup[0]);
+    }
+  };
+  Simulation sim(c);
+  Recorder rec;
+  const RunSummary sum = sim.run(rec);
+  ASSERT_EQ(sum.status, RunStatus::kCompleted) << sum.message;
+  ASSERT_GT(rec.t.size(), 300u);
+  const double theta = std::atan2(170.0, 300.0), angle0 = -theta;
+  const Vec down(std::cos(theta), -std::sin(theta)), n(std::sin(theta), std::cos(theta));
+  const Vec bank0(0.0, 900.0);  // the slide bank's top; n points out of the ground
+  const double a = g * (std::sin(theta) - mu * std::cos(theta));
+  std::size_t dry = 1;
+  for (; dry < rec.t.size() && rec.s[dry].force.norm() == 0.0; ++dry) {
+    const double t = rec.t[dry], expected = 0.5 * a * t * t;
+    const Vec d = rec.s[dry].x - rec.s[0].x;
+    EXPECT_NEAR(d.dot(down), expected, 1e-9 * expected + 1e-8) << "t = " << t;
+    EXPECT_NEAR(d.dot(n), 0.0, 1e-6) << "t = " << t;
+    EXPECT_NEAR(rec.s[dry].angle, 0.0, 1e-9) << "t = " << t;
+  }
+  ASSERT_LT(dry, rec.t.size()) << "the slab never met the water";
+  const double s_dry = (rec.s[dry - 1].x - rec.s[0].x).dot(down);
+  RecordProperty("slid_before_the_water_m", std::to_string(s_dry));
+  EXPECT_GT(s_dry, 130.0);
+  EXPECT_LT(s_dry, 150.0);
+  // Its corners against the bank, at every sample.
+  double deepest = 1e9;
+  for (const BodyState& s : rec.s) {
+    const double phi = angle0 + s.angle;
+    const Vec u(std::cos(phi), std::sin(phi)), v(-std::sin(phi), std::cos(phi));
+    for (double i : {-0.5, 0.5})
+      for (double j : {-0.5, 0.5})
+        deepest = std::min(deepest, (s.x + i * W * u + j * H * v - bank0).dot(n));
+  }
+  RecordProperty("deepest_corner_m", std::to_string(deepest));
+  EXPECT_GT(deepest, -0.01 * dx);
+  // At rest on the bank, under the lake.
+  std::size_t k30 = 0;
+  while (rec.t[k30] < 30.0) ++k30;
+  double moved = 0.0;
+  for (std::size_t k = k30; k < rec.t.size(); ++k)
+    moved = std::max(moved, (rec.s[k].x - rec.s[k30].x).norm());
+  const BodyState& end = rec.s.back();
+  RecordProperty("rest_x_m", std::to_string(end.x[0]));
+  EXPECT_LT(moved, 0.01);
+  EXPECT_LT(end.x[0] + 0.5 * W * std::cos(theta), 300.0) << "on the bank, not the bed";
+  EXPECT_LT((end.x + 0.5 * H * n)[1] + 0.5 * W * std::sin(theta), 787.0) << "under water";
+  // Energy.
+  const double M = sim.bodies().info()[0].mass;
+  EXPECT_NEAR(M, 2600.0 * W * H, 1e-9 * M);
+  const double released = M * g * (rec.s[0].x[1] - end.x[1]);
+  double rise = -std::numeric_limits<double>::infinity();
+  std::size_t k = 1;
+  for (; k < rec.t.size() && (rec.t[k] < 1.0 || rec.s[k].v.norm() > 0.05); ++k)
+    rise = std::max(rise, rec.totalEnergy(k, M) - rec.totalEnergy(k - 1, M));
+  RecordProperty("stopped_at_s", std::to_string(rec.t[k]));
+  RecordProperty("largest_energy_rise_fraction", std::to_string(rise / released));
+  EXPECT_GT(rec.t[k], 15.0);
+  EXPECT_LT(rec.t[k], 30.0);
+  EXPECT_GT(released, 2.0e9);
+  EXPECT_LT(rise, 1e-5 * released);
+  const double runup = *std::max_element(rec.runup.begin(), rec.runup.end());
+  RecordProperty("runup_m", std::to_string(runup));
+  EXPECT_GT(runup, 20.0);
+}
+
 }  // namespace
 }  // namespace slidewave
