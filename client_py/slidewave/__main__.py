@@ -606,7 +606,7 @@ def cmd_preview(args) -> int:
     _require_suffix("--out", out, ".png")
     plots.site_figure(case, out)
     _out(args, {"path": str(out)}, f"{out}: {args.case} as given (the ground, the filling level, "
-         "the slides, the probes)")
+         "the slides, the bodies, the probes)")
     return EXIT_OK
 
 

@@ -194,13 +194,38 @@ def _halfway(line: np.ndarray) -> np.ndarray:
     return np.array([np.interp(half, at, line[:, 0]), np.interp(half, at, line[:, 1])])
 
 
+def body_outlines(body: dict) -> list[np.ndarray]:
+    """The outline of each shape of a scenario's rigid body (its JSON form),
+    as an (N, 2) array of x, z: a circle as 64 points, a box's four corners
+    turned by its angle (rad, counter-clockwise), a polygon's vertices."""
+    out = []
+    for shape in body.get("shapes", []):
+        if "circle" in shape:
+            c, r = shape["circle"].get("center", {}), shape["circle"].get("radius", 0.0)
+            a = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
+            out.append(np.column_stack([c.get("x", 0.0) + r * np.cos(a),
+                                        c.get("z", 0.0) + r * np.sin(a)]))
+        elif "box" in shape:
+            b = shape["box"]
+            c, phi = b.get("center", {}), b.get("angle", 0.0)
+            u = np.array([np.cos(phi), np.sin(phi)]) * 0.5 * b.get("width", 0.0)
+            v = np.array([-np.sin(phi), np.cos(phi)]) * 0.5 * b.get("height", 0.0)
+            centre = np.array([c.get("x", 0.0), c.get("z", 0.0)])
+            out.append(np.array([centre - u - v, centre + u - v, centre + u + v, centre - u + v]))
+        elif "polygon" in shape:
+            out.append(np.array([[p.get("x", 0.0), p.get("z", 0.0)]
+                                 for p in shape["polygon"].get("vertices", [])]).reshape(-1, 2))
+    return [o for o in out if len(o) >= 3]
+
+
 def site_figure(case: dict, path: str | Path, title: str = "") -> Path:
     """A site case as it is given, before anything runs (no server): the
     ground, the filling level, the banks named, each slide (a polygon filled;
     a layer as the stretch of its bank between its elevations, its volume
-    said: its thickness is fitted by the server), the gauges and crests (a
-    dam drawn to its elevation). To check a surveyed section or a slide cut
-    along its failure surface before queueing runs."""
+    said: its thickness is fitted by the server), each rigid body's shapes
+    where they start, the gauges and crests (a dam drawn to its elevation).
+    To check a surveyed section, a slide cut along its failure surface or a
+    block set down on a bank before queueing runs."""
     site = case.get("site") or {}
     from slidewave.scenario import _alias, ground_points
 
@@ -246,6 +271,11 @@ def site_figure(case: dict, path: str | Path, title: str = "") -> Path:
                     seg = np.array([a + t0 * (b - a), a + t1 * (b - a)])
                     ax.plot(seg[:, 0], seg[:, 1], "-", color=colour, lw=4, alpha=0.8, label=label)
                     label = None
+    for n, body in enumerate(case.get("bodies", [])):
+        label = f"body {body.get('name') or f'body{n}'} ({body.get('density', 0):g} kg/m3)"
+        for outline in body_outlines(body):
+            ax.fill(outline[:, 0], outline[:, 1], color="0.25", alpha=0.8, label=label)
+            label = None
     probes = case.get("probes") or {}
     for k, g in enumerate(probes.get("gauges", [])):
         ax.axvline(g.get("x", 0.0), color="tab:green", ls=":", lw=1,

@@ -471,6 +471,33 @@ def test_preview_draws_a_site_case_as_given(tmp_path):
     assert list(tmp_path.iterdir()) == [tmp_path / "p.png"]
 
 
+def test_preview_draws_the_rigid_bodies_where_they_start(tmp_path):
+    # The rock slab of cases/pontesei-rockslab.json set down on its bank: the
+    # outline the preview fills has its two lower corners on the bank.
+    import numpy as np
+
+    from slidewave.plots import body_outlines
+
+    case_file = ROOT / "cases" / "pontesei-rockslab.json"
+    out = subprocess.run([sys.executable, "-m", "slidewave", "preview", str(case_file), "--out",
+                          str(tmp_path / "slab.png")],
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert "the slides, the bodies, the probes" in out.stdout
+    assert (tmp_path / "slab.png").stat().st_size > 10000
+    (corners,) = body_outlines(json.loads(case_file.read_text())["bodies"][0])
+    n = np.array([170.0, 300.0]) / np.hypot(170.0, 300.0)  # the slide bank's normal, out of it
+    above = (corners - [0.0, 900.0]) @ n
+    np.testing.assert_allclose(sorted(above), [0, 0, 20, 20], atol=1e-7)
+    assert np.hypot(*(corners[1] - corners[0])) == pytest.approx(40.0)
+    # A circle and a polygon, as the scenario gives them.
+    (circle, polygon) = body_outlines({"shapes": [
+        {"circle": {"center": {"x": 1, "z": 2}, "radius": 0.5}},
+        {"polygon": {"vertices": [{"x": 0, "z": 0}, {"x": 1, "z": 0}, {"x": 0, "z": 1}]}}]})
+    np.testing.assert_allclose(np.hypot(circle[:, 0] - 1, circle[:, 1] - 2), 0.5)
+    assert polygon.tolist() == [[0, 0], [1, 0], [0, 1]]
+
+
 def test_version_names_the_client():
     # No subcommand needed (argparse required one until 2026-12-25).
     from slidewave import __version__
