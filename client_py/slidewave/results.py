@@ -116,6 +116,12 @@ class Result:
                                    else np.zeros((len(self.time), 0, 9)))
         self.body_kinetic_energy: np.ndarray = (s["body_kinetic_energy"][:] if "body_kinetic_energy" in s
                                                 else np.zeros((len(self.time), 0)))
+        # The work the contacts (walls, terrain, other bodies) have done on each
+        # body since the start, J/m (docs/physics.md, "Energy"); NaN in files
+        # with bodies written before 2026-12-25 (twelfth session).
+        self.body_contact_work: np.ndarray = (
+            s["body_contact_work"][:] if "body_contact_work" in s
+            else np.full(self.body_kinetic_energy.shape, np.nan))
         p = self._f["parameters"]
         self.parameters = {k: _plain(v) for k, v in p.attrs.items()}
         self.summary = {k: _plain(v) for k, v in self._f["summary"].attrs.items()} \
@@ -452,34 +458,67 @@ def _volume_lines(r: Result) -> list[str]:
             + " (1: the fluid fills the area its mass at its density says; below 1: more)"]
 
 
+def _body_potential_energy(r: Result) -> np.ndarray | None:
+    """The rigid bodies' potential energy, summed, per sample: -M a . x with a
+    the scenario's gravity plus body force, as the fluids' (J/m); None when the
+    result does not give the bodies' masses."""
+    mass = np.atleast_1d(np.asarray(r.parameters.get("body_mass", []), dtype=float))
+    if r.bodies.shape[1] == 0 or mass.size != r.bodies.shape[1]:
+        return None
+    numerics = (r.scenario or {}).get("numerics") or {}
+    g = numerics.get("gravity") or {"z": -9.81}
+    f = numerics.get("body_force") or numerics.get("bodyForce") or {}
+    a = np.array([g.get("x", 0.0) + f.get("x", 0.0), g.get("z", 0.0) + f.get("z", 0.0)])
+    return -(mass[None, :] * (r.bodies[:, :, 0] * a[0] + r.bodies[:, :, 1] * a[1])).sum(axis=1)
+
+
 def _energy_lines(r: Result) -> list[str]:
-    """The fluids' energy budget (docs/physics.md, "Energy"): the potential
-    energy released from the first sample to the last, where it is at the end
-    (kinetic, internal), what is gone (dissipated, or carried out of the domain
-    by removed particles), and the largest rise of the total between two
-    samples, which a run without energy sources keeps near zero. None for a
-    file without the internal energy (written before 2026-12-25) or with
-    rigid bodies (the series give their kinetic energy, not their potential
-    energy, and the fluids' budget alone would count their work as a loss)."""
+    """The energy budget (docs/physics.md, "Energy"): the potential energy
+    released from the first sample to the last, where it is at the end
+    (kinetic, internal), what the bodies' contacts took (friction, impacts),
+    what is gone (dissipated by the fluids, or carried out of the domain by
+    removed particles), and the largest rise of the total between two
+    samples, which a run without energy sources keeps near zero. With rigid
+    bodies their kinetic and potential energy count too, and their contact
+    work is taken out of the total. None for a file without the internal
+    energy (written before 2026-12-25), or with bodies but without their
+    contact work (before its twelfth session)."""
     ie = np.asarray(r.internal_energy)
-    if len(r.time) < 2 or ie.size == 0 or np.isnan(ie).any() or r.bodies.shape[1] > 0:
+    if len(r.time) < 2 or ie.size == 0 or np.isnan(ie).any():
         return []
     ke = np.asarray(r.kinetic_energy).reshape(len(r.time), -1).sum(axis=1)
     pe = np.asarray(r.potential_energy).reshape(len(r.time), -1).sum(axis=1)
     ie = ie.reshape(len(r.time), -1).sum(axis=1)
-    total = ke + pe + ie
+    work = np.zeros(len(r.time))
+    if r.bodies.shape[1] > 0:
+        body_pe = _body_potential_energy(r)
+        w = np.asarray(r.body_contact_work)
+        if body_pe is None or w.size == 0 or np.isnan(w).any():
+            return []
+        ke = ke + np.asarray(r.body_kinetic_energy).sum(axis=1)
+        pe = pe + body_pe
+        work = w.sum(axis=1)
+    total = ke + pe + ie - work
     released = pe[0] - pe[-1]
     if not released > 0:
         return []  # nothing fell: a budget against a release says nothing
     gone = total[0] - total[-1]
     rise = max(0.0, float(np.max(np.diff(total))))
-    return [f"  energy: {released:.4g} J/m of potential energy released; at the end kinetic "
+    # What came in: the release, and the kinetic energy at the start (a body
+    # thrown in); the shares are of their sum.
+    start = ke[0] if ke[0] > 1e-6 * released else 0.0
+    put_in = released + start
+    given = f" and {start:.4g} J/m of kinetic energy at the start" if start else ""
+    contacts = (f"{-work[-1]:.4g} J/m ({-100 * work[-1] / put_in:.3g} %) taken by the bodies' "
+                "contacts; " if r.bodies.shape[1] > 0 else "")
+    return [f"  energy: {released:.4g} J/m of potential energy released{given}; at the end kinetic "
             f"{ke[-1]:.4g} and internal {ie[-1]:.4g} J/m ({ie[0]:.4g} at the start); "
-            f"{gone:.4g} J/m ({100 * gone / released:.3g} %) dissipated or carried out "
+            + contacts +
+            f"{gone:.4g} J/m ({100 * gone / put_in:.3g} %) dissipated or carried out "
             f"({int(r.removed[-1])} particles removed); "
             + ("the total never rose from one sample to the next" if rise == 0 else
                f"the total rose from one sample to the next by at most "
-               f"{100 * rise / released:.2g} % of the release")]
+               f"{100 * rise / put_in:.2g} % of the " + ("energy put in" if start else "release"))]
 
 
 def _rest_lines(r: Result, share: float = 0.01) -> list[str]:

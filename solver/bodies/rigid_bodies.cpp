@@ -253,6 +253,7 @@ double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal) {
 }
 
 void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t& next_id) {
+  accel_ = c.numerics.gravity + c.numerics.body_force;  // as Simulation's
   dx_ = c.numerics.dx;
   spec_ = c.bodies;
   lattice_lo_ = c.domain.lo;
@@ -443,6 +444,8 @@ Vec RigidBodies::turn(std::size_t b, const Vec& v) const {
 Vec RigidBodies::worldOffset(std::size_t b, std::size_t t) const { return turn(b, local_[t]); }
 
 void RigidBodies::kick(double half_dt) {
+  half_dt_ = half_dt;
+  drifted_ = false;
   for (std::size_t b = 0; b < state_.size(); ++b) {
     BodyState& s = state_[b];
     s.v += half_dt * s.a;
@@ -451,6 +454,7 @@ void RigidBodies::kick(double half_dt) {
 }
 
 void RigidBodies::drift(double dt) {
+  drifted_ = true;
   for (BodyState& s : state_) {
     s.x += dt * s.v;
     s.angle += dt * s.omega;
@@ -461,6 +465,9 @@ void RigidBodies::drift(double dt) {
 void RigidBodies::resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain) {
   const double radius = 0.5 * dx_;  // a body particle's half spacing: its surface
   const double tol = 0.05 * dx_;
+  before_.resize(info_.size());  // no allocation once sized
+  for (std::size_t b = 0; b < info_.size(); ++b)
+    before_[b] = {kineticEnergy(b), state_[b].omega, state_[b].v, state_[b].x};
   if (terrain_index_.size() != terrain.size()) {
     terrain_index_.clear();
     // A contact needs signed distance in (-(layers + 1) dx, radius + tol).
@@ -560,6 +567,25 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
     }
   }
   if (info_.size() > 1) resolveBodyContacts();
+  // The contact work: what the impulses and position corrections change of
+  // the energy at whole steps, where it is counted (ProbeSample). An impulse
+  // J at the half step changes the half-step kinetic energy by J (v + J / 2M);
+  // the whole step's, half a kick of acceleration a away, by J (v -+ a dt/2 +
+  // J / 2M): minus before the drift (the kick led to v), plus after it (the
+  // closing kick follows; this step's a stands for the next one's, a second
+  // order difference). Without that term a body resting on the floor, its
+  // gravity's half kick stopped at every step, loses M g^2 dt^2 / 2 a step.
+  const double sign = drifted_ ? 1.0 : -1.0;
+  for (std::size_t b = 0; b < info_.size(); ++b) {
+    BodyState& s = state_[b];
+    const BodyInfo& in = info_[b];
+    const double kick = in.mass * (s.v - before_[b].v).dot(s.a) +
+                        in.inertia * (s.omega - before_[b].omega) * s.alpha;
+    // The potential energy's change from the moves alone (not M g z before
+    // and after, whose rounding would be that of the body's height).
+    const double lift = -in.mass * accel_.dot(s.x - before_[b].x);
+    s.contact_work += (kineticEnergy(b) - before_[b].kinetic) + lift + sign * half_dt_ * kick;
+  }
 }
 
 double RigidBodies::contactInverseMass(std::size_t b, const Vec& r, const Vec& dir) const {

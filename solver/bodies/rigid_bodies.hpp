@@ -161,7 +161,18 @@ class RigidBodies {
   std::vector<PairContact> pair_contacts_;
   std::vector<Contact> contacts_;
   std::vector<double> lambda_, tangent_;  // accumulated normal and friction impulses per contact
-  std::vector<std::size_t> near_lines_;   // terrain lines a body can touch this step
+  // The contact work (BodyState::contact_work): gravity plus body force,
+  // the last half kick and whether the drift followed it, and each body's
+  // state before this contact resolution.
+  Vec accel_ = Vec::Zero();
+  double half_dt_ = 0.0;
+  bool drifted_ = false;
+  struct Before {
+    double kinetic = 0.0, omega = 0.0;
+    Vec v = Vec::Zero(), x = Vec::Zero();
+  };
+  std::vector<Before> before_;
+  std::vector<std::size_t> near_lines_;  // terrain lines a body can touch this step
   // The terrain lines indexed for the points within contact reach (built at
   // the first contact resolution: the terrain does not change in a run).
   std::vector<NearLine> terrain_index_;

@@ -26,13 +26,18 @@ struct Progress {
 // `force` and `torque` are what the fluid exerts (pressure and viscous
 // stress integrated over the body by the SPH pair forces), without the
 // weight or contact forces; `contact_impulse` sums the contact impulses from
-// walls and terrain since the start.
+// walls and terrain since the start; `contact_work` is the work the contacts
+// (walls, terrain, other bodies) have done on it since the start, J/m: the
+// change of its kinetic and potential energy their impulses and position
+// corrections made (negative: inelastic impacts and friction take energy).
+// With it a run's energy budget closes with bodies (docs/physics.md, "Energy").
 struct BodyState {
   Vec x = Vec::Zero(), v = Vec::Zero(), a = Vec::Zero();
   double angle = 0.0, omega = 0.0, alpha = 0.0;  // rad, rad/s, rad/s2, counter-clockwise
   Vec force = Vec::Zero();
   double torque = 0.0;
   Vec contact_impulse = Vec::Zero();
+  double contact_work = 0.0;
 };
 
 // The wet columns of one sample of the water's surface (surfaceTops,

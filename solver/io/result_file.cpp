@@ -173,7 +173,7 @@ void bodyToRow(const BodyState& b, std::vector<double>& out) {
                                 b.torque,
                                 b.contact_impulse[0],
                                 b.contact_impulse[1],
-                                0.0};
+                                b.contact_work};  // 0 in checkpoints before 2026-12-25
   out.insert(out.end(), row, row + kBodyRow);
 }
 BodyState rowToBody(const double* r) {
@@ -187,6 +187,7 @@ BodyState rowToBody(const double* r) {
   b.force << r[9], r[10];
   b.torque = r[11];
   b.contact_impulse << r[12], r[13];
+  b.contact_work = r[14];
   return b;
 }
 // The series columns of a body, see docs/output-format.md.
@@ -355,8 +356,15 @@ void ResultFile::resume(const Simulation& sim) {
   if (bodies_ > 0) {
     body_ = h5::read<double>(s.get(), "bodies");
     body_ke_ = h5::read<double>(s.get(), "body_kinetic_energy");
+    // Absent from files before 2026-12-25 (twelfth session): NaN up to the
+    // checkpoint (whose contact work is 0: it counts on from there).
+    body_work_ =
+        h5::exists(s.get(), "body_contact_work")
+            ? h5::read<double>(s.get(), "body_contact_work")
+            : std::vector<double>(t_.size() * bodies_, std::numeric_limits<double>::quiet_NaN());
     body_.resize(keep * bodies_ * kBodySeries);
     body_ke_.resize(keep * bodies_);
+    body_work_.resize(keep * bodies_);
   }
   for (int i = 0;; ++i) {
     const std::string name = snapshotGroupName(i);
@@ -519,6 +527,7 @@ void ResultFile::onSample(const ProbeSample& s) {
     body_.insert(body_.end(), row, row + kBodySeries);
   }
   body_ke_.insert(body_ke_.end(), s.body_kinetic_energy.begin(), s.body_kinetic_energy.end());
+  for (const BodyState& b : s.bodies) body_work_.push_back(b.contact_work);
   for (std::size_t j = 0; j < s.surface.column.size(); ++j) {
     const auto k = static_cast<std::size_t>(s.surface.column[j]);
     if (k >= env_top_.size()) continue;
@@ -532,7 +541,7 @@ void ResultFile::onSample(const ProbeSample& s) {
 
 std::uint64_t ResultFile::seriesBytes() const {
   const std::uint64_t columns =
-      6 + gauges_ + 3 * materials_ + banks_ + crests_ + bodies_ * (kBodySeries + 1);
+      6 + gauges_ + 3 * materials_ + banks_ + crests_ + bodies_ * (kBodySeries + 2);
   return 8 * columns * (t_.size() - std::min<std::size_t>(series_rows_, t_.size())) +
          3 * 8 * env_top_.size();  // the envelope, rewritten whole
 }
@@ -555,6 +564,7 @@ void ResultFile::flushSeries() {
   if (bodies_ > 0) {
     h5::write(g.get(), "bodies", body_, {n, static_cast<hsize_t>(bodies_), kBodySeries}, from);
     h5::write(g.get(), "body_kinetic_energy", body_ke_, {n, static_cast<hsize_t>(bodies_)}, from);
+    h5::write(g.get(), "body_contact_work", body_work_, {n, static_cast<hsize_t>(bodies_)}, from);
   }
   series_rows_ = n;
   if (env_cols_.count > 0) {

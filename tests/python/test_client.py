@@ -1164,6 +1164,12 @@ def test_body_samples_stream_and_match_the_hdf5_series(server, tmp_path):
         # It fell: into the water, below its start, and slowed by it.
         assert r.bodies[-1, 0, 1] < 0.3
         assert "body block: from (0.3" in _summary(r, None)
+        # The energy budget counts the body and its contacts' work (none until
+        # it meets a wall: 0, never NaN).
+        assert r.body_contact_work.shape == (len(samples), 1)
+        assert np.all(np.isfinite(r.body_contact_work)) and r.body_contact_work[0, 0] == 0
+        assert "J/m of kinetic energy at the start" in _summary(r, None)
+        assert "taken by the bodies' contacts" in _summary(r, None)
         snap = r.snapshot(-1)
         series = c.bodies(job.id)
         np.testing.assert_array_equal(series.bodies[:, 0, :9], r.bodies[:, 0, :])

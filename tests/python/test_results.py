@@ -128,13 +128,51 @@ def test_the_summary_gives_the_fluids_energy_budget(result_file, tmp_path):
     line, = budget([10.0, 4.0, 2.0, 0.0], [0.0, 5.0, 6.0, 6.0], [0.5, 0.5, 1.0, 1.0])
     assert line.endswith("the total never rose from one sample to the next"), line
     assert budget([10.0, 4.0, 2.0, 0.0], [0.0, 5.0, 6.0, 6.0], [np.nan] * 4) == []  # an old file
-    assert budget([10.0, 4.0, 2.0, 0.0], [0.0, 5.0, 6.0, 6.0], [0.5] * 4, bodies=1) == []
     assert budget([0.0, 1.0, 2.0, 3.0], [0.0] * 4, [0.5] * 4) == []  # nothing fell
     # The small dam break's own line, from its series.
     with Result(result_file) as r:
         line, = _energy_lines(r)
         released = r.potential_energy[0, 0] - r.potential_energy[-1, 0]
         assert line.startswith(f"  energy: {released:.4g} J/m of potential energy released"), line
+
+
+def test_the_energy_budget_counts_the_bodies_and_their_contact_work():
+    # A body of 2 kg/m falls 1 m (gravity 10 here: 20 J/m) and raises the
+    # water by 1 J/m; its contacts take 17 J/m (friction, the impact), the
+    # water 2 J/m: total - work 30.5, 28.5, 28.5, 28.5.
+    from types import SimpleNamespace
+
+    from slidewave.results import _energy_lines
+
+    def budget(body_ke, work, mass=(2.0,)):
+        bodies = np.zeros((4, 1, 9))
+        bodies[:, 0, 1] = [1.0, 0.5, 0.0, 0.0]  # z of its centre
+        return _energy_lines(SimpleNamespace(
+            time=np.arange(4.0), kinetic_energy=np.array([[0.0], [3.0], [2.0], [0.0]]),
+            potential_energy=np.array([[10.0], [10.0], [11.0], [11.0]]),
+            internal_energy=np.full((4, 1), 0.5), removed=np.array([0, 0, 1, 2]),
+            bodies=bodies, body_kinetic_energy=np.array(body_ke, dtype=float)[:, None],
+            body_contact_work=np.array(work, dtype=float)[:, None],
+            parameters={"body_mass": np.array(mass)},
+            scenario={"numerics": {"gravity": {"z": -10.0}}}))
+    line, = budget([0.0, 5.0, 0.0, 0.0], [0.0, 0.0, -15.0, -17.0])
+    assert line == ("  energy: 19 J/m of potential energy released; at the end kinetic 0 and "
+                    "internal 0.5 J/m (0.5 at the start); 17 J/m (89.5 %) taken by the bodies' "
+                    "contacts; 2 J/m (10.5 %) dissipated or carried out (2 particles removed); "
+                    "the total never rose from one sample to the next"), line
+    # Thrown in with 4 J/m: the shares are of the 23 J/m put in.
+    line, = budget([4.0, 5.0, 0.0, 0.0], [0.0, 0.0, -15.0, -17.0])
+    assert ("19 J/m of potential energy released and 4 J/m of kinetic energy at the start; "
+            "at the end kinetic 0") in line, line
+    assert "17 J/m (73.9 %) taken by the bodies' contacts; 6 J/m (26.1 %) dissipated" in line, line
+    # Contacts said to take more than the body lost: the total less their
+    # work rises (31.5 at the end, 3 J/m over 28.5: 16 % of the release).
+    line, = budget([0.0, 5.0, 0.0, 0.0], [0.0, 0.0, -15.0, -20.0])
+    assert line.endswith("the total rose from one sample to the next by at most 16 % of the "
+                         "release"), line
+    # A file with bodies from before the contact work (NaN), or without masses: no line.
+    assert budget([0.0, 5.0, 0.0, 0.0], [np.nan] * 4) == []
+    assert budget([0.0, 5.0, 0.0, 0.0], [0.0, 0.0, -15.0, -17.0], mass=()) == []
 
 
 def test_summary_command(result_file, capsys):

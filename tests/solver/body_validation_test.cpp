@@ -113,8 +113,9 @@ namespace {
 struct CaseRecorder : testing::BodyRecorder {
   double lowest = 1e9;
   std::vector<std::vector<double>> gauges;
-  // Every material's kinetic, potential and internal energy; body 0's KE.
-  std::vector<double> fluid_energy, body_kinetic;
+  // Every material's kinetic, potential and internal energy; body 0's KE and
+  // the work its contacts have done on it.
+  std::vector<double> fluid_energy, body_kinetic, body_work;
   void onSample(const ProbeSample& p) override {
     BodyRecorder::onSample(p);
     gauges.push_back(p.gauges);
@@ -122,7 +123,10 @@ struct CaseRecorder : testing::BodyRecorder {
     for (std::size_t m = 0; m < p.kinetic_energy.size(); ++m)
       e += p.kinetic_energy[m] + p.potential_energy[m] + p.internal_energy[m];
     fluid_energy.push_back(e);
-    if (!p.bodies.empty()) body_kinetic.push_back(p.body_kinetic_energy[0]);
+    if (!p.bodies.empty()) {
+      body_kinetic.push_back(p.body_kinetic_energy[0]);
+      body_work.push_back(p.bodies[0].contact_work);
+    }
   }
   // The total at sample k: the fluids' energy, body 0's kinetic energy and
   // its potential energy M g z (gravity -9.81 along z, as in both cases).
@@ -290,28 +294,31 @@ TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
 //   nor leaving the bank (1e-9 rad, 1e-6 m). Its lower front
 //   corner starts 143.3 m along the bank from the shore (x = 199.4 m) and the
 //   kernel reaches 2h = 6 m, so that stretch ends at 130-150 m (measured
-//   139.4 m at 14.0 s, at 17.3 m/s).
+//   141.4 m at 14.2 s, at 20.1 m/s).
 // - It never goes into the ground: no corner more than 1 % of dx behind the
 //   bank (the contact holds its surface on the line; measured 1e-8 m).
 // - It comes to rest on the bank under water (measured at x = 275.2 m, from
-//   21.5 s): over the last 10 s its centre moves less than 1 cm, and its top
+//   22.1 s): over the last 10 s its centre moves less than 1 cm, and its top
 //   is below the lake. (It stops on the 29.5 deg bank with mu = 0.4 < tan
 //   theta because no water gets under it: the lake presses its top face onto
 //   the bank, with no uplift under its base; docs/validation.md.)
-// - Energy, while it slides (until its speed falls below 5 cm/s, at 22.1 s):
-//   the water's kinetic, potential and internal energy and the slab's kinetic
-//   and potential energy never rise from one sample (0.1 s) to the next by
-//   more than 1e-5 of the potential energy the slab releases (2.5 GJ/m):
-//   Coulomb friction, the splash and the diffusive terms only take energy
-//   (measured: never a rise, the smallest fall 53 kJ/m). The friction takes
-//   about 12 MJ/m a sample at speed, which hides a body feeling 5 % less than
-//   the force it exerts on the water (tried: it passes); the tank cases above
-//   test that coupling. After the stop the total rises at three samples, by
-//   at most 2.4 MJ/m (1e-3 of the release, at 22.2 s): water thrown against the
-//   slab's back face is compressed by several per cent within half a spacing
-//   of it and thrown off at up to 50 m/s (docs/validation.md); left out.
+// - Energy: the water's kinetic, potential and internal energy and the slab's
+//   kinetic and potential energy, less the work of the slab's contacts with
+//   the bank (BodyState::contact_work: the friction, 73 % of the 2.46 GJ/m the
+//   slab releases), is what the water's viscous and diffusive terms alone may
+//   take: it never rises above its start by more than 1e-4 of the release
+//   (measured 3e-6, the lake settling before the slab arrives; 13 % of the
+//   release gone by 40 s). A slab feeling 5 % less than the force it exerts on
+//   the water rises 5e-3 above and fails (tried). From one 0.1 s sample to the
+//   next it rises at times, by up to 3e-4 of the release while the slab
+//   pushes the water (0.8 MJ/m against the 10 MJ/m a sample it gives the
+//   water) and once by 1e-3 after it stops (22.2 s: water thrown against its
+//   back face comes within a tenth of a spacing of it and is thrown off at
+//   50 m/s; docs/validation.md): the moving boundary's pressure is
+//   extrapolated from the fluid, not a conservative pair force, so the check
+//   is on the budget, not on each sample.
 // - A wave runs up the opposite bank, 140 m away: more than 20 m above the
-//   lake (measured 50.9 m at 29.2 s).
+//   lake (measured 47.0 m at 29.3 s).
 TEST(RockSlab, SlidesAsCoulombSaysUntilTheLakeThenStopsOnTheBankAndRaisesAWave) {
   Case c = testing::loadCase("cases/pontesei-rockslab.json");
   c.numerics.t_end = 40.0;
@@ -371,16 +378,24 @@ TEST(RockSlab, SlidesAsCoulombSaysUntilTheLakeThenStopsOnTheBankAndRaisesAWave) 
   const double M = sim.bodies().info()[0].mass;
   EXPECT_NEAR(M, 2600.0 * W * H, 1e-9 * M);
   const double released = M * g * (rec.s[0].x[1] - end.x[1]);
-  double rise = -std::numeric_limits<double>::infinity();
-  std::size_t k = 1;
-  for (; k < rec.t.size() && (rec.t[k] < 1.0 || rec.s[k].v.norm() > 0.05); ++k)
-    rise = std::max(rise, rec.totalEnergy(k, M) - rec.totalEnergy(k - 1, M));
-  RecordProperty("stopped_at_s", std::to_string(rec.t[k]));
-  RecordProperty("largest_energy_rise_fraction", std::to_string(rise / released));
-  EXPECT_GT(rec.t[k], 15.0);
-  EXPECT_LT(rec.t[k], 30.0);
+  // Less the contacts' work (friction on the bank): what is left is the
+  // energy of water and slab that the water's viscous and diffusive terms
+  // alone may take.
+  auto energy = [&](std::size_t j) { return rec.totalEnergy(j, M) - rec.body_work[j]; };
+  std::size_t stop = 1;
+  while (stop < rec.t.size() && (rec.t[stop] < 1.0 || rec.s[stop].v.norm() > 0.05)) ++stop;
+  double above = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 1; k < rec.t.size(); ++k) above = std::max(above, energy(k) - energy(0));
+  RecordProperty("stopped_at_s", std::to_string(rec.t[stop]));
+  RecordProperty("most_above_the_start_fraction", std::to_string(above / released));
+  RecordProperty("contact_work_fraction", std::to_string(rec.body_work.back() / released));
+  RecordProperty("water_energy_gone_fraction",
+                 std::to_string((energy(0) - energy(rec.t.size() - 1)) / released));
+  EXPECT_GT(rec.t[stop], 15.0);
+  EXPECT_LT(rec.t[stop], 30.0);
   EXPECT_GT(released, 2.0e9);
-  EXPECT_LT(rise, 1e-5 * released);
+  EXPECT_LT(above, 1e-4 * released);
+  EXPECT_LT(rec.body_work.back(), -0.5 * released);  // friction takes most of it
   const double runup = *std::max_element(rec.runup.begin(), rec.runup.end());
   RecordProperty("runup_m", std::to_string(runup));
   EXPECT_GT(runup, 20.0);

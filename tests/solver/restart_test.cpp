@@ -2,6 +2,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
@@ -39,7 +40,10 @@ RigidBody thrownBox() {
   return b;
 }
 
-void expectBitForBitRestart(const Case& c, const std::string& tag, std::int64_t n = 600) {
+// `touches`: a body of the case meets a wall, so that its contact work (kept
+// in the checkpoint) is not zero.
+void expectBitForBitRestart(const Case& c, const std::string& tag, std::int64_t n = 600,
+                            bool touches = false) {
   Observer none;
 
   Simulation whole(c);
@@ -96,8 +100,20 @@ void expectBitForBitRestart(const Case& c, const std::string& tag, std::int64_t 
     EXPECT_EQ(p.v, q.v) << tag;
     EXPECT_EQ(p.angle, q.angle) << tag;
     EXPECT_EQ(p.omega, q.omega) << tag;
+    EXPECT_EQ(p.contact_work, q.contact_work) << tag;
+    if (touches) {
+      EXPECT_LT(p.contact_work, 0.0) << tag << ": the body must hit a wall";
+    }
     EXPECT_NE(p.v, Vec::Zero()) << tag;
     EXPECT_GT(p.force.norm(), 0.0) << tag << ": the body must be in the water";
+  }
+  if (!c.bodies.empty()) {  // its contact work's series, across the restart
+    h5::Handle f = h5::openFile(path, false);
+    h5::Handle s = h5::openGroup(f.get(), "series");
+    const auto work = h5::read<double>(s.get(), "body_contact_work");
+    EXPECT_EQ(h5::shape(s.get(), "body_contact_work"),
+              (std::vector<hsize_t>{h5::shape(s.get(), "time")[0], c.bodies.size()}));
+    EXPECT_TRUE(std::all_of(work.begin(), work.end(), [](double w) { return std::isfinite(w); }));
   }
   std::remove(path.c_str());
   std::remove((path.substr(0, path.size() - 3) + ".xdmf").c_str());
@@ -115,6 +131,18 @@ TEST(Restart, ContinuesBitForBitWithARigidBody) {
   Case c = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
   c.bodies = {thrownBox()};
   expectBitForBitRestart(c, "with a body");
+}
+
+// A box thrown down onto the floor at the column's foot: the impact's contact
+// work (BodyState::contact_work) goes through the checkpoint too.
+TEST(Restart, ContinuesBitForBitWithABodyHittingTheFloor) {
+  Case c = testing::damBreak(0.1, 0.2, 0.25, 0.005, 10.0);
+  RigidBody b = thrownBox();
+  b.shapes[0].center = Vec(0.11, 0.0175);  // its lowest row 2 mm above contact
+  b.velocity = Vec(0.0, -2.0);
+  b.spin = 0.0;
+  c.bodies = {b};
+  expectBitForBitRestart(c, "a body hitting the floor", 600, true);
 }
 
 // Checkpoints go to two slots in turn, each marked complete only once it is

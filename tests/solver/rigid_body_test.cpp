@@ -222,8 +222,16 @@ TEST(RigidBody, RestsOnASlopeWithFrictionSlidesWithoutAndNeverPenetrates) {
 // bound 1e-9). A friction coefficient 1 % off misses by 0.7 % and 4 % (mu 0.1,
 // 0.2) and fails (tried). The body does
 // not turn (1e-14 rad measured, bound 1e-9) and never leaves the line: a body of
-// particles has its lowest row on the lattice, up to a spacing from the line, and
-// drops onto it in the first steps, so its normal offset is taken from 0.05 s on.
+// particles has its lowest row on the lattice, within its contact distance of
+// the line, and is put out onto it in the first step (7.6 mm), so its normal
+// offset is taken from 0.05 s on. Its energy changes by the contact work alone
+// (BodyState::contact_work; 1e-12 of the potential energy released, bound 1e-9;
+// without the half kick's term of the contact work 0.1-0.5 and failing), and
+// from 0.05 s on that work is the friction's, -mu M g cos(theta) s, but for
+// the half kick by which the whole step's velocity lags the friction (mu g
+// cos(theta) dt / 2: the work differs by M times that times the velocity's
+// change, bound twice that; measured 0.2-1.03 times).
+// The particle body's start adds 2.9 J: it is put out of the line, up.
 TEST(RigidBody, SlidesDownAnInclineAsCoulombFrictionSays) {
   const double theta = std::atan2(0.5, 2.0);
   const Vec t(std::cos(theta), std::sin(theta)), n(-std::sin(theta), std::cos(theta));
@@ -256,6 +264,23 @@ TEST(RigidBody, SlidesDownAnInclineAsCoulombFrictionSays) {
         EXPECT_NEAR((rec.s[k].x - rec.s[k0].x).dot(n), 0.0, 1e-9)
             << "model " << static_cast<int>(model) << ", mu " << mu << ", t = " << rec.t[k];
         EXPECT_NEAR(rec.s[k].angle, 0.0, 1e-9) << "t = " << rec.t[k];
+      }
+      // The contact work: the body's energy changes by it alone (no fluid),
+      // to round-off; from 0.05 s on it is the friction's, -mu N s.
+      const double M = sim.bodies().info()[0].mass, I = sim.bodies().info()[0].inertia;
+      auto energy = [&](std::size_t k) {
+        const BodyState& q = rec.s[k];
+        return 0.5 * M * q.v.squaredNorm() + 0.5 * I * q.omega * q.omega + M * 9.81 * q.x[1];
+      };
+      const double released = M * 9.81 * (rec.s[0].x[1] - rec.s.back().x[1]);
+      for (std::size_t k = k0; k < rec.t.size(); ++k) {
+        const BodyState& q = rec.s[k];
+        EXPECT_NEAR(energy(k) - energy(0), q.contact_work, 1e-9 * released) << "t = " << rec.t[k];
+        const double friction = -mu * M * 9.81 * std::cos(theta) * -(q.x - rec.s[k0].x).dot(t);
+        const double lag = mu * M * 9.81 * std::cos(theta) * 0.5 * sim.dt() *
+                           (q.v - rec.s[k0].v).norm();  // the half kick's part
+        EXPECT_NEAR(q.contact_work - rec.s[k0].contact_work, friction, 2.0 * lag + 1e-6 * released)
+            << "model " << static_cast<int>(model) << ", mu " << mu << ", t = " << rec.t[k];
       }
     }
   }
