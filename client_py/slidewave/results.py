@@ -721,7 +721,10 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
     dry), per crest "overtopping <name> m2/m", per material "kinetic_energy
     <name> J/m", then "potential_energy <name> J/m" and "internal_energy <name>
     J/m" per material (the energy budget; empty cells where a file written
-    before 2026-12-25 has no internal energy), removed (particles so far)."""
+    before 2026-12-25 has no internal energy), per rigid body "body <name> x m",
+    "z m", "angle rad" (from its start), "vx m/s", "vz m/s", "omega rad/s",
+    "kinetic_energy J/m" and "contact_work J/m" (empty in older files), then
+    removed (particles so far)."""
     cols = [("time_s", r.time), ("step", r.step), ("dt_s", r.dt), ("front_m", r.front)]
     gauges = _names(r, "gauge_names", r.gauges.shape[1] if r.gauges.ndim == 2 else 0, "gauge")
     cols += [(f"gauge {n} m", r.gauges[:, k]) for k, n in enumerate(gauges)]
@@ -739,6 +742,12 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
     for name, e in (("potential_energy", r.potential_energy), ("internal_energy", r.internal_energy)):
         e = e if e.ndim == 2 else e[:, None]
         cols += [(f"{name} {n} J/m", e[:, k]) for k, n in enumerate(mats)]
+    bodies = _names(r, "bodies", r.bodies.shape[1], "body")
+    for k, n in enumerate(bodies):
+        cols += [(f"body {n} {label}", r.bodies[:, k, j]) for j, label in
+                 enumerate(["x m", "z m", "angle rad", "vx m/s", "vz m/s", "omega rad/s"])]
+        cols += [(f"body {n} kinetic_energy J/m", r.body_kinetic_energy[:, k]),
+                 (f"body {n} contact_work J/m", r.body_contact_work[:, k])]
     cols.append(("removed", r.removed))
     return [n for n, _ in cols], np.column_stack([np.asarray(c, dtype=float) for _, c in cols])
 

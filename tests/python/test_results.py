@@ -689,6 +689,31 @@ def test_slidewave_series_writes_the_probe_series_as_csv(result_file, tmp_path):
     assert case.read_text() == "{}"
 
 
+def test_slidewave_series_has_the_rigid_bodies_columns(tmp_path):
+    # A result with a body: its path, speeds, kinetic energy and contact work,
+    # under its name, before `removed`.
+    from types import SimpleNamespace
+
+    from slidewave.results import series_table
+
+    n = 3
+    bodies = np.arange(n * 9, dtype=float).reshape(n, 1, 9)
+    r = SimpleNamespace(
+        time=np.arange(n, dtype=float), step=np.arange(n), dt=np.ones(n), front=np.zeros(n),
+        gauges=np.zeros((n, 0)), runup=np.zeros((n, 0)), overtopping=np.zeros((n, 0)),
+        kinetic_energy=np.zeros((n, 1)), potential_energy=np.zeros((n, 1)),
+        internal_energy=np.zeros((n, 1)), removed=np.zeros(n), bodies=bodies,
+        body_kinetic_energy=np.array([[1.0], [2.0], [3.0]]),
+        body_contact_work=np.array([[0.0], [-1.0], [-2.5]]),
+        parameters={"materials": "water", "bodies": "slab"})
+    names, table = series_table(r)
+    cols = ["x m", "z m", "angle rad", "vx m/s", "vz m/s", "omega rad/s", "kinetic_energy J/m",
+            "contact_work J/m"]
+    assert names[-9:] == [f"body slab {c}" for c in cols] + ["removed"]
+    np.testing.assert_array_equal(table[:, names.index("body slab vz m/s")], bodies[:, 0, 4])
+    np.testing.assert_array_equal(table[:, names.index("body slab contact_work J/m")], [0, -1, -2.5])
+
+
 def test_put_backs_say_how_many_particles_they_are():
     # One particle held at the terrain guard's plane counts at every step
     # (ground_returns) and once among the particles (since 2026-12-24).
