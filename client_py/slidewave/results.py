@@ -467,7 +467,7 @@ def _body_potential_energy(r: Result) -> np.ndarray | None:
         return None
     numerics = (r.scenario or {}).get("numerics") or {}
     g = numerics.get("gravity") or {"z": -9.81}
-    f = numerics.get("body_force") or numerics.get("bodyForce") or {}
+    f = numerics.get("body_force") or {}  # the recorded scenario keeps the proto's names
     a = np.array([g.get("x", 0.0) + f.get("x", 0.0), g.get("z", 0.0) + f.get("z", 0.0)])
     return -(mass[None, :] * (r.bodies[:, :, 0] * a[0] + r.bodies[:, :, 1] * a[1])).sum(axis=1)
 
