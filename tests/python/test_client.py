@@ -339,9 +339,12 @@ def test_run_with_report_downloads_the_result_and_writes_its_record(server, tmp_
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "rep3" / f"{job}.h5").exists()
     md3 = (tmp_path / "rep3" / "report.md").read_text()
-    def strip(text: str, name: str) -> str:  # the lines that name the result file
-        return "\n".join(ln.replace(name, "FILE") for ln in text.splitlines()
-                         if "Result:" not in ln)
+    def strip(text: str, name: str) -> str:
+        # Without the lines that name the result file, and the minute each was
+        # written in (the two may straddle one: a failure of CI, 2026-12-25).
+        return "\n".join(re.sub(r" on \d{4}-\d\d-\d\d \d\d:\d\d UTC\.", " on DATE.",
+                                ln.replace(name, "FILE"))
+                         for ln in text.splitlines() if "Result:" not in ln)
     assert strip(md3, f"{job}.h5") == strip((tmp_path / "rep2" / "report.md").read_text(),
                                             "r.h5")
     # One that did not succeed is refused, nothing downloaded.
