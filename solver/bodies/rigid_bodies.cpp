@@ -253,7 +253,6 @@ double shapeSignedDistance(const BodyShape& s, const Vec& p, Vec* normal) {
 }
 
 void RigidBodies::build(const Case& c, double h, ParticleSet& ps, std::uint64_t& next_id) {
-  accel_ = c.numerics.gravity + c.numerics.body_force;  // as Simulation's
   dx_ = c.numerics.dx;
   spec_ = c.bodies;
   lattice_lo_ = c.domain.lo;
@@ -444,8 +443,6 @@ Vec RigidBodies::turn(std::size_t b, const Vec& v) const {
 Vec RigidBodies::worldOffset(std::size_t b, std::size_t t) const { return turn(b, local_[t]); }
 
 void RigidBodies::kick(double half_dt) {
-  half_dt_ = half_dt;
-  drifted_ = false;
   for (std::size_t b = 0; b < state_.size(); ++b) {
     BodyState& s = state_[b];
     s.v += half_dt * s.a;
@@ -454,7 +451,6 @@ void RigidBodies::kick(double half_dt) {
 }
 
 void RigidBodies::drift(double dt) {
-  drifted_ = true;
   for (BodyState& s : state_) {
     s.x += dt * s.v;
     s.angle += dt * s.omega;
@@ -462,7 +458,8 @@ void RigidBodies::drift(double dt) {
   updateRotations();
 }
 
-void RigidBodies::resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain) {
+void RigidBodies::resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain,
+                                  const Vec& accel, double kick_offset) {
   const double radius = 0.5 * dx_;  // a body particle's half spacing: its surface
   const double tol = 0.05 * dx_;
   before_.resize(info_.size());  // no allocation once sized
@@ -573,9 +570,9 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
   // the whole step's, half a kick of acceleration a away, by J (v -+ a dt/2 +
   // J / 2M): minus before the drift (the kick led to v), plus after it (the
   // closing kick follows; this step's a stands for the next one's, a second
-  // order difference). Without that term a body resting on the floor, its
-  // gravity's half kick stopped at every step, loses M g^2 dt^2 / 2 a step.
-  const double sign = drifted_ ? 1.0 : -1.0;
+  // order difference): `kick_offset`. Without that term a body resting on the
+  // floor, its gravity's half kick stopped at every step, loses M g^2 dt^2 / 2
+  // a step.
   for (std::size_t b = 0; b < info_.size(); ++b) {
     BodyState& s = state_[b];
     const BodyInfo& in = info_[b];
@@ -583,8 +580,8 @@ void RigidBodies::resolveContacts(const Domain& domain, const std::vector<Terrai
                         in.inertia * (s.omega - before_[b].omega) * s.alpha;
     // The potential energy's change from the moves alone (not M g z before
     // and after, whose rounding would be that of the body's height).
-    const double lift = -in.mass * accel_.dot(s.x - before_[b].x);
-    s.contact_work += (kineticEnergy(b) - before_[b].kinetic) + lift + sign * half_dt_ * kick;
+    const double lift = -in.mass * accel.dot(s.x - before_[b].x);
+    s.contact_work += (kineticEnergy(b) - before_[b].kinetic) + lift + kick_offset * kick;
   }
 }
 

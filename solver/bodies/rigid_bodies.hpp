@@ -87,7 +87,12 @@ class RigidBodies {
   // After the drift: pushes each body out of the box's mirror walls and the
   // terrain lines and removes its approaching normal velocity at the contacts;
   // then the same between bodies that touch (resolveBodyContacts).
-  void resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain);
+  // `accel` is gravity plus body force; `kick_offset` how far in time the
+  // whole step's velocity is from the one resolved: -dt/2 before the drift
+  // (the opening kick led to it), +dt/2 after it (the closing kick follows),
+  // for the contact work (BodyState::contact_work).
+  void resolveContacts(const Domain& domain, const std::vector<TerrainLine>& terrain,
+                       const Vec& accel, double kick_offset);
   // Puts the body particles at their bodies' positions and fills motion().
   void place(ParticleSet& ps);
   // Per-slot buffers for the fluid's force on each body particle, for n
@@ -161,12 +166,7 @@ class RigidBodies {
   std::vector<PairContact> pair_contacts_;
   std::vector<Contact> contacts_;
   std::vector<double> lambda_, tangent_;  // accumulated normal and friction impulses per contact
-  // The contact work (BodyState::contact_work): gravity plus body force,
-  // the last half kick and whether the drift followed it, and each body's
-  // state before this contact resolution.
-  Vec accel_ = Vec::Zero();
-  double half_dt_ = 0.0;
-  bool drifted_ = false;
+  // Each body's state before this contact resolution, for its contact work.
   struct Before {
     double kinetic = 0.0, omega = 0.0;
     Vec v = Vec::Zero(), x = Vec::Zero();

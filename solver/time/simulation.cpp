@@ -361,9 +361,9 @@ void Simulation::step() {
     // Contacts before the drift too, so that a body resting on a wall or a
     // slope does not drift into it with gravity's half kick and creep along
     // it when pushed back out (0.4 mm in 0.5 s on a 1:4 slope, measured).
-    bodies_.resolveContacts(case_.domain, case_.terrain);
+    bodies_.resolveContacts(case_.domain, case_.terrain, accel_, -half);
     bodies_.drift(dt);
-    bodies_.resolveContacts(case_.domain, case_.terrain);
+    bodies_.resolveContacts(case_.domain, case_.terrain, accel_, half);
     // A body particle outside the grid would corrupt the cell sort.
     if (!bodies_.insideBox(case_.domain, &step_failure_)) {
       step_failure_ += "; bodies may not leave through an open side";
