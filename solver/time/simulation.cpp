@@ -464,6 +464,22 @@ void Simulation::step() {
 // density at the surface for good (docs/physics.md, "Heavy particles at a
 // free surface"). Read from this step's pressures and written after, so that
 // two lone neighbours do not read each other's new value.
+//
+// Only a parcel denser than the fluid about it (its rho0 above the W-weighted
+// rho0 of those neighbours) takes their pressure: that is the parcel the free
+// surface holds up, and one on the ground among lighter fluid that its own
+// pressure would not keep off the terrain. A lighter one (a water particle
+// carried into a dense layer) is left to eq. (8): buoyancy lifts it whatever
+// its own pressure. Setting a density is not a pair term of eqs. (4) and (8):
+// it changes the particle's internal energy by m (e(rho_new) - e(rho)), and
+// with one sound speed for all materials a parcel compressed with fluid about
+// it has its own rho0's share of their pressure rise, so a lighter one taken
+// down into a denser fluid is raised to theirs at every step, an energy source.
+// Measured on cases/block-two-layer.json (4 s), with the lighter ones taken
+// too: +1.54 kJ/m from the water particles (-0.09 from the dense ones), the
+// total energy less the contact work rising at 66 samples after the block's
+// touch by 2.0 kJ/m in all; denser ones only: 0.24 kJ/m, and the block at
+// rest by 3 s (docs/physics.md, "Heavy particles at a free surface").
 void Simulation::takeAmbientPressure() {
   const std::size_t m = ps_.size();
   if (ambient_p_.size() < m) ambient_p_.resize(m);
@@ -481,7 +497,7 @@ void Simulation::takeAmbientPressure() {
         continue;
       const std::uint8_t mi = ps_.material[i];
       const double xi = ps_.r[0][i], zi = ps_.r[kVertical][i];
-      double sw = 0.0, sp = 0.0;
+      double sw = 0.0, sp = 0.0, srho0 = 0.0;
       grid_.forNeighbourRuns(grid_.cellOfSlot(i), [&](std::int32_t b, std::int32_t e) {
         for (std::int32_t j = b; j < e; ++j) {
           if (ps_.kind[j] != kFluidKind || ps_.material[j] == mi) continue;
@@ -491,9 +507,10 @@ void Simulation::takeAmbientPressure() {
           const double w = kernel.W(std::sqrt(r2));
           sw += w;
           sp += (ps_.p[j] + ps_.rho[j] * (a[0] * dx + a[kVertical] * dz)) * w;
+          srho0 += eos_[ps_.material[j]].rho0 * w;
         }
       });
-      if (sw > 0.0) ambient_p_[i] = sp / sw;
+      if (sw > 0.0 && eos_[mi].rho0 > srho0 / sw) ambient_p_[i] = sp / sw;
     }
   });
 #pragma omp parallel for schedule(static)

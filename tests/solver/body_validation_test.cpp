@@ -213,11 +213,11 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // at 1.5 s: the block, rebounding from its first touch at 1.0 s, is 0.14 m off
 // the bottom, back on it by 1.9 s; 0.364-0.388 m in builds that left it flat). Its motion dies
 // down: over the last second its kinetic energy averages under 5 % of the initial 4727 J/m
-// (measured 0.9 %). It does not come to a full stop by 4 s: the tank's sloshing rocks it on its
-// corner (4-21 degrees from flat, still 0.12 m/s at 10 s; run to 30 s it is nearly at rest
-// there, 7-9 degrees from flat, 1.1 cm/s), or, in builds that differed in round-off or with
-// the spin or alpha nudged by 1 %, carries it floating flat or leaves it flat at rest
-// (docs/validation.md): which end a run reaches is chaotic, so the test asks none of them.
+// (measured 0.9 % when it rocked on a corner; since the lone particles' pass leaves lighter
+// parcels alone, 2026-12-25, it lies flat at rest on the bottom by 3 s). With the spin or
+// alpha nudged by 1 % it floats flat, carried by the sloshing; builds before rocked it on
+// its corner (docs/validation.md): which end a run reaches is chaotic, so the test asks
+// none of them.
 // The surface waves on either side differ (asymmetric impact): the highest surface at
 // x = 1 m and x = 4 m in the first 1.5 s differ by more than a spacing.
 // Energy: until the block's surface comes within a spacing of the bottom
@@ -228,7 +228,15 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // block's initial kinetic energy. Counted without the internal energy, the total rose by 512 J/m in
 // 0.40-0.45 s as the impact's compression was given back. At the touch (0.86 s) the total rises
 // once by 36 J/m (0.8 %: the dense fluid squeezed out of the closing gap under the
-// block, docs/validation.md), which the check leaves out.
+// block, docs/validation.md), which the check leaves out (96 J/m since the
+// thirteenth session of 2026-12-25). From 50 ms after the touch on, the total less the block's
+// contact work (friction, impacts) rises at some samples as the block rocks
+// and lies on the bottom with a film of dense fluid under it: the sum of those
+// rises is held under 10 % of the initial kinetic energy. Measured: 235 J/m
+// (5.0 %), 31 J/m at most at one sample; 2,029 J/m (43 %) when the lone
+// particles' pass also raised lighter parcels (water carried into the dense
+// layer) to the pressure about them at each step (a source of energy,
+// Simulation::takeAmbientPressure), 108 J/m without the pass.
 TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   Case c = testing::loadCase("cases/block-two-layer.json");
   const double dx = c.numerics.dx;
@@ -270,6 +278,15 @@ TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   RecordProperty("largest_energy_rise_before_touch", std::to_string(rise));
   EXPECT_GT(before_touch, 50u) << "the block must fall for half a second before it touches";
   EXPECT_LT(rise, 1e-4 * ke0);
+  // After the touch, the total less the block's contact work: the rises from
+  // one sample to the next, summed from 50 ms after the block first comes
+  // within a spacing of the bottom.
+  double rises_after = 0.0;
+  for (std::size_t k = before_touch + 5; k < rec.t.size(); ++k)
+    rises_after +=
+        std::max(0.0, (energy(k) - rec.body_work[k]) - (energy(k - 1) - rec.body_work[k - 1]));
+  RecordProperty("energy_rises_after_touch", std::to_string(rises_after));
+  EXPECT_LT(rises_after, 0.1 * ke0);
   RecordProperty("late_kinetic_energy_fraction", std::to_string(late_ke / ke0));
   RecordProperty("highest_centre_after_1_5s", std::to_string(highest_late));
   RecordProperty("final_angle_deg", std::to_string(rec.s.back().angle * 180.0 / M_PI));

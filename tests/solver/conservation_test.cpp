@@ -150,6 +150,66 @@ TEST(LoneParticles, AHeavyParticleOnAFreeSurfaceSinksWhenItTakesTheWatersPressur
   }
 }
 
+// numerics.lone_particles_take_ambient_pressure acts on a parcel denser than
+// the fluid about it, not on a lighter one (Simulation::takeAmbientPressure).
+// A still tank of 1800 kg/m3, 0.2 m deep (dx = 0.01 m); the particle nearest
+// 0.1 m down is made a parcel of `rho0` at p = 0 and the run takes 2 steps.
+// The fluid about it is at rho g d = 1766 Pa there (hydrostatic start); a
+// denser parcel (3000 kg/m3) takes that pressure, extrapolated from its
+// neighbours with their hydrostatic part: within 5 % (the extrapolation over
+// a kernel of a field linear in z; the two steps' compression wave from the
+// parcel is a few Pa). A lighter one (water) keeps the pressure eq. (8) gives
+// it, about 0 after two steps: under 5 % of the fluid's. Raising a lighter
+// parcel to the fluid's pressure is what made the pass a source of energy in
+// the block case (docs/physics.md, "Heavy particles at a free surface").
+double loneParcelPressure(double rho0, double& ambient) {
+  const double dx = 0.01, depth = 0.2, d = 0.1;
+  Case c = testing::damBreak(0.4, depth, 0.4, dx, 1.0);
+  c.materials[0].rho0 = 1800.0;
+  Material parcel;
+  parcel.name = "parcel";
+  parcel.rho0 = rho0;
+  parcel.viscosity = 0.001;
+  c.materials.push_back(parcel);
+  c.numerics.lone_particles_take_ambient_pressure = true;
+  c.numerics.max_steps = 2;
+  Simulation sim(c);
+  ParticleSet& ps = sim.initialParticles();
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i)
+    if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kFluid) &&
+        std::hypot(ps.r[0][i] - 0.2, ps.r[1][i] - (depth - d)) <
+            std::hypot(ps.r[0][k] - 0.2, ps.r[1][k] - (depth - d)))
+      k = i;
+  const std::uint64_t id = ps.id[k];
+  ambient = 1800.0 * 9.81 * (depth - ps.r[1][k]);
+  ps.material[k] = 1;
+  ps.m[k] = rho0 * dx * dx;
+  ps.rho[k] = rho0;
+  ps.p[k] = 0.0;
+  Observer none;
+  const RunSummary s = sim.run(none);
+  EXPECT_EQ(s.steps, 2) << s.message;
+  const ParticleSet& out = sim.particles();
+  for (std::size_t i = 0; i < out.size(); ++i)
+    if (out.kind[i] == static_cast<std::uint8_t>(Kind::kFluid) && out.id[i] == id) {
+      std::printf("parcel of %.0f kg/m3 in 1800 kg/m3 at %.0f Pa: p %.1f Pa\n", rho0, ambient,
+                  out.p[i]);
+      return out.p[i];
+    }
+  ADD_FAILURE() << "the parcel is gone";
+  return 0.0;
+}
+
+TEST(LoneParticles, ADenserParcelTakesThePressureAboutItALighterOneKeepsItsOwn) {
+  double ambient = 0.0;
+  const double denser = loneParcelPressure(3000.0, ambient);
+  EXPECT_GT(ambient, 1500.0);
+  EXPECT_NEAR(denser, ambient, 0.05 * ambient);
+  const double lighter = loneParcelPressure(1000.0, ambient);
+  EXPECT_LT(std::abs(lighter), 0.05 * ambient);
+}
+
 // The area a fluid fills agrees with its mass at its density: the Shepard sum
 // sum_j (m_j / rho_j) W_ij over every fluid and wall particle within the
 // support is 1 where the particles fill the space their volumes say (1.005
