@@ -104,6 +104,12 @@ class Result:
         # (eleventh session), which do not have it.
         self.internal_energy: np.ndarray = (s["internal_energy"][:] if "internal_energy" in s
                                             else np.full(self.kinetic_energy.shape, np.nan))
+        # The internal energy that densities set outside eq. (8) (the pressure
+        # floor's clip, spray, lone particles at the ambient pressure) have put
+        # in (+) or taken out (-) since the start, per material (docs/physics.md,
+        # "Energy"); NaN in files written before 2026-12-25 (thirteenth session).
+        self.reset_energy: np.ndarray = (s["reset_energy"][:] if "reset_energy" in s
+                                         else np.full(self.kinetic_energy.shape, np.nan))
         self.removed: np.ndarray = s["removed"][:]
         # Run-up per bank (m above still water; -inf while dry) and overtopping
         # volume per crest (m2 per m); empty columns in files without them.
@@ -480,9 +486,11 @@ def _energy_lines(r: Result) -> list[str]:
     removed particles), and the largest rise of the total between two
     samples, which a run without energy sources keeps near zero. With rigid
     bodies their kinetic and potential energy count too, and their contact
-    work is taken out of the total. None for a file without the internal
-    energy (written before 2026-12-25), or with bodies but without their
-    contact work (before its twelfth session)."""
+    work is taken out of the total; so is what densities set outside eq. (8)
+    changed (`reset_energy`: the floor's clip, spray, lone particles), where
+    the file has it (since the thirteenth session of 2026-12-25). None for a
+    file without the internal energy (written before 2026-12-25), or with
+    bodies but without their contact work (before its twelfth session)."""
     ie = np.asarray(r.internal_energy)
     if len(r.time) < 2 or ie.size == 0 or np.isnan(ie).any():
         return []
@@ -498,7 +506,12 @@ def _energy_lines(r: Result) -> list[str]:
         ke = ke + np.asarray(r.body_kinetic_energy).sum(axis=1)
         pe = pe + body_pe
         work = w.sum(axis=1)
-    total = ke + pe + ie - work
+    reset = np.asarray(getattr(r, "reset_energy", np.full(len(r.time), np.nan)))
+    reset = reset.reshape(len(r.time), -1).sum(axis=1)
+    counted = reset.size == len(r.time) and not np.isnan(reset).any()
+    if not counted:
+        reset = np.zeros(len(r.time))
+    total = ke + pe + ie - work - reset
     released = pe[0] - pe[-1]
     if not released > 0:
         return []  # nothing fell: a budget against a release says nothing
@@ -511,6 +524,11 @@ def _energy_lines(r: Result) -> list[str]:
     given = f" and {start:.4g} J/m of kinetic energy at the start" if start else ""
     contacts = (f"{-work[-1]:.4g} J/m ({-100 * work[-1] / put_in:.3g} %) taken by the bodies' "
                 "contacts; " if r.bodies.shape[1] > 0 else "")
+    if counted and reset[-1] != 0.0:
+        contacts += (f"{abs(reset[-1]):.4g} J/m ({100 * abs(reset[-1]) / put_in:.3g} %) "
+                     + ("taken out" if reset[-1] < 0 else "put in")
+                     + " by densities set outside eq. (8) (pressure floor, spray, lone "
+                       "particles); ")
     return [f"  energy: {released:.4g} J/m of potential energy released{given}; at the end kinetic "
             f"{ke[-1]:.4g} and internal {ie[-1]:.4g} J/m ({ie[0]:.4g} at the start); "
             + contacts +
@@ -719,9 +737,10 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
     gauge "gauge <name> m" (free-surface elevation; NaN where dry), per run-up
     probe "runup <name> m" (above its still water; -inf while the bank is
     dry), per crest "overtopping <name> m2/m", per material "kinetic_energy
-    <name> J/m", then "potential_energy <name> J/m" and "internal_energy <name>
-    J/m" per material (the energy budget; empty cells where a file written
-    before 2026-12-25 has no internal energy), per rigid body "body <name> x m",
+    <name> J/m", then "potential_energy <name> J/m", "internal_energy <name>
+    J/m" and "reset_energy <name> J/m" per material (the energy budget; empty
+    cells where a file written before 2026-12-25 has no internal energy, or
+    before its thirteenth session no reset energy), per rigid body "body <name> x m",
     "z m", "angle rad" (from its start), "vx m/s", "vz m/s", "omega rad/s",
     "kinetic_energy J/m" and "contact_work J/m" (empty in older files), then
     removed (particles so far)."""
@@ -739,7 +758,9 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
     if len(mats) != ke.shape[1]:
         mats = [f"material{k}" for k in range(ke.shape[1])]
     cols += [(f"kinetic_energy {n} J/m", ke[:, k]) for k, n in enumerate(mats)]
-    for name, e in (("potential_energy", r.potential_energy), ("internal_energy", r.internal_energy)):
+    reset = getattr(r, "reset_energy", np.full(ke.shape, np.nan))
+    for name, e in (("potential_energy", r.potential_energy), ("internal_energy", r.internal_energy),
+                    ("reset_energy", reset)):
         e = e if e.ndim == 2 else e[:, None]
         cols += [(f"{name} {n} J/m", e[:, k]) for k, n in enumerate(mats)]
     bodies = _names(r, "bodies", r.bodies.shape[1], "body")

@@ -69,7 +69,11 @@ struct ProbeSample {
   std::vector<double> kinetic_energy;    // per material, J per metre of width
   std::vector<double> potential_energy;  // per material, relative to z = 0
   std::vector<double> internal_energy;   // per material, elastic (Eos::internalEnergy)
-  std::int64_t removed = 0;              // fluid particles removed so far
+  // Per material, J/m, from the start: the internal energy that densities set
+  // outside eq. (8) put in (+) or took out (-): the pressure floor's clip,
+  // spray and lone particles at the ambient pressure (Simulation::step).
+  std::vector<double> reset_energy;
+  std::int64_t removed = 0;  // fluid particles removed so far
   // The water's surface by columns (surfaceTops, Simulation::surfaceColumns),
   // its wet columns: the ResultFile's envelope; not streamed by the server.
   SurfaceSample surface;
@@ -115,6 +119,9 @@ struct Checkpoint {
   // one dt is for): a resumed run must make the same.
   bool implicit_step = false;
   std::vector<double> removed_beyond;  // per crest, see BoxCounters
+  // ProbeSample::reset_energy so far (empty in checkpoints before 2026-12-25,
+  // thirteenth session: counted from the restart).
+  std::vector<double> reset_energy;
   std::int64_t last_sample_step = -1, last_snapshot_step = -1;
   // The run had met a stop limit (RunSummary::stopped; empty: it had not,
   // and in checkpoints before 2026-12-24, eighth session).

@@ -129,6 +129,7 @@ Simulation::Simulation(const Case& c) : case_(c) {
     bulk_neighbours_ = quarter_kernel;
     prm_.count_boundary = true;
   }
+  reset_energy_.assign(c.materials.size(), 0.0);
   if (c.numerics.lone_particles_take_ambient_pressure && c.materials.size() > 1) {
     lone_neighbours_ = quarter_kernel;
     prm_.count_boundary = true;
@@ -407,20 +408,34 @@ void Simulation::step() {
   // at Pontesei (60 s) 45 slide particles at 2-14 MPa, 1-3.5 % over rho0,
   // spread over the bank and floating on the lake as a sparse layer held up
   // by that pressure (docs/physics.md, "Spray").
+  //
+  // What a density set here rather than by eq. (8) changes in the particle's
+  // internal energy, m (e(rho_set) - e(rho_8)), goes to reset_slot_ and from
+  // there to reset_energy_ (ProbeSample::reset_energy): no pair term pays for
+  // it, and the energy budget counts it apart (docs/physics.md, "Energy").
   const double* __restrict near = pairs_.sum[PairList::kNeighbours].data();
   const double* __restrict walls =
       prm_.count_boundary ? pairs_.sum[PairList::kBoundaryNeighbours].data() : near;
-#pragma omp parallel for schedule(static)
+  if (reset_slot_.size() < m) reset_slot_.resize(m, 0.0);
+  double* __restrict reset = reset_slot_.data();
+  std::int64_t resets = 0;
+#pragma omp parallel for schedule(static) reduction(+ : resets)
   for (std::size_t i = 0; i < m; ++i) {
     if (ps_.kind[i] != kFluidKind) continue;
     const Eos& eos = eos_[ps_.material[i]];
-    const double rho = near[i] < spray_neighbours_ ? eos.rho0 : ps_.rho[i] + dt * ps_.drho[i];
+    const double rho8 = ps_.rho[i] + dt * ps_.drho[i];
+    const double rho = near[i] < spray_neighbours_ ? eos.rho0 : rho8;
     const double floor = near[i] - walls[i] < bulk_neighbours_ ? rho_floor_[ps_.material[i]]
                                                                : rho_stretched_[ps_.material[i]];
     ps_.rho[i] = rho > floor ? rho : floor;
     ps_.p[i] = eos.pressure(ps_.rho[i]);  // eq. (9), as updatePressure()
+    if (ps_.rho[i] != rho8) {
+      reset[i] += ps_.m[i] * (eos.internalEnergy(ps_.rho[i]) - eos.internalEnergy(rho8));
+      ++resets;
+    }
   }
-  if (lone_neighbours_ > 0.0) takeAmbientPressure();
+  if (lone_neighbours_ > 0.0) resets += takeAmbientPressure();
+  if (resets > 0) collectResetEnergy();
   if (implicitStep()) {
     // The pairs whose explicit laminar term would break eq. (10)'s viscous
     // limit at this dt go to the implicit update.
@@ -480,7 +495,7 @@ void Simulation::step() {
 // total energy less the contact work rising at 66 samples after the block's
 // touch by 2.0 kJ/m in all; denser ones only: 0.24 kJ/m, and the block at
 // rest by 3 s (docs/physics.md, "Heavy particles at a free surface").
-void Simulation::takeAmbientPressure() {
+std::int64_t Simulation::takeAmbientPressure() {
   const std::size_t m = ps_.size();
   if (ambient_p_.size() < m) ambient_p_.resize(m);
   const double* near = pairs_.sum[PairList::kNeighbours].data();
@@ -513,12 +528,30 @@ void Simulation::takeAmbientPressure() {
       if (sw > 0.0 && eos_[mi].rho0 > srho0 / sw) ambient_p_[i] = sp / sw;
     }
   });
-#pragma omp parallel for schedule(static)
+  double* __restrict reset = reset_slot_.data();
+  std::int64_t set = 0;
+#pragma omp parallel for schedule(static) reduction(+ : set)
   for (std::size_t i = 0; i < m; ++i) {
     if (std::isnan(ambient_p_[i])) continue;
     const Eos& eos = eos_[ps_.material[i]];
-    ps_.rho[i] = eos.density(std::max(ambient_p_[i], eos.p_min));
-    ps_.p[i] = eos.pressure(ps_.rho[i]);
+    const double rho = eos.density(std::max(ambient_p_[i], eos.p_min));
+    reset[i] += ps_.m[i] * (eos.internalEnergy(rho) - eos.internalEnergy(ps_.rho[i]));
+    ps_.rho[i] = rho;
+    ps_.p[i] = eos.pressure(rho);
+    ++set;
+  }
+  return set;
+}
+
+// The step's reset_slot_ into reset_energy_, per material, in slot order
+// (the same sums on any thread count), leaving reset_slot_ at 0. Only on
+// steps that set a density outside eq. (8): the benchmark's never do.
+void Simulation::collectResetEnergy() {
+  const std::size_t m = ps_.size();
+  for (std::size_t i = 0; i < m; ++i) {
+    if (reset_slot_[i] == 0.0) continue;
+    reset_energy_[ps_.material[i]] += reset_slot_[i];
+    reset_slot_[i] = 0.0;
   }
 }
 
@@ -568,6 +601,7 @@ void Simulation::restore(const Checkpoint& ck) {
   if (ck.removed_beyond.size() == counters_.removed_beyond.size())
     counters_.removed_beyond = ck.removed_beyond;
   counters_.reflected = ck.reflected;
+  if (ck.reset_energy.size() == reset_energy_.size()) reset_energy_ = ck.reset_energy;
   counters_.ground_returns = ck.ground_returns;
   std::fill(counters_.ground_returned.begin(), counters_.ground_returned.end(), 0);
   counters_.ground_returned_particles = 0;
@@ -606,6 +640,7 @@ Checkpoint Simulation::checkpoint() const {
   ck.removed = counters_.removed;
   ck.removed_beyond = counters_.removed_beyond;
   ck.reflected = counters_.reflected;
+  ck.reset_energy = reset_energy_;
   ck.ground_returns = counters_.ground_returns;
   for (std::size_t id = 0; id < counters_.ground_returned.size(); ++id)
     if (counters_.ground_returned[id])
@@ -705,6 +740,7 @@ ProbeSample Simulation::sample() {
   s.potential_energy.assign(case_.materials.size(), 0.0);
   s.internal_energy.assign(case_.materials.size(), 0.0);
   energies(ps_, accel_, eos_, s.kinetic_energy, s.potential_energy, s.internal_energy);
+  s.reset_energy = reset_energy_;
   s.bodies = bodies_.states();
   for (std::size_t b = 0; b < bodies_.size(); ++b)
     s.body_kinetic_energy.push_back(bodies_.kineticEnergy(b));

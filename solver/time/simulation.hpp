@@ -164,7 +164,13 @@ class Simulation {
   // kernel); 0 unless numerics.lone_particles_take_ambient_pressure.
   double lone_neighbours_ = 0.0;
   std::vector<double> ambient_p_;  // step()'s scratch for them (NaN: not lone)
-  void takeAmbientPressure();      // step(), after the density update
+  // ProbeSample::reset_energy, per material, and step()'s scratch for it: per
+  // slot, the internal energy its density settings changed in this step (0
+  // between steps), summed in slot order so that the total does not depend
+  // on the thread count.
+  std::vector<double> reset_energy_, reset_slot_;
+  void collectResetEnergy();
+  std::int64_t takeAmbientPressure();  // step(), after the density update; particles set
   WallTable walls_;
   RigidBodies bodies_;
   std::string step_failure_;  // set by step() when it cannot go on (a body left the box)

@@ -105,6 +105,30 @@ def test_a_result_written_before_the_internal_energy_reads_it_as_nan(result_file
         assert not np.any(np.isnan(table[:, names.index("potential_energy water J/m")]))
 
 
+def test_a_result_written_before_the_reset_energy_reads_it_as_nan(result_file, tmp_path):
+    # Since 2026-12-25 (thirteenth session) /series/reset_energy; older files
+    # read NaN, their series column is empty, and the energy budget is the
+    # one without it.
+    from slidewave.results import _energy_lines, series_table
+
+    with Result(result_file) as r:
+        assert r.reset_energy.shape == r.kinetic_energy.shape
+        assert np.all(np.isfinite(r.reset_energy))
+        line_new, = _energy_lines(r)
+    old = tmp_path / "old.h5"
+    shutil.copy(result_file, old)
+    with h5py.File(old, "a") as f:
+        del f["series/reset_energy"]
+    with Result(old) as r:
+        assert np.all(np.isnan(r.reset_energy))
+        names, table = series_table(r)
+        assert np.all(np.isnan(table[:, names.index("reset_energy water J/m")]))
+        line_old, = _energy_lines(r)
+    assert "densities set outside eq. (8)" not in line_old
+    if not np.any(r.reset_energy):  # the small dam break sets none: the same line
+        assert line_old == line_new
+
+
 def test_the_summary_gives_the_fluids_energy_budget(result_file, tmp_path):
     # What the potential energy released became: kinetic and internal at the
     # end, the rest gone; and the largest rise of the total between samples.
@@ -129,6 +153,19 @@ def test_the_summary_gives_the_fluids_energy_budget(result_file, tmp_path):
     assert line.endswith("the total never rose from one sample to the next"), line
     assert budget([10.0, 4.0, 2.0, 0.0], [0.0, 5.0, 6.0, 6.0], [np.nan] * 4) == []  # an old file
     assert budget([0.0, 1.0, 2.0, 3.0], [0.0] * 4, [0.5] * 4) == []  # nothing fell
+    # The first case's rise of 0.5 J/m, put in by densities set outside
+    # eq. (8) (their count, reset_energy): out of the total (10.5, 9.5, 9.5,
+    # 6.5 J/m less it), it rises no more; 4 J/m dissipated.
+    line, = _energy_lines(SimpleNamespace(
+        time=t, kinetic_energy=np.array([0.0, 5.0, 7.0, 6.0])[:, None],
+        potential_energy=np.array([10.0, 4.0, 2.0, 0.0])[:, None],
+        internal_energy=np.array([0.5, 0.5, 1.0, 1.0])[:, None],
+        reset_energy=np.array([0.0, 0.0, 0.5, 0.5])[:, None], removed=np.array([0, 0, 1, 2]),
+        bodies=np.zeros((4, 0, 9))))
+    assert ("internal 1 J/m (0.5 at the start); 0.5 J/m (5 %) put in by densities set "
+            "outside eq. (8) (pressure floor, spray, lone particles); 4 J/m (40 %) dissipated "
+            "or carried out") in line, line
+    assert line.endswith("the total never rose from one sample to the next"), line
     # The small dam break's own line, from its series.
     with Result(result_file) as r:
         line, = _energy_lines(r)
@@ -668,13 +705,14 @@ def test_slidewave_series_writes_the_probe_series_as_csv(result_file, tmp_path):
     rows = list(csv.reader(open(out)))
     assert rows[0] == ["time_s", "step", "dt_s", "front_m", "gauge back m", "gauge gauge1 m",
                        "overtopping weir m2/m", "kinetic_energy water J/m",
-                       "potential_energy water J/m", "internal_energy water J/m", "removed"]
+                       "potential_energy water J/m", "internal_energy water J/m",
+                       "reset_energy water J/m", "removed"]
     with Result(result_file) as r:
         assert len(rows) == 1 + len(r.time)
         assert p.stdout.startswith(f"{out} ({len(r.time)} samples of {result_file})")
         want = [r.time, r.step, r.dt, r.front, r.gauges[:, 0], r.gauges[:, 1],
                 r.overtopping[:, 0], r.kinetic_energy[:, 0], r.potential_energy[:, 0],
-                r.internal_energy[:, 0], r.removed]
+                r.internal_energy[:, 0], r.reset_energy[:, 0], r.removed]
     for k, column in enumerate(want):
         got = np.array([float(row[k]) if row[k] else np.nan for row in rows[1:]])
         np.testing.assert_array_equal(got, np.asarray(column, dtype=float))

@@ -49,8 +49,16 @@ TEST(Conservation, MassIsExactlyConservedInADamBreak) {
 // by (8) alone (no neighbours, no rate) and drops it with the option; the
 // body of fluid itself, its free surface and its convex corners (8 neighbours)
 // included, is not spray: the two runs agree to the bit but for the droplet.
+// The internal energy the setting takes from the droplet, m e(1020), is
+// counted in ProbeSample::reset_energy: the two runs' counts differ by it, to
+// round-off (both count the column's own settings at its pressure floor).
 TEST(Spray, ADropletInTheAirIsAtAmbientPressureAndTheBodyOfFluidIsNot) {
-  auto run = [](bool spray, double& droplet_rho, double& droplet_p) {
+  struct LastSample : Observer {
+    ProbeSample last;
+    void onSample(const ProbeSample& s) override { last = s; }
+  };
+  double droplet_mass = 0.0, reset_on = 0.0, reset_off = 0.0, sound_speed = 0.0;
+  auto run = [&](bool spray, double& droplet_rho, double& droplet_p) {
     Case c = testing::damBreak(0.1, 0.1, 0.4, 0.01, 1.0);
     c.domain.hi = Vec(0.4, 0.4);
     c.numerics.spray_at_ambient_pressure = spray;
@@ -66,9 +74,13 @@ TEST(Spray, ADropletInTheAirIsAtAmbientPressureAndTheBodyOfFluidIsNot) {
     ps.r[0][top] = 0.3;
     ps.r[1][top] = 0.3;
     ps.rho[top] = 1020.0;
-    Observer none;
-    const RunSummary s = sim.run(none);
+    droplet_mass = ps.m[top];
+    LastSample rec;
+    const RunSummary s = sim.run(rec);
     EXPECT_EQ(s.steps, 20);
+    EXPECT_EQ(rec.last.step, 20);
+    (spray ? reset_on : reset_off) = rec.last.reset_energy.at(0);
+    sound_speed = s.sound_speed;
     std::vector<std::pair<std::uint64_t, std::array<double, 3>>> state;
     const ParticleSet& out = sim.particles();
     for (std::size_t i = 0; i < out.size(); ++i) {
@@ -92,6 +104,14 @@ TEST(Spray, ADropletInTheAirIsAtAmbientPressureAndTheBodyOfFluidIsNot) {
   EXPECT_EQ(p_on, 0.0);
   ASSERT_EQ(on.size(), off.size());
   EXPECT_TRUE(on == off) << "a particle of the column was taken for spray";
+  Eos water;  // eq. (9) at the run's sound speed
+  water.rho0 = 1000.0;
+  water.c2 = sound_speed * sound_speed;
+  const double taken = droplet_mass * water.internalEnergy(1020.0);
+  std::printf("reset energy: spray on %.12g J/m, off %.12g J/m; the droplet's m e(1020) %.12g\n",
+              reset_on, reset_off, taken);
+  EXPECT_GT(taken, 0.0);
+  EXPECT_NEAR(reset_on - reset_off, -taken, 1e-12 * (std::abs(reset_off) + taken));
 }
 
 // numerics.lone_particles_take_ambient_pressure: one water particle of a still

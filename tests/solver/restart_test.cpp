@@ -458,6 +458,62 @@ TEST(Restart, TheInternalEnergySeriesGoesOnFromTheCheckpoint) {
   std::remove(whole_path.c_str());
 }
 
+// /series/reset_energy across a restart: a dam break with
+// numerics.spray_at_ambient_pressure and a droplet of 1020 kg/m3 put in the
+// air at the start, whose density the first step sets to rho0 (a count of
+// -m e(1020) from then on), run whole and as two halves: the same series to
+// the bit. The checkpoint carries the count: a resumed run that started it
+// from 0 again would be off by the droplet's term after the checkpoint.
+TEST(Restart, TheResetEnergySeriesGoesOnFromTheCheckpoint) {
+  Case c = testing::damBreak(0.1, 0.2, 0.6, 0.005, 0.1);
+  c.domain.hi = Vec(0.6, 0.6);
+  c.numerics.spray_at_ambient_pressure = true;
+  c.output.probe_interval = 0.005;
+  c.output.checkpoint_interval = 0.03;
+  auto withDroplet = [](Simulation& sim) {
+    ParticleSet& ps = sim.initialParticles();
+    std::size_t top = 0;
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      if (ps.kind[i] == static_cast<std::uint8_t>(Kind::kFluid) &&
+          ps.r[0][i] + ps.r[1][i] > ps.r[0][top] + ps.r[1][top])
+        top = i;
+    ps.r[0][top] = 0.5;
+    ps.r[1][top] = 0.5;
+    ps.rho[top] = 1020.0;
+  };
+  auto read = [](const std::string& path) {
+    h5::Handle f = h5::openFile(path, false);
+    h5::Handle s = h5::openGroup(f.get(), "series");
+    return h5::read<double>(s.get(), "reset_energy");
+  };
+  const std::string whole_path = testing::tempPath("reset-whole.h5");
+  {
+    Simulation sim(c);
+    withDroplet(sim);
+    ASSERT_EQ(runWritingResult(sim, whole_path, false), RunStatus::kCompleted);
+  }
+  const std::vector<double> whole = read(whole_path);
+  ASSERT_GT(whole.size(), 15u);
+  EXPECT_EQ(whole[0], 0.0);
+  EXPECT_LT(whole[1], 0.0);  // the droplet's, from the first step on
+  const std::string path = testing::tempPath("reset-split.h5");
+  {
+    Simulation first(c);
+    withDroplet(first);
+    ASSERT_EQ(runWritingResult(first, path, false, 700), RunStatus::kPaused);
+    Simulation second(c);
+    const Checkpoint ck = ResultFile::readCheckpoint(path);
+    ASSERT_GT(ck.time, 0.02);
+    ASSERT_EQ(ck.reset_energy.size(), 1u);
+    EXPECT_LT(ck.reset_energy[0], 0.0);
+    second.restore(ck);
+    ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
+  }
+  EXPECT_EQ(read(path), whole);
+  std::remove(path.c_str());
+  std::remove(whole_path.c_str());
+}
+
 // The surface envelope (/envelope) of a dam break, run whole and as two
 // halves with a restart between: the same to the bit (the resumed run goes
 // on from the checkpoint's envelope, not from nothing). And what it must be:
