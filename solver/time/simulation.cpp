@@ -429,9 +429,12 @@ void Simulation::step() {
                                                                : rho_stretched_[ps_.material[i]];
     ps_.rho[i] = rho > floor ? rho : floor;
     ps_.p[i] = eos.pressure(ps_.rho[i]);  // eq. (9), as updatePressure()
-    if (ps_.rho[i] != rho8) {
-      reset[i] += ps_.m[i] * (eos.internalEnergy(ps_.rho[i]) - eos.internalEnergy(rho8));
-      ++resets;
+    if (ps_.rho[i] != rho8) {             // a slide's clip at rho0 changes nothing: e = 0 below it
+      const double de = ps_.m[i] * (eos.internalEnergy(ps_.rho[i]) - eos.internalEnergy(rho8));
+      if (de != 0.0) {
+        reset[i] += de;
+        ++resets;
+      }
     }
   }
   if (lone_neighbours_ > 0.0) resets += takeAmbientPressure();
