@@ -463,7 +463,11 @@ TEST(Restart, TheInternalEnergySeriesGoesOnFromTheCheckpoint) {
 // air at the start, whose density the first step sets to rho0 (a count of
 // -m e(1020) from then on), run whole and as two halves: the same series to
 // the bit. The checkpoint carries the count: a resumed run that started it
-// from 0 again would be off by the droplet's term after the checkpoint.
+// from 0 again would be off by the droplet's term after the checkpoint. A file
+// written before the series existed (the dataset and the checkpoints'
+// attribute removed after the first half) resumes with NaN up to the
+// checkpoint and the count from 0 after it: the whole run's less its value
+// there.
 TEST(Restart, TheResetEnergySeriesGoesOnFromTheCheckpoint) {
   Case c = testing::damBreak(0.1, 0.2, 0.6, 0.005, 0.1);
   c.domain.hi = Vec(0.6, 0.6);
@@ -496,21 +500,55 @@ TEST(Restart, TheResetEnergySeriesGoesOnFromTheCheckpoint) {
   ASSERT_GT(whole.size(), 15u);
   EXPECT_EQ(whole[0], 0.0);
   EXPECT_LT(whole[1], 0.0);  // the droplet's, from the first step on
-  const std::string path = testing::tempPath("reset-split.h5");
-  {
-    Simulation first(c);
-    withDroplet(first);
-    ASSERT_EQ(runWritingResult(first, path, false, 700), RunStatus::kPaused);
-    Simulation second(c);
-    const Checkpoint ck = ResultFile::readCheckpoint(path);
-    ASSERT_GT(ck.time, 0.02);
-    ASSERT_EQ(ck.reset_energy.size(), 1u);
-    EXPECT_LT(ck.reset_energy[0], 0.0);
-    second.restore(ck);
-    ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
+  const std::vector<double> t = [&] {
+    h5::Handle f = h5::openFile(whole_path, false);
+    h5::Handle s = h5::openGroup(f.get(), "series");
+    return h5::read<double>(s.get(), "time");
+  }();
+  ASSERT_EQ(t.size(), whole.size());
+  for (bool old_file : {false, true}) {
+    const std::string path = testing::tempPath("reset-split.h5");
+    double t_ck = 0.0;
+    {
+      Simulation first(c);
+      withDroplet(first);
+      ASSERT_EQ(runWritingResult(first, path, false, 700), RunStatus::kPaused);
+      if (old_file) {
+        h5::Handle f = h5::openFile(path, true);
+        h5::Handle s = h5::openGroup(f.get(), "series");
+        h5::remove(s.get(), "reset_energy");
+        for (const char* slot : {"checkpoint", "checkpoint_1"})
+          if (h5::exists(f.get(), slot)) {
+            h5::Handle g = h5::openGroup(f.get(), slot);
+            h5::removeAttr(g.get(), "reset_energy");
+          }
+      }
+      Simulation second(c);
+      const Checkpoint ck = ResultFile::readCheckpoint(path);
+      t_ck = ck.time;
+      ASSERT_GT(t_ck, 0.02);
+      ASSERT_EQ(ck.reset_energy.size(), old_file ? 0u : 1u);
+      if (!old_file) EXPECT_LT(ck.reset_energy[0], 0.0);
+      second.restore(ck);
+      ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
+    }
+    const std::vector<double> split = read(path);
+    if (!old_file) {
+      EXPECT_EQ(split, whole);
+    } else {
+      ASSERT_EQ(split.size(), whole.size());
+      std::size_t k_ck = 0;
+      while (k_ck + 1 < t.size() && t[k_ck + 1] <= t_ck) ++k_ck;
+      for (std::size_t k = 0; k < t.size(); ++k) {
+        if (t[k] <= t_ck)
+          EXPECT_TRUE(std::isnan(split[k])) << "t = " << t[k];
+        else
+          EXPECT_NEAR(split[k], whole[k] - whole[k_ck], 1e-12 * std::abs(whole[k_ck]))
+              << "t = " << t[k];
+      }
+    }
+    std::remove(path.c_str());
   }
-  EXPECT_EQ(read(path), whole);
-  std::remove(path.c_str());
   std::remove(whole_path.c_str());
 }
 
