@@ -306,7 +306,7 @@ class Client:
 
     def bodies(self, job_id: str, follow: bool = True) -> BodySeries:
         """The rigid-body time series of a job (from its probe samples): time
-        (T,) and bodies (T, bodies, 10), columns slidewave.types.BODY_COLUMNS;
+        (T,) and bodies (T, bodies, 11), columns slidewave.types.BODY_COLUMNS;
         `follow` as for runup()."""
         return BodySeries.from_events(self.watch(job_id) if follow else
                                       self.events_so_far(job_id))

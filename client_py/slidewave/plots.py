@@ -43,7 +43,7 @@ def runup_figure(time: np.ndarray, runup: np.ndarray, path: str | Path, title: s
 def body_figure(time: np.ndarray, bodies: np.ndarray, path: str | Path, title: str = "",
                 names: list[str] | None = None) -> Path:
     """Rigid bodies against time: centre of mass, angle, speed (bodies as in
-    Client.bodies: (T, bodies, 10)); `names` labels them (else by index)."""
+    Client.bodies: (T, bodies, 11)); `names` labels them (else by index)."""
     fig, axs = plt.subplots(1, 3, figsize=(12, 3.5))
     for k in range(bodies.shape[1]):
         b = bodies[:, k, :]

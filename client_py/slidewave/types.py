@@ -271,12 +271,15 @@ class Sample:
     runup: np.ndarray       # per bank, m above still water; -inf while dry
     overtopping: np.ndarray  # per crest, m2/m
     # Per rigid body (Scenario.bodies order), columns x, z, angle, vx, vz,
-    # omega, force_x, force_z, torque, kinetic_energy (BODY_COLUMNS); shape (bodies, 10).
-    bodies: np.ndarray = field(default_factory=lambda: np.zeros((0, 10)))
+    # omega, force_x, force_z, torque, kinetic_energy, contact_work (BODY_COLUMNS);
+    # shape (bodies, 11).
+    bodies: np.ndarray = field(default_factory=lambda: np.zeros((0, len(BODY_COLUMNS))))
 
 
+# contact_work: the work the body's contacts have done on it since the start,
+# J/m (0 from a server before 2026-12-25, thirteenth session).
 BODY_COLUMNS = ("x", "z", "angle", "vx", "vz", "omega", "force_x", "force_z", "torque",
-                "kinetic_energy")
+                "kinetic_energy", "contact_work")
 
 
 @dataclass
@@ -391,9 +394,9 @@ class RunupSeries:
 
 @dataclass
 class BodySeries:
-    """Rigid-body time series of one job: time (T,) and bodies (T, bodies, 10)
+    """Rigid-body time series of one job: time (T,) and bodies (T, bodies, 11)
     with columns BODY_COLUMNS (x, z, angle, vx, vz, omega, force_x, force_z,
-    torque, kinetic_energy)."""
+    torque, kinetic_energy, contact_work)."""
 
     time: np.ndarray
     bodies: np.ndarray
@@ -402,7 +405,7 @@ class BodySeries:
     def from_events(cls, events) -> "BodySeries":
         """From a job's events (their samples)."""
         t, b = _sampled(events, "bodies")
-        return cls(t, np.array(b).reshape(len(t), b[0].shape[0] if b else 0, 10))
+        return cls(t, np.array(b).reshape(len(t), b[0].shape[0] if b else 0, len(BODY_COLUMNS)))
 
 
 def snapshots_in(events) -> int:

@@ -60,6 +60,7 @@ v1::JobEvent sampleEvent(const ProbeSample& s) {
     bs->set_force_z(st.force[kVertical]);
     bs->set_torque(st.torque);
     if (b < s.body_kinetic_energy.size()) bs->set_kinetic_energy(s.body_kinetic_energy[b]);
+    bs->set_contact_work(st.contact_work);
   }
   return ev;
 }

@@ -1158,12 +1158,16 @@ def test_body_samples_stream_and_match_the_hdf5_series(server, tmp_path):
     job = c.submit(TINY_BODY)
     assert c.wait(job.id, timeout=300).state == "SUCCEEDED"
     samples = [e.sample for e in c.watch(job.id) if e.kind == "sample"]
-    assert samples and all(s.bodies.shape == (1, 10) for s in samples)
+    assert samples and all(s.bodies.shape == (1, 11) for s in samples)
     out = c.download(job.id, tmp_path / "b.h5")
     with Result(out) as r:
         assert r.bodies.shape == (len(samples), 1, 9)
         np.testing.assert_array_equal(r.bodies[:, 0, :], np.array([s.bodies[0, :9] for s in samples]))
         np.testing.assert_array_equal(r.body_kinetic_energy[:, 0], [s.bodies[0, 9] for s in samples])
+        # Streamed too (since 2026-12-25, thirteenth session): the box meets the
+        # tank's bottom, whose contact takes some of its energy (-16 J/m).
+        np.testing.assert_array_equal(r.body_contact_work[:, 0], [s.bodies[0, 10] for s in samples])
+        assert r.body_contact_work[-1, 0] < 0
         # It fell: into the water, below its start, and slowed by it.
         assert r.bodies[-1, 0, 1] < 0.3
         assert "body block: from (0.3" in _summary(r, None)
