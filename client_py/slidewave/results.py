@@ -110,6 +110,16 @@ class Result:
         # "Energy"); NaN in files written before 2026-12-25 (thirteenth session).
         self.reset_energy: np.ndarray = (s["reset_energy"][:] if "reset_energy" in s
                                          else np.full(self.kinetic_energy.shape, np.nan))
+        # The kinetic and internal energy the particles removed so far (out
+        # through an open side) took with them, per material, J/m; NaN in
+        # files written before 2026-12-25 (thirteenth session).
+        self.removed_energy: np.ndarray = (s["removed_energy"][:] if "removed_energy" in s
+                                           else np.full(self.kinetic_energy.shape, np.nan))
+        # ... and their potential energy where they left (as potential_energy):
+        # the two summed are the potential energy of every particle.
+        self.removed_potential_energy: np.ndarray = (
+            s["removed_potential_energy"][:] if "removed_potential_energy" in s
+            else np.full(self.kinetic_energy.shape, np.nan))
         self.removed: np.ndarray = s["removed"][:]
         # Run-up per bank (m above still water; -inf while dry) and overtopping
         # volume per crest (m2 per m); empty columns in files without them.
@@ -487,8 +497,10 @@ def _energy_lines(r: Result) -> list[str]:
     samples, which a run without energy sources keeps near zero. With rigid
     bodies their kinetic and potential energy count too, and their contact
     work is taken out of the total; so is what densities set outside eq. (8)
-    changed (`reset_energy`: the floor's clip, spray, lone particles), where
-    the file has it (since the thirteenth session of 2026-12-25). None for a
+    changed (`reset_energy`: the floor's clip, spray, lone particles), and
+    what the removed particles took out (`removed_energy`) is counted back,
+    where the file has them (since the thirteenth session of 2026-12-25):
+    what is gone is then what the fluids dissipated. None for a
     file without the internal energy (written before 2026-12-25), or with
     bodies but without their contact work (before its twelfth session)."""
     ie = np.asarray(r.internal_energy)
@@ -511,7 +523,20 @@ def _energy_lines(r: Result) -> list[str]:
     counted = reset.size == len(r.time) and not np.isnan(reset).any()
     if not counted:
         reset = np.zeros(len(r.time))
-    total = ke + pe + ie - work - reset
+    # The removed particles: their kinetic and internal energy is carried out;
+    # their potential energy where they left stays in the count of the
+    # release (a particle thrown over a rim was lifted there by the flow).
+    out = np.asarray(getattr(r, "removed_energy", np.full(len(r.time), np.nan)))
+    out = out.reshape(len(r.time), -1).sum(axis=1)
+    out_pe = np.asarray(getattr(r, "removed_potential_energy", np.full(len(r.time), np.nan)))
+    out_pe = out_pe.reshape(len(r.time), -1).sum(axis=1)
+    carried = (out.size == len(r.time) and out_pe.size == len(r.time)
+               and not np.isnan(out).any() and not np.isnan(out_pe).any())
+    if carried:
+        pe = pe + out_pe
+    else:
+        out = np.zeros(len(r.time))
+    total = ke + pe + ie - work - reset + out
     released = pe[0] - pe[-1]
     if not released > 0:
         return []  # nothing fell: a budget against a release says nothing
@@ -531,9 +556,12 @@ def _energy_lines(r: Result) -> list[str]:
                        "particles); ")
     return [f"  energy: {released:.4g} J/m of potential energy released{given}; at the end kinetic "
             f"{ke[-1]:.4g} and internal {ie[-1]:.4g} J/m ({ie[0]:.4g} at the start); "
-            + contacts +
-            f"{gone:.4g} J/m ({100 * gone / put_in:.3g} %) dissipated or carried out "
-            f"({int(r.removed[-1])} particles removed); "
+            + contacts
+            + (f"{out[-1]:.4g} J/m ({100 * out[-1] / put_in:.3g} %) carried out by the "
+               f"{int(r.removed[-1])} particles removed; {gone:.4g} J/m "
+               f"({100 * gone / put_in:.3g} %) dissipated; " if carried else
+               f"{gone:.4g} J/m ({100 * gone / put_in:.3g} %) dissipated or carried out "
+               f"({int(r.removed[-1])} particles removed); ")
             + ("the total never rose from one sample to the next" if rise == 0 else
                f"the total rose from one sample to the next by at most "
                f"{100 * rise / put_in:.2g} % of the " + ("energy put in" if start else "release"))]
@@ -738,9 +766,10 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
     probe "runup <name> m" (above its still water; -inf while the bank is
     dry), per crest "overtopping <name> m2/m", per material "kinetic_energy
     <name> J/m", then "potential_energy <name> J/m", "internal_energy <name>
-    J/m" and "reset_energy <name> J/m" per material (the energy budget; empty
-    cells where a file written before 2026-12-25 has no internal energy, or
-    before its thirteenth session no reset energy), per rigid body "body <name> x m",
+    J/m", "reset_energy <name> J/m", "removed_energy <name> J/m" and
+    "removed_potential_energy <name> J/m" per material (the energy budget; empty cells where a file written before
+    2026-12-25 has no internal energy, or before its thirteenth session no
+    reset or removed energy), per rigid body "body <name> x m",
     "z m", "angle rad" (from its start), "vx m/s", "vz m/s", "omega rad/s",
     "kinetic_energy J/m" and "contact_work J/m" (empty in older files), then
     removed (particles so far)."""
@@ -759,8 +788,11 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
         mats = [f"material{k}" for k in range(ke.shape[1])]
     cols += [(f"kinetic_energy {n} J/m", ke[:, k]) for k, n in enumerate(mats)]
     reset = getattr(r, "reset_energy", np.full(ke.shape, np.nan))
+    out = getattr(r, "removed_energy", np.full(ke.shape, np.nan))
+    out_pe = getattr(r, "removed_potential_energy", np.full(ke.shape, np.nan))
     for name, e in (("potential_energy", r.potential_energy), ("internal_energy", r.internal_energy),
-                    ("reset_energy", reset)):
+                    ("reset_energy", reset), ("removed_energy", out),
+                    ("removed_potential_energy", out_pe)):
         e = e if e.ndim == 2 else e[:, None]
         cols += [(f"{name} {n} J/m", e[:, k]) for k, n in enumerate(mats)]
     bodies = _names(r, "bodies", r.bodies.shape[1], "body")

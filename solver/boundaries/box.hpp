@@ -46,6 +46,9 @@ class Box {
   // CellGrid::sort drops the marked slots, keeping the survivors' relative
   // order: one parallel permutation instead of a serial compaction.
   void enforce(ParticleSet& ps, BoxCounters& counters) const;
+  // Per slot, 1 where the last enforce() removed the particle (left through
+  // an open side), until the next sort; its size is the slot count then.
+  const std::vector<std::uint8_t>& leaving() const { return leaving_; }
 
   // Appends this step's ghosts (images and periodic copies) of the fluid
   // particles, with density, pressure and kinematic velocity from their source.

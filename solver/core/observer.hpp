@@ -73,6 +73,13 @@ struct ProbeSample {
   // outside eq. (8) put in (+) or took out (-): the pressure floor's clip,
   // spray and lone particles at the ambient pressure (Simulation::step).
   std::vector<double> reset_energy;
+  // Per material, J/m, from the start: the kinetic and internal energy that
+  // the fluid particles removed so far (out through an open side) took with
+  // them, and their potential energy (-m a.r, as potential_energy) where they
+  // left, each counted as it left (Simulation::countRemovedEnergy): with the
+  // second the potential energy of every particle, removed ones included, is
+  // potential_energy + removed_potential_energy, whatever the datum.
+  std::vector<double> removed_energy, removed_potential_energy;
   std::int64_t removed = 0;  // fluid particles removed so far
   // The water's surface by columns (surfaceTops, Simulation::surfaceColumns),
   // its wet columns: the ResultFile's envelope; not streamed by the server.
@@ -122,6 +129,8 @@ struct Checkpoint {
   // ProbeSample::reset_energy so far (empty in checkpoints before 2026-12-25,
   // thirteenth session: counted from the restart).
   std::vector<double> reset_energy;
+  // ProbeSample's so far; empty before then, as reset_energy.
+  std::vector<double> removed_energy, removed_potential_energy;
   std::int64_t last_sample_step = -1, last_snapshot_step = -1;
   // The run had met a stop limit (RunSummary::stopped; empty: it had not,
   // and in checkpoints before 2026-12-24, eighth session).

@@ -336,10 +336,19 @@ void ResultFile::resume(const Simulation& sim) {
             ? h5::read<double>(s.get(), "internal_energy")
             : std::vector<double>(t_.size() * materials_, std::numeric_limits<double>::quiet_NaN());
   // Absent from files before 2026-12-25 (thirteenth session): NaN up to the
-  // checkpoint (which has none either: the resumed run counts from 0).
+  // checkpoint (which has none either: the resumed run counts from 0); the
+  // same for removed_energy and removed_potential_energy.
   reset_ =
       h5::exists(s.get(), "reset_energy")
           ? h5::read<double>(s.get(), "reset_energy")
+          : std::vector<double>(t_.size() * materials_, std::numeric_limits<double>::quiet_NaN());
+  removed_e_ =
+      h5::exists(s.get(), "removed_energy")
+          ? h5::read<double>(s.get(), "removed_energy")
+          : std::vector<double>(t_.size() * materials_, std::numeric_limits<double>::quiet_NaN());
+  removed_pe_ =
+      h5::exists(s.get(), "removed_potential_energy")
+          ? h5::read<double>(s.get(), "removed_potential_energy")
           : std::vector<double>(t_.size() * materials_, std::numeric_limits<double>::quiet_NaN());
   runup_ = h5::read<double>(s.get(), "runup");
   over_ = h5::read<double>(s.get(), "overtopping");
@@ -358,6 +367,8 @@ void ResultFile::resume(const Simulation& sim) {
   pe_.resize(keep * materials_);
   ie_.resize(keep * materials_);
   reset_.resize(keep * materials_);
+  removed_e_.resize(keep * materials_);
+  removed_pe_.resize(keep * materials_);
   runup_.resize(keep * banks_);
   over_.resize(keep * crests_);
   if (bodies_ > 0) {
@@ -440,6 +451,10 @@ Checkpoint ResultFile::readCheckpoint(const std::string& path) {
     ck.removed_beyond = h5::attrDoubles(g.get(), "removed_beyond");
   if (h5::hasAttr(g.get(), "reset_energy"))  // since 2026-12-25, thirteenth session
     ck.reset_energy = h5::attrDoubles(g.get(), "reset_energy");
+  if (h5::hasAttr(g.get(), "removed_energy"))  // the same
+    ck.removed_energy = h5::attrDoubles(g.get(), "removed_energy");
+  if (h5::hasAttr(g.get(), "removed_potential_energy"))
+    ck.removed_potential_energy = h5::attrDoubles(g.get(), "removed_potential_energy");
   if (h5::hasAttr(g.get(), "viscous_limited_steps"))
     ck.viscous_limited_steps = h5::attrInt(g.get(), "viscous_limited_steps");
   if (h5::hasAttr(g.get(), "implicit_step"))  // files before 2026-12-17: an explicit step
@@ -529,6 +544,9 @@ void ResultFile::onSample(const ProbeSample& s) {
   pe_.insert(pe_.end(), s.potential_energy.begin(), s.potential_energy.end());
   ie_.insert(ie_.end(), s.internal_energy.begin(), s.internal_energy.end());
   reset_.insert(reset_.end(), s.reset_energy.begin(), s.reset_energy.end());
+  removed_e_.insert(removed_e_.end(), s.removed_energy.begin(), s.removed_energy.end());
+  removed_pe_.insert(removed_pe_.end(), s.removed_potential_energy.begin(),
+                     s.removed_potential_energy.end());
   runup_.insert(runup_.end(), s.runup.begin(), s.runup.end());
   over_.insert(over_.end(), s.overtopping.begin(), s.overtopping.end());
   for (const BodyState& b : s.bodies) {
@@ -551,7 +569,7 @@ void ResultFile::onSample(const ProbeSample& s) {
 
 std::uint64_t ResultFile::seriesBytes() const {
   const std::uint64_t columns =
-      6 + gauges_ + 4 * materials_ + banks_ + crests_ + bodies_ * (kBodySeries + 2);
+      6 + gauges_ + 6 * materials_ + banks_ + crests_ + bodies_ * (kBodySeries + 2);
   return 8 * columns * (t_.size() - std::min<std::size_t>(series_rows_, t_.size())) +
          3 * 8 * env_top_.size();  // the envelope, rewritten whole
 }
@@ -570,6 +588,9 @@ void ResultFile::flushSeries() {
   h5::write(g.get(), "potential_energy", pe_, {n, static_cast<hsize_t>(materials_)}, from);
   h5::write(g.get(), "internal_energy", ie_, {n, static_cast<hsize_t>(materials_)}, from);
   h5::write(g.get(), "reset_energy", reset_, {n, static_cast<hsize_t>(materials_)}, from);
+  h5::write(g.get(), "removed_energy", removed_e_, {n, static_cast<hsize_t>(materials_)}, from);
+  h5::write(g.get(), "removed_potential_energy", removed_pe_, {n, static_cast<hsize_t>(materials_)},
+            from);
   h5::write(g.get(), "runup", runup_, {n, static_cast<hsize_t>(banks_)}, from);
   h5::write(g.get(), "overtopping", over_, {n, static_cast<hsize_t>(crests_)}, from);
   if (bodies_ > 0) {
@@ -750,6 +771,8 @@ void ResultFile::writeCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "implicit_step", static_cast<std::int64_t>(ck.implicit_step));
   h5::setAttr(g.get(), "removed_beyond", ck.removed_beyond);
   h5::setAttr(g.get(), "reset_energy", ck.reset_energy);
+  h5::setAttr(g.get(), "removed_energy", ck.removed_energy);
+  h5::setAttr(g.get(), "removed_potential_energy", ck.removed_potential_energy);
   h5::setAttr(g.get(), "last_sample_step", ck.last_sample_step);
   h5::setAttr(g.get(), "last_snapshot_step", ck.last_snapshot_step);
   h5::setAttr(g.get(), "stopped", ck.stopped);  // also "": the slot may hold an older one's

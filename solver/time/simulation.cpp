@@ -130,6 +130,8 @@ Simulation::Simulation(const Case& c) : case_(c) {
     prm_.count_boundary = true;
   }
   reset_energy_.assign(c.materials.size(), 0.0);
+  removed_energy_.assign(c.materials.size(), 0.0);
+  removed_potential_.assign(c.materials.size(), 0.0);
   if (c.numerics.lone_particles_take_ambient_pressure && c.materials.size() > 1) {
     lone_neighbours_ = quarter_kernel;
     prm_.count_boundary = true;
@@ -198,7 +200,9 @@ void Simulation::updatePressure() {
 
 void Simulation::rebuildNeighbourhood() {
   terrain_guard_.enforce(ps_, counters_);  // before the box: it may move a particle
+  const std::int64_t removed_before = counters_.removed;
   box_.enforce(ps_, counters_);
+  if (counters_.removed != removed_before) countRemovedEnergy();
   box_.addGhosts(ps_, eos_);
   grid_.sort(ps_, scratch_);  // also drops what enforce() marked, remaps the ghosts' sources
   wall_list_valid_ = false;
@@ -546,6 +550,28 @@ std::int64_t Simulation::takeAmbientPressure() {
   return set;
 }
 
+// What the particles Box::enforce has just removed (Box::leaving: out
+// through an open side) take with them, per material: their kinetic and
+// internal energy m e(rho) (removed_energy_), and their potential energy
+// -m a.r as energies() counts it, a the gravity plus body force
+// (removed_potential_), at the position the drift took them to. Only on
+// steps that remove any, in slot order.
+void Simulation::countRemovedEnergy() {
+  const std::vector<std::uint8_t>& leaving = box_.leaving();
+  const std::size_t m = std::min(ps_.size(), leaving.size());
+  for (std::size_t i = 0; i < m; ++i) {
+    if (!leaving[i]) continue;
+    double v2 = 0.0, ar = 0.0;
+    for (int d = 0; d < kDim; ++d) {
+      v2 += ps_.v[d][i] * ps_.v[d][i];
+      ar += accel_[d] * ps_.r[d][i];
+    }
+    const std::uint8_t k = ps_.material[i];
+    removed_energy_[k] += ps_.m[i] * (0.5 * v2 + eos_[k].internalEnergy(ps_.rho[i]));
+    removed_potential_[k] -= ps_.m[i] * ar;
+  }
+}
+
 // The step's reset_slot_ into reset_energy_, per material, in slot order
 // (the same sums on any thread count), leaving reset_slot_ at 0. Only on
 // steps that set a density outside eq. (8): the benchmark's never do.
@@ -605,6 +631,9 @@ void Simulation::restore(const Checkpoint& ck) {
     counters_.removed_beyond = ck.removed_beyond;
   counters_.reflected = ck.reflected;
   if (ck.reset_energy.size() == reset_energy_.size()) reset_energy_ = ck.reset_energy;
+  if (ck.removed_energy.size() == removed_energy_.size()) removed_energy_ = ck.removed_energy;
+  if (ck.removed_potential_energy.size() == removed_potential_.size())
+    removed_potential_ = ck.removed_potential_energy;
   counters_.ground_returns = ck.ground_returns;
   std::fill(counters_.ground_returned.begin(), counters_.ground_returned.end(), 0);
   counters_.ground_returned_particles = 0;
@@ -644,6 +673,8 @@ Checkpoint Simulation::checkpoint() const {
   ck.removed_beyond = counters_.removed_beyond;
   ck.reflected = counters_.reflected;
   ck.reset_energy = reset_energy_;
+  ck.removed_energy = removed_energy_;
+  ck.removed_potential_energy = removed_potential_;
   ck.ground_returns = counters_.ground_returns;
   for (std::size_t id = 0; id < counters_.ground_returned.size(); ++id)
     if (counters_.ground_returned[id])
@@ -744,6 +775,8 @@ ProbeSample Simulation::sample() {
   s.internal_energy.assign(case_.materials.size(), 0.0);
   energies(ps_, accel_, eos_, s.kinetic_energy, s.potential_energy, s.internal_energy);
   s.reset_energy = reset_energy_;
+  s.removed_energy = removed_energy_;
+  s.removed_potential_energy = removed_potential_;
   s.bodies = bodies_.states();
   for (std::size_t b = 0; b < bodies_.size(); ++b)
     s.body_kinetic_energy.push_back(bodies_.kineticEnergy(b));

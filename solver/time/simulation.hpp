@@ -170,6 +170,8 @@ class Simulation {
   // on the thread count.
   std::vector<double> reset_energy_, reset_slot_;
   void collectResetEnergy();
+  std::vector<double> removed_energy_, removed_potential_;  // ProbeSample::removed_*
+  void countRemovedEnergy();
   std::int64_t takeAmbientPressure();  // step(), after the density update; particles set
   WallTable walls_;
   RigidBodies bodies_;

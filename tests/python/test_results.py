@@ -166,6 +166,21 @@ def test_the_summary_gives_the_fluids_energy_budget(result_file, tmp_path):
             "outside eq. (8) (pressure floor, spray, lone particles); 4 J/m (40 %) dissipated "
             "or carried out") in line, line
     assert line.endswith("the total never rose from one sample to the next"), line
+    # The 2 particles removed took 2 J/m of kinetic and internal energy with
+    # them (removed_energy) and had 1 J/m of potential energy where they
+    # left (removed_potential_energy): the release is 10 - (0 + 1) = 9 J/m,
+    # the total 10.5, 9.5, 10.0, 10.0 J/m, and 0.5 J/m are dissipated.
+    line, = _energy_lines(SimpleNamespace(
+        time=t, kinetic_energy=np.array([0.0, 5.0, 7.0, 6.0])[:, None],
+        potential_energy=np.array([10.0, 4.0, 2.0, 0.0])[:, None],
+        internal_energy=np.array([0.5, 0.5, 1.0, 1.0])[:, None],
+        removed_energy=np.array([0.0, 0.0, 0.0, 2.0])[:, None],
+        removed_potential_energy=np.array([0.0, 0.0, 0.0, 1.0])[:, None],
+        removed=np.array([0, 0, 1, 2]), bodies=np.zeros((4, 0, 9))))
+    assert line.startswith("  energy: 9 J/m of potential energy released;"), line
+    assert ("internal 1 J/m (0.5 at the start); 2 J/m (22.2 %) carried out by the 2 particles "
+            "removed; 0.5 J/m (5.56 %) dissipated; the total rose from one sample to the next "
+            "by at most 5.6 % of the release") in line, line
     # The small dam break's own line, from its series.
     with Result(result_file) as r:
         line, = _energy_lines(r)
@@ -706,13 +721,15 @@ def test_slidewave_series_writes_the_probe_series_as_csv(result_file, tmp_path):
     assert rows[0] == ["time_s", "step", "dt_s", "front_m", "gauge back m", "gauge gauge1 m",
                        "overtopping weir m2/m", "kinetic_energy water J/m",
                        "potential_energy water J/m", "internal_energy water J/m",
-                       "reset_energy water J/m", "removed"]
+                       "reset_energy water J/m", "removed_energy water J/m",
+                       "removed_potential_energy water J/m", "removed"]
     with Result(result_file) as r:
         assert len(rows) == 1 + len(r.time)
         assert p.stdout.startswith(f"{out} ({len(r.time)} samples of {result_file})")
         want = [r.time, r.step, r.dt, r.front, r.gauges[:, 0], r.gauges[:, 1],
                 r.overtopping[:, 0], r.kinetic_energy[:, 0], r.potential_energy[:, 0],
-                r.internal_energy[:, 0], r.reset_energy[:, 0], r.removed]
+                r.internal_energy[:, 0], r.reset_energy[:, 0], r.removed_energy[:, 0],
+                r.removed_potential_energy[:, 0], r.removed]
     for k, column in enumerate(want):
         got = np.array([float(row[k]) if row[k] else np.nan for row in rows[1:]])
         np.testing.assert_array_equal(got, np.asarray(column, dtype=float))

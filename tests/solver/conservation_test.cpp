@@ -345,17 +345,19 @@ TEST(Conservation, MomentumIsConservedInAPeriodicBox) {
 
 // Kinetic, potential and internal energy of all materials at each probe sample.
 struct EnergyRecorder : Observer {
-  std::vector<double> kinetic, potential, internal;
+  std::vector<double> kinetic, potential, internal, removed;
   void onSample(const ProbeSample& p) override {
-    double k = 0.0, v = 0.0, e = 0.0;
+    double k = 0.0, v = 0.0, e = 0.0, r = 0.0;
     for (std::size_t m = 0; m < p.kinetic_energy.size(); ++m) {
       k += p.kinetic_energy[m];
       v += p.potential_energy[m];
       e += p.internal_energy[m];
+      r += p.removed_energy.at(m) + p.removed_potential_energy.at(m);
     }
     kinetic.push_back(k);
     potential.push_back(v);
     internal.push_back(e);
+    removed.push_back(r);
   }
   double total(std::size_t k) const { return kinetic[k] + potential[k] + internal[k]; }
 };
@@ -516,6 +518,51 @@ TEST(Conservation, WallsDoNoWorkOnACollapsingColumnWithoutDissipation) {
   const scenario::Translation tr = scenario::translate(sc);
   ASSERT_TRUE(tr.ok()) << scenario::formatErrors(tr.errors);
   check(tr.spec, "terrain");
+}
+
+// ProbeSample::removed_energy: the column of the test above, without
+// viscosity or diffusion, on mirror walls but in a tank only 2a long whose
+// right side is open, to T = 3: the front passes the edge at about T = 1.5
+// and the water pours out. The fluid's energy falls by what the particles
+// that leave take with them (their kinetic, potential and internal energy as
+// they go); with that counted back the sum drifts no more than in the closed
+// tank (bound 1 % of the release, as there). Measured: 233 particles leave
+// with 1.91 J/m, 71 % of the 2.68 J/m of potential energy gone from the tank
+// (theirs included); the sum with them counted drifts by at most 0.09 % of
+// that (0.10 % in the closed tank), 71 % without. Counted without their
+// potential energy (-m a.r at the edge), 6.7 %: fails.
+TEST(Conservation, TheParticlesThatLeaveTakeTheirEnergyWithThem) {
+  const double a = 0.05715;
+  Case c = testing::loadCase("cases/dambreak.json");
+  c.domain.hi = Vec(2.0 * a, c.domain.hi[1]);
+  c.domain.walls[1] = WallKind::kOpen;
+  c.materials[0].viscosity = 0.0;
+  c.numerics.laminar_viscosity = false;
+  c.numerics.artificial_viscosity = 0.0;
+  c.numerics.diffusion = DiffusionKind::kNone;
+  c.numerics.dx = a / 20.0;
+  c.numerics.t_end = 3.0 / std::sqrt(2.0 * 9.81 / a);
+  c.output.probe_interval = 0.001;
+  Simulation sim(c);
+  EnergyRecorder rec;
+  const RunSummary s = sim.run(rec);
+  ASSERT_EQ(s.status, RunStatus::kCompleted) << s.message;
+  const std::size_t n = rec.kinetic.size();
+  ASSERT_GT(n, 100u);
+  const double released = rec.potential[0] - rec.potential[n - 1];
+  double worst = 0.0, worst_without = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    worst = std::max(worst, std::abs(rec.total(k) + rec.removed[k] - rec.total(0)));
+    worst_without = std::max(worst_without, std::abs(rec.total(k) - rec.total(0)));
+  }
+  std::printf(
+      "open side: %lld removed, released %.4g J/m, removed energy %.4g J/m; drift %.3g "
+      "with it, %.3g without (of the release)\n",
+      static_cast<long long>(s.removed), released, rec.removed[n - 1], worst / released,
+      worst_without / released);
+  EXPECT_GT(s.removed, 100);
+  EXPECT_GT(rec.removed[n - 1], 0.05 * released);
+  EXPECT_LT(worst, 0.01 * released);
 }
 
 }  // namespace

@@ -528,7 +528,9 @@ TEST(Restart, TheResetEnergySeriesGoesOnFromTheCheckpoint) {
       t_ck = ck.time;
       ASSERT_GT(t_ck, 0.02);
       ASSERT_EQ(ck.reset_energy.size(), old_file ? 0u : 1u);
-      if (!old_file) EXPECT_LT(ck.reset_energy[0], 0.0);
+      if (!old_file) {
+        EXPECT_LT(ck.reset_energy[0], 0.0);
+      }
       second.restore(ck);
       ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
     }
@@ -540,15 +542,63 @@ TEST(Restart, TheResetEnergySeriesGoesOnFromTheCheckpoint) {
       std::size_t k_ck = 0;
       while (k_ck + 1 < t.size() && t[k_ck + 1] <= t_ck) ++k_ck;
       for (std::size_t k = 0; k < t.size(); ++k) {
-        if (t[k] <= t_ck)
+        if (t[k] <= t_ck) {
           EXPECT_TRUE(std::isnan(split[k])) << "t = " << t[k];
-        else
+        } else {
           EXPECT_NEAR(split[k], whole[k] - whole[k_ck], 1e-12 * std::abs(whole[k_ck]))
               << "t = " << t[k];
+        }
       }
     }
     std::remove(path.c_str());
   }
+  std::remove(whole_path.c_str());
+}
+
+// /series/removed_energy across a restart: a dam-break column in a tank with
+// an open right side just past it, the water pouring out from the start, run
+// whole and as two halves: the same series to the bit, the checkpoint holding
+// what had left by then.
+TEST(Restart, TheRemovedEnergySeriesGoesOnFromTheCheckpoint) {
+  Case c = testing::damBreak(0.1, 0.2, 0.15, 0.005, 0.15);
+  c.domain.walls[1] = WallKind::kOpen;
+  c.output.probe_interval = 0.005;
+  c.output.checkpoint_interval = 0.05;
+  auto read = [](const std::string& path) {
+    h5::Handle f = h5::openFile(path, false);
+    h5::Handle s = h5::openGroup(f.get(), "series");
+    std::vector<double> e = h5::read<double>(s.get(), "removed_energy");
+    const std::vector<double> pe = h5::read<double>(s.get(), "removed_potential_energy");
+    EXPECT_EQ(pe.size(), e.size());
+    e.insert(e.end(), pe.begin(), pe.end());  // both series, one after the other
+    return e;
+  };
+  const std::string whole_path = testing::tempPath("removed-whole.h5");
+  {
+    Simulation sim(c);
+    ASSERT_EQ(runWritingResult(sim, whole_path, false), RunStatus::kCompleted);
+  }
+  const std::vector<double> whole = read(whole_path);
+  ASSERT_GT(whole.size(), 20u);
+  EXPECT_EQ(whole.front(), 0.0);
+  EXPECT_EQ(whole[whole.size() / 2], 0.0);  // the potential energy's first sample
+  const std::string path = testing::tempPath("removed-split.h5");
+  {
+    Simulation first(c);
+    ASSERT_EQ(runWritingResult(first, path, false, 1500), RunStatus::kPaused);
+    const Checkpoint ck = ResultFile::readCheckpoint(path);
+    ASSERT_GT(ck.time, 0.04);
+    ASSERT_EQ(ck.removed_energy.size(), 1u);
+    ASSERT_EQ(ck.removed_potential_energy.size(), 1u);
+    EXPECT_GT(ck.removed_energy[0], 0.0) << "water must have left before the checkpoint";
+    EXPECT_NE(ck.removed_potential_energy[0], 0.0);
+    Simulation second(c);
+    second.restore(ck);
+    ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
+  }
+  EXPECT_GT(whole[whole.size() / 2 - 1], 0.0);
+  EXPECT_EQ(read(path), whole);
+  std::remove(path.c_str());
   std::remove(whole_path.c_str());
 }
 
