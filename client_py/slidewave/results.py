@@ -488,6 +488,14 @@ def _body_potential_energy(r: Result) -> np.ndarray | None:
     return -(mass[None, :] * (r.bodies[:, :, 0] * a[0] + r.bodies[:, :, 1] * a[1])).sum(axis=1)
 
 
+def _summed_over_materials(r: Result, name: str) -> np.ndarray | None:
+    """A per-material series of `r` summed over its materials, per sample;
+    None where the file lacks it (NaN, or not there at all)."""
+    e = np.asarray(getattr(r, name, np.full(len(r.time), np.nan)))
+    e = e.reshape(len(r.time), -1).sum(axis=1)
+    return None if np.isnan(e).any() else e
+
+
 def _energy_lines(r: Result) -> list[str]:
     """The energy budget (docs/physics.md, "Energy"): the potential energy
     released from the first sample to the last, where it is at the end
@@ -518,20 +526,16 @@ def _energy_lines(r: Result) -> list[str]:
         ke = ke + np.asarray(r.body_kinetic_energy).sum(axis=1)
         pe = pe + body_pe
         work = w.sum(axis=1)
-    reset = np.asarray(getattr(r, "reset_energy", np.full(len(r.time), np.nan)))
-    reset = reset.reshape(len(r.time), -1).sum(axis=1)
-    counted = reset.size == len(r.time) and not np.isnan(reset).any()
+    reset = _summed_over_materials(r, "reset_energy")
+    counted = reset is not None
     if not counted:
         reset = np.zeros(len(r.time))
     # The removed particles: their kinetic and internal energy is carried out;
     # their potential energy where they left stays in the count of the
     # release (a particle thrown over a rim was lifted there by the flow).
-    out = np.asarray(getattr(r, "removed_energy", np.full(len(r.time), np.nan)))
-    out = out.reshape(len(r.time), -1).sum(axis=1)
-    out_pe = np.asarray(getattr(r, "removed_potential_energy", np.full(len(r.time), np.nan)))
-    out_pe = out_pe.reshape(len(r.time), -1).sum(axis=1)
-    carried = (out.size == len(r.time) and out_pe.size == len(r.time)
-               and not np.isnan(out).any() and not np.isnan(out_pe).any())
+    out = _summed_over_materials(r, "removed_energy")
+    out_pe = _summed_over_materials(r, "removed_potential_energy")
+    carried = out is not None and out_pe is not None
     if carried:
         pe = pe + out_pe
     else:

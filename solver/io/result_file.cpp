@@ -330,26 +330,20 @@ void ResultFile::resume(const Simulation& sim) {
   gauge_ = h5::read<double>(s.get(), "gauges");
   ke_ = h5::read<double>(s.get(), "kinetic_energy");
   pe_ = h5::read<double>(s.get(), "potential_energy");
-  // Absent from files before 2026-12-25 (eleventh session): NaN up to the
+  // A per-material series a file written before it lacks: NaN up to the
   // checkpoint, the resumed run's values after it.
-  ie_ = h5::exists(s.get(), "internal_energy")
-            ? h5::read<double>(s.get(), "internal_energy")
-            : std::vector<double>(t_.size() * materials_, std::numeric_limits<double>::quiet_NaN());
-  // Absent from files before 2026-12-25 (thirteenth session): NaN up to the
-  // checkpoint (which has none either: the resumed run counts from 0); the
-  // same for removed_energy and removed_potential_energy.
-  reset_ =
-      h5::exists(s.get(), "reset_energy")
-          ? h5::read<double>(s.get(), "reset_energy")
-          : std::vector<double>(t_.size() * materials_, std::numeric_limits<double>::quiet_NaN());
-  removed_e_ =
-      h5::exists(s.get(), "removed_energy")
-          ? h5::read<double>(s.get(), "removed_energy")
-          : std::vector<double>(t_.size() * materials_, std::numeric_limits<double>::quiet_NaN());
-  removed_pe_ =
-      h5::exists(s.get(), "removed_potential_energy")
-          ? h5::read<double>(s.get(), "removed_potential_energy")
-          : std::vector<double>(t_.size() * materials_, std::numeric_limits<double>::quiet_NaN());
+  auto perMaterialOrNaN = [&](const char* name) {
+    return h5::exists(s.get(), name)
+               ? h5::read<double>(s.get(), name)
+               : std::vector<double>(t_.size() * materials_,
+                                     std::numeric_limits<double>::quiet_NaN());
+  };
+  ie_ = perMaterialOrNaN("internal_energy");  // since 2026-12-25, eleventh session
+  // Since its thirteenth session; the checkpoint has none of these either,
+  // and the resumed run counts them from 0.
+  reset_ = perMaterialOrNaN("reset_energy");
+  removed_e_ = perMaterialOrNaN("removed_energy");
+  removed_pe_ = perMaterialOrNaN("removed_potential_energy");
   runup_ = h5::read<double>(s.get(), "runup");
   over_ = h5::read<double>(s.get(), "overtopping");
   step_ = h5::read<std::int64_t>(s.get(), "step");

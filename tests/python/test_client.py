@@ -2231,32 +2231,37 @@ def test_status_list_submit_and_watch_say_why_jobs_wait_on_a_full_disk(run_binar
 
 def test_safe_level_confirm_dx_runs_the_answer_again_finer_and_says_whether_it_holds(server,
                                                                                       tmp_path):
-    # The tiny reservoir's slide: the search at dx = 0.05 m finds 7.4625 m safe
-    # (the wave reaches 8.46 m against a limit of 8.6 m), but at 0.025 m the
-    # same filling's wave passes the limit (its run stops there, at 8.61 m;
-    # run whole it reaches the top of the bank, 8.8 m): the run-up grows as dx
+    # The tiny reservoir's slide: the search at dx = 0.05 m finds 7.525 m safe
+    # (the wave reaches 8.64 m against a limit of 8.7 m), but at 0.025 m the
+    # same filling's wave passes the limit (its run stops there, at 8.72 m):
+    # the run-up grows as dx
     # falls, as at Pontesei (docs/validation.md). --confirm-dx says so, exit 8,
-    # and names the search to run at the finer spacing.
+    # and names the search to run at the finer spacing. (Until 2026-12-25,
+    # thirteenth session, with lighter lone parcels also at the ambient
+    # pressure, the search found 7.4625 m at a limit of 8.6 m, the wave there at
+    # 8.46 m: the margins in this case are a few centimetres, and move with the
+    # model.)
     path = tmp_path / "case.json"
     path.write_text(json.dumps(TINY_RESERVOIR))
-    args = ["safe-level", str(path), "--between", "7.4:8.4", "--max-elevation", "8.6",
+    args = ["safe-level", str(path), "--between", "7.4:8.4", "--max-elevation", "8.7",
             "--tolerance", "0.1", "--confirm-dx", "0.025", "--name", "confirm", "--no-progress"]
     p = cli(server, *args)
     assert p.returncode == 8, p.stderr + p.stdout
-    assert "highest safe water level: 7.463 m" in p.stdout, p.stdout
-    assert "confirming 7.463 m at dx = 0.025 m (the search ran at 0.05 m):" in p.stdout
-    assert ("NOT confirmed at dx = 0.025 m: at 7.463 m the wave reaches at least 8.61 m (its "
-            "run stopped at t = 1.32 s, past the limit): the answer depends on the resolution; "
+    assert "highest safe water level: 7.525 m" in p.stdout, p.stdout
+    assert "confirming 7.525 m at dx = 0.025 m (the search ran at 0.05 m):" in p.stdout
+    assert ("NOT confirmed at dx = 0.025 m: at 7.525 m the wave reaches at least 8.72 m (its "
+            "run stopped at t = 1.34 s, past the limit): the answer depends on the resolution; "
             "search again at the finer spacing, e.g. --set numerics.dx=0.025 --between "
-            "7.4:7.4625") in p.stdout, p.stdout
+            "7.4:7.525") in p.stdout, p.stdout
     r = json.loads(cli(server, *args, "--json").stdout)  # the same runs, reused
     cf = r["confirmation"]
-    assert cf["dx"] == 0.025 and cf["level"] == r["safe_level"] == 7.4625 and not cf["safe"]
-    assert cf["elevation"] > 8.6 > max(e["elevation"] for e in r["evaluations"]
+    assert cf["dx"] == 0.025 and cf["level"] == r["safe_level"] and not cf["safe"]
+    assert r["safe_level"] == 7.525
+    assert cf["elevation"] > 8.7 > max(e["elevation"] for e in r["evaluations"]
                                        if e["level"] <= r["safe_level"])
     c = Client(server.address)
     job, sc = c.with_scenario(cf["job"])
-    assert sc["numerics"]["dx"] == 0.025 and sc["site"]["water_level"] == 7.4625
+    assert sc["numerics"]["dx"] == 0.025 and sc["site"]["water_level"] == r["safe_level"]
     assert len(c.list(label="safe-level=confirm")) == 7 + 1  # the search's runs and the finer one
 
     # A still lake reads its own level at any spacing: confirmed, exit 0.

@@ -473,16 +473,22 @@ TEST(Conservation, KineticPlusInternalEnergyIsConservedWithoutViscosity) {
 // fail by far. A wall pressure 20 % off, or its hydrostatic part reversed,
 // drifts only 0.4-0.5 %: a free-slip wall's normal force does little work,
 // and the hydrostatic tank test is the one for the wall pressure.
+// The Martin & Moyce column (a = 0.05715 m, 20 particles across) without
+// viscosity or density diffusion, sampled every 1 ms, to Martin & Moyce's T.
+void withoutDissipation(Case& c, double a, double T) {
+  c.materials[0].viscosity = 0.0;
+  c.numerics.laminar_viscosity = false;
+  c.numerics.artificial_viscosity = 0.0;
+  c.numerics.diffusion = DiffusionKind::kNone;
+  c.numerics.dx = a / 20.0;
+  c.numerics.t_end = T / std::sqrt(2.0 * 9.81 / a);
+  c.output.probe_interval = 0.001;
+}
+
 TEST(Conservation, WallsDoNoWorkOnACollapsingColumnWithoutDissipation) {
   const double a = 0.05715;
   auto check = [&](Case c, const char* walls) {
-    c.materials[0].viscosity = 0.0;
-    c.numerics.laminar_viscosity = false;
-    c.numerics.artificial_viscosity = 0.0;
-    c.numerics.diffusion = DiffusionKind::kNone;
-    c.numerics.dx = a / 20.0;
-    c.numerics.t_end = 2.2 / std::sqrt(2.0 * 9.81 / a);
-    c.output.probe_interval = 0.001;
+    withoutDissipation(c, a, 2.2);
     Simulation sim(c);
     EnergyRecorder rec;
     const RunSummary s = sim.run(rec);
@@ -536,13 +542,7 @@ TEST(Conservation, TheParticlesThatLeaveTakeTheirEnergyWithThem) {
   Case c = testing::loadCase("cases/dambreak.json");
   c.domain.hi = Vec(2.0 * a, c.domain.hi[1]);
   c.domain.walls[1] = WallKind::kOpen;
-  c.materials[0].viscosity = 0.0;
-  c.numerics.laminar_viscosity = false;
-  c.numerics.artificial_viscosity = 0.0;
-  c.numerics.diffusion = DiffusionKind::kNone;
-  c.numerics.dx = a / 20.0;
-  c.numerics.t_end = 3.0 / std::sqrt(2.0 * 9.81 / a);
-  c.output.probe_interval = 0.001;
+  withoutDissipation(c, a, 3.0);
   Simulation sim(c);
   EnergyRecorder rec;
   const RunSummary s = sim.run(rec);
