@@ -558,7 +558,8 @@ TEST(Restart, TheResetEnergySeriesGoesOnFromTheCheckpoint) {
 // /series/removed_energy across a restart: a dam-break column in a tank with
 // an open right side just past it, the water pouring out from the start, run
 // whole and as two halves: the same series to the bit, the checkpoint holding
-// what had left by then.
+// what had left by then; and a file from before the series resumes with NaN
+// up to the checkpoint and its counts from 0 after it.
 TEST(Restart, TheRemovedEnergySeriesGoesOnFromTheCheckpoint) {
   Case c = testing::damBreak(0.1, 0.2, 0.15, 0.005, 0.15);
   c.domain.walls[1] = WallKind::kOpen;
@@ -598,6 +599,57 @@ TEST(Restart, TheRemovedEnergySeriesGoesOnFromTheCheckpoint) {
   }
   EXPECT_GT(whole[whole.size() / 2 - 1], 0.0);
   EXPECT_EQ(read(path), whole);
+  std::remove(path.c_str());
+
+  // A file written before the two series (both datasets and the checkpoints'
+  // attributes removed after the first half): NaN up to the checkpoint; after
+  // it the resumed run counts from 0, so its series rise from one sample to
+  // the next by what the whole run's do (to round-off of their size).
+  {
+    Simulation first(c);
+    ASSERT_EQ(runWritingResult(first, path, false, 1500), RunStatus::kPaused);
+    {
+      h5::Handle f = h5::openFile(path, true);
+      h5::Handle s = h5::openGroup(f.get(), "series");
+      for (const char* name : {"removed_energy", "removed_potential_energy"}) {
+        h5::remove(s.get(), name);
+        for (const char* slot : {"checkpoint", "checkpoint_1"})
+          if (h5::exists(f.get(), slot)) {
+            h5::Handle g = h5::openGroup(f.get(), slot);
+            h5::removeAttr(g.get(), name);
+          }
+      }
+    }
+    const Checkpoint ck = ResultFile::readCheckpoint(path);
+    EXPECT_TRUE(ck.removed_energy.empty() && ck.removed_potential_energy.empty());
+    Simulation second(c);
+    second.restore(ck);
+    ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
+    const std::vector<double> split = read(path);
+    ASSERT_EQ(split.size(), whole.size());
+    const std::vector<double> t = [&] {
+      h5::Handle f = h5::openFile(path, false);
+      h5::Handle s = h5::openGroup(f.get(), "series");
+      return h5::read<double>(s.get(), "time");
+    }();
+    const std::size_t n = t.size();
+    ASSERT_EQ(2 * n, whole.size());
+    int nans = 0;
+    for (std::size_t series = 0; series < 2; ++series) {
+      const double scale = std::abs(whole[series * n + n - 1]);
+      for (std::size_t k = 0; k < n; ++k) {
+        const std::size_t j = series * n + k;
+        if (t[k] <= ck.time) {
+          EXPECT_TRUE(std::isnan(split[j])) << "t = " << t[k];
+          ++nans;
+        } else if (k > 0 && t[k - 1] > ck.time) {
+          EXPECT_NEAR(split[j] - split[j - 1], whole[j] - whole[j - 1], 1e-12 * scale)
+              << "t = " << t[k] << ", series " << series;
+        }
+      }
+    }
+    EXPECT_GT(nans, 10);
+  }
   std::remove(path.c_str());
   std::remove(whole_path.c_str());
 }
