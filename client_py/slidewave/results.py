@@ -553,14 +553,13 @@ def _energy_lines(r: Result) -> list[str]:
     given = f" and {start:.4g} J/m of kinetic energy at the start" if start else ""
     contacts = (f"{-work[-1]:.4g} J/m ({-100 * work[-1] / put_in:.3g} %) taken by the bodies' "
                 "contacts; " if r.bodies.shape[1] > 0 else "")
-    if counted and reset[-1] != 0.0:
-        contacts += (f"{abs(reset[-1]):.4g} J/m ({100 * abs(reset[-1]) / put_in:.3g} %) "
-                     + ("taken out" if reset[-1] < 0 else "put in")
-                     + " by densities set outside eq. (8) (pressure floor, spray, lone "
-                       "particles); ")
+    resets = (f"{abs(reset[-1]):.4g} J/m ({100 * abs(reset[-1]) / put_in:.3g} %) "
+              + ("taken out" if reset[-1] < 0 else "put in")
+              + " by densities set outside eq. (8) (pressure floor, spray, lone particles); "
+              if counted and reset[-1] != 0.0 else "")
     return [f"  energy: {released:.4g} J/m of potential energy released{given}; at the end kinetic "
             f"{ke[-1]:.4g} and internal {ie[-1]:.4g} J/m ({ie[0]:.4g} at the start); "
-            + contacts
+            + contacts + resets
             + (f"{out[-1]:.4g} J/m ({100 * out[-1] / put_in:.3g} %) carried out by the "
                f"{int(r.removed[-1])} particles removed; {gone:.4g} J/m "
                f"({100 * gone / put_in:.3g} %) dissipated; " if carried else

@@ -143,14 +143,10 @@ void energies(const ParticleSet& ps, const Vec& accel, const std::vector<Eos>& e
   std::fill(internal.begin(), internal.end(), 0.0);
   for (std::size_t i = 0; i < ps.size(); ++i) {
     if (ps.kind[i] != static_cast<std::uint8_t>(Kind::kFluid)) continue;
-    double v2 = 0.0, ar = 0.0;
-    for (int d = 0; d < kDim; ++d) {
-      v2 += ps.v[d][i] * ps.v[d][i];
-      ar += accel[d] * ps.r[d][i];
-    }
-    kinetic[ps.material[i]] += 0.5 * ps.m[i] * v2;
-    potential[ps.material[i]] -= ps.m[i] * ar;
-    internal[ps.material[i]] += ps.m[i] * eos[ps.material[i]].internalEnergy(ps.rho[i]);
+    const ParticleEnergy e = particleEnergy(ps, i, accel, eos[ps.material[i]]);
+    kinetic[ps.material[i]] += e.kinetic;
+    potential[ps.material[i]] += e.potential;
+    internal[ps.material[i]] += e.internal;
   }
 }
 

@@ -139,10 +139,24 @@ void surfaceTops(const ParticleSet& ps, const CellGrid& grid, double support,
 // (BoxCounters::removed_beyond).
 double overtopping(const ParticleSet& ps, const Crest& crest);
 
-// Kinetic, potential and internal energy per material (J per metre of
-// width); potential relative to the origin, -m accel.r; internal the
-// elastic energy of the weakly compressible fluid, m Eos::internalEnergy(rho),
-// with eos[material].
+// Kinetic, potential and internal energy of fluid particle i (J per metre
+// of width); potential relative to the origin, -m accel.r; internal the
+// elastic energy of the weakly compressible fluid, m Eos::internalEnergy(rho).
+struct ParticleEnergy {
+  double kinetic, potential, internal;
+};
+inline ParticleEnergy particleEnergy(const ParticleSet& ps, std::size_t i, const Vec& accel,
+                                     const Eos& eos) {
+  double v2 = 0.0, ar = 0.0;
+  for (int d = 0; d < kDim; ++d) {
+    v2 += ps.v[d][i] * ps.v[d][i];
+    ar += accel[d] * ps.r[d][i];
+  }
+  return {0.5 * ps.m[i] * v2, -(ps.m[i] * ar), ps.m[i] * eos.internalEnergy(ps.rho[i])};
+}
+
+// particleEnergy summed per material over the fluid particles, with
+// eos[material].
 void energies(const ParticleSet& ps, const Vec& accel, const std::vector<Eos>& eos,
               std::vector<double>& kinetic, std::vector<double>& potential,
               std::vector<double>& internal);

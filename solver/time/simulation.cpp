@@ -552,23 +552,19 @@ std::int64_t Simulation::takeAmbientPressure() {
 
 // What the particles Box::enforce has just removed (Box::leaving: out
 // through an open side) take with them, per material: their kinetic and
-// internal energy m e(rho) (removed_energy_), and their potential energy
-// -m a.r as energies() counts it, a the gravity plus body force
-// (removed_potential_), at the position the drift took them to. Only on
+// internal energy (removed_energy_), and their potential energy
+// (removed_potential_), as energies() counts them (particleEnergy), at the
+// position the drift took them to. Only on
 // steps that remove any, in slot order.
 void Simulation::countRemovedEnergy() {
   const std::vector<std::uint8_t>& leaving = box_.leaving();
   const std::size_t m = std::min(ps_.size(), leaving.size());
   for (std::size_t i = 0; i < m; ++i) {
     if (!leaving[i]) continue;
-    double v2 = 0.0, ar = 0.0;
-    for (int d = 0; d < kDim; ++d) {
-      v2 += ps_.v[d][i] * ps_.v[d][i];
-      ar += accel_[d] * ps_.r[d][i];
-    }
     const std::uint8_t k = ps_.material[i];
-    removed_energy_[k] += ps_.m[i] * (0.5 * v2 + eos_[k].internalEnergy(ps_.rho[i]));
-    removed_potential_[k] -= ps_.m[i] * ar;
+    const ParticleEnergy e = particleEnergy(ps_, i, accel_, eos_[k]);
+    removed_energy_[k] += e.kinetic + e.internal;
+    removed_potential_[k] += e.potential;
   }
 }
 
