@@ -110,6 +110,13 @@ class Result:
         # "Energy"); NaN in files written before 2026-12-25 (thirteenth session).
         self.reset_energy: np.ndarray = (s["reset_energy"][:] if "reset_energy" in s
                                          else np.full(self.kinetic_energy.shape, np.nan))
+        # The work of the boundaries' pressure (wall, body and boundary-image
+        # particles, whose pressure is extrapolated from the fluid) on each
+        # material since the start, J/m, with a body's side of it (docs/
+        # physics.md, "Energy"); 0 in a case with none; NaN in files written
+        # before 2026-12-25 (fourteenth session).
+        self.wall_work: np.ndarray = (s["wall_work"][:] if "wall_work" in s
+                                      else np.full(self.kinetic_energy.shape, np.nan))
         # The kinetic and internal energy the particles removed so far (out
         # through an open side) took with them, per material, J/m; NaN in
         # files written before 2026-12-25 (thirteenth session).
@@ -508,7 +515,9 @@ def _energy_lines(r: Result) -> list[str]:
     changed (`reset_energy`: the floor's clip, spray, lone particles), and
     what the removed particles took out (`removed_energy`) is counted back,
     where the file has them (since the thirteenth session of 2026-12-25):
-    what is gone is then what the fluids dissipated. None for a
+    what is gone is then what the fluids dissipated. So is the work of the
+    boundaries' pressure (`wall_work`, since the fourteenth session), which a
+    wall or body particle's extrapolated pressure does. None for a
     file without the internal energy (written before 2026-12-25), or with
     bodies but without their contact work (before its twelfth session)."""
     ie = np.asarray(r.internal_energy)
@@ -530,6 +539,10 @@ def _energy_lines(r: Result) -> list[str]:
     counted = reset is not None
     if not counted:
         reset = np.zeros(len(r.time))
+    walls = _summed_over_materials(r, "wall_work")
+    walls_counted = walls is not None
+    if not walls_counted:
+        walls = np.zeros(len(r.time))
     # The removed particles: their kinetic and internal energy is carried out;
     # their potential energy where they left stays in the count of the
     # release (a particle thrown over a rim was lifted there by the flow).
@@ -540,7 +553,9 @@ def _energy_lines(r: Result) -> list[str]:
         pe = pe + out_pe
     else:
         out = np.zeros(len(r.time))
-    total = ke + pe + ie - work - reset + out
+    total = ke + pe + ie - work - reset - walls + out
+    n_out = int(r.removed[-1])
+    removed = f"{n_out} particle" + ("" if n_out == 1 else "s")
     released = pe[0] - pe[-1]
     if not released > 0:
         return []  # nothing fell: a budget against a release says nothing
@@ -553,18 +568,23 @@ def _energy_lines(r: Result) -> list[str]:
     given = f" and {start:.4g} J/m of kinetic energy at the start" if start else ""
     contacts = (f"{-work[-1]:.4g} J/m ({-100 * work[-1] / put_in:.3g} %) taken by the bodies' "
                 "contacts; " if r.bodies.shape[1] > 0 else "")
-    resets = (f"{abs(reset[-1]):.4g} J/m ({100 * abs(reset[-1]) / put_in:.3g} %) "
-              + ("taken out" if reset[-1] < 0 else "put in")
-              + " by densities set outside eq. (8) (pressure floor, spray, lone particles); "
-              if counted and reset[-1] != 0.0 else "")
+    def exchanged(e: float, by: str) -> str:
+        return (f"{abs(e):.4g} J/m ({100 * abs(e) / put_in:.3g} %) "
+                + ("taken out" if e < 0 else "put in") + f" by {by}; ")
+    resets = (exchanged(reset[-1], "densities set outside eq. (8) (pressure floor, spray, "
+                                   "lone particles)") if counted and reset[-1] != 0.0 else "")
+    resets += (exchanged(walls[-1], "the boundaries' pressure (wall and body particles)")
+               if walls_counted and walls[-1] != 0.0 else "")
     return [f"  energy: {released:.4g} J/m of potential energy released{given}; at the end kinetic "
             f"{ke[-1]:.4g} and internal {ie[-1]:.4g} J/m ({ie[0]:.4g} at the start); "
             + contacts + resets
-            + (f"{out[-1]:.4g} J/m ({100 * out[-1] / put_in:.3g} %) carried out by the "
-               f"{int(r.removed[-1])} particles removed; {gone:.4g} J/m "
+            + (f"{gone:.4g} J/m ({100 * gone / put_in:.3g} %) dissipated; "
+               if carried and int(r.removed[-1]) == 0 and out[-1] == 0.0 else
+               f"{out[-1]:.4g} J/m ({100 * out[-1] / put_in:.3g} %) carried out by the "
+               f"{removed} removed; {gone:.4g} J/m "
                f"({100 * gone / put_in:.3g} %) dissipated; " if carried else
                f"{gone:.4g} J/m ({100 * gone / put_in:.3g} %) dissipated or carried out "
-               f"({int(r.removed[-1])} particles removed); ")
+               f"({removed} removed); ")
             + ("the total never rose from one sample to the next" if rise == 0 else
                f"the total rose from one sample to the next by at most "
                f"{100 * rise / put_in:.2g} % of the " + ("energy put in" if start else "release"))]
@@ -769,10 +789,11 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
     probe "runup <name> m" (above its still water; -inf while the bank is
     dry), per crest "overtopping <name> m2/m", per material "kinetic_energy
     <name> J/m", then "potential_energy <name> J/m", "internal_energy <name>
-    J/m", "reset_energy <name> J/m", "removed_energy <name> J/m" and
-    "removed_potential_energy <name> J/m" per material (the energy budget; empty cells where a file written before
-    2026-12-25 has no internal energy, or before its thirteenth session no
-    reset or removed energy), per rigid body "body <name> x m",
+    J/m", "reset_energy <name> J/m", "wall_work <name> J/m", "removed_energy
+    <name> J/m" and "removed_potential_energy <name> J/m" per material (the
+    energy budget; empty cells where a file written before 2026-12-25 has no
+    internal energy, before its thirteenth session no reset or removed
+    energy, before its fourteenth no wall work), per rigid body "body <name> x m",
     "z m", "angle rad" (from its start), "vx m/s", "vz m/s", "omega rad/s",
     "kinetic_energy J/m" and "contact_work J/m" (empty in older files), then
     removed (particles so far)."""
@@ -791,10 +812,11 @@ def series_table(r: Result) -> tuple[list[str], np.ndarray]:
         mats = [f"material{k}" for k in range(ke.shape[1])]
     cols += [(f"kinetic_energy {n} J/m", ke[:, k]) for k, n in enumerate(mats)]
     reset = getattr(r, "reset_energy", np.full(ke.shape, np.nan))
+    walls = getattr(r, "wall_work", np.full(ke.shape, np.nan))
     out = getattr(r, "removed_energy", np.full(ke.shape, np.nan))
     out_pe = getattr(r, "removed_potential_energy", np.full(ke.shape, np.nan))
     for name, e in (("potential_energy", r.potential_energy), ("internal_energy", r.internal_energy),
-                    ("reset_energy", reset), ("removed_energy", out),
+                    ("reset_energy", reset), ("wall_work", walls), ("removed_energy", out),
                     ("removed_potential_energy", out_pe)):
         e = e if e.ndim == 2 else e[:, None]
         cols += [(f"{name} {n} J/m", e[:, k]) for k, n in enumerate(mats)]

@@ -73,6 +73,13 @@ struct ProbeSample {
   // outside eq. (8) put in (+) or took out (-): the pressure floor's clip,
   // spray and lone particles at the ambient pressure (Simulation::step).
   std::vector<double> reset_energy;
+  // Per material, J/m, from the start: the work of the boundaries' pressure on
+  // the fluid (wall, body and boundary-image particles: their pressure is
+  // extrapolated from the fluid, so the pressure terms of eqs. (4) and (8)
+  // between them and the fluid are not an exchange that conserves energy),
+  // with a body's side of it (Simulation::collectWallWork). 0 in a case with
+  // none: mirror images of the fluid conserve it in the pair sums.
+  std::vector<double> wall_work;
   // Per material, J/m, from the start: the kinetic and internal energy that
   // the fluid particles removed so far (out through an open side) took with
   // them, and their potential energy (-m a.r, as potential_energy) where they
@@ -131,6 +138,9 @@ struct Checkpoint {
   std::vector<double> reset_energy;
   // ProbeSample's so far; empty before then, as reset_energy.
   std::vector<double> removed_energy, removed_potential_energy;
+  // ProbeSample::wall_work so far (empty before 2026-12-25, fourteenth
+  // session: counted from the restart).
+  std::vector<double> wall_work;
   std::int64_t last_sample_step = -1, last_snapshot_step = -1;
   // The run had met a stop limit (RunSummary::stopped; empty: it had not,
   // and in checkpoints before 2026-12-24, eighth session).

@@ -344,6 +344,7 @@ void ResultFile::resume(const Simulation& sim) {
   reset_ = perMaterialOrNaN("reset_energy");
   removed_e_ = perMaterialOrNaN("removed_energy");
   removed_pe_ = perMaterialOrNaN("removed_potential_energy");
+  wall_work_ = perMaterialOrNaN("wall_work");  // since its fourteenth session, as those
   runup_ = h5::read<double>(s.get(), "runup");
   over_ = h5::read<double>(s.get(), "overtopping");
   step_ = h5::read<std::int64_t>(s.get(), "step");
@@ -361,6 +362,7 @@ void ResultFile::resume(const Simulation& sim) {
   pe_.resize(keep * materials_);
   ie_.resize(keep * materials_);
   reset_.resize(keep * materials_);
+  wall_work_.resize(keep * materials_);
   removed_e_.resize(keep * materials_);
   removed_pe_.resize(keep * materials_);
   runup_.resize(keep * banks_);
@@ -445,6 +447,8 @@ Checkpoint ResultFile::readCheckpoint(const std::string& path) {
     ck.removed_beyond = h5::attrDoubles(g.get(), "removed_beyond");
   if (h5::hasAttr(g.get(), "reset_energy"))  // since 2026-12-25, thirteenth session
     ck.reset_energy = h5::attrDoubles(g.get(), "reset_energy");
+  if (h5::hasAttr(g.get(), "wall_work"))  // since its fourteenth session
+    ck.wall_work = h5::attrDoubles(g.get(), "wall_work");
   if (h5::hasAttr(g.get(), "removed_energy"))  // the same
     ck.removed_energy = h5::attrDoubles(g.get(), "removed_energy");
   if (h5::hasAttr(g.get(), "removed_potential_energy"))
@@ -538,6 +542,7 @@ void ResultFile::onSample(const ProbeSample& s) {
   pe_.insert(pe_.end(), s.potential_energy.begin(), s.potential_energy.end());
   ie_.insert(ie_.end(), s.internal_energy.begin(), s.internal_energy.end());
   reset_.insert(reset_.end(), s.reset_energy.begin(), s.reset_energy.end());
+  wall_work_.insert(wall_work_.end(), s.wall_work.begin(), s.wall_work.end());
   removed_e_.insert(removed_e_.end(), s.removed_energy.begin(), s.removed_energy.end());
   removed_pe_.insert(removed_pe_.end(), s.removed_potential_energy.begin(),
                      s.removed_potential_energy.end());
@@ -582,6 +587,7 @@ void ResultFile::flushSeries() {
   h5::write(g.get(), "potential_energy", pe_, {n, static_cast<hsize_t>(materials_)}, from);
   h5::write(g.get(), "internal_energy", ie_, {n, static_cast<hsize_t>(materials_)}, from);
   h5::write(g.get(), "reset_energy", reset_, {n, static_cast<hsize_t>(materials_)}, from);
+  h5::write(g.get(), "wall_work", wall_work_, {n, static_cast<hsize_t>(materials_)}, from);
   h5::write(g.get(), "removed_energy", removed_e_, {n, static_cast<hsize_t>(materials_)}, from);
   h5::write(g.get(), "removed_potential_energy", removed_pe_, {n, static_cast<hsize_t>(materials_)},
             from);
@@ -765,6 +771,7 @@ void ResultFile::writeCheckpoint(const Checkpoint& ck) {
   h5::setAttr(g.get(), "implicit_step", static_cast<std::int64_t>(ck.implicit_step));
   h5::setAttr(g.get(), "removed_beyond", ck.removed_beyond);
   h5::setAttr(g.get(), "reset_energy", ck.reset_energy);
+  h5::setAttr(g.get(), "wall_work", ck.wall_work);
   h5::setAttr(g.get(), "removed_energy", ck.removed_energy);
   h5::setAttr(g.get(), "removed_potential_energy", ck.removed_potential_energy);
   h5::setAttr(g.get(), "last_sample_step", ck.last_sample_step);

@@ -83,8 +83,8 @@ class ResultFile : public Observer {
   int dim_ = kDim;
   // Series kept in memory, written at checkpoints and at the end: the rows
   // after series_rows_ (those this object has not written yet).
-  std::vector<double> t_, dt_, front_, gauge_, ke_, pe_, ie_, reset_, removed_e_, removed_pe_,
-      runup_, over_, body_, body_ke_, body_work_;
+  std::vector<double> t_, dt_, front_, gauge_, ke_, pe_, ie_, reset_, wall_work_, removed_e_,
+      removed_pe_, runup_, over_, body_, body_ke_, body_work_;
   std::vector<std::int64_t> step_, removed_;
   hsize_t series_rows_ = 0;
   struct SnapInfo {

@@ -50,6 +50,7 @@
 #include <limits>
 #include <memory>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "core/case.hpp"
@@ -91,6 +92,25 @@ struct RateParams {
   bool controlled_slip = false;        // any material with it
   const double* wall_share = nullptr;  // WallTable::share, by wall table index (aux)
   double dt = 0.0;                     // the step being taken, for the friction limit
+  // The boundaries' work (Simulation's wall_work_; docs/physics.md, "Energy"):
+  // per slot, what the pressure terms between a fluid particle and boundary
+  // particles (wall, body and boundary-image particles: their pressure is
+  // extrapolated from the fluid, not a pair's reaction; mirror images of
+  // the fluid are not boundaries and conserve energy in the pair sums) put
+  // into it. Null: not counted (a case with no boundary particles).
+  struct WallWork {
+    // Density pass: sum over boundary partners j of V_j v_ij.grad_i W_ij, the
+    // boundaries' share of eq. (8)'s rate / rho_i.
+    double* cont = nullptr;
+    // Acceleration pass: the pressure term of eq. (4) from boundary partners
+    // (its acceleration), and over body partners j the body's side,
+    // -m_i a_ij.v_j with v_j the velocity of the body's material point
+    // (body_velocity, by the body particle's aux).
+    double* ax = nullptr;
+    double* az = nullptr;
+    double* body = nullptr;
+    const Vec* body_velocity = nullptr;
+  } wall_work;
 };
 
 // The velocity a fluid particle of terrain mode `mode` (see
@@ -258,12 +278,14 @@ struct PairList {
   double* factors(std::size_t slot) { return factor.data() + slot * stride; }
   const std::int32_t* partners(std::size_t slot) const { return index.data() + slot * stride; }
   const double* factors(std::size_t slot) const { return factor.data() + slot * stride; }
-  // Zeroed sums 0..k-1 over n slots.
-  void clearSums(std::size_t n, int k) {
+  // Zeroed sums 0..k-1 over n slots, and `also` (n values) if not null.
+  void clearSums(std::size_t n, int k, double* also = nullptr) {
     for (int c = 0; c < k; ++c) sum[c].resize(n);
 #pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t i = 0; i < n; ++i) {
       for (int c = 0; c < k; ++c) sum[c][i] = 0.0;
+      if (also) also[i] = 0.0;
+    }
   }
   // Particle volumes m/rho for the pass about to run: one division per
   // particle instead of one per pair.
@@ -474,8 +496,10 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
   const PairView q(ps);
   const double* __restrict rho0 = prm.rho0.data();
   double* __restrict drho = ps.drho.data();
+  // RateParams::WallWork::cont, cleared with the sums for every slot.
+  double* __restrict wcont = prm.wall_work.cont;
   pairs.prepare(n);
-  pairs.clearSums(n, kCountSame ? 5 : kCountBoundary ? 4 : 3);
+  pairs.clearSums(n, kCountSame ? 5 : kCountBoundary ? 4 : 3, wcont);
   const int stride = pairs.stride;
   std::int32_t* __restrict count = pairs.count.data();
   pairs.computeVolumes(ps);
@@ -514,7 +538,7 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
       const double voli = vol[i];
       const std::uint8_t mati = q.mat[i];
       const double hydro = kHydrostatic ? rho0[mati] * inv_c2 : 0.0;
-      double ci = 0.0, di = 0.0;
+      double ci = 0.0, di = 0.0, wi = 0.0;
       [[maybe_unused]] double si = 0.0;
       int k = 0;
       const auto pair = [&](std::int32_t j, double dx, double dz, double r2) {
@@ -527,10 +551,6 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
         }
         ++k;
         near[j] += 1.0;
-        if constexpr (kCountBoundary) {
-          if (!fj) walls[i] += 1.0;
-          if (!fi) walls[j] += 1.0;
-        }
         if constexpr (kCountSame) {
           if (fi && fj && q.mat[j] == mati) {
             si += 1.0;
@@ -541,6 +561,19 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
         const double fvr = f * ((vxi - q.vx[j]) * dx + (vzi - q.vz[j]) * dz);
         if (fi) ci += vol[j] * fvr;
         if (fj) cont[j] += voli * fvr;
+        if (!fi || !fj) {  // one of the two is not fluid (most pairs are fluid-fluid)
+          if constexpr (kCountBoundary) {
+            if (!fj) walls[i] += 1.0;
+            if (!fi) walls[j] += 1.0;
+          }
+          if (wcont) {
+            if (!fj) {
+              if (isBoundaryKind(q.kind[j])) wi += vol[j] * fvr;
+            } else if (bi) {
+              wcont[j] += voli * fvr;
+            }
+          }
+        }
         if constexpr (kDiffusion) {
           if (q.mat[j] == mati && !bi && !isBoundaryKind(q.kind[j])) {
             double drho_ji = q.rho[j] - rhoi;
@@ -561,6 +594,7 @@ bool densityRatesImpl(const Kernel& kernel, const RateParams& prm, ParticleSet& 
         cont[i] += ci;
         diff[i] += di;
         if constexpr (kCountSame) same[i] += si;
+        if (wcont) wcont[i] += wi;
       }
     }
     return over;
@@ -593,15 +627,19 @@ struct PairSide {
 // F(r_ij) = f: the summand of accelerationsImpl for a partner that is not
 // fluid, added to (sax, saz). For a body particle j the same pass gives j
 // minus m_i times this term, so that the force a body feels is exactly minus
-// what it does to the fluid.
-template <bool kLaminar, bool kArtificial>
+// what it does to the fluid. With kPressure its pressure term alone is also
+// added to (pax, paz) (RateParams::WallWork).
+template <bool kLaminar, bool kArtificial, bool kPressure = false>
 inline void addPairAcceleration(const PairView& q, const double* __restrict vol, const PairSide& s,
                                 std::int32_t j, double f, double av_coeff, double eta2,
-                                double implicit_nu, double& sax, double& saz) {
+                                double implicit_nu, double& sax, double& saz,
+                                [[maybe_unused]] double* pax = nullptr,
+                                [[maybe_unused]] double* paz = nullptr) {
   const double dx = s.x - q.x[j], dz = s.z - q.z[j];
   const double vj = vol[j];
   // eq. (4): m_j (p_i + p_j) / (rho_i rho_j) = V_j (p_i + p_j) / rho_i
-  double scal = -vj * (s.p + q.p[j]) * s.inv_rho;
+  const double scal_p = -vj * (s.p + q.p[j]) * s.inv_rho;
+  double scal = scal_p;
   double vxj = q.vx[j], vzj = q.vz[j], muj = q.mu[j];
   if (isBoundaryKind(q.kind[j])) {
     muj = s.mu;
@@ -628,6 +666,19 @@ inline void addPairAcceleration(const PairView& q, const double* __restrict vol,
   }
   sax += scal * f * dx;
   saz += scal * f * dz;
+  if constexpr (kPressure) {
+    *pax += scal_p * f * dx;
+    *paz += scal_p * f * dz;
+  }
+}
+
+// RateParams::WallWork: the body's side of the work of the pressure
+// acceleration (pax, paz) that body particle j gives a fluid particle of mass
+// mi, -m_i a.v_j, v_j its material point's velocity.
+inline double bodySideWork(const PairView& q, const RateParams::WallWork& ww, std::int32_t j,
+                           double mi, double pax, double paz) {
+  const Vec& vb = ww.body_velocity[q.aux[j]];
+  return -mi * (pax * vb[0] + paz * vb[kVertical]);
 }
 
 // Controlled slip (the paper's section 2: "assigning the value of local
@@ -706,8 +757,8 @@ inline void addFluidPair(const PairView& q, const double* __restrict vol,
 // With body_fx, body_fz (per slot, else null) it also gives every body particle
 // (kind kBody) the fluid's force on it: minus the sum over its fluid partners i
 // of m_i times the very pair acceleration it gives i, so that fluid plus bodies
-// conserve momentum to round-off.
-template <bool kLaminar, bool kArtificial>
+// conserve momentum to round-off. kWallWork: prm.wall_work's buffers are set.
+template <bool kLaminar, bool kArtificial, bool kWallWork>
 void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& grid,
                        PairList& pairs, double* body_fx, double* body_fz) {
   const std::size_t n = ps.size();
@@ -729,9 +780,16 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
   double* fric_x = pairs.sum[0].data();
   double* fric_z = pairs.sum[1].data();
 
+  const RateParams::WallWork& ww = prm.wall_work;
+  [[maybe_unused]] double* wax = ww.ax;
+  [[maybe_unused]] double* waz = ww.az;
+  [[maybe_unused]] double* wbody = ww.body;
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    if (q.kind[i] == kFluidKindByte) ax[i] = az[i] = 0.0;
+    if (q.kind[i] == kFluidKindByte) {
+      ax[i] = az[i] = 0.0;
+      if constexpr (kWallWork) wax[i] = waz[i] = wbody[i] = 0.0;
+    }
     if (body_fx && q.kind[i] == kBodyKindByte) body_fx[i] = body_fz[i] = 0.0;
   }
   RowBalance& split = pairs.balance[PairList::kAccelerationPass];
@@ -744,20 +802,29 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
       if (q.kind[i] == kFluidKindByte) {
         const PairSide side(q, prm, static_cast<std::size_t>(i));
         const double voli = vol[i], mi = q.m[i];
-        double sax = 0.0, saz = 0.0;
+        double sax = 0.0, saz = 0.0, swx = 0.0, swz = 0.0, swb = 0.0;
         for (int k = 0; k < cnt; ++k) {
           const std::int32_t j = nb[k];
           if (q.kind[j] == kFluidKindByte) {
             addFluidPair<kLaminar, kArtificial>(q, vol, inv_rho, side, voli, mi, j, fb[k], av_coeff,
                                                 eta2, imp_nu, sax, saz, ax, az);
           } else if (body_fx && q.kind[j] == kBodyKindByte) {
-            double tx = 0.0, tz = 0.0;
-            addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2,
-                                                       imp_nu, tx, tz);
+            double tx = 0.0, tz = 0.0, px = 0.0, pz = 0.0;
+            addPairAcceleration<kLaminar, kArtificial, kWallWork>(q, vol, side, j, fb[k], av_coeff,
+                                                                  eta2, imp_nu, tx, tz, &px, &pz);
             sax += tx;
             saz += tz;
             body_fx[j] -= mi * tx;
             body_fz[j] -= mi * tz;
+            if constexpr (kWallWork) {
+              swx += px;
+              swz += pz;
+              swb += bodySideWork(q, ww, j, mi, px, pz);
+            }
+          } else if (kWallWork && isBoundaryKind(q.kind[j])) {
+            addPairAcceleration<kLaminar, kArtificial, kWallWork>(
+                q, vol, side, j, fb[k], av_coeff, eta2, imp_nu, sax, saz, &swx, &swz);
+            if (slip) addWallFriction(q, prm, i, j, fb[k], fric_x, fric_z);
           } else {
             addPairAcceleration<kLaminar, kArtificial>(q, vol, side, j, fb[k], av_coeff, eta2,
                                                        imp_nu, sax, saz);
@@ -766,22 +833,39 @@ void accelerationsImpl(const RateParams& prm, ParticleSet& ps, const CellGrid& g
         }
         ax[i] += sax;
         az[i] += saz;
+        if constexpr (kWallWork) {
+          wax[i] += swx;
+          waz[i] += swz;
+          wbody[i] += swb;
+        }
       } else {
         // A boundary particle or image: only its fluid partners move (and a
         // body particle takes the reaction).
         const bool body = body_fx && q.kind[i] == kBodyKindByte;
+        const bool wall = kWallWork && isBoundaryKind(q.kind[i]);
         for (int k = 0; k < cnt; ++k) {
           const std::int32_t j = nb[k];
           const PairSide side(q, prm, static_cast<std::size_t>(j));
-          double sax = 0.0, saz = 0.0;
-          addPairAcceleration<kLaminar, kArtificial>(q, vol, side, i, fb[k], av_coeff, eta2, imp_nu,
-                                                     sax, saz);
+          double sax = 0.0, saz = 0.0, px = 0.0, pz = 0.0;
+          if (wall)
+            addPairAcceleration<kLaminar, kArtificial, kWallWork>(q, vol, side, i, fb[k], av_coeff,
+                                                                  eta2, imp_nu, sax, saz, &px, &pz);
+          else
+            addPairAcceleration<kLaminar, kArtificial>(q, vol, side, i, fb[k], av_coeff, eta2,
+                                                       imp_nu, sax, saz);
           ax[j] += sax;
           az[j] += saz;
           if (slip) addWallFriction(q, prm, j, i, fb[k], fric_x, fric_z);
           if (body) {
             body_fx[i] -= q.m[j] * sax;
             body_fz[i] -= q.m[j] * saz;
+          }
+          if constexpr (kWallWork) {
+            if (wall) {
+              wax[j] += px;
+              waz[j] += pz;
+              if (body) wbody[j] += bodySideWork(q, ww, i, q.m[j], px, pz);
+            }
           }
         }
       }
@@ -952,12 +1036,20 @@ inline void computeAccelerations(const RateParams& prm, ParticleSet& ps, const C
                                  PairList& pairs, double* body_fx = nullptr,
                                  double* body_fz = nullptr) {
   const bool av = prm.artificial_viscosity > 0.0;
+  auto run = [&](auto laminar, auto artificial) {
+    if (prm.wall_work.ax)
+      accelerationsImpl<decltype(laminar)::value, decltype(artificial)::value, true>(
+          prm, ps, grid, pairs, body_fx, body_fz);
+    else
+      accelerationsImpl<decltype(laminar)::value, decltype(artificial)::value, false>(
+          prm, ps, grid, pairs, body_fx, body_fz);
+  };
+  using Yes = std::true_type;
+  using No = std::false_type;
   if (prm.laminar) {
-    av ? accelerationsImpl<true, true>(prm, ps, grid, pairs, body_fx, body_fz)
-       : accelerationsImpl<true, false>(prm, ps, grid, pairs, body_fx, body_fz);
+    av ? run(Yes{}, Yes{}) : run(Yes{}, No{});
   } else {
-    av ? accelerationsImpl<false, true>(prm, ps, grid, pairs, body_fx, body_fz)
-       : accelerationsImpl<false, false>(prm, ps, grid, pairs, body_fx, body_fz);
+    av ? run(No{}, Yes{}) : run(No{}, No{});
   }
 }
 

@@ -130,6 +130,9 @@ Simulation::Simulation(const Case& c) : case_(c) {
     prm_.count_boundary = true;
   }
   reset_energy_.assign(c.materials.size(), 0.0);
+  wall_work_.assign(c.materials.size(), 0.0);
+  // Boundary images exist only with wall or body particles.
+  count_wall_work_ = walls_.size() > 0 || !bodies_.empty();
   removed_energy_.assign(c.materials.size(), 0.0);
   removed_potential_.assign(c.materials.size(), 0.0);
   if (c.numerics.lone_particles_take_ambient_pressure && c.materials.size() > 1) {
@@ -174,6 +177,11 @@ Simulation::Simulation(const Case& c) : case_(c) {
   ps_.reserve(cap);
   scratch_.reserve(cap);
   wall_list_.ordinal.reserve(cap);
+  if (count_wall_work_) {
+    for (std::vector<double>* v : {&wall_cont_, &wall_ax_, &wall_az_, &wall_body_, &wall_slot_})
+      v->reserve(cap);
+    wall_blocks_.reserve((cap / kWallBlock + 1) * c.materials.size());
+  }
 
   const OutputSettings& o = c.output;
   probe_interval_ = o.probe_interval > 0.0 ? o.probe_interval : c.numerics.t_end / 200.0;
@@ -261,6 +269,7 @@ void Simulation::prepare() {
   bodies_.place(ps_);
   rebuildNeighbourhood();
   updateWalls();
+  prepareWallWork();
   findPairs();  // the density rates are not used: the state is the initial one
   updatePressure();
   computeForces();
@@ -378,6 +387,7 @@ void Simulation::step() {
   }
   rebuildNeighbourhood();
   updateWalls();
+  prepareWallWork();
   findPairs();
   const std::size_t m = ps_.size();
   // A material with a pressure floor (a slide, no tensile strength) keeps
@@ -422,12 +432,22 @@ void Simulation::step() {
       prm_.count_boundary ? pairs_.sum[PairList::kBoundaryNeighbours].data() : near;
   if (reset_slot_.size() < m) reset_slot_.resize(m, 0.0);
   double* __restrict reset = reset_slot_.data();
+  // The boundaries' share of eq. (8)'s change, dt rho wall_cont_, at the
+  // slope of e(rho) halfway through it: the internal energy they gave.
+  const double* __restrict wcont = prm_.wall_work.cont;
+  double* __restrict wslot = wall_slot_.data();
   std::int64_t resets = 0;
 #pragma omp parallel for schedule(static) reduction(+ : resets)
   for (std::size_t i = 0; i < m; ++i) {
     if (ps_.kind[i] != kFluidKind) continue;
     const Eos& eos = eos_[ps_.material[i]];
     const double rho8 = ps_.rho[i] + dt * ps_.drho[i];
+    if (wcont) {
+      const double mid = ps_.rho[i] + 0.5 * dt * ps_.drho[i];
+      wslot[i] = wcont[i] == 0.0
+                     ? 0.0
+                     : ps_.m[i] * eos.pressure(mid) / (mid * mid) * dt * ps_.rho[i] * wcont[i];
+    }
     const double rho = near[i] < spray_neighbours_ ? eos.rho0 : rho8;
     const double floor = near[i] - walls[i] < bulk_neighbours_ ? rho_floor_[ps_.material[i]]
                                                                : rho_stretched_[ps_.material[i]];
@@ -458,19 +478,93 @@ void Simulation::step() {
   // (first order in dt, as the splitting itself; docs/physics.md).
   prm_.implicit_nu = std::numeric_limits<double>::infinity();
   computeForces();
-  // The closing kick also gathers what the next dt needs (one pass, not two).
+  // The closing kick also gathers what the next dt needs (one pass, not two),
+  // and with boundary particles the step's work of their pressure, per block
+  // of slots (collectWallWork's sums, in the same pass).
   FluidMaxima mx;
+  if (count_wall_work_) {
+    const std::size_t nm = wall_work_.size(), blocks = (m + kWallBlock - 1) / kWallBlock;
+    wall_blocks_.resize(blocks * nm);
+    double* __restrict acc = wall_blocks_.data();
 #pragma omp parallel for schedule(static) reduction(maxima : mx)
-  for (std::size_t i = 0; i < m; ++i) {
-    if (ps_.kind[i] != kFluidKind) continue;
-    for (int d = 0; d < kDim; ++d) ps_.v[d][i] += half * ps_.a[d][i];
-    mx.include(ps_, i);
+    for (std::size_t b = 0; b < blocks; ++b) {
+      double* __restrict sum = acc + b * nm;
+      for (std::size_t k = 0; k < nm; ++k) sum[k] = 0.0;
+      for (std::size_t i = b * kWallBlock, e = std::min(m, i + kWallBlock); i < e; ++i) {
+        if (ps_.kind[i] != kFluidKind) continue;
+        for (int d = 0; d < kDim; ++d) ps_.v[d][i] += half * ps_.a[d][i];
+        mx.include(ps_, i);
+        sum[ps_.material[i]] += wallWorkOf(i, dt);
+      }
+    }
+    addWallBlocks(blocks);
+  } else {
+#pragma omp parallel for schedule(static) reduction(maxima : mx)
+    for (std::size_t i = 0; i < m; ++i) {
+      if (ps_.kind[i] != kFluidKind) continue;
+      for (int d = 0; d < kDim; ++d) ps_.v[d][i] += half * ps_.a[d][i];
+      mx.include(ps_, i);
+    }
   }
   step_maxima_ = mx;
   have_step_maxima_ = true;
   bodies_.kick(half);
   time_ += dt;
   ++step_;
+}
+
+// RateParams::WallWork's buffers for this step's slots (only in a case that
+// has boundary particles; the slots change with every sort).
+void Simulation::prepareWallWork() {
+  if (!count_wall_work_) return;
+  const std::size_t m = ps_.size();
+  for (std::vector<double>* v : {&wall_cont_, &wall_ax_, &wall_az_, &wall_body_, &wall_slot_})
+    if (v->size() < m) v->resize(m, 0.0);
+  RateParams::WallWork& ww = prm_.wall_work;
+  ww.cont = wall_cont_.data();
+  ww.ax = wall_ax_.data();
+  ww.az = wall_az_.data();
+  ww.body = wall_body_.data();
+  ww.body_velocity = bodies_.motion().velocity.data();
+}
+
+// The work of the boundaries' pressure over the step, per fluid particle
+// (docs/physics.md, "Energy"): the internal energy of their share of eq. (8)
+// (wall_slot_, from the density update), m a_w.v(n+1) dt for their pressure
+// acceleration a_w (velocity Verlet's kinetic energy changes by m a.v(n+1) dt
+// over the closing and next opening half kicks of a(n+1)), and for a body
+// the body's side, -m a_w.v_body dt: with it the body's own kinetic energy
+// (in the total) is counted as the pair's other end.
+// Fluid slot i's share, at v(n+1).
+double Simulation::wallWorkOf(std::size_t i, double dt) const {
+  return wall_slot_[i] +
+         dt * (ps_.m[i] * (wall_ax_[i] * ps_.v[0][i] + wall_az_[i] * ps_.v[kVertical][i]) +
+               wall_body_[i]);
+}
+
+// The blocks' sums (wall_blocks_) into wall_work_, in block order.
+void Simulation::addWallBlocks(std::size_t blocks) {
+  const std::size_t nm = wall_work_.size();
+  for (std::size_t b = 0; b < blocks; ++b)
+    for (std::size_t k = 0; k < nm; ++k) wall_work_[k] += wall_blocks_[b * nm + k];
+}
+
+// step()'s closing kick does the same in its own pass; this one serves the
+// implicit update's end (closeWithImplicitViscosity).
+void Simulation::collectWallWork(double dt) {
+  if (!count_wall_work_) return;
+  const std::size_t m = ps_.size(), nm = wall_work_.size();
+  const std::size_t blocks = (m + kWallBlock - 1) / kWallBlock;
+  wall_blocks_.resize(blocks * nm);
+  double* __restrict acc = wall_blocks_.data();
+#pragma omp parallel for schedule(static)
+  for (std::size_t b = 0; b < blocks; ++b) {
+    double* __restrict sum = acc + b * nm;
+    for (std::size_t k = 0; k < nm; ++k) sum[k] = 0.0;
+    for (std::size_t i = b * kWallBlock, e = std::min(m, i + kWallBlock); i < e; ++i)
+      if (ps_.kind[i] == kFluidKind) sum[ps_.material[i]] += wallWorkOf(i, dt);
+  }
+  addWallBlocks(blocks);
 }
 
 // numerics.lone_particles_take_ambient_pressure: a fluid particle with fewer
@@ -610,6 +704,7 @@ void Simulation::closeWithImplicitViscosity(double half) {
   }
   step_maxima_ = mx;
   have_step_maxima_ = true;
+  collectWallWork(dt_);
   time_ += dt_;
   ++step_;
 }
@@ -627,6 +722,7 @@ void Simulation::restore(const Checkpoint& ck) {
     counters_.removed_beyond = ck.removed_beyond;
   counters_.reflected = ck.reflected;
   if (ck.reset_energy.size() == reset_energy_.size()) reset_energy_ = ck.reset_energy;
+  if (ck.wall_work.size() == wall_work_.size()) wall_work_ = ck.wall_work;
   if (ck.removed_energy.size() == removed_energy_.size()) removed_energy_ = ck.removed_energy;
   if (ck.removed_potential_energy.size() == removed_potential_.size())
     removed_potential_ = ck.removed_potential_energy;
@@ -669,6 +765,7 @@ Checkpoint Simulation::checkpoint() const {
   ck.removed_beyond = counters_.removed_beyond;
   ck.reflected = counters_.reflected;
   ck.reset_energy = reset_energy_;
+  ck.wall_work = wall_work_;
   ck.removed_energy = removed_energy_;
   ck.removed_potential_energy = removed_potential_;
   ck.ground_returns = counters_.ground_returns;
@@ -771,6 +868,7 @@ ProbeSample Simulation::sample() {
   s.internal_energy.assign(case_.materials.size(), 0.0);
   energies(ps_, accel_, eos_, s.kinetic_energy, s.potential_energy, s.internal_energy);
   s.reset_energy = reset_energy_;
+  s.wall_work = wall_work_;
   s.removed_energy = removed_energy_;
   s.removed_potential_energy = removed_potential_;
   s.bodies = bodies_.states();

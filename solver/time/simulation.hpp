@@ -171,6 +171,20 @@ class Simulation {
   std::vector<double> reset_energy_, reset_slot_;
   void collectResetEnergy();
   std::vector<double> removed_energy_, removed_potential_;  // ProbeSample::removed_*
+  // ProbeSample::wall_work, per material, and step()'s scratch for it (a
+  // case with wall, body or boundary-image particles only): per slot, the
+  // pair sums of RateParams::WallWork and the internal energy the
+  // boundaries' share of eq. (8) gave it (wall_slot_); summed per material in
+  // blocks of kWallBlock slots, then the blocks in order, so that the total
+  // does not depend on the thread count.
+  bool count_wall_work_ = false;
+  std::vector<double> wall_work_;
+  std::vector<double> wall_cont_, wall_ax_, wall_az_, wall_body_, wall_slot_, wall_blocks_;
+  static constexpr std::size_t kWallBlock = 256;
+  void prepareWallWork();           // sizes the scratch for this step, sets prm_.wall_work
+  void collectWallWork(double dt);  // after the closing kick: the step's work into wall_work_
+  double wallWorkOf(std::size_t i, double dt) const;  // fluid slot i's, at v(n+1)
+  void addWallBlocks(std::size_t blocks);             // wall_blocks_ into wall_work_
   void countRemovedEnergy();
   std::int64_t takeAmbientPressure();  // step(), after the density update; particles set
   WallTable walls_;

@@ -12,7 +12,7 @@ import time
 
 import h5py
 import numpy as np
-import pytest  # noqa: F401  (fixtures)
+import pytest
 
 from slidewave import Result
 
@@ -105,27 +105,32 @@ def test_a_result_written_before_the_internal_energy_reads_it_as_nan(result_file
         assert not np.any(np.isnan(table[:, names.index("potential_energy water J/m")]))
 
 
-def test_a_result_written_before_the_reset_energy_reads_it_as_nan(result_file, tmp_path):
-    # Since 2026-12-25 (thirteenth session) /series/reset_energy; older files
-    # read NaN, their series column is empty, and the energy budget is the
-    # one without it.
+@pytest.mark.parametrize("series, phrase", [
+    ("reset_energy", "densities set outside eq. (8)"),  # since 2026-12-25, thirteenth session
+    ("wall_work", "the boundaries' pressure"),  # since its fourteenth session
+])
+def test_a_result_written_before_an_energy_count_reads_it_as_nan(result_file, tmp_path, series,
+                                                                  phrase):
+    # Older files lack /series/<series>: they read NaN, their series column is
+    # empty, and the energy budget is the one without it.
     from slidewave.results import _energy_lines, series_table
 
     with Result(result_file) as r:
-        assert r.reset_energy.shape == r.kinetic_energy.shape
-        assert np.all(np.isfinite(r.reset_energy))
+        assert getattr(r, series).shape == r.kinetic_energy.shape
+        assert np.all(np.isfinite(getattr(r, series)))
         line_new, = _energy_lines(r)
+        counted = np.any(getattr(r, series))
     old = tmp_path / "old.h5"
     shutil.copy(result_file, old)
     with h5py.File(old, "a") as f:
-        del f["series/reset_energy"]
+        del f[f"series/{series}"]
     with Result(old) as r:
-        assert np.all(np.isnan(r.reset_energy))
+        assert np.all(np.isnan(getattr(r, series)))
         names, table = series_table(r)
-        assert np.all(np.isnan(table[:, names.index("reset_energy water J/m")]))
+        assert np.all(np.isnan(table[:, names.index(f"{series} water J/m")]))
         line_old, = _energy_lines(r)
-    assert "densities set outside eq. (8)" not in line_old
-    if not np.any(r.reset_energy):  # the small dam break sets none: the same line
+    assert phrase not in line_old
+    if not counted:  # the small dam break (mirror walls) has none of either: the same line
         assert line_old == line_new
 
 
@@ -154,18 +159,21 @@ def test_the_summary_gives_the_fluids_energy_budget(result_file, tmp_path):
     assert budget([10.0, 4.0, 2.0, 0.0], [0.0, 5.0, 6.0, 6.0], [np.nan] * 4) == []  # an old file
     assert budget([0.0, 1.0, 2.0, 3.0], [0.0] * 4, [0.5] * 4) == []  # nothing fell
     # The first case's rise of 0.5 J/m, put in by densities set outside
-    # eq. (8) (their count, reset_energy): out of the total (10.5, 9.5, 9.5,
-    # 6.5 J/m less it), it rises no more; 4 J/m dissipated.
-    line, = _energy_lines(SimpleNamespace(
-        time=t, kinetic_energy=np.array([0.0, 5.0, 7.0, 6.0])[:, None],
-        potential_energy=np.array([10.0, 4.0, 2.0, 0.0])[:, None],
-        internal_energy=np.array([0.5, 0.5, 1.0, 1.0])[:, None],
-        reset_energy=np.array([0.0, 0.0, 0.5, 0.5])[:, None], removed=np.array([0, 0, 1, 2]),
-        bodies=np.zeros((4, 0, 9))))
-    assert ("internal 1 J/m (0.5 at the start); 0.5 J/m (5 %) put in by densities set "
-            "outside eq. (8) (pressure floor, spray, lone particles); 4 J/m (40 %) dissipated "
-            "or carried out") in line, line
-    assert line.endswith("the total never rose from one sample to the next"), line
+    # eq. (8) (their count, reset_energy), or by the boundaries' pressure
+    # (wall_work): out of the total (10.5, 9.5, 9.5, 6.5 J/m less it), it
+    # rises no more; 4 J/m dissipated.
+    for series, by in [("reset_energy", "densities set outside eq. (8) (pressure floor, spray, "
+                                        "lone particles)"),
+                       ("wall_work", "the boundaries' pressure (wall and body particles)")]:
+        line, = _energy_lines(SimpleNamespace(
+            time=t, kinetic_energy=np.array([0.0, 5.0, 7.0, 6.0])[:, None],
+            potential_energy=np.array([10.0, 4.0, 2.0, 0.0])[:, None],
+            internal_energy=np.array([0.5, 0.5, 1.0, 1.0])[:, None],
+            removed=np.array([0, 0, 1, 2]), bodies=np.zeros((4, 0, 9)),
+            **{series: np.array([0.0, 0.0, 0.5, 0.5])[:, None]}))
+        assert (f"internal 1 J/m (0.5 at the start); 0.5 J/m (5 %) put in by {by}; 4 J/m (40 %) "
+                "dissipated or carried out") in line, line
+        assert line.endswith("the total never rose from one sample to the next"), line
     # The 2 particles removed took 2 J/m of kinetic and internal energy with
     # them (removed_energy) and had 1 J/m of potential energy where they
     # left (removed_potential_energy): the release is 10 - (0 + 1) = 9 J/m,
@@ -721,14 +729,15 @@ def test_slidewave_series_writes_the_probe_series_as_csv(result_file, tmp_path):
     assert rows[0] == ["time_s", "step", "dt_s", "front_m", "gauge back m", "gauge gauge1 m",
                        "overtopping weir m2/m", "kinetic_energy water J/m",
                        "potential_energy water J/m", "internal_energy water J/m",
-                       "reset_energy water J/m", "removed_energy water J/m",
+                       "reset_energy water J/m", "wall_work water J/m", "removed_energy water J/m",
                        "removed_potential_energy water J/m", "removed"]
     with Result(result_file) as r:
         assert len(rows) == 1 + len(r.time)
         assert p.stdout.startswith(f"{out} ({len(r.time)} samples of {result_file})")
         want = [r.time, r.step, r.dt, r.front, r.gauges[:, 0], r.gauges[:, 1],
                 r.overtopping[:, 0], r.kinetic_energy[:, 0], r.potential_energy[:, 0],
-                r.internal_energy[:, 0], r.reset_energy[:, 0], r.removed_energy[:, 0],
+                r.internal_energy[:, 0], r.reset_energy[:, 0], r.wall_work[:, 0],
+                r.removed_energy[:, 0],
                 r.removed_potential_energy[:, 0], r.removed]
     for k, column in enumerate(want):
         got = np.array([float(row[k]) if row[k] else np.nan for row in rows[1:]])

@@ -114,15 +114,20 @@ struct CaseRecorder : testing::BodyRecorder {
   double lowest = 1e9;
   std::vector<std::vector<double>> gauges;
   // Every material's kinetic, potential and internal energy; body 0's KE and
-  // the work its contacts have done on it.
-  std::vector<double> fluid_energy, body_kinetic, body_work;
+  // the work its contacts have done on it; what the boundaries' pressure and
+  // the densities set outside eq. (8) put in (ProbeSample::wall_work,
+  // reset_energy), summed.
+  std::vector<double> fluid_energy, body_kinetic, body_work, put_in;
   void onSample(const ProbeSample& p) override {
     BodyRecorder::onSample(p);
     gauges.push_back(p.gauges);
-    double e = 0.0;
-    for (std::size_t m = 0; m < p.kinetic_energy.size(); ++m)
+    double e = 0.0, w = 0.0;
+    for (std::size_t m = 0; m < p.kinetic_energy.size(); ++m) {
       e += p.kinetic_energy[m] + p.potential_energy[m] + p.internal_energy[m];
+      w += p.wall_work.at(m) + p.reset_energy.at(m);
+    }
     fluid_energy.push_back(e);
+    put_in.push_back(w);
     if (!p.bodies.empty()) {
       body_kinetic.push_back(p.body_kinetic_energy[0]);
       body_work.push_back(p.bodies[0].contact_work);
@@ -158,7 +163,12 @@ struct CaseRecorder : testing::BodyRecorder {
 // (measured: never above E(0), -5e-8 of it at the first sample); and the loss
 // stays under 3 % of it (measured 1.4 %: 2.0 J of 139.9 J). A body that
 // feels 5 % less than the force it exerts on the water gains energy and
-// fails the first; 5 % more fails the second.
+// fails the first; 5 % more fails the second. From one 2 ms sample to the
+// next the total rises at times, by up to 0.03 J/m: the work of the body's
+// boundary particles, whose pressure is extrapolated (ProbeSample::wall_work,
+// since the fourteenth session of 2026-12-25). Less that work it falls at
+// every sample (measured: its largest change -6e-7 J/m); bound a rise of
+// 1e-4 of the release (0.014 J/m), which the total with the work in fails.
 TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
   Case c = testing::loadCase("cases/cylinder-tank.json");
   c.numerics.t_end = 0.45;
@@ -188,13 +198,16 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
   ASSERT_GT(k_bottom, 100u);  // samples every 2 ms over 0.3 s
   const double released = M * g * (rec.s[0].x[1] - rec.s[k_bottom].x[1]);
   EXPECT_GT(released, 130.0);  // M g 0.2025 m
-  double gained = -1e300, lost = 0.0;
+  double gained = -1e300, lost = 0.0, rise = -1e300;
   for (std::size_t k = 1; k < k_bottom; ++k) {
     gained = std::max(gained, energy(k) - energy(0));
     lost = std::max(lost, energy(0) - energy(k));
+    rise = std::max(rise, (energy(k) - rec.put_in[k]) - (energy(k - 1) - rec.put_in[k - 1]));
   }
   RecordProperty("energy_lost_fraction", std::to_string(lost / released));
+  RecordProperty("largest_rise_less_walls_work", std::to_string(rise));
   EXPECT_LT(gained, 1e-3 * released);
+  EXPECT_LT(rise, 1e-4 * released);
   EXPECT_LT(lost, 0.03 * released);
   EXPECT_GT(t_bottom, 0.256);
   EXPECT_LT(t_bottom, 0.45);
@@ -237,6 +250,15 @@ TEST(CylinderTank, SinksToTheBottomOnItsAxisAndRaisesTheCentralWave) {
 // particles' pass also raised lighter parcels (water carried into the dense
 // layer) to the pressure about them at each step (a source of energy,
 // Simulation::takeAmbientPressure), 108 J/m without the pass.
+// Those rises, and the one at the touch, are the work of the boundaries'
+// pressure (the block's particles and the tank's are boundaries whose
+// pressure is extrapolated from the fluid; ProbeSample::wall_work, since the
+// fourteenth session of 2026-12-25): the total less the contact work, less
+// that work and what densities set outside eq. (8) put in, falls at every
+// sample of the run, touch included (measured: its largest change between
+// samples -0.0098 J/m; the walls' work -209 J/m at the touch, +659 J/m by
+// 4 s); bound a rise of 1e-4 of the initial kinetic energy, as before the
+// touch.
 TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
   Case c = testing::loadCase("cases/block-two-layer.json");
   const double dx = c.numerics.dx;
@@ -287,6 +309,13 @@ TEST(BlockTwoLayer, CrossesTheWaterReachesTheBottomAndSettlesInTheDenseLayer) {
         std::max(0.0, (energy(k) - rec.body_work[k]) - (energy(k - 1) - rec.body_work[k - 1]));
   RecordProperty("energy_rises_after_touch", std::to_string(rises_after));
   EXPECT_LT(rises_after, 0.1 * ke0);
+  double rise_counted = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 1; k < rec.t.size(); ++k) {
+    auto counted = [&](std::size_t j) { return energy(j) - rec.body_work[j] - rec.put_in[j]; };
+    rise_counted = std::max(rise_counted, counted(k) - counted(k - 1));
+  }
+  RecordProperty("largest_rise_less_walls_work", std::to_string(rise_counted));
+  EXPECT_LT(rise_counted, 1e-4 * ke0);
   RecordProperty("late_kinetic_energy_fraction", std::to_string(late_ke / ke0));
   RecordProperty("highest_centre_after_1_5s", std::to_string(highest_late));
   RecordProperty("final_angle_deg", std::to_string(rec.s.back().angle * 180.0 / M_PI));

@@ -345,19 +345,21 @@ TEST(Conservation, MomentumIsConservedInAPeriodicBox) {
 
 // Kinetic, potential and internal energy of all materials at each probe sample.
 struct EnergyRecorder : Observer {
-  std::vector<double> kinetic, potential, internal, removed;
+  std::vector<double> kinetic, potential, internal, removed, walls;
   void onSample(const ProbeSample& p) override {
-    double k = 0.0, v = 0.0, e = 0.0, r = 0.0;
+    double k = 0.0, v = 0.0, e = 0.0, r = 0.0, w = 0.0;
     for (std::size_t m = 0; m < p.kinetic_energy.size(); ++m) {
       k += p.kinetic_energy[m];
       v += p.potential_energy[m];
       e += p.internal_energy[m];
       r += p.removed_energy.at(m) + p.removed_potential_energy.at(m);
+      w += p.wall_work.at(m);
     }
     kinetic.push_back(k);
     potential.push_back(v);
     internal.push_back(e);
     removed.push_back(r);
+    walls.push_back(w);
   }
   double total(std::size_t k) const { return kinetic[k] + potential[k] + internal[k]; }
 };
@@ -473,6 +475,12 @@ TEST(Conservation, KineticPlusInternalEnergyIsConservedWithoutViscosity) {
 // fail by far. A wall pressure 20 % off, or its hydrostatic part reversed,
 // drifts only 0.4-0.5 %: a free-slip wall's normal force does little work,
 // and the hydrostatic tank test is the one for the wall pressure.
+// The terrain walls' work is counted (ProbeSample::wall_work, since
+// 2026-12-25, fourteenth session): with it taken out the sum drifts no more
+// than with mirror walls, the integrator's O(dt^2). Measured: the walls' work
+// reaches 0.26 % of the release (0.0051 J/m) and the sum less it drifts
+// 0.097 % (0.10 % with mirror walls, whose images are no boundary particles:
+// their work is 0, exactly); bound 0.2 %, under the 0.28 % not counted.
 // The Martin & Moyce column (a = 0.05715 m, 20 particles across) without
 // viscosity or density diffusion, sampled every 1 ms, to Martin & Moyce's T.
 void withoutDissipation(Case& c, double a, double T) {
@@ -498,11 +506,22 @@ TEST(Conservation, WallsDoNoWorkOnACollapsingColumnWithoutDissipation) {
     ASSERT_GT(n, 100u) << walls;
     const double released = rec.potential[0] - rec.potential[n - 1];
     EXPECT_GT(released, 1.9) << walls << ": the column must collapse";
-    double worst = 0.0;
-    for (std::size_t k = 0; k < n; ++k)
+    double worst = 0.0, worst_counted = 0.0, most_work = 0.0;
+    for (std::size_t k = 0; k < n; ++k) {
       worst = std::max(worst, std::abs(rec.total(k) - rec.total(0)));
+      worst_counted = std::max(worst_counted, std::abs(rec.total(k) - rec.walls[k] - rec.total(0)));
+      most_work = std::max(most_work, std::abs(rec.walls[k]));
+    }
     RecordProperty(std::string("energy_drift_") + walls, std::to_string(worst / released));
+    RecordProperty(std::string("energy_drift_less_walls_work_") + walls,
+                   std::to_string(worst_counted / released));
     EXPECT_LT(worst, 0.01 * released) << walls;
+    EXPECT_LT(worst_counted, 0.002 * released) << walls;
+    if (std::string(walls) == "mirror") {
+      EXPECT_EQ(most_work, 0.0) << "mirror images are no boundary particles";
+    } else {
+      EXPECT_GT(most_work, 0.001 * released) << "the terrain walls' work must be counted";
+    }
   };
   check(testing::loadCase("cases/dambreak.json"), "mirror");
   v1::Scenario sc;

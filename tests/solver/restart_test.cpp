@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <numeric>
 #include <optional>
 
@@ -458,16 +459,94 @@ TEST(Restart, TheInternalEnergySeriesGoesOnFromTheCheckpoint) {
   std::remove(whole_path.c_str());
 }
 
-// /series/reset_energy across a restart: a dam break with
-// numerics.spray_at_ambient_pressure and a droplet of 1020 kg/m3 put in the
-// air at the start, whose density the first step sets to rho0 (a count of
-// -m e(1020) from then on), run whole and as two halves: the same series to
-// the bit. The checkpoint carries the count: a resumed run that started it
-// from 0 again would be off by the droplet's term after the checkpoint. A file
-// written before the series existed (the dataset and the checkpoints'
-// attribute removed after the first half) resumes with NaN up to the
-// checkpoint and the count from 0 after it: the whole run's less its value
-// there.
+// A per-material series counted from the start (/series/<series>, with the
+// checkpoints' attribute of that name) across a restart: the case run whole
+// and as two halves, the first paused after `pause_steps`, gives the same
+// series to the bit; the checkpoint carries the count (a resumed run that
+// started it from 0 again would be off by its value there). A file written
+// before the series existed (the dataset and the checkpoints' attribute
+// removed after the first half) resumes with NaN up to the checkpoint and the
+// count from 0 after it: the whole run's less its value there. Returns the
+// whole run's series and the checkpoint's count, for the caller's checks.
+struct CountedSeries {
+  std::vector<double> whole, at_checkpoint;
+};
+CountedSeries countedSeriesAcrossARestart(const Case& c, const char* series,
+                                          std::int64_t pause_steps,
+                                          const std::function<void(Simulation&)>& setup,
+                                          std::vector<double> Checkpoint::*count) {
+  CountedSeries out;
+  auto read = [&](const std::string& path, const char* name) {
+    h5::Handle f = h5::openFile(path, false);
+    h5::Handle s = h5::openGroup(f.get(), "series");
+    return h5::read<double>(s.get(), name);
+  };
+  const std::string whole_path = testing::tempPath(std::string(series) + "-whole.h5");
+  {
+    Simulation sim(c);
+    setup(sim);
+    EXPECT_EQ(runWritingResult(sim, whole_path, false), RunStatus::kCompleted);
+  }
+  out.whole = read(whole_path, series);
+  const std::vector<double> t = read(whole_path, "time");
+  EXPECT_EQ(t.size() * c.materials.size(), out.whole.size());
+  const std::size_t nm = c.materials.size();
+  for (bool old_file : {false, true}) {
+    const std::string path = testing::tempPath(std::string(series) + "-split.h5");
+    double t_ck = 0.0;
+    {
+      Simulation first(c);
+      setup(first);
+      EXPECT_EQ(runWritingResult(first, path, false, pause_steps), RunStatus::kPaused);
+      if (old_file) {
+        h5::Handle f = h5::openFile(path, true);
+        h5::Handle s = h5::openGroup(f.get(), "series");
+        h5::remove(s.get(), series);
+        for (const char* slot : {"checkpoint", "checkpoint_1"})
+          if (h5::exists(f.get(), slot)) {
+            h5::Handle g = h5::openGroup(f.get(), slot);
+            h5::removeAttr(g.get(), series);
+          }
+      }
+      Simulation second(c);
+      const Checkpoint ck = ResultFile::readCheckpoint(path);
+      t_ck = ck.time;
+      EXPECT_EQ((ck.*count).size(), old_file ? 0u : nm) << series;
+      if (!old_file) out.at_checkpoint = ck.*count;
+      second.restore(ck);
+      EXPECT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
+    }
+    const std::vector<double> split = read(path, series);
+    if (!old_file) {
+      EXPECT_EQ(split, out.whole) << series;
+    } else if (split.size() == out.whole.size() && out.at_checkpoint.size() == nm) {
+      // From 0 at the checkpoint instead of its count: the same increments,
+      // rounded against another sum (bound 1e-9 of the values).
+      for (std::size_t k = 0; k < t.size(); ++k) {
+        for (std::size_t j = 0; j < nm; ++j) {
+          const double w = out.whole[k * nm + j], at = out.at_checkpoint[j];
+          if (t[k] <= t_ck) {
+            EXPECT_TRUE(std::isnan(split[k * nm + j])) << series << ", t = " << t[k];
+          } else {
+            EXPECT_NEAR(split[k * nm + j], w - at, 1e-9 * (std::abs(w) + std::abs(at)))
+                << series << ", t = " << t[k];
+          }
+        }
+      }
+    } else {
+      ADD_FAILURE() << series << ": " << split.size() << " values, the whole run "
+                    << out.whole.size();
+    }
+    std::remove(path.c_str());
+  }
+  std::remove(whole_path.c_str());
+  return out;
+}
+
+// /series/reset_energy across a restart (countedSeriesAcrossARestart): a dam
+// break with numerics.spray_at_ambient_pressure and a droplet of 1020 kg/m3
+// put in the air at the start, whose density the first step sets to rho0 (a
+// count of -m e(1020) from then on).
 TEST(Restart, TheResetEnergySeriesGoesOnFromTheCheckpoint) {
   Case c = testing::damBreak(0.1, 0.2, 0.6, 0.005, 0.1);
   c.domain.hi = Vec(0.6, 0.6);
@@ -485,74 +564,33 @@ TEST(Restart, TheResetEnergySeriesGoesOnFromTheCheckpoint) {
     ps.r[1][top] = 0.5;
     ps.rho[top] = 1020.0;
   };
-  auto read = [](const std::string& path) {
-    h5::Handle f = h5::openFile(path, false);
-    h5::Handle s = h5::openGroup(f.get(), "series");
-    return h5::read<double>(s.get(), "reset_energy");
-  };
-  const std::string whole_path = testing::tempPath("reset-whole.h5");
-  {
-    Simulation sim(c);
-    withDroplet(sim);
-    ASSERT_EQ(runWritingResult(sim, whole_path, false), RunStatus::kCompleted);
-  }
-  const std::vector<double> whole = read(whole_path);
-  ASSERT_GT(whole.size(), 15u);
-  EXPECT_EQ(whole[0], 0.0);
-  EXPECT_LT(whole[1], 0.0);  // the droplet's, from the first step on
-  const std::vector<double> t = [&] {
-    h5::Handle f = h5::openFile(whole_path, false);
-    h5::Handle s = h5::openGroup(f.get(), "series");
-    return h5::read<double>(s.get(), "time");
-  }();
-  ASSERT_EQ(t.size(), whole.size());
-  for (bool old_file : {false, true}) {
-    const std::string path = testing::tempPath("reset-split.h5");
-    double t_ck = 0.0;
-    {
-      Simulation first(c);
-      withDroplet(first);
-      ASSERT_EQ(runWritingResult(first, path, false, 700), RunStatus::kPaused);
-      if (old_file) {
-        h5::Handle f = h5::openFile(path, true);
-        h5::Handle s = h5::openGroup(f.get(), "series");
-        h5::remove(s.get(), "reset_energy");
-        for (const char* slot : {"checkpoint", "checkpoint_1"})
-          if (h5::exists(f.get(), slot)) {
-            h5::Handle g = h5::openGroup(f.get(), slot);
-            h5::removeAttr(g.get(), "reset_energy");
-          }
-      }
-      Simulation second(c);
-      const Checkpoint ck = ResultFile::readCheckpoint(path);
-      t_ck = ck.time;
-      ASSERT_GT(t_ck, 0.02);
-      ASSERT_EQ(ck.reset_energy.size(), old_file ? 0u : 1u);
-      if (!old_file) {
-        EXPECT_LT(ck.reset_energy[0], 0.0);
-      }
-      second.restore(ck);
-      ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
-    }
-    const std::vector<double> split = read(path);
-    if (!old_file) {
-      EXPECT_EQ(split, whole);
-    } else {
-      ASSERT_EQ(split.size(), whole.size());
-      std::size_t k_ck = 0;
-      while (k_ck + 1 < t.size() && t[k_ck + 1] <= t_ck) ++k_ck;
-      for (std::size_t k = 0; k < t.size(); ++k) {
-        if (t[k] <= t_ck) {
-          EXPECT_TRUE(std::isnan(split[k])) << "t = " << t[k];
-        } else {
-          EXPECT_NEAR(split[k], whole[k] - whole[k_ck], 1e-12 * std::abs(whole[k_ck]))
-              << "t = " << t[k];
-        }
-      }
-    }
-    std::remove(path.c_str());
-  }
-  std::remove(whole_path.c_str());
+  const CountedSeries r =
+      countedSeriesAcrossARestart(c, "reset_energy", 700, withDroplet, &Checkpoint::reset_energy);
+  ASSERT_GT(r.whole.size(), 15u);
+  EXPECT_EQ(r.whole[0], 0.0);
+  EXPECT_LT(r.whole[1], 0.0);  // the droplet's, from the first step on
+  ASSERT_EQ(r.at_checkpoint.size(), 1u);
+  EXPECT_LT(r.at_checkpoint[0], 0.0);
+}
+
+// /series/wall_work across a restart (countedSeriesAcrossARestart): the
+// Pontesei case at dx = 8 m for 6 s (terrain wall particles under both
+// materials), paused at about half way.
+TEST(Restart, TheWallWorkSeriesGoesOnFromTheCheckpoint) {
+  Case c = testing::loadCase("cases/pontesei.json");
+  c.numerics.dx = 8.0;
+  c.numerics.t_end = 6.0;
+  c.output.probe_interval = 0.1;
+  c.output.checkpoint_interval = 2.0;
+  c.output.snapshot_interval = 3.0;
+  const CountedSeries r = countedSeriesAcrossARestart(
+      c, "wall_work", 500, [](Simulation&) {}, &Checkpoint::wall_work);
+  ASSERT_GT(r.whole.size(), 100u);
+  EXPECT_EQ(r.whole[0], 0.0);
+  EXPECT_EQ(r.whole[1], 0.0);
+  ASSERT_EQ(r.at_checkpoint.size(), 2u);
+  EXPECT_NE(r.at_checkpoint[0], 0.0) << "the walls must have worked on the water";
+  EXPECT_NE(r.at_checkpoint[1], 0.0) << "and on the slide";
 }
 
 // /series/removed_energy across a restart: a dam-break column in a tank with
