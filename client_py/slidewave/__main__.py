@@ -259,12 +259,18 @@ def _event_dict(ev) -> dict:
 
     import numpy as np
 
+    def finite(x):  # JSON has no NaN or infinity: null; nested for a 2-D array (bodies)
+        if isinstance(x, list):
+            return [finite(y) for y in x]
+        return x if math.isfinite(x) else None
+
     d = {"seq": ev.seq, "time": ev.time, "kind": ev.kind}
     part = getattr(ev, ev.kind, None) if ev.kind else None
     if part is not None:
         body = part.to_dict() if hasattr(part, "to_dict") else asdict(part)
-        d[ev.kind] = {k: ([None if not math.isfinite(x) else x for x in v.tolist()]
-                          if isinstance(v, np.ndarray) else v) for k, v in body.items()}
+        d[ev.kind] = {k: (finite(v.tolist()) if isinstance(v, np.ndarray)
+                          else finite(v) if isinstance(v, float) else v)
+                      for k, v in body.items()}
     return d
 
 

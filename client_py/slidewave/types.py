@@ -274,6 +274,20 @@ class Sample:
     # omega, force_x, force_z, torque, kinetic_energy, contact_work (BODY_COLUMNS);
     # shape (bodies, 11).
     bodies: np.ndarray = field(default_factory=lambda: np.zeros((0, len(BODY_COLUMNS))))
+    # The rest of the energy budget per material, J/m (ENERGY_FIELDS; the
+    # result's series of the same names, docs/physics.md "Energy"): empty
+    # from a server before 2026-12-25 (fourteenth session).
+    potential_energy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    internal_energy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reset_energy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    wall_work: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    removed_energy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    removed_potential_energy: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+# Sample's per-material energies beside kinetic_energy, as SampleEvent names them.
+ENERGY_FIELDS = ("potential_energy", "internal_energy", "reset_energy", "wall_work",
+                 "removed_energy", "removed_potential_energy")
 
 
 # contact_work: the work the body's contacts have done on it since the start,
@@ -317,7 +331,8 @@ class Event:
                                 np.array(s.kinetic_energy), np.array(s.runup),
                                 np.array(s.overtopping),
                                 np.array([[getattr(b, c) for c in BODY_COLUMNS] for b in s.bodies])
-                                .reshape(len(s.bodies), len(BODY_COLUMNS)))
+                                .reshape(len(s.bodies), len(BODY_COLUMNS)),
+                                **{f: np.array(getattr(s, f)) for f in ENERGY_FIELDS})
         elif kind == "snapshot":
             out.snapshot = SnapshotInfo(ev.snapshot.index, ev.snapshot.time, ev.snapshot.particles)
         elif kind == "summary":

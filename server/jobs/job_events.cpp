@@ -45,6 +45,12 @@ v1::JobEvent sampleEvent(const ProbeSample& s) {
   se->set_front(s.front);
   for (double g : s.gauges) se->add_gauges(g);
   for (double k : s.kinetic_energy) se->add_kinetic_energy(k);
+  for (double e : s.potential_energy) se->add_potential_energy(e);
+  for (double e : s.internal_energy) se->add_internal_energy(e);
+  for (double e : s.reset_energy) se->add_reset_energy(e);
+  for (double e : s.wall_work) se->add_wall_work(e);
+  for (double e : s.removed_energy) se->add_removed_energy(e);
+  for (double e : s.removed_potential_energy) se->add_removed_potential_energy(e);
   for (double r : s.runup) se->add_runup(r);
   for (double o : s.overtopping) se->add_overtopping(o);
   for (std::size_t b = 0; b < s.bodies.size(); ++b) {

@@ -1177,12 +1177,31 @@ def test_body_samples_stream_and_match_the_hdf5_series(server, tmp_path):
         assert np.all(np.isfinite(r.body_contact_work)) and r.body_contact_work[0, 0] == 0
         assert "J/m of kinetic energy at the start" in _summary(r, None)
         assert "taken by the bodies' contacts" in _summary(r, None)
+        # The fluid's energy budget streams too (since 2026-12-25, fourteenth
+        # session), each value the HDF5 series' to the bit; the box's
+        # particles are boundaries whose extrapolated pressure does work.
+        from slidewave.types import ENERGY_FIELDS
+        for name in ("kinetic_energy",) + ENERGY_FIELDS:
+            np.testing.assert_array_equal(getattr(r, name), [getattr(s, name) for s in samples],
+                                          err_msg=name)
+        assert np.any(r.wall_work != 0) and np.any(r.internal_energy != 0)
+        assert "put in by the boundaries' pressure" in _summary(r, None) or \
+            "taken out by the boundaries' pressure" in _summary(r, None)
         snap = r.snapshot(-1)
         series = c.bodies(job.id)
         np.testing.assert_array_equal(series.bodies[:, 0, :9], r.bodies[:, 0, :])
         # The lattice points strictly inside the 0.1 x 0.2 m box: 4 x 10 (the
         # columns at x = 0.25 and 0.35 lie on its edges).
         assert (snap.kind == 3).sum() == 40
+    # `slidewave watch --events --json` prints them, the bodies' rows too (it
+    # failed on the bodies' 2-D array until the fourteenth session of 2026-12-25).
+    res = cli(server, "watch", job.id, "--events", "--json")
+    assert res.returncode == 0, res.stderr
+    printed = [json.loads(line) for line in res.stdout.splitlines()]
+    streamed = [e["sample"] for e in printed if e["kind"] == "sample"]
+    assert len(streamed) == len(samples)
+    assert streamed[-1]["wall_work"] == samples[-1].wall_work.tolist()
+    assert streamed[-1]["bodies"] == samples[-1].bodies.tolist()
     res = cli(server, "plot", job.id, "--out", str(tmp_path / "plots"), "--json")
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "plots" / "bodies.png").stat().st_size > 1000
