@@ -2753,7 +2753,8 @@ def main(argv: list[str] | None = None) -> int:
         from slidewave.results import main as summary
 
         return summary([args.file] + (["--martin-moyce", str(args.martin_moyce)]
-                                      if args.martin_moyce is not None else []))
+                                      if args.martin_moyce is not None else []),
+                       prog="slidewave summary")
     from slidewave.errors import SlidewaveError
 
     try:

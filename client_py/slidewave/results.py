@@ -858,8 +858,8 @@ def _names(r, attribute: str, count: int, kind: str) -> list[str]:
     return names if len(names) == count else [f"{kind}{k}" for k in range(count)]
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="slidewave-results", description="Summarise a slidewave result file.")
+def main(argv: list[str] | None = None, prog: str = "slidewave-results") -> int:
+    ap = argparse.ArgumentParser(prog=prog, description="Summarise a slidewave result file.")
     ap.add_argument("file", help="result file (.h5) written by slidewave-run")
     ap.add_argument("--martin-moyce", metavar="A", type=float,
                     help="compare the surge front with Martin & Moyce (1952) and Koshizuka & "
@@ -867,7 +867,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     a = args.martin_moyce
     if a is not None and not (math.isfinite(a) and a > 0):
-        print(f"slidewave-results: --martin-moyce {a:g}: the column width A must be a positive "
+        print(f"{prog}: --martin-moyce {a:g}: the column width A must be a positive "
               "number (m)", file=sys.stderr)
         return 2
     try:
@@ -877,7 +877,7 @@ def main(argv: list[str] | None = None) -> int:
         hint = ""
         if isinstance(e, OSError) and e.errno == errno.EAGAIN:
             hint = " - another program holds it (a run writing it?): read it when that has ended"
-        print(f"slidewave-results: {args.file}: {e}{hint}", file=sys.stderr)
+        print(f"{prog}: {args.file}: {e}{hint}", file=sys.stderr)
         return 2
     return 0
 

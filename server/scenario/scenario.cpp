@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -1651,6 +1652,9 @@ std::string formatErrors(const std::vector<FieldError>& errors) {
 
 std::vector<FieldError> readCaseFile(const std::string& path, v1::Scenario& out,
                                      std::string* json_text) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    return {{"file", "'" + path + "' is a directory, not a case file"}};
   std::ifstream in(path);
   if (!in) return {{"file", "cannot read '" + path + "'"}};
   std::stringstream ss;

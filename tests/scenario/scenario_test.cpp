@@ -515,6 +515,10 @@ TEST(Scenario, RejectsUnknownFieldsAndBadJson) {
   EXPECT_TRUE(hasError(fromJson("{not json"), "file"));
   const Translation t = loadCaseFile("/nonexistent/case.json");
   EXPECT_TRUE(hasError(t, "file", "cannot read"));
+  // A directory opens as a stream that reads nothing: named as what it is,
+  // not as "Unexpected end of string" (the message until 2026-12-25).
+  const Translation d = loadCaseFile(testing::sourcePath("cases"));
+  EXPECT_TRUE(hasError(d, "file", "is a directory, not a case file")) << formatErrors(d.errors);
 }
 
 TEST(Scenario, RejectsBadGeometry) {
