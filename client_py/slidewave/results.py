@@ -535,14 +535,11 @@ def _energy_lines(r: Result) -> list[str]:
         ke = ke + np.asarray(r.body_kinetic_energy).sum(axis=1)
         pe = pe + body_pe
         work = w.sum(axis=1)
-    reset = _summed_over_materials(r, "reset_energy")
-    counted = reset is not None
-    if not counted:
-        reset = np.zeros(len(r.time))
-    walls = _summed_over_materials(r, "wall_work")
-    walls_counted = walls is not None
-    if not walls_counted:
-        walls = np.zeros(len(r.time))
+    def count(name):  # a per-material count, summed, and whether the file has it
+        e = _summed_over_materials(r, name)
+        return (np.zeros(len(r.time)), False) if e is None else (e, True)
+    reset, counted = count("reset_energy")
+    walls, walls_counted = count("wall_work")
     # The removed particles: their kinetic and internal energy is carried out;
     # their potential energy where they left stays in the count of the
     # release (a particle thrown over a rim was lifted there by the flow).
@@ -571,15 +568,15 @@ def _energy_lines(r: Result) -> list[str]:
     def exchanged(e: float, by: str) -> str:
         return (f"{abs(e):.4g} J/m ({100 * abs(e) / put_in:.3g} %) "
                 + ("taken out" if e < 0 else "put in") + f" by {by}; ")
-    resets = (exchanged(reset[-1], "densities set outside eq. (8) (pressure floor, spray, "
-                                   "lone particles)") if counted and reset[-1] != 0.0 else "")
-    resets += (exchanged(walls[-1], "the boundaries' pressure (wall and body particles)")
-               if walls_counted and walls[-1] != 0.0 else "")
+    exchanges = (exchanged(reset[-1], "densities set outside eq. (8) (pressure floor, spray, "
+                                      "lone particles)") if counted and reset[-1] != 0.0 else "")
+    exchanges += (exchanged(walls[-1], "the boundaries' pressure (wall and body particles)")
+                  if walls_counted and walls[-1] != 0.0 else "")
     return [f"  energy: {released:.4g} J/m of potential energy released{given}; at the end kinetic "
             f"{ke[-1]:.4g} and internal {ie[-1]:.4g} J/m ({ie[0]:.4g} at the start); "
-            + contacts + resets
+            + contacts + exchanges
             + (f"{gone:.4g} J/m ({100 * gone / put_in:.3g} %) dissipated; "
-               if carried and int(r.removed[-1]) == 0 and out[-1] == 0.0 else
+               if carried and n_out == 0 and out[-1] == 0.0 else
                f"{out[-1]:.4g} J/m ({100 * out[-1] / put_in:.3g} %) carried out by the "
                f"{removed} removed; {gone:.4g} J/m "
                f"({100 * gone / put_in:.3g} %) dissipated; " if carried else

@@ -534,8 +534,8 @@ void Simulation::prepareWallWork() {
 // acceleration a_w (velocity Verlet's kinetic energy changes by m a.v(n+1) dt
 // over the closing and next opening half kicks of a(n+1)), and for a body
 // the body's side, -m a_w.v_body dt: with it the body's own kinetic energy
-// (in the total) is counted as the pair's other end.
-// Fluid slot i's share, at v(n+1).
+// (in the total) is counted as the pair's other end. Fluid slot i's share,
+// once its velocity is v(n+1).
 double Simulation::wallWorkOf(std::size_t i, double dt) const {
   return wall_slot_[i] +
          dt * (ps_.m[i] * (wall_ax_[i] * ps_.v[0][i] + wall_az_[i] * ps_.v[kVertical][i]) +
