@@ -246,6 +246,10 @@ void twoLayersAtRest(double heavy_density) {
 
 TEST(TwoLayersAtRest, WaterOver1800StaysFlat) { twoLayersAtRest(1800.0); }
 TEST(TwoLayersAtRest, WaterOver2500StaysFlat) { twoLayersAtRest(2500.0); }
+// Beyond the ratio of 2.5 (since 2026-12-25, fourteenth session): a
+// slide of iron ore or dense debris. No density ratio is refused; at rest 4
+// (and 8, tried) hold the same bounds.
+TEST(TwoLayersAtRest, WaterOver4000StaysFlat) { twoLayersAtRest(4000.0); }
 
 // Two-fluid dam break: a column of dense fluid collapses into water in a
 // closed tank. Each material's mass is conserved exactly (particles keep
