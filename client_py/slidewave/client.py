@@ -30,8 +30,8 @@ from google.protobuf import json_format
 from slidewave.errors import ChecksumMismatch, ServerUnavailable, from_rpc
 from slidewave.scenario import as_message, load_scenario  # noqa: F401 (re-exported)
 from slidewave.scenario import drop_stop_limits
-from slidewave.types import (BodySeries, Event, Job, Progress, RunupSeries, ServerInfo, Validation,
-                             snapshots_in)
+from slidewave.types import (BodySeries, EnergySeries, Event, Job, Progress, RunupSeries,
+                             ServerInfo, Validation, snapshots_in)
 from slidewave.v1 import service_pb2, service_pb2_grpc
 
 class _Restart(Exception):
@@ -310,6 +310,15 @@ class Client:
         `follow` as for runup()."""
         return BodySeries.from_events(self.watch(job_id) if follow else
                                       self.events_so_far(job_id))
+
+    def energy(self, job_id: str, follow: bool = True) -> EnergySeries:
+        """The energy budget's time series of a job (from its probe samples):
+        time (T,) and, by name ("kinetic_energy", "potential_energy",
+        "internal_energy", "reset_energy", "wall_work", "removed_energy",
+        "removed_potential_energy"), arrays (T, materials) in J/m; `follow` as
+        for runup()."""
+        return EnergySeries.from_events(self.watch(job_id) if follow else
+                                        self.events_so_far(job_id))
 
     def snapshot_count(self, job_id: str) -> int:
         """How many snapshots a job has: a finished job's all, a running one's

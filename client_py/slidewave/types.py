@@ -423,6 +423,32 @@ class BodySeries:
         return cls(t, np.array(b).reshape(len(t), b[0].shape[0] if b else 0, len(BODY_COLUMNS)))
 
 
+@dataclass
+class EnergySeries:
+    """The energy budget's time series of one job: time (T,) and, per name
+    of "kinetic_energy" and ENERGY_FIELDS, an array (T, materials) in J/m,
+    as the HDF5 result's series of that name (docs/physics.md, "Energy").
+    From a server before 2026-12-25 (fourteenth session) the fields beyond
+    kinetic_energy have no columns."""
+
+    time: np.ndarray
+    energies: dict
+
+    @classmethod
+    def from_events(cls, events) -> "EnergySeries":
+        """From a job's events (their samples)."""
+        samples = [ev.sample for ev in events if ev.sample is not None]
+        out = {}
+        for name in ("kinetic_energy",) + ENERGY_FIELDS:
+            rows = [getattr(s, name) for s in samples]
+            width = min((len(r) for r in rows), default=0)
+            out[name] = np.array([r[:width] for r in rows]).reshape(len(rows), width)
+        return cls(np.array([s.time for s in samples]), out)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.energies[name]
+
+
 def snapshots_in(events) -> int:
     """How many snapshots a job's events announce (indices from 0)."""
     return 1 + max((ev.snapshot.index for ev in events if ev.snapshot is not None), default=-1)

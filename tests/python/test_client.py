@@ -1178,12 +1178,14 @@ def test_body_samples_stream_and_match_the_hdf5_series(server, tmp_path):
         assert "J/m of kinetic energy at the start" in _summary(r, None)
         assert "taken by the bodies' contacts" in _summary(r, None)
         # The fluid's energy budget streams too (since 2026-12-25, fourteenth
-        # session), each value the HDF5 series' to the bit; the box's
-        # particles are boundaries whose extrapolated pressure does work.
+        # session), each value the HDF5 series' to the bit (Client.energy: the
+        # samples' series); the box's particles are boundaries whose
+        # extrapolated pressure does work.
         from slidewave.types import ENERGY_FIELDS
+        energy = c.energy(job.id)
+        np.testing.assert_array_equal(energy.time, r.time)
         for name in ("kinetic_energy",) + ENERGY_FIELDS:
-            np.testing.assert_array_equal(getattr(r, name), [getattr(s, name) for s in samples],
-                                          err_msg=name)
+            np.testing.assert_array_equal(energy[name], getattr(r, name), err_msg=name)
         assert np.any(r.wall_work != 0) and np.any(r.internal_energy != 0)
         assert "put in by the boundaries' pressure" in _summary(r, None) or \
             "taken out by the boundaries' pressure" in _summary(r, None)
