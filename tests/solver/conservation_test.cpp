@@ -493,6 +493,30 @@ void withoutDissipation(Case& c, double a, double T) {
   c.output.probe_interval = 0.001;
 }
 
+// The same column on terrain wall particles along the back wall and the bed
+// (Adami et al. 2012), in an open box around them.
+Case columnOnTerrainWalls() {
+  v1::Scenario sc;
+  std::string error;
+  EXPECT_TRUE(scenario::parseJson(R"({
+    "name": "column on terrain walls",
+    "domain": {"lower": {"x": -0.02, "z": -0.02}, "upper": {"x": 0.9144, "z": 0.2286},
+               "left": "WALL_OPEN", "right": "WALL_OPEN", "bottom": "WALL_OPEN", "top": "WALL_OPEN"},
+    "materials": [{"name": "water", "density": 1000.0}],
+    "fluids": [{"material": "water",
+                "rectangle": {"lower": {"x": 0.0, "z": 0.0}, "upper": {"x": 0.05715, "z": 0.1143}}}],
+    "terrain": [{"points": [{"x": 0.0, "z": 0.2}, {"x": 0.0, "z": 0.0}, {"x": 0.9, "z": 0.0}],
+                 "condition": "WALL_FREE_SLIP"}],
+    "numerics": {"dx": 0.0028575, "kernel": "KERNEL_WENDLAND_C2", "sound_speed_factor": 15,
+                 "duration": 0.1}
+  })",
+                                  sc, error))
+      << error;
+  const scenario::Translation tr = scenario::translate(sc);
+  EXPECT_TRUE(tr.ok()) << scenario::formatErrors(tr.errors);
+  return tr.spec;
+}
+
 TEST(Conservation, WallsDoNoWorkOnACollapsingColumnWithoutDissipation) {
   const double a = 0.05715;
   auto check = [&](Case c, const char* walls) {
@@ -524,25 +548,39 @@ TEST(Conservation, WallsDoNoWorkOnACollapsingColumnWithoutDissipation) {
     }
   };
   check(testing::loadCase("cases/dambreak.json"), "mirror");
-  v1::Scenario sc;
-  std::string error;
-  ASSERT_TRUE(scenario::parseJson(R"({
-    "name": "column on terrain walls",
-    "domain": {"lower": {"x": -0.02, "z": -0.02}, "upper": {"x": 0.9144, "z": 0.2286},
-               "left": "WALL_OPEN", "right": "WALL_OPEN", "bottom": "WALL_OPEN", "top": "WALL_OPEN"},
-    "materials": [{"name": "water", "density": 1000.0}],
-    "fluids": [{"material": "water",
-                "rectangle": {"lower": {"x": 0.0, "z": 0.0}, "upper": {"x": 0.05715, "z": 0.1143}}}],
-    "terrain": [{"points": [{"x": 0.0, "z": 0.2}, {"x": 0.0, "z": 0.0}, {"x": 0.9, "z": 0.0}],
-                 "condition": "WALL_FREE_SLIP"}],
-    "numerics": {"dx": 0.0028575, "kernel": "KERNEL_WENDLAND_C2", "sound_speed_factor": 15,
-                 "duration": 0.1}
-  })",
-                                  sc, error))
-      << error;
-  const scenario::Translation tr = scenario::translate(sc);
-  ASSERT_TRUE(tr.ok()) << scenario::formatErrors(tr.errors);
-  check(tr.spec, "terrain");
+  check(columnOnTerrainWalls(), "terrain");
+}
+
+// The walls' work with the implicit viscous update, whose step ends in its own
+// pass (Simulation::closeWithImplicitViscosity): the column on terrain walls
+// with a viscosity of 8 Pa s at c = 3 m/s (testing::viscousColumn's numbers),
+// 0.3 s, once explicit and once implicit. The two runs differ by the update's
+// splitting, not in what the walls do: measured -0.0269 and -0.0272 J/m (1 %
+// apart); bound 5 % of each other, and not nil.
+TEST(Conservation, TheImplicitViscousUpdateCountsTheWallsWorkAsTheExplicitStep) {
+  double work[2] = {0.0, 0.0};
+  for (int implicit = 0; implicit < 2; ++implicit) {
+    Case c = columnOnTerrainWalls();
+    c.materials[0].viscosity = 8.0;
+    c.numerics.sound_speed = 3.0;
+    c.numerics.t_end = 0.3;
+    c.numerics.viscous_update = implicit ? ViscousUpdate::kImplicit : ViscousUpdate::kExplicit;
+    c.output.probe_interval = 0.01;
+    Simulation sim(c);
+    EnergyRecorder rec;
+    const RunSummary s = sim.run(rec);
+    ASSERT_EQ(s.status, RunStatus::kCompleted) << s.message;
+    if (implicit) {
+      EXPECT_EQ(s.implicit_steps, s.steps);
+    }
+    std::printf("%s: %lld steps, %.1f s, c %.2f, h %.5f\n", implicit ? "implicit" : "explicit",
+                static_cast<long long>(s.steps), s.wall_seconds, s.sound_speed, s.h);
+    work[implicit] = rec.walls.back();
+  }
+  RecordProperty("walls_work_explicit", std::to_string(work[0]));
+  RecordProperty("walls_work_implicit", std::to_string(work[1]));
+  EXPECT_GT(std::abs(work[0]), 0.01);
+  EXPECT_NEAR(work[1], work[0], 0.05 * std::abs(work[0]));
 }
 
 // ProbeSample::removed_energy: the column of the test above, without
