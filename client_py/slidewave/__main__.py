@@ -2682,9 +2682,12 @@ def build_parser() -> argparse.ArgumentParser:
                     "time_s, step, dt_s, front_m, 'gauge NAME m' per gauge (empty where dry), "
                     "'runup NAME m' per run-up probe (above its still water; empty while the "
                     "bank is dry), 'overtopping NAME m2/m' per crest, 'kinetic_energy NAME J/m', "
-                    "'potential_energy NAME J/m' and 'internal_energy NAME J/m' per material "
-                    "(the energy budget; internal energy empty in files written before "
-                    "2026-12-25), removed. Numbers are the file's doubles to the bit.")
+                    "then 'potential_energy', 'internal_energy', 'reset_energy', 'wall_work', "
+                    "'removed_energy' and 'removed_potential_energy' (each 'NAME J/m') per "
+                    "material (the energy budget; a column is empty where the file was written "
+                    "before it), per rigid body 'body NAME x m', 'z m', 'angle rad', 'vx m/s', "
+                    "'vz m/s', 'omega rad/s', 'kinetic_energy J/m' and 'contact_work J/m', "
+                    "then removed. Numbers are the file's doubles to the bit.")
     p.add_argument("--out", metavar="FILE.csv", help="default: RESULT.csv beside the result")
     p = sub.add_parser(
         "report", parents=[common], help="one result as a record for the file: a Markdown "
