@@ -478,36 +478,7 @@ void Simulation::step() {
   // (first order in dt, as the splitting itself; docs/physics.md).
   prm_.implicit_nu = std::numeric_limits<double>::infinity();
   computeForces();
-  // The closing kick also gathers what the next dt needs (one pass, not two),
-  // and with boundary particles the step's work of their pressure, per block
-  // of slots (collectWallWork's sums, in the same pass).
-  FluidMaxima mx;
-  if (count_wall_work_) {
-    const std::size_t nm = wall_work_.size(), blocks = (m + kWallBlock - 1) / kWallBlock;
-    wall_blocks_.resize(blocks * nm);
-    double* __restrict acc = wall_blocks_.data();
-#pragma omp parallel for schedule(static) reduction(maxima : mx)
-    for (std::size_t b = 0; b < blocks; ++b) {
-      double* __restrict sum = acc + b * nm;
-      for (std::size_t k = 0; k < nm; ++k) sum[k] = 0.0;
-      for (std::size_t i = b * kWallBlock, e = std::min(m, i + kWallBlock); i < e; ++i) {
-        if (ps_.kind[i] != kFluidKind) continue;
-        for (int d = 0; d < kDim; ++d) ps_.v[d][i] += half * ps_.a[d][i];
-        mx.include(ps_, i);
-        sum[ps_.material[i]] += wallWorkOf(i, dt);
-      }
-    }
-    addWallBlocks(blocks);
-  } else {
-#pragma omp parallel for schedule(static) reduction(maxima : mx)
-    for (std::size_t i = 0; i < m; ++i) {
-      if (ps_.kind[i] != kFluidKind) continue;
-      for (int d = 0; d < kDim; ++d) ps_.v[d][i] += half * ps_.a[d][i];
-      mx.include(ps_, i);
-    }
-  }
-  step_maxima_ = mx;
-  have_step_maxima_ = true;
+  closeStep(half);
   bodies_.kick(half);
   time_ += dt;
   ++step_;
@@ -549,22 +520,43 @@ void Simulation::addWallBlocks(std::size_t blocks) {
     for (std::size_t k = 0; k < nm; ++k) wall_work_[k] += wall_blocks_[b * nm + k];
 }
 
-// step()'s closing kick does the same in its own pass; this one serves the
-// implicit update's end (closeWithImplicitViscosity).
-void Simulation::collectWallWork(double dt) {
-  if (!count_wall_work_) return;
-  const std::size_t m = ps_.size(), nm = wall_work_.size();
-  const std::size_t blocks = (m + kWallBlock - 1) / kWallBlock;
-  wall_blocks_.resize(blocks * nm);
-  double* __restrict acc = wall_blocks_.data();
-#pragma omp parallel for schedule(static)
-  for (std::size_t b = 0; b < blocks; ++b) {
-    double* __restrict sum = acc + b * nm;
-    for (std::size_t k = 0; k < nm; ++k) sum[k] = 0.0;
-    for (std::size_t i = b * kWallBlock, e = std::min(m, i + kWallBlock); i < e; ++i)
-      if (ps_.kind[i] == kFluidKind) sum[ps_.material[i]] += wallWorkOf(i, dt);
+// The end of a step, one pass over the fluid: the closing half kick (none
+// with half = 0: the implicit update has given the velocities), the maxima
+// the next dt needs (step_maxima_), and with boundary particles the step's
+// work of their pressure (wallWorkOf), summed per material in blocks of
+// kWallBlock slots and then the blocks in order (addWallBlocks).
+void Simulation::closeStep(double half) {
+  const std::size_t m = ps_.size();
+  const double dt = dt_;
+  FluidMaxima mx;
+  if (count_wall_work_) {
+    const std::size_t nm = wall_work_.size(), blocks = (m + kWallBlock - 1) / kWallBlock;
+    wall_blocks_.resize(blocks * nm);
+    double* __restrict acc = wall_blocks_.data();
+#pragma omp parallel for schedule(static) reduction(maxima : mx)
+    for (std::size_t b = 0; b < blocks; ++b) {
+      double* __restrict sum = acc + b * nm;
+      for (std::size_t k = 0; k < nm; ++k) sum[k] = 0.0;
+      for (std::size_t i = b * kWallBlock, e = std::min(m, i + kWallBlock); i < e; ++i) {
+        if (ps_.kind[i] != kFluidKind) continue;
+        if (half != 0.0)
+          for (int d = 0; d < kDim; ++d) ps_.v[d][i] += half * ps_.a[d][i];
+        mx.include(ps_, i);
+        sum[ps_.material[i]] += wallWorkOf(i, dt);
+      }
+    }
+    addWallBlocks(blocks);
+  } else {
+#pragma omp parallel for schedule(static) reduction(maxima : mx)
+    for (std::size_t i = 0; i < m; ++i) {
+      if (ps_.kind[i] != kFluidKind) continue;
+      if (half != 0.0)
+        for (int d = 0; d < kDim; ++d) ps_.v[d][i] += half * ps_.a[d][i];
+      mx.include(ps_, i);
+    }
   }
-  addWallBlocks(blocks);
+  step_maxima_ = mx;
+  have_step_maxima_ = true;
 }
 
 // numerics.lone_particles_take_ambient_pressure: a fluid particle with fewer
@@ -697,14 +689,7 @@ void Simulation::closeWithImplicitViscosity(double half) {
        << " conjugate-gradient iterations; try a smaller numerics.alpha";
     step_failure_ = os.str();
   }
-  FluidMaxima mx;
-#pragma omp parallel for schedule(static) reduction(maxima : mx)
-  for (std::size_t i = 0; i < m; ++i) {
-    if (ps_.kind[i] == kFluidKind) mx.include(ps_, i);
-  }
-  step_maxima_ = mx;
-  have_step_maxima_ = true;
-  collectWallWork(dt_);
+  closeStep(0.0);  // the maxima and the walls' work, from the velocities the update gave
   time_ += dt_;
   ++step_;
 }

@@ -181,8 +181,9 @@ class Simulation {
   std::vector<double> wall_work_;
   std::vector<double> wall_cont_, wall_ax_, wall_az_, wall_body_, wall_slot_, wall_blocks_;
   static constexpr std::size_t kWallBlock = 256;
-  void prepareWallWork();           // sizes the scratch for this step, sets prm_.wall_work
-  void collectWallWork(double dt);  // after the closing kick: the step's work into wall_work_
+  void prepareWallWork();  // sizes the scratch for this step, sets prm_.wall_work
+  // The end of a step: closing half kick, next dt's maxima, the walls' work.
+  void closeStep(double half);
   double wallWorkOf(std::size_t i, double dt) const;  // fluid slot i's, at v(n+1)
   void addWallBlocks(std::size_t blocks);             // wall_blocks_ into wall_work_
   void countRemovedEnergy();

@@ -466,15 +466,16 @@ TEST(Restart, TheInternalEnergySeriesGoesOnFromTheCheckpoint) {
 // started it from 0 again would be off by its value there). A file written
 // before the series existed (the dataset and the checkpoints' attribute
 // removed after the first half) resumes with NaN up to the checkpoint and the
-// count from 0 after it: the whole run's less its value there. Returns the
-// whole run's series and the checkpoint's count, for the caller's checks.
+// count from 0 after it: the whole run's less its value there, to `tol` of
+// the values. Returns the whole run's series and the checkpoint's count, for
+// the caller's checks.
 struct CountedSeries {
   std::vector<double> whole, at_checkpoint;
 };
 CountedSeries countedSeriesAcrossARestart(const Case& c, const char* series,
                                           std::int64_t pause_steps,
                                           const std::function<void(Simulation&)>& setup,
-                                          std::vector<double> Checkpoint::*count) {
+                                          std::vector<double> Checkpoint::*count, double tol) {
   CountedSeries out;
   auto read = [&](const std::string& path, const char* name) {
     h5::Handle f = h5::openFile(path, false);
@@ -521,14 +522,14 @@ CountedSeries countedSeriesAcrossARestart(const Case& c, const char* series,
       EXPECT_EQ(split, out.whole) << series;
     } else if (split.size() == out.whole.size() && out.at_checkpoint.size() == nm) {
       // From 0 at the checkpoint instead of its count: the same increments,
-      // rounded against another sum (bound 1e-9 of the values).
+      // rounded against another sum (bound `tol` of the values).
       for (std::size_t k = 0; k < t.size(); ++k) {
         for (std::size_t j = 0; j < nm; ++j) {
           const double w = out.whole[k * nm + j], at = out.at_checkpoint[j];
           if (t[k] <= t_ck) {
             EXPECT_TRUE(std::isnan(split[k * nm + j])) << series << ", t = " << t[k];
           } else {
-            EXPECT_NEAR(split[k * nm + j], w - at, 1e-9 * (std::abs(w) + std::abs(at)))
+            EXPECT_NEAR(split[k * nm + j], w - at, tol * (std::abs(w) + std::abs(at)))
                 << series << ", t = " << t[k];
           }
         }
@@ -564,8 +565,8 @@ TEST(Restart, TheResetEnergySeriesGoesOnFromTheCheckpoint) {
     ps.r[1][top] = 0.5;
     ps.rho[top] = 1020.0;
   };
-  const CountedSeries r =
-      countedSeriesAcrossARestart(c, "reset_energy", 700, withDroplet, &Checkpoint::reset_energy);
+  const CountedSeries r = countedSeriesAcrossARestart(c, "reset_energy", 700, withDroplet,
+                                                      &Checkpoint::reset_energy, 1e-12);
   ASSERT_GT(r.whole.size(), 15u);
   EXPECT_EQ(r.whole[0], 0.0);
   EXPECT_LT(r.whole[1], 0.0);  // the droplet's, from the first step on
@@ -584,7 +585,8 @@ TEST(Restart, TheWallWorkSeriesGoesOnFromTheCheckpoint) {
   c.output.checkpoint_interval = 2.0;
   c.output.snapshot_interval = 3.0;
   const CountedSeries r = countedSeriesAcrossARestart(
-      c, "wall_work", 500, [](Simulation&) {}, &Checkpoint::wall_work);
+      c, "wall_work", 500, [](Simulation&) {}, &Checkpoint::wall_work,
+      1e-9);  // a sum of every step's
   ASSERT_GT(r.whole.size(), 100u);
   EXPECT_EQ(r.whole[0], 0.0);
   EXPECT_EQ(r.whole[1], 0.0);
@@ -593,103 +595,29 @@ TEST(Restart, TheWallWorkSeriesGoesOnFromTheCheckpoint) {
   EXPECT_NE(r.at_checkpoint[1], 0.0) << "and on the slide";
 }
 
-// /series/removed_energy across a restart: a dam-break column in a tank with
-// an open right side just past it, the water pouring out from the start, run
-// whole and as two halves: the same series to the bit, the checkpoint holding
-// what had left by then; and a file from before the series resumes with NaN
-// up to the checkpoint and its counts from 0 after it.
+// /series/removed_energy and removed_potential_energy across a restart
+// (countedSeriesAcrossARestart, each): a dam-break column in a tank with an
+// open right side just past it, the water pouring out from the start; the
+// checkpoint holds what had left by then.
 TEST(Restart, TheRemovedEnergySeriesGoesOnFromTheCheckpoint) {
   Case c = testing::damBreak(0.1, 0.2, 0.15, 0.005, 0.15);
   c.domain.walls[1] = WallKind::kOpen;
   c.output.probe_interval = 0.005;
   c.output.checkpoint_interval = 0.05;
-  auto read = [](const std::string& path) {
-    h5::Handle f = h5::openFile(path, false);
-    h5::Handle s = h5::openGroup(f.get(), "series");
-    std::vector<double> e = h5::read<double>(s.get(), "removed_energy");
-    const std::vector<double> pe = h5::read<double>(s.get(), "removed_potential_energy");
-    EXPECT_EQ(pe.size(), e.size());
-    e.insert(e.end(), pe.begin(), pe.end());  // both series, one after the other
-    return e;
-  };
-  const std::string whole_path = testing::tempPath("removed-whole.h5");
-  {
-    Simulation sim(c);
-    ASSERT_EQ(runWritingResult(sim, whole_path, false), RunStatus::kCompleted);
-  }
-  const std::vector<double> whole = read(whole_path);
-  ASSERT_GT(whole.size(), 20u);
-  EXPECT_EQ(whole.front(), 0.0);
-  EXPECT_EQ(whole[whole.size() / 2], 0.0);  // the potential energy's first sample
-  const std::string path = testing::tempPath("removed-split.h5");
-  {
-    Simulation first(c);
-    ASSERT_EQ(runWritingResult(first, path, false, 1500), RunStatus::kPaused);
-    const Checkpoint ck = ResultFile::readCheckpoint(path);
-    ASSERT_GT(ck.time, 0.04);
-    ASSERT_EQ(ck.removed_energy.size(), 1u);
-    ASSERT_EQ(ck.removed_potential_energy.size(), 1u);
-    EXPECT_GT(ck.removed_energy[0], 0.0) << "water must have left before the checkpoint";
-    EXPECT_NE(ck.removed_potential_energy[0], 0.0);
-    Simulation second(c);
-    second.restore(ck);
-    ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
-  }
-  EXPECT_GT(whole[whole.size() / 2 - 1], 0.0);
-  EXPECT_EQ(read(path), whole);
-  std::remove(path.c_str());
-
-  // A file written before the two series (both datasets and the checkpoints'
-  // attributes removed after the first half): NaN up to the checkpoint; after
-  // it the resumed run counts from 0, so its series rise from one sample to
-  // the next by what the whole run's do (to round-off of their size).
-  {
-    Simulation first(c);
-    ASSERT_EQ(runWritingResult(first, path, false, 1500), RunStatus::kPaused);
-    {
-      h5::Handle f = h5::openFile(path, true);
-      h5::Handle s = h5::openGroup(f.get(), "series");
-      for (const char* name : {"removed_energy", "removed_potential_energy"}) {
-        h5::remove(s.get(), name);
-        for (const char* slot : {"checkpoint", "checkpoint_1"})
-          if (h5::exists(f.get(), slot)) {
-            h5::Handle g = h5::openGroup(f.get(), slot);
-            h5::removeAttr(g.get(), name);
-          }
-      }
-    }
-    const Checkpoint ck = ResultFile::readCheckpoint(path);
-    EXPECT_TRUE(ck.removed_energy.empty() && ck.removed_potential_energy.empty());
-    Simulation second(c);
-    second.restore(ck);
-    ASSERT_EQ(runWritingResult(second, path, true), RunStatus::kCompleted);
-    const std::vector<double> split = read(path);
-    ASSERT_EQ(split.size(), whole.size());
-    const std::vector<double> t = [&] {
-      h5::Handle f = h5::openFile(path, false);
-      h5::Handle s = h5::openGroup(f.get(), "series");
-      return h5::read<double>(s.get(), "time");
-    }();
-    const std::size_t n = t.size();
-    ASSERT_EQ(2 * n, whole.size());
-    int nans = 0;
-    for (std::size_t series = 0; series < 2; ++series) {
-      const double scale = std::abs(whole[series * n + n - 1]);
-      for (std::size_t k = 0; k < n; ++k) {
-        const std::size_t j = series * n + k;
-        if (t[k] <= ck.time) {
-          EXPECT_TRUE(std::isnan(split[j])) << "t = " << t[k];
-          ++nans;
-        } else if (k > 0 && t[k - 1] > ck.time) {
-          EXPECT_NEAR(split[j] - split[j - 1], whole[j] - whole[j - 1], 1e-12 * scale)
-              << "t = " << t[k] << ", series " << series;
-        }
-      }
-    }
-    EXPECT_GT(nans, 10);
-  }
-  std::remove(path.c_str());
-  std::remove(whole_path.c_str());
+  const CountedSeries e = countedSeriesAcrossARestart(
+      c, "removed_energy", 1500, [](Simulation&) {}, &Checkpoint::removed_energy, 1e-12);
+  const CountedSeries pe = countedSeriesAcrossARestart(
+      c, "removed_potential_energy", 1500, [](Simulation&) {},
+      &Checkpoint::removed_potential_energy, 1e-12);
+  ASSERT_GT(e.whole.size(), 10u);
+  ASSERT_EQ(pe.whole.size(), e.whole.size());
+  EXPECT_EQ(e.whole.front(), 0.0);
+  EXPECT_EQ(pe.whole.front(), 0.0);
+  EXPECT_GT(e.whole.back(), 0.0);
+  ASSERT_EQ(e.at_checkpoint.size(), 1u);
+  ASSERT_EQ(pe.at_checkpoint.size(), 1u);
+  EXPECT_GT(e.at_checkpoint[0], 0.0) << "water must have left before the checkpoint";
+  EXPECT_NE(pe.at_checkpoint[0], 0.0);
 }
 
 // The surface envelope (/envelope) of a dam break, run whole and as two
